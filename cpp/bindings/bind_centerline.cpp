@@ -1,0 +1,73 @@
+#include <memory>
+
+#include "catsim/centerline.hpp"
+#include "checks.hpp"
+
+namespace catsim::bindings {
+
+void bind_centerline(py::module_& m) {
+    py::class_<Polyline, std::shared_ptr<Polyline>>(m, "Polyline",
+                                                     "Planar polyline with arc-length queries, in metres.")
+        .def(py::init([](const py::object& vertices) {
+                 const auto v = checked_array(vertices, "vertices", 2, 2, 2);
+                 Points2d pts = as_matrix(v);
+                 for (Eigen::Index i = 0; i + 1 < pts.rows(); ++i)
+                     if (pts.row(i) == pts.row(i + 1))
+                         throw py::value_error("vertices " + std::to_string(i) + " and " + std::to_string(i + 1) +
+                                               " coincide; remove duplicate consecutive points");
+                 return std::make_shared<Polyline>(std::move(pts));
+             }),
+             py::arg("vertices"))
+        .def_property_readonly("length", &Polyline::length)
+        .def_property_readonly("n_vertices", &Polyline::n_vertices)
+        .def_property_readonly("vertices", [](const Polyline& p) { return Points2d(p.vertices()); })
+        .def_property_readonly("arc_lengths", [](const Polyline& p) { return Eigen::VectorXd(p.arc_lengths()); })
+        .def(
+            "points_at",
+            [](const Polyline& p, const py::object& s) {
+                const auto a = checked_array(s, "s", 1);
+                Points2d out(a.size(), 2);
+                for (py::ssize_t i = 0; i < a.size(); ++i) out.row(i) = p.point(a.data()[i]).transpose();
+                return out;
+            },
+            py::arg("s"), "Points (len(s), 2) at arc lengths s; the end segments extend beyond [0, length].")
+        .def(
+            "tangents_at",
+            [](const Polyline& p, const py::object& s) {
+                const auto a = checked_array(s, "s", 1);
+                Points2d out(a.size(), 2);
+                for (py::ssize_t i = 0; i < a.size(); ++i) out.row(i) = p.tangent(a.data()[i]).transpose();
+                return out;
+            },
+            py::arg("s"), "Unit tangents (len(s), 2) at arc lengths s.")
+        .def(
+            "distance",
+            [](const Polyline& p, const py::object& points, double s_max) {
+                const auto q = checked_array(points, "points", 2, 2);
+                checked_scalar(s_max, "s_max");
+                const auto Q = as_matrix(q);
+                Eigen::VectorXd out(Q.rows());
+                {
+                    // Safe: only reads the polyline and the numpy buffer `q`, which
+                    // this frame keeps alive; no Python object is touched.
+                    py::gil_scoped_release release;
+                    Eigen::Index hint = -1;
+                    for (Eigen::Index i = 0; i < Q.rows(); ++i) out[i] = p.distance(Q.row(i).transpose(), s_max, &hint);
+                }
+                return out;
+            },
+            py::arg("points"), py::arg("s_max"), "Distance from each point (K, 2) to the prefix [0, s_max].")
+        .def(
+            "nearest_arc_length",
+            [](const Polyline& p, const py::object& points, double s_max) {
+                const auto q = checked_array(points, "points", 2, 2);
+                checked_scalar(s_max, "s_max");
+                const auto Q = as_matrix(q);
+                Eigen::VectorXd out(Q.rows());
+                for (Eigen::Index i = 0; i < Q.rows(); ++i) out[i] = p.nearest(Q.row(i).transpose(), s_max).arc_length;
+                return out;
+            },
+            py::arg("points"), py::arg("s_max"), "Arc length of the nearest point of the prefix [0, s_max].");
+}
+
+}  // namespace catsim::bindings

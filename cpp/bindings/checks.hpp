@@ -1,0 +1,78 @@
+// Input checks at the binding boundary. The core trusts its inputs; everything
+// arriving from Python is checked here so that bad input becomes a TypeError or
+// ValueError that names the argument, never a crash or a silent cast.
+#pragma once
+
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <cmath>
+#include <string>
+
+#include "catsim/types.hpp"
+
+namespace catsim::bindings {
+
+namespace py = pybind11;
+
+inline std::string shape_string(const py::array& a) {
+    std::string s = "(";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) {
+        if (i) s += ", ";
+        s += std::to_string(a.shape(i));
+    }
+    return s + (a.ndim() == 1 ? ",)" : ")");
+}
+
+// A float64 array of the given rank; cols >= 0 also fixes the column count.
+// Returns a C-contiguous array: a non-contiguous input is rejected rather than
+// silently copied, so the hot path never copies behind the caller's back.
+inline py::array_t<double> checked_array(const py::handle& obj, const char* name, int ndim, py::ssize_t cols = -1,
+                                         py::ssize_t rows = -1) {
+    if (!py::isinstance<py::array>(obj))
+        throw py::type_error(std::string(name) + " must be a numpy.ndarray of float64, got " +
+                             std::string(py::str(py::type::of(obj).attr("__name__"))));
+    auto arr = py::reinterpret_borrow<py::array>(obj);
+    if (!arr.dtype().is(py::dtype::of<double>()))
+        throw py::type_error(std::string(name) + " must have dtype float64, got " +
+                             std::string(py::str(arr.dtype())));
+    if (arr.ndim() != ndim)
+        throw py::value_error(std::string(name) + " must be " + std::to_string(ndim) + "-dimensional, got shape " +
+                              shape_string(arr));
+    if (cols >= 0 && arr.shape(ndim - 1) != cols)
+        throw py::value_error(std::string(name) + " must have " + std::to_string(cols) +
+                              (ndim == 1 ? " entries" : " columns") + ", got shape " + shape_string(arr));
+    if (rows >= 0 && ndim == 2 && arr.shape(0) < rows)
+        throw py::value_error(std::string(name) + " must have at least " + std::to_string(rows) + " rows, got shape " +
+                              shape_string(arr));
+    if (!(arr.flags() & py::array::c_style))
+        throw py::value_error(std::string(name) + " must be C-contiguous (use numpy.ascontiguousarray)");
+    const auto* data = static_cast<const double*>(arr.data());
+    for (py::ssize_t i = 0; i < arr.size(); ++i)
+        if (!std::isfinite(data[i]))
+            throw py::value_error(std::string(name) + " contains a non-finite value (NaN or inf) at flat index " +
+                                  std::to_string(i));
+    return py::array_t<double>(arr);
+}
+
+inline Eigen::Map<const RowMatrixXd> as_matrix(const py::array_t<double>& a) {
+    return {a.data(), a.shape(0), a.ndim() == 2 ? a.shape(1) : 1};
+}
+
+inline Eigen::Map<const Eigen::VectorXd> as_vector(const py::array_t<double>& a) { return {a.data(), a.size()}; }
+
+inline double checked_scalar(double value, const char* name, bool positive = false) {
+    if (!std::isfinite(value)) throw py::value_error(std::string(name) + " must be finite, got " + std::to_string(value));
+    if (positive && !(value > 0.0))
+        throw py::value_error(std::string(name) + " must be positive, got " + std::to_string(value));
+    return value;
+}
+
+inline Pose checked_pose(const py::handle& base, double heading, const char* name = "base") {
+    const auto b = checked_array(base, name, 1, 2);
+    checked_scalar(heading, "heading");
+    return {Vec2(b.data()[0], b.data()[1]), heading};
+}
+
+}  // namespace catsim::bindings

@@ -1,0 +1,19 @@
+// catsim._core: the private extension. Thin bindings, one bind_<topic> per file;
+// all input checks live in checks.hpp, the public API is the Python package.
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+
+namespace py = pybind11;
+
+namespace catsim::bindings {
+void bind_arc_chain(py::module_& m);
+void bind_centerline(py::module_& m);
+void bind_step_evaluator(py::module_& m);
+}  // namespace catsim::bindings
+
+PYBIND11_MODULE(_core, m) {
+    m.doc() = "catsim numeric core (SI units). Private: use the catsim Python API.";
+    catsim::bindings::bind_arc_chain(m);
+    catsim::bindings::bind_centerline(m);
+    catsim::bindings::bind_step_evaluator(m);
+}

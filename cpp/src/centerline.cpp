@@ -1,0 +1,161 @@
+#include "catsim/centerline.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace catsim {
+
+namespace {
+constexpr std::int32_t kLeafSize = 8;
+
+double box_distance2(double min_x, double min_y, double max_x, double max_y, const Vec2& p) {
+    const double dx = std::max({min_x - p.x(), 0.0, p.x() - max_x});
+    const double dy = std::max({min_y - p.y(), 0.0, p.y() - max_y});
+    return dx * dx + dy * dy;
+}
+}  // namespace
+
+Polyline::Polyline(Points2d vertices) : vertices_(std::move(vertices)) {
+    const Eigen::Index n = vertices_.rows();
+    if (n < 2) throw std::invalid_argument("a polyline needs at least 2 vertices, got " + std::to_string(n));
+    if (n > std::numeric_limits<std::int32_t>::max() / 4)
+        throw std::invalid_argument("polyline has too many vertices");
+    if (!vertices_.allFinite()) throw std::invalid_argument("polyline vertices must be finite");
+    directions_.resize(n - 1, 2);
+    segment_lengths_.resize(n - 1);
+    arc_lengths_.resize(n);
+    arc_lengths_[0] = 0.0;
+    for (Eigen::Index i = 0; i + 1 < n; ++i) {
+        const Vec2 d = (vertices_.row(i + 1) - vertices_.row(i)).transpose();
+        const double len = d.norm();
+        if (!(len > 0.0))
+            throw std::invalid_argument("polyline vertices " + std::to_string(i) + " and " +
+                                        std::to_string(i + 1) + " coincide");
+        segment_lengths_[i] = len;
+        directions_.row(i) = (d / len).transpose();
+        arc_lengths_[i + 1] = arc_lengths_[i] + len;
+    }
+    nodes_.reserve(static_cast<std::size_t>(2 * (n / kLeafSize + 1)));
+    build(0, static_cast<std::int32_t>(n - 1));
+}
+
+std::int32_t Polyline::build(std::int32_t first, std::int32_t last) {
+    const auto index = static_cast<std::int32_t>(nodes_.size());
+    Node node{};
+    node.first = first;
+    node.last = last;
+    // Vertices first..last bound the segments first..last-1.
+    const auto block = vertices_.middleRows(first, last - first + 1);
+    node.min_x = block.col(0).minCoeff();
+    node.max_x = block.col(0).maxCoeff();
+    node.min_y = block.col(1).minCoeff();
+    node.max_y = block.col(1).maxCoeff();
+    node.left = node.right = -1;
+    nodes_.push_back(node);
+    if (last - first > kLeafSize) {
+        const std::int32_t mid = first + (last - first) / 2;
+        const std::int32_t left = build(first, mid);
+        const std::int32_t right = build(mid, last);
+        nodes_[static_cast<std::size_t>(index)].left = left;
+        nodes_[static_cast<std::size_t>(index)].right = right;
+    }
+    return index;
+}
+
+Eigen::Index Polyline::segment_of(double s) const {
+    const double* begin = arc_lengths_.data() + 1;
+    const double* end = arc_lengths_.data() + arc_lengths_.size();
+    const auto k = static_cast<Eigen::Index>(std::lower_bound(begin, end, s) - begin);
+    return std::min(k, n_segments() - 1);
+}
+
+Vec2 Polyline::point(double s) const {
+    const Eigen::Index k = segment_of(s);
+    const double along = s - arc_lengths_[k];
+    return vertices_.row(k).transpose() + along * directions_.row(k).transpose();
+}
+
+Vec2 Polyline::tangent(double s) const { return directions_.row(segment_of(s)).transpose(); }
+
+double Polyline::heading(double s) const {
+    const Eigen::Index k = segment_of(s);
+    return std::atan2(directions_(k, 1), directions_(k, 0));
+}
+
+Polyline::Prefix Polyline::prefix(double s_max) const {
+    const double s = std::clamp(s_max, 0.0, length());
+    const Eigen::Index k = segment_of(s);
+    const double usable = std::clamp(s - arc_lengths_[k], 0.0, segment_lengths_[k]);
+    return {k, usable};
+}
+
+double Polyline::segment_distance2(const Vec2& p, Eigen::Index i, double usable, double* t) const {
+    const double ax = vertices_(i, 0), ay = vertices_(i, 1);
+    const double dx = directions_(i, 0), dy = directions_(i, 1);
+    const double px = p.x() - ax, py = p.y() - ay;
+    const double along = std::clamp(px * dx + py * dy, 0.0, usable);
+    const double ex = px - along * dx, ey = py - along * dy;
+    *t = along;
+    return ex * ex + ey * ey;
+}
+
+NearestPoint Polyline::nearest(const Vec2& p, double s_max, Eigen::Index hint) const {
+    const Prefix pre = prefix(s_max);
+    const Eigen::Index last = pre.last_segment;
+    auto usable = [&](Eigen::Index i) { return i == last ? pre.last_length : segment_lengths_[i]; };
+
+    double best = std::numeric_limits<double>::infinity();
+    double best_t = 0.0;
+    Eigen::Index best_i = 0;
+    // Ties go to the smaller segment index, so the answer does not depend on
+    // the visiting order (and so not on the hint or on segments past s_max).
+    auto consider = [&](Eigen::Index i) {
+        double t;
+        const double d2 = segment_distance2(p, i, usable(i), &t);
+        if (d2 < best || (d2 == best && i < best_i)) {
+            best = d2;
+            best_t = t;
+            best_i = i;
+        }
+    };
+    if (hint >= 0 && hint <= last) consider(hint);
+
+    // Depth-first, nearer child first; a fixed-size stack suffices since the
+    // tree is balanced (depth <= 64 for any 32-bit segment count).
+    std::int32_t stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+        const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
+        if (node.first > last) continue;
+        if (box_distance2(node.min_x, node.min_y, node.max_x, node.max_y, p) > best) continue;
+        if (node.left < 0) {
+            const Eigen::Index end = std::min<Eigen::Index>(node.last - 1, last);
+            for (Eigen::Index i = node.first; i <= end; ++i) consider(i);
+            continue;
+        }
+        const Node& l = nodes_[static_cast<std::size_t>(node.left)];
+        const Node& r = nodes_[static_cast<std::size_t>(node.right)];
+        const double dl = box_distance2(l.min_x, l.min_y, l.max_x, l.max_y, p);
+        const double dr = box_distance2(r.min_x, r.min_y, r.max_x, r.max_y, p);
+        if (dl <= dr) {
+            stack[top++] = node.right;
+            stack[top++] = node.left;
+        } else {
+            stack[top++] = node.left;
+            stack[top++] = node.right;
+        }
+    }
+    return {std::sqrt(best), arc_lengths_[best_i] + best_t, best_i};
+}
+
+double Polyline::distance(const Vec2& p, double s_max, Eigen::Index* hint) const {
+    const NearestPoint np = nearest(p, s_max, hint ? *hint : -1);
+    if (hint) *hint = np.segment;
+    return np.distance;
+}
+
+}  // namespace catsim

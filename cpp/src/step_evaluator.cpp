@@ -1,0 +1,188 @@
+#include "catsim/step_evaluator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+namespace catsim {
+
+namespace {
+
+// Body samples sorted by arc length and grouped by section. Within a section,
+// consecutive samples are reached by rotating the chord direction, which needs
+// one sin/cos per gap; a uniform grid has one gap per section, so its samples
+// cost a few multiplications each instead of three transcendental calls.
+struct SampleLayout {
+    struct Run {
+        int section;
+        Eigen::Index first, count;  // into `sigma` (sorted)
+        double first_sigma;         // local arc length of the first sample of the run
+        bool uniform;               // all gaps equal to `gap`
+        double gap;
+    };
+    std::vector<double> sigma;      // local arc lengths, sorted
+    std::vector<double> gaps;       // gap to the previous sample of the same run
+    std::vector<Run> runs;
+};
+
+SampleLayout layout_samples(const ArcChain& chain, const Eigen::Ref<const Eigen::VectorXd>& samples) {
+    std::vector<double> s(samples.data(), samples.data() + samples.size());
+    std::sort(s.begin(), s.end());
+    SampleLayout out;
+    out.sigma.resize(s.size());
+    out.gaps.assign(s.size(), 0.0);
+    Eigen::Index j = 0;
+    const auto n = static_cast<Eigen::Index>(s.size());
+    while (j < n) {
+        const int sec = chain.section_of(s[static_cast<std::size_t>(j)]);
+        const double start = chain.section_starts()[static_cast<std::size_t>(sec)];
+        SampleLayout::Run run{sec, j, 0, s[static_cast<std::size_t>(j)] - start, true, 0.0};
+        Eigen::Index k = j;
+        while (k < n && chain.section_of(s[static_cast<std::size_t>(k)]) == sec) {
+            out.sigma[static_cast<std::size_t>(k)] = s[static_cast<std::size_t>(k)] - start;
+            if (k > j) out.gaps[static_cast<std::size_t>(k)] = out.sigma[static_cast<std::size_t>(k)] - out.sigma[static_cast<std::size_t>(k - 1)];
+            ++k;
+        }
+        run.count = k - j;
+        if (run.count > 1) {
+            run.gap = out.gaps[static_cast<std::size_t>(j + 1)];
+            for (Eigen::Index q = j + 2; q < k; ++q)
+                if (std::abs(out.gaps[static_cast<std::size_t>(q)] - run.gap) > 1e-15 * chain.length()) run.uniform = false;
+        }
+        out.runs.push_back(run);
+        j = k;
+    }
+    return out;
+}
+
+}  // namespace
+
+Pose advance_base(const Polyline& path, const StepState& state, double dd, double target_arc,
+                  BaseMotion motion) {
+    if (motion == BaseMotion::Rail) {
+        const double d = state.depth + dd;
+        return {path.point(d), path.heading(d)};
+    }
+    const Vec2 p = state.base.point + dd * Vec2(std::cos(state.base.heading), std::sin(state.base.heading));
+    const NearestPoint np = path.nearest(p, target_arc);
+    return {p, path.heading(np.arc_length)};
+}
+
+ActionBounds action_bounds(const Eigen::Ref<const Eigen::VectorXd>& moments, double tip_to_target,
+                           double moment_step_max, double moment_limit) {
+    const Eigen::Index n = moments.size();
+    ActionBounds b{Eigen::VectorXd(n + 1), Eigen::VectorXd(n + 1)};
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const double m = std::abs(moments[i]);
+        double lo = std::min(-moment_step_max, -m);
+        double hi = std::max(moment_step_max, m);
+        if (std::isfinite(moment_limit)) {
+            lo = std::max(lo, -moment_limit - moments[i]);
+            hi = std::min(hi, moment_limit - moments[i]);
+        }
+        b.lower[i] = lo;
+        b.upper[i] = std::max(lo, hi);
+    }
+    b.lower[n] = 0.5 * tip_to_target;
+    b.upper[n] = 2.0 * tip_to_target;
+    return b;
+}
+
+StepEvaluator::StepEvaluator(ArcChain chain, std::shared_ptr<const Polyline> path, double gamma,
+                             BaseMotion motion)
+    : chain_(std::move(chain)), path_(std::move(path)), gamma_(gamma), motion_(motion) {
+    if (!path_) throw std::invalid_argument("step evaluator needs a path");
+    if (!std::isfinite(gamma_) || gamma_ < 0.0) throw std::invalid_argument("gamma must be finite and >= 0");
+}
+
+StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc,
+                                       const Eigen::Ref<const Eigen::VectorXd>& body_samples,
+                                       const Eigen::Ref<const RowMatrixXd>& actions, int n_threads) const {
+    const int n = chain_.n_sections();
+    if (state.moments.size() != n) throw std::invalid_argument("state has the wrong number of moments");
+    if (actions.cols() != n + 1) throw std::invalid_argument("actions need n + 1 columns");
+    if (body_samples.size() < 1) throw std::invalid_argument("need at least one body sample");
+
+    const Eigen::Index K = actions.rows();
+    StepEvaluation out{Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K)};
+    const SampleLayout layout = layout_samples(chain_, body_samples);
+    const Vec2 target = path_->point(target_arc);
+    const double inv_ei = 1.0 / chain_.bending_stiffness();
+    const double inv_s = 1.0 / static_cast<double>(body_samples.size());
+    const Polyline& path = *path_;
+
+    auto run_chunk = [&](Eigen::Index begin, Eigen::Index end) {
+        std::vector<double> moments(static_cast<std::size_t>(n));
+        std::vector<Pose> poses(static_cast<std::size_t>(n) + 1);
+        for (Eigen::Index k = begin; k < end; ++k) {
+            for (int i = 0; i < n; ++i) moments[static_cast<std::size_t>(i)] = state.moments[i] + actions(k, i);
+            const Pose base = advance_base(path, state, actions(k, n), target_arc, motion_);
+            chain_.section_poses(moments.data(), base, poses.data());
+
+            double sum = 0.0, worst = 0.0;
+            Eigen::Index hint = -1;
+            for (const auto& run : layout.runs) {
+                const Pose& start = poses[static_cast<std::size_t>(run.section)];
+                const double kappa = moments[static_cast<std::size_t>(run.section)] * inv_ei;
+                // First sample of the run directly (sinc form), then chord steps.
+                Vec2 p = arc_point(start.point, start.heading, kappa, run.first_sigma);
+                double heading = start.heading + kappa * run.first_sigma;
+                double step_c = 0.0, step_s = 0.0, chord = 0.0;
+                if (run.uniform && run.count > 1) {
+                    step_c = std::cos(kappa * run.gap);
+                    step_s = std::sin(kappa * run.gap);
+                    chord = run.gap * sinc(0.5 * kappa * run.gap);
+                }
+                // Unit vector of the chord from one sample to the next.
+                double ux = 0.0, uy = 0.0;
+                for (Eigen::Index q = 0; q < run.count; ++q) {
+                    if (q > 0) {
+                        if (run.uniform) {
+                            p.x() += chord * ux;
+                            p.y() += chord * uy;
+                            const double nx = ux * step_c - uy * step_s;
+                            uy = ux * step_s + uy * step_c;
+                            ux = nx;
+                        } else {
+                            const double gap = layout.gaps[static_cast<std::size_t>(run.first + q)];
+                            p = arc_point(p, heading, kappa, gap);
+                            heading += kappa * gap;
+                        }
+                    } else if (run.uniform && run.count > 1) {
+                        const double mid = heading + 0.5 * kappa * run.gap;
+                        ux = std::cos(mid);
+                        uy = std::sin(mid);
+                    }
+                    const double d = path.distance(p, target_arc, &hint);
+                    sum += d;
+                    worst = std::max(worst, d);
+                }
+            }
+            const double tip = (poses.back().point - target).norm();
+            const double mean = sum * inv_s;
+            out.tip_distance[k] = tip;
+            out.body_mean[k] = mean;
+            out.body_max[k] = worst;
+            out.objective[k] = tip + gamma_ * mean;
+        }
+    };
+
+    const Eigen::Index threads = std::clamp<Eigen::Index>(n_threads, 1, std::max<Eigen::Index>(1, K / 64));
+    if (threads <= 1) {
+        run_chunk(0, K);
+    } else {
+        std::vector<std::thread> pool;
+        const Eigen::Index chunk = (K + threads - 1) / threads;
+        for (Eigen::Index t = 0; t < threads; ++t) {
+            const Eigen::Index b = t * chunk, e = std::min(K, b + chunk);
+            if (b < e) pool.emplace_back(run_chunk, b, e);
+        }
+        for (auto& th : pool) th.join();
+    }
+    return out;
+}
+
+}  // namespace catsim

@@ -1,0 +1,137 @@
+"""The catheter: an arc chain of n actuator sections (method.md section 1).
+
+Public API in scenario units: lengths in cm, Young's modulus in Pa, moments in
+N·m. The model itself runs in the C++ core in SI units.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from catsim import _core
+from catsim._validate import finite_array, positive
+from catsim.units import bending_stiffness, cm_to_m, m_to_cm
+
+
+class Catheter:
+    """A soft catheter with ``n_actuators`` pneumatic actuators in series.
+
+    Parameters
+    ----------
+    length : float
+        Total length l in cm.
+    radius : float
+        Outer radius r in cm (solid round section, I = pi r^4 / 4).
+    youngs_modulus : float
+        Young's modulus E in Pa.
+    n_actuators : int, optional
+        Number of equal sections; required unless ``section_lengths`` is given.
+    section_lengths : sequence of float, optional
+        Lengths l_1..l_n in cm; they must sum to ``length`` (to 1e-9 relative).
+
+    Examples
+    --------
+    >>> cat = Catheter(length=2.0, radius=0.4, youngs_modulus=1e8, n_actuators=3)
+    >>> tip, heading = cat.tip([1.0, -0.5, 0.2], base=(0.0, 0.0), heading=np.pi / 2)
+    """
+
+    def __init__(
+        self,
+        length: float,
+        radius: float,
+        youngs_modulus: float,
+        n_actuators: int | None = None,
+        section_lengths: Sequence[float] | None = None,
+    ) -> None:
+        self.length = positive(length, "length", "(cm)")
+        self.radius = positive(radius, "radius", "(cm)")
+        self.youngs_modulus = positive(youngs_modulus, "youngs_modulus", "(Pa)")
+        if section_lengths is None:
+            if n_actuators is None:
+                raise ValueError("give n_actuators or section_lengths")
+            if isinstance(n_actuators, bool) or not isinstance(n_actuators, (int, np.integer)):
+                raise TypeError(f"n_actuators must be an integer, got {n_actuators!r}")
+            if n_actuators < 1:
+                raise ValueError(f"n_actuators must be >= 1, got {n_actuators}")
+            sections = np.full(int(n_actuators), self.length / int(n_actuators))
+        else:
+            sections = finite_array(section_lengths, "section_lengths", (None,))
+            if sections.size == 0 or np.any(sections <= 0):
+                raise ValueError(f"section_lengths must be positive, got {sections.tolist()}")
+            if n_actuators is not None and n_actuators != sections.size:
+                raise ValueError(
+                    f"n_actuators = {n_actuators} does not match {sections.size} section_lengths"
+                )
+            if abs(sections.sum() - self.length) > 1e-9 * self.length:
+                raise ValueError(
+                    f"section_lengths sum to {sections.sum()!r} cm, not the length {self.length!r} cm"
+                )
+        self.section_lengths: NDArray[np.float64] = sections
+        self.section_lengths.flags.writeable = False
+        #: EI in N·m².
+        self.bending_stiffness = bending_stiffness(self.radius, self.youngs_modulus)
+        self._chain = _core.ArcChain(np.asarray(cm_to_m(sections)), self.bending_stiffness)
+
+    @property
+    def n_actuators(self) -> int:
+        """Number of actuator sections n."""
+        return int(self.section_lengths.size)
+
+    def curvature(self, moments: ArrayLike) -> NDArray[np.float64]:
+        """Curvature kappa_i = M_i / EI of each section, in 1/cm."""
+        m = self._moments(moments)
+        return m / self.bending_stiffness / float(m_to_cm(1.0))
+
+    def shape(
+        self,
+        moments: ArrayLike,
+        s: ArrayLike | None = None,
+        base: ArrayLike = (0.0, 0.0),
+        heading: float = np.pi / 2,
+    ) -> NDArray[np.float64]:
+        """Points of the catheter at arc lengths ``s`` (cm from the base).
+
+        Parameters
+        ----------
+        moments : array_like, shape (n,)
+            Actuator moments in N·m.
+        s : array_like, shape (k,), optional
+            Arc lengths in cm, default 101 points from base to tip.
+        base : array_like, shape (2,)
+            Base point in cm.
+        heading : float
+            Base heading in radians from +x, counter-clockwise.
+
+        Returns
+        -------
+        numpy.ndarray, shape (k, 2)
+            Points in cm.
+        """
+        arc = np.linspace(0.0, self.length, 101) if s is None else finite_array(s, "s", (None,))
+        pts = self._chain.points(
+            self._moments(moments), np.asarray(cm_to_m(arc)), self._base(base), float(heading)
+        )
+        return np.asarray(m_to_cm(pts))
+
+    def tip(
+        self, moments: ArrayLike, base: ArrayLike = (0.0, 0.0), heading: float = np.pi / 2
+    ) -> tuple[NDArray[np.float64], float]:
+        """Tip point (cm) and tip heading (rad) for the given moments and base pose."""
+        point, tip_heading = self._chain.tip(self._moments(moments), self._base(base), float(heading))
+        return np.asarray(m_to_cm(point)), float(tip_heading)
+
+    def _moments(self, moments: ArrayLike) -> NDArray[np.float64]:
+        return finite_array(moments, "moments", (self.n_actuators,))
+
+    @staticmethod
+    def _base(base: ArrayLike) -> NDArray[np.float64]:
+        return np.asarray(cm_to_m(finite_array(base, "base", (2,))))
+
+    def __repr__(self) -> str:
+        return (
+            f"Catheter(length={self.length!r}, radius={self.radius!r}, "
+            f"youngs_modulus={self.youngs_modulus!r}, section_lengths={self.section_lengths.tolist()!r})"
+        )

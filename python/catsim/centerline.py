@@ -1,0 +1,93 @@
+"""Vessel centerlines: planar polylines with arc-length queries (method.md 2-3).
+
+Public API in cm; the C++ core holds the polyline in metres with a bounding
+volume hierarchy for exact, fast distances to a prefix of the path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from catsim import _core
+from catsim._validate import finite_array, positive
+from catsim.units import cm_to_m, m_to_cm
+
+
+class Centerline:
+    """A vessel centerline through the points of an (N, 2) array in cm.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 2)
+        Vertices in cm, N >= 2, no two consecutive points equal.
+    """
+
+    def __init__(self, points: ArrayLike) -> None:
+        pts = finite_array(points, "points", (None, 2))
+        if pts.shape[0] < 2:
+            raise ValueError(f"a centerline needs at least 2 points, got {pts.shape[0]}")
+        same = np.flatnonzero(np.all(pts[1:] == pts[:-1], axis=1))
+        if same.size:
+            raise ValueError(
+                f"points {same[0]} and {same[0] + 1} coincide; remove duplicate consecutive points"
+            )
+        self.points: NDArray[np.float64] = pts
+        self.points.flags.writeable = False
+        self._path = _core.Polyline(np.asarray(cm_to_m(pts)))
+        self.arc_lengths: NDArray[np.float64] = np.asarray(m_to_cm(self._path.arc_lengths))
+        self.arc_lengths.flags.writeable = False
+
+    @property
+    def length(self) -> float:
+        """Total arc length in cm."""
+        return float(m_to_cm(self._path.length))
+
+    def point(self, s: ArrayLike) -> NDArray[np.float64]:
+        """Point(s) at arc length(s) ``s`` in cm: shape (2,) for a scalar, (k, 2) for an array.
+
+        Beyond either end the end segments continue as straight lines.
+        """
+        arc, scalar = self._arc(s)
+        out = np.asarray(m_to_cm(self._path.points_at(np.asarray(cm_to_m(arc)))))
+        return out[0] if scalar else out
+
+    def tangent(self, s: ArrayLike) -> NDArray[np.float64]:
+        """Unit tangent(s) at arc length(s) ``s`` in cm; at a vertex, the incoming segment's."""
+        arc, scalar = self._arc(s)
+        out = self._path.tangents_at(np.asarray(cm_to_m(arc)))
+        return out[0] if scalar else out
+
+    def distance(self, points: ArrayLike, s_max: float | None = None) -> NDArray[np.float64]:
+        """Distance (cm) from each of the (K, 2) ``points`` to the prefix [0, s_max] of the path."""
+        pts = finite_array(points, "points", (None, 2))
+        limit = self.length if s_max is None else float(s_max)
+        return np.asarray(m_to_cm(self._path.distance(np.asarray(cm_to_m(pts)), float(cm_to_m(limit)))))
+
+    def nearest_arc_length(self, points: ArrayLike, s_max: float | None = None) -> NDArray[np.float64]:
+        """Arc length (cm) of the point of the prefix [0, s_max] nearest to each point."""
+        pts = finite_array(points, "points", (None, 2))
+        limit = self.length if s_max is None else float(s_max)
+        out = self._path.nearest_arc_length(np.asarray(cm_to_m(pts)), float(cm_to_m(limit)))
+        return np.asarray(m_to_cm(out))
+
+    def with_access(self, access_length: float) -> Centerline:
+        """The extended path of method.md section 2: a straight access vessel of
+        ``access_length`` cm laid before the start along the initial tangent."""
+        access = positive(access_length, "access_length", "(cm)")
+        t0 = self.points[1] - self.points[0]
+        t0 = t0 / np.linalg.norm(t0)
+        return Centerline(np.vstack([self.points[0] - access * t0, self.points]))
+
+    @staticmethod
+    def _arc(s: ArrayLike) -> tuple[NDArray[np.float64], bool]:
+        arr = np.asarray(s, dtype=np.float64)
+        scalar = arr.ndim == 0
+        arc = finite_array(np.atleast_1d(arr), "s", (None,))
+        return arc, scalar
+
+    def __len__(self) -> int:
+        return int(self.points.shape[0])
+
+    def __repr__(self) -> str:
+        return f"Centerline({self.points.shape[0]} points, length {self.length:.6g} cm)"
