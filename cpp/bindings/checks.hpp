@@ -8,6 +8,7 @@
 #include <pybind11/pybind11.h>
 
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 #include "catsim/types.hpp"
@@ -34,7 +35,12 @@ inline py::array_t<double> checked_array(const py::handle& obj, const char* name
         throw py::type_error(std::string(name) + " must be a numpy.ndarray of float64, got " +
                              std::string(py::str(py::type::of(obj).attr("__name__"))));
     auto arr = py::reinterpret_borrow<py::array>(obj);
-    if (!arr.dtype().is(py::dtype::of<double>()))
+    // Compare by kind and size, not identity: unpickled arrays carry their own dtype objects.
+    const py::dtype dt = arr.dtype();
+    const std::uint16_t probe = 1;
+    const char native_order = *reinterpret_cast<const unsigned char*>(&probe) == 1 ? '<' : '>';
+    const bool native = dt.byteorder() == '=' || dt.byteorder() == native_order;
+    if (!(dt.kind() == 'f' && dt.itemsize() == 8 && native))
         throw py::type_error(std::string(name) + " must have dtype float64, got " +
                              std::string(py::str(arr.dtype())));
     if (arr.ndim() != ndim)

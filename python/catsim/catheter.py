@@ -67,7 +67,8 @@ class Catheter:
                 )
             if abs(sections.sum() - self.length) > 1e-9 * self.length:
                 raise ValueError(
-                    f"section_lengths sum to {sections.sum()!r} cm, not the length {self.length!r} cm"
+                    f"section_lengths sum to {sections.sum()!r} cm, "
+                    f"not the length {self.length!r} cm"
                 )
         self.section_lengths: NDArray[np.float64] = sections
         self.section_lengths.flags.writeable = False
@@ -120,7 +121,9 @@ class Catheter:
         self, moments: ArrayLike, base: ArrayLike = (0.0, 0.0), heading: float = np.pi / 2
     ) -> tuple[NDArray[np.float64], float]:
         """Tip point (cm) and tip heading (rad) for the given moments and base pose."""
-        point, tip_heading = self._chain.tip(self._moments(moments), self._base(base), float(heading))
+        point, tip_heading = self._chain.tip(
+            self._moments(moments), self._base(base), float(heading)
+        )
         return np.asarray(m_to_cm(point)), float(tip_heading)
 
     def _moments(self, moments: ArrayLike) -> NDArray[np.float64]:
@@ -133,5 +136,6 @@ class Catheter:
     def __repr__(self) -> str:
         return (
             f"Catheter(length={self.length!r}, radius={self.radius!r}, "
-            f"youngs_modulus={self.youngs_modulus!r}, section_lengths={self.section_lengths.tolist()!r})"
+            f"youngs_modulus={self.youngs_modulus!r}, "
+            f"section_lengths={self.section_lengths.tolist()!r})"
         )

@@ -62,9 +62,13 @@ class Centerline:
         """Distance (cm) from each of the (K, 2) ``points`` to the prefix [0, s_max] of the path."""
         pts = finite_array(points, "points", (None, 2))
         limit = self.length if s_max is None else float(s_max)
-        return np.asarray(m_to_cm(self._path.distance(np.asarray(cm_to_m(pts)), float(cm_to_m(limit)))))
+        return np.asarray(
+            m_to_cm(self._path.distance(np.asarray(cm_to_m(pts)), float(cm_to_m(limit))))
+        )
 
-    def nearest_arc_length(self, points: ArrayLike, s_max: float | None = None) -> NDArray[np.float64]:
+    def nearest_arc_length(
+        self, points: ArrayLike, s_max: float | None = None
+    ) -> NDArray[np.float64]:
         """Arc length (cm) of the point of the prefix [0, s_max] nearest to each point."""
         pts = finite_array(points, "points", (None, 2))
         limit = self.length if s_max is None else float(s_max)

@@ -28,6 +28,7 @@ from catsim.catheter import Catheter
 from catsim.centerline import Centerline
 from catsim.optimizers.base import BatchEvaluation, Optimizer, OptimizerResult, StepProblem
 from catsim.units import CM_PER_METRE, cm_to_m, m_to_cm
+from catsim.vessels import nominal_arc_lengths
 
 if TYPE_CHECKING:
     from catsim.scenario import TrackingSettings
@@ -35,32 +36,9 @@ if TYPE_CHECKING:
 CONSTRAINTS = ("d_tip", "d_body")
 
 
-def nominal_arc_lengths(
-    length: float, spacing: float | None = None, n_points: int | None = None
+def body_samples(
+    scheme: str, count: int, length: float, rng: np.random.Generator
 ) -> NDArray[np.float64]:
-    """Arc lengths (cm) of the nominal points q_1..q_T on a centerline (method.md 3).
-
-    With ``spacing`` the points sit at k * spacing, starting one spacing after
-    the start, and the last one is the end (the last gap may be shorter). With
-    ``n_points`` = T the k-th point sits at k * length / T.
-    """
-    if (spacing is None) == (n_points is None):
-        raise ValueError("give exactly one of spacing and n_points")
-    if n_points is not None:
-        if n_points < 1:
-            raise ValueError(f"n_points must be >= 1, got {n_points}")
-        return np.arange(1, n_points + 1, dtype=np.float64) * (length / n_points)
-    assert spacing is not None
-    if not spacing > 0:
-        raise ValueError(f"spacing must be positive, got {spacing}")
-    # A point closer than 1e-9 spacings to the end is the end itself.
-    count = max(1, math.ceil(length / spacing - 1e-9))
-    arcs = np.arange(1, count + 1, dtype=np.float64) * spacing
-    arcs[-1] = length
-    return arcs
-
-
-def body_samples(scheme: str, count: int, length: float, rng: np.random.Generator) -> NDArray[np.float64]:
     """Body sample arc lengths sigma_j (cm from the base), method.md section 3.
 
     ``grid``: midpoints (j - 1/2) l / S; ``mc``: uniform in (0, l], drawn from ``rng``.
@@ -145,11 +123,16 @@ class TrackResult:
 
     @property
     def total_time_s(self) -> float:
-        return float(sum(s.time_s for s in self.steps) + (self.failure.time_s if self.failure else 0.0))
+        return float(
+            sum(s.time_s for s in self.steps) + (self.failure.time_s if self.failure else 0.0)
+        )
 
     @property
     def evaluations(self) -> int:
-        return int(sum(s.evaluations for s in self.steps) + (self.failure.evaluations if self.failure else 0))
+        return int(
+            sum(s.evaluations for s in self.steps)
+            + (self.failure.evaluations if self.failure else 0)
+        )
 
     @property
     def discrepancy(self) -> float:
@@ -197,7 +180,9 @@ class Tracker:
         self.max_evaluations = int(max_evaluations or 5000 * (n + 1))
         self.path = centerline.with_access(catheter.length)
         self.access = catheter.length
-        self.targets = nominal_arc_lengths(centerline.length, settings.spacing_cm, settings.n_points)
+        self.targets = nominal_arc_lengths(
+            centerline.length, spacing_cm=settings.spacing_cm, n_points=settings.n_points
+        )
         self.target_points = self.path.point(self.access + self.targets)
         self._evaluator = _core.StepEvaluator(
             catheter._chain, self.path._path, float(settings.gamma), settings.base_motion
@@ -215,18 +200,28 @@ class Tracker:
         heading = float(np.arctan2(*self.path.tangent(0.0)[::-1]))
         return TrackState(np.zeros(n), 0.0, self.path.point(0.0), heading)
 
+    def target_arc_m(self, step: int) -> float:
+        """Target arc length of step ``step`` (0-based) on the extended path, in
+        metres: the very number handed to the core, for exact comparisons."""
+        return float(cm_to_m(self.access + self.targets[step]))
+
     def tip(self, state: TrackState) -> tuple[NDArray[np.float64], float]:
         return self.catheter.tip(state.moments, state.base, state.heading)
 
-    def problem(self, state: TrackState) -> tuple[StepProblem, Callable[[NDArray[np.float64]], BatchEvaluation]]:
+    def problem(
+        self, state: TrackState
+    ) -> tuple[StepProblem, Callable[[NDArray[np.float64]], BatchEvaluation]]:
         """The step problem for the step after ``state``, and its raw batch function."""
         t = state.steps_done
         n = self.catheter.n_actuators
-        target_arc_m = float(cm_to_m(self.access + self.targets[t]))
+        target_arc_m = self.target_arc_m(t)
         tip, _ = self.tip(state)
         tip_to_target = float(np.linalg.norm(self.target_points[t] - tip))
         lower, upper = _core.action_bounds(
-            state.moments, tip_to_target, float(self.settings.moment_step_max_nm), self._moment_limit
+            state.moments,
+            tip_to_target,
+            float(self.settings.moment_step_max_nm),
+            self._moment_limit,
         )
         upper[n] = max(upper[n], lower[n] + 1e-12)  # degenerate only if the tip already sits on q_t
         optimizer_seed, sample_seed = step_seed(self.seed, n, t).spawn(2)
@@ -251,7 +246,9 @@ class Tracker:
             if u.ndim != 2 or u.shape[1] != n + 1:
                 raise ValueError(f"actions must have shape (K, {n + 1}), got {u.shape}")
             u[:, n] *= 1.0 / CM_PER_METRE
-            r = evaluator.evaluate(state.moments, depth_m, base_m, state.heading, target_arc_m, sigma_m, u)
+            r = evaluator.evaluate(
+                state.moments, depth_m, base_m, state.heading, target_arc_m, sigma_m, u
+            )
             d_tip = r["d_tip"] * CM_PER_METRE
             d_body = r[body_key] * CM_PER_METRE
             constraints = np.column_stack([d_tip - thresholds[0], d_body - thresholds[1]])
@@ -260,7 +257,9 @@ class Tracker:
         def evaluate_full(actions: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
             u = np.array(actions, dtype=np.float64, order="C", copy=True)
             u[:, n] *= 1.0 / CM_PER_METRE
-            r = evaluator.evaluate(state.moments, depth_m, base_m, state.heading, target_arc_m, sigma_m, u)
+            r = evaluator.evaluate(
+                state.moments, depth_m, base_m, state.heading, target_arc_m, sigma_m, u
+            )
             return {k: np.asarray(m_to_cm(v)) for k, v in r.items()}
 
         warm = np.concatenate([np.zeros(n), [tip_to_target]])
@@ -268,7 +267,9 @@ class Tracker:
         hints = []
         if state.last_action is not None:
             hints.append(np.clip(state.last_action, lower, upper))
-            hints.append(np.clip(np.concatenate([state.last_action[:n], [tip_to_target]]), lower, upper))
+            hints.append(
+                np.clip(np.concatenate([state.last_action[:n], [tip_to_target]]), lower, upper)
+            )
         problem = StepProblem(
             lower=lower,
             upper=upper,
@@ -323,8 +324,12 @@ class Tracker:
         moments = state.moments + x[:n]
         depth_m = float(cm_to_m(state.depth))
         base_m, heading = self._evaluator.base_after(
-            state.moments, depth_m, np.asarray(cm_to_m(state.base)), state.heading,
-            float(cm_to_m(x[n])), float(cm_to_m(self.access + self.targets[t])),
+            state.moments,
+            depth_m,
+            np.asarray(cm_to_m(state.base)),
+            state.heading,
+            float(cm_to_m(x[n])),
+            self.target_arc_m(t),
         )
         base = np.asarray(m_to_cm(base_m))
         tip, tip_heading = self.catheter.tip(moments, base, heading)

@@ -1,0 +1,367 @@
+"""Vessels: fractal vessel trees and single centerlines, as branches and segments.
+
+A :class:`Vessel` is what the tracker walks: a tuple of root-to-leaf
+:class:`Branch` polylines (cm), plus the :class:`TreeSegment` structure for
+plotting and for sharing work between branches with a common prefix.
+
+The binary fractal tree of method.md section 5 (paper Section 4.2): a root segment
+of length L0 from the origin along heading θ_root; a segment of heading θ and length
+L at depth k < n_br forks into a child of heading θ + φ1, length λ1·L (id suffix
+"0") and one of heading θ + φ2, length λ2·L (id suffix "1"). A tree of depth n_br
+has 2^(n_br - 1) branches of n_br straight segments each, with sharp corners.
+
+Every vertex is computed once, by its segment, and each branch is the stack of the
+same vertex values, so branches sharing a prefix share those vertices bit for bit.
+
+Pure Python + numpy: this module does not need the compiled core.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "MAX_BRANCHES",
+    "Branch",
+    "FractalTreeParams",
+    "TreeSegment",
+    "Vessel",
+    "fractal_tree",
+    "max_tree_depth",
+]
+
+#: Largest number of root-to-leaf branches a tree may have (2^16).
+MAX_BRANCHES = 2**16
+
+
+def max_tree_depth() -> int:
+    """Largest n_br whose tree has at most :data:`MAX_BRANCHES` branches (17)."""
+    return int(math.log2(MAX_BRANCHES)) + 1
+
+
+def _readonly_points(points: ArrayLike, what: str, *, min_points: int) -> NDArray[np.float64]:
+    """Copy ``points`` to a read-only (N, 2) float64 array, checking shape and finiteness."""
+    arr = np.array(points, dtype=np.float64)  # a copy: callers may not mutate ours
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"{what}: points must have shape (N, 2), got {arr.shape}")
+    if arr.shape[0] < min_points:
+        raise ValueError(f"{what}: needs at least {min_points} points, got {arr.shape[0]}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what}: points must be finite (no NaN or inf)")
+    arr.flags.writeable = False
+    return arr
+
+
+def _same_array(a: NDArray | None, b: NDArray | None) -> bool:
+    if a is None or b is None:
+        return a is b
+    return a.shape == b.shape and bool(np.array_equal(a, b))
+
+
+@dataclass(frozen=True, eq=False)
+class Branch:
+    """One root-to-leaf path of a vessel, as a polyline.
+
+    Parameters
+    ----------
+    id : str
+        Left/right choices from the root (``"0"`` = φ1 child), e.g. ``"01101"``;
+        single-centerline vessels use ``"main"``.
+    points : ndarray of shape (N, 2)
+        Vertices in cm, first point = vessel start. Stored as a read-only float64 copy.
+    radius_cm : ndarray of shape (N,), optional
+        Vessel radius at each vertex in cm, when known (centerline files).
+    """
+
+    id: str
+    points: NDArray[np.float64]
+    radius_cm: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.id, str):
+            raise ValueError(f"branch id must be a string, got {self.id!r}")
+        pts = _readonly_points(self.points, f"branch {self.id!r}", min_points=2)
+        if not np.any(np.linalg.norm(np.diff(pts, axis=0), axis=1) > 0.0):
+            raise ValueError(f"branch {self.id!r}: needs at least two distinct points")
+        object.__setattr__(self, "points", pts)
+        if self.radius_cm is not None:
+            rad = np.array(self.radius_cm, dtype=np.float64)
+            if rad.shape != (pts.shape[0],):
+                raise ValueError(f"branch {self.id!r}: radius_cm must have shape "
+                                 f"({pts.shape[0]},), got {rad.shape}")
+            if not np.all(np.isfinite(rad) & (rad > 0.0)):
+                raise ValueError(f"branch {self.id!r}: radius_cm must be positive and finite")
+            rad.flags.writeable = False
+            object.__setattr__(self, "radius_cm", rad)
+
+    @property
+    def length_cm(self) -> float:
+        """Polyline length in cm."""
+        return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Branch):
+            return NotImplemented
+        return (self.id == other.id and _same_array(self.points, other.points)
+                and _same_array(self.radius_cm, other.radius_cm))
+
+    __hash__ = None  # type: ignore[assignment]  # holds arrays: not hashable
+
+
+@dataclass(frozen=True, eq=False)
+class TreeSegment:
+    """One segment of a vessel tree, for plotting and prefix sharing.
+
+    Parameters
+    ----------
+    id : str
+        ``""`` for the root, else the choices to reach it, e.g. ``"0"``, ``"01"``.
+    points : ndarray of shape (m, 2)
+        Vertices in cm, both end vertices included (m = 2 for tree segments).
+    depth : int
+        1 for the root, up to n_br for leaves.
+    children : tuple of str
+        Ids of the child segments (empty for a leaf).
+    """
+
+    id: str
+    points: NDArray[np.float64]
+    depth: int
+    children: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "points",
+                           _readonly_points(self.points, f"segment {self.id!r}", min_points=2))
+        object.__setattr__(self, "children", tuple(self.children))
+        if isinstance(self.depth, bool) or not isinstance(self.depth, int) or self.depth < 1:
+            raise ValueError(f"segment {self.id!r}: depth must be an integer >= 1, "
+                             f"got {self.depth!r}")
+
+    @property
+    def length_cm(self) -> float:
+        """Polyline length in cm."""
+        return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, TreeSegment):
+            return NotImplemented
+        return (self.id == other.id and self.depth == other.depth
+                and self.children == other.children and _same_array(self.points, other.points))
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class Vessel:
+    """A vessel: its root-to-leaf branches and its segment tree.
+
+    Parameters
+    ----------
+    name : str
+        Display name (usually the scenario name).
+    branches : tuple of Branch
+        In id order (``"000..0"`` first); ``("main",)`` for a single centerline.
+    segments : tuple of TreeSegment
+        The tree for plotting; a single centerline has one segment with id ``""``.
+    """
+
+    name: str
+    branches: tuple[Branch, ...]
+    segments: tuple[TreeSegment, ...]
+    _by_id: dict[str, Branch] = field(init=False, repr=False)
+    _segments_by_id: dict[str, TreeSegment] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "branches", tuple(self.branches))
+        object.__setattr__(self, "segments", tuple(self.segments))
+        if not self.branches:
+            raise ValueError(f"vessel {self.name!r}: needs at least one branch")
+        by_id = {b.id: b for b in self.branches}
+        if len(by_id) != len(self.branches):
+            raise ValueError(f"vessel {self.name!r}: branch ids must be unique")
+        seg_by_id = {s.id: s for s in self.segments}
+        if len(seg_by_id) != len(self.segments):
+            raise ValueError(f"vessel {self.name!r}: segment ids must be unique")
+        object.__setattr__(self, "_by_id", by_id)
+        object.__setattr__(self, "_segments_by_id", seg_by_id)
+
+    @classmethod
+    def from_centerline(
+        cls, name: str, points: ArrayLike, *, radius_cm: ArrayLike | None = None
+    ) -> Vessel:
+        """A single-centerline vessel: one branch ``"main"`` and one segment ``""``.
+
+        Parameters
+        ----------
+        name : str
+            Display name.
+        points : array_like of shape (N, 2)
+            Centerline vertices in cm, N >= 2 with at least two distinct points.
+        radius_cm : array_like of shape (N,), optional
+            Vessel radius at each vertex in cm.
+        """
+        branch = Branch("main", np.asarray(points, dtype=np.float64),
+                        None if radius_cm is None else np.asarray(radius_cm, dtype=np.float64))
+        return cls(name, (branch,), (TreeSegment("", branch.points, 1, ()),))
+
+    @property
+    def branch_ids(self) -> tuple[str, ...]:
+        """Ids of all branches, in order."""
+        return tuple(b.id for b in self.branches)
+
+    @property
+    def is_tree(self) -> bool:
+        """True when the vessel has more than one segment (a fork somewhere)."""
+        return len(self.segments) > 1
+
+    def branch(self, branch_id: str) -> Branch:
+        """The branch with id ``branch_id``.
+
+        Raises
+        ------
+        ValueError
+            If there is no such branch; the message lists the valid ids.
+        """
+        try:
+            return self._by_id[branch_id]
+        except (KeyError, TypeError):
+            ids = self.branch_ids
+            shown = ", ".join(repr(i) for i in ids[:16])
+            more = f", ... ({len(ids)} in all)" if len(ids) > 16 else ""
+            raise ValueError(f"vessel {self.name!r} has no branch {branch_id!r}; "
+                             f"valid ids: {shown}{more}") from None
+
+    def segment(self, segment_id: str) -> TreeSegment:
+        """The segment with id ``segment_id`` (``""`` = root).
+
+        Raises
+        ------
+        ValueError
+            If there is no such segment.
+        """
+        try:
+            return self._segments_by_id[segment_id]
+        except (KeyError, TypeError):
+            raise ValueError(f"vessel {self.name!r} has no segment {segment_id!r} "
+                             f"({len(self.segments)} segments)") from None
+
+    def __repr__(self) -> str:
+        # The default repr would print every array of a 2^16-branch tree.
+        return (f"Vessel(name={self.name!r}, {len(self.branches)} branches, "
+                f"{len(self.segments)} segments)")
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Vessel):
+            return NotImplemented
+        return (self.name == other.name and self.branches == other.branches
+                and self.segments == other.segments)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True)
+class FractalTreeParams:
+    """Parameters of the binary fractal tree (method.md section 5), angles in degrees.
+
+    Parameters
+    ----------
+    n_br : int
+        Depth: segments per branch; the tree has 2^(n_br - 1) branches (1 <= n_br <= 17).
+    lambda1, lambda2 : float
+        Length ratios (> 0) of the φ1 child ("0") and the φ2 child ("1").
+    phi1_deg, phi2_deg : float
+        Heading changes of the two children, degrees (+ = counter-clockwise).
+    root_length_cm : float
+        L0, length of the root segment in cm (> 0). The paper does not give it.
+    root_heading_deg : float, optional
+        θ_root, heading of the root segment in degrees from +x (default 90: along +y).
+    """
+
+    n_br: int
+    lambda1: float
+    lambda2: float
+    phi1_deg: float
+    phi2_deg: float
+    root_length_cm: float
+    root_heading_deg: float = 90.0
+
+    def __post_init__(self) -> None:
+        n = self.n_br
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+            raise ValueError(f"n_br must be an integer, got {n!r}")
+        if not 1 <= n <= max_tree_depth():
+            raise ValueError(f"n_br must be between 1 and {max_tree_depth()} "
+                             f"(at most 2^16 branches), got {n!r}")
+        for name in ("lambda1", "lambda2", "root_length_cm"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        for name in ("phi1_deg", "phi2_deg", "root_heading_deg"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not math.isfinite(value):
+                raise ValueError(f"{name} must be a finite number (degrees), got {value!r}")
+
+    @property
+    def n_branches(self) -> int:
+        """Number of root-to-leaf branches, 2^(n_br - 1)."""
+        return 2 ** (int(self.n_br) - 1)
+
+
+def fractal_tree(params: FractalTreeParams, *, name: str = "tree") -> Vessel:
+    """Build the binary fractal vessel tree of ``params``.
+
+    Parameters
+    ----------
+    params : FractalTreeParams
+        Tree depth, ratios, angles and root segment.
+    name : str, optional
+        Name of the returned vessel.
+
+    Returns
+    -------
+    Vessel
+        ``2^(n_br-1)`` branches in id order, each of ``n_br + 1`` vertices, and
+        ``2^n_br - 1`` two-vertex segments in breadth-first order (root first).
+    """
+    n_br = int(params.n_br)
+    phi = (math.radians(params.phi1_deg), math.radians(params.phi2_deg))
+    ratio = (float(params.lambda1), float(params.lambda2))
+
+    # Per segment id: end vertex (x, y), heading (rad), length (cm).
+    start = (0.0, 0.0)
+    theta = math.radians(params.root_heading_deg)
+    length = float(params.root_length_cm)
+    end = (start[0] + length * math.cos(theta), start[1] + length * math.sin(theta))
+    ends: dict[str, tuple[float, float]] = {"": end}
+    level: list[tuple[str, float, float]] = [("", theta, length)]
+    segments: list[TreeSegment] = []
+    seg_points = {"": np.array([start, end])}
+    for depth in range(1, n_br + 1):
+        next_level: list[tuple[str, float, float]] = []
+        for seg_id, seg_theta, seg_length in level:
+            if depth < n_br:
+                children = (seg_id + "0", seg_id + "1")
+                px, py = ends[seg_id]
+                for side, child_id in enumerate(children):
+                    c_theta = seg_theta + phi[side]
+                    c_length = ratio[side] * seg_length
+                    c_end = (px + c_length * math.cos(c_theta), py + c_length * math.sin(c_theta))
+                    ends[child_id] = c_end
+                    seg_points[child_id] = np.array([(px, py), c_end])
+                    next_level.append((child_id, c_theta, c_length))
+            else:
+                children = ()
+            segments.append(TreeSegment(seg_id, seg_points[seg_id], depth, children))
+        if depth < n_br:
+            level = next_level
+
+    # Leaves are the last level, already in id order ("00..0" first).
+    branches = []
+    for leaf_id, _, _ in level:
+        vertices = [start, ends[""]] + [ends[leaf_id[:k]] for k in range(1, len(leaf_id) + 1)]
+        branches.append(Branch(leaf_id, np.array(vertices, dtype=np.float64)))
+    return Vessel(name, tuple(branches), tuple(segments))
