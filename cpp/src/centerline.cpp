@@ -18,6 +18,22 @@ double box_distance2(double min_x, double min_y, double max_x, double max_y, con
 }
 }  // namespace
 
+template <class NodeT>
+double capsule_gap(const NodeT& n, const Vec2& p) {
+    const double px = p.x() - n.chord_x, py = p.y() - n.chord_y;
+    const double t = std::clamp(px * n.chord_ux + py * n.chord_uy, 0.0, n.chord_len);
+    const double ex = px - t * n.chord_ux, ey = py - t * n.chord_uy;
+    return std::sqrt(ex * ex + ey * ey);
+}
+
+// Squared lower bound on the distance from p to any segment of the node.
+template <class NodeT>
+double node_bound2(const NodeT& n, const Vec2& p) {
+    const double box = box_distance2(n.min_x, n.min_y, n.max_x, n.max_y, p);
+    const double gap = std::max(0.0, capsule_gap(n, p) - n.radius);
+    return std::max(box, gap * gap);
+}
+
 Polyline::Polyline(Points2d vertices) : vertices_(std::move(vertices)) {
     const Eigen::Index n = vertices_.rows();
     if (n < 2) throw std::invalid_argument("a polyline needs at least 2 vertices, got " + std::to_string(n));
@@ -54,6 +70,18 @@ std::int32_t Polyline::build(std::int32_t first, std::int32_t last) {
     node.min_y = block.col(1).minCoeff();
     node.max_y = block.col(1).maxCoeff();
     node.left = node.right = -1;
+    node.chord_x = vertices_(first, 0);
+    node.chord_y = vertices_(first, 1);
+    const double cx = vertices_(last, 0) - node.chord_x, cy = vertices_(last, 1) - node.chord_y;
+    node.chord_len = std::sqrt(cx * cx + cy * cy);
+    node.chord_ux = node.chord_len > 0 ? cx / node.chord_len : 1.0;
+    node.chord_uy = node.chord_len > 0 ? cy / node.chord_len : 0.0;
+    // Distance to a segment is convex along a straight piece, so the farthest
+    // point of the run from the chord is one of its vertices.
+    double radius = 0.0;
+    for (std::int32_t i = first; i <= last; ++i)
+        radius = std::max(radius, capsule_gap(node, Vec2(vertices_(i, 0), vertices_(i, 1))));
+    node.radius = radius * (1.0 + 1e-12) + 1e-300;  // rounding must never make the bound too tight
     nodes_.push_back(node);
     if (last - first > kLeafSize) {
         const std::int32_t mid = first + (last - first) / 2;
@@ -123,15 +151,21 @@ NearestPoint Polyline::nearest(const Vec2& p, double s_max, Eigen::Index hint) c
     };
     if (hint >= 0 && hint <= last) consider(hint);
 
-    // Depth-first, nearer child first; a fixed-size stack suffices since the
-    // tree is balanced (depth <= 64 for any 32-bit segment count).
-    std::int32_t stack[128];
+    // Depth-first, nearer child first. Each stack entry keeps its bound so a
+    // node is bounded once; a fixed-size stack suffices since the tree is
+    // balanced (depth <= 64 for any 32-bit segment count).
+    struct Entry {
+        std::int32_t node;
+        double bound2;
+    };
+    Entry stack[128];
     int top = 0;
-    stack[top++] = 0;
+    stack[top++] = {0, node_bound2(nodes_[0], p)};
     while (top > 0) {
-        const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
+        const Entry entry = stack[--top];
+        if (entry.bound2 > best) continue;
+        const Node& node = nodes_[static_cast<std::size_t>(entry.node)];
         if (node.first > last) continue;
-        if (box_distance2(node.min_x, node.min_y, node.max_x, node.max_y, p) > best) continue;
         if (node.left < 0) {
             const Eigen::Index end = std::min<Eigen::Index>(node.last - 1, last);
             for (Eigen::Index i = node.first; i <= end; ++i) consider(i);
@@ -139,14 +173,15 @@ NearestPoint Polyline::nearest(const Vec2& p, double s_max, Eigen::Index hint) c
         }
         const Node& l = nodes_[static_cast<std::size_t>(node.left)];
         const Node& r = nodes_[static_cast<std::size_t>(node.right)];
-        const double dl = box_distance2(l.min_x, l.min_y, l.max_x, l.max_y, p);
-        const double dr = box_distance2(r.min_x, r.min_y, r.max_x, r.max_y, p);
+        // The right child of a node holds later segments: skip it whole past the prefix.
+        const double dl = node_bound2(l, p);
+        const double dr = r.first > last ? std::numeric_limits<double>::infinity() : node_bound2(r, p);
         if (dl <= dr) {
-            stack[top++] = node.right;
-            stack[top++] = node.left;
+            if (dr <= best) stack[top++] = {node.right, dr};
+            stack[top++] = {node.left, dl};
         } else {
-            stack[top++] = node.left;
-            stack[top++] = node.right;
+            stack[top++] = {node.left, dl};
+            stack[top++] = {node.right, dr};
         }
     }
     return {std::sqrt(best), arc_lengths_[best_i] + best_t, best_i};

@@ -54,8 +54,13 @@ public:
     std::size_t n_nodes() const { return nodes_.size(); }
 
 private:
+    // A node bounds its run of segments twice: by an axis-aligned box and by a
+    // capsule (the chord from its first to its last vertex, inflated by the
+    // largest distance of its vertices from that chord). The capsule is tight
+    // for long, nearly straight or gently curved runs, where boxes are loose.
     struct Node {
         double min_x, min_y, max_x, max_y;
+        double chord_x, chord_y, chord_ux, chord_uy, chord_len, radius;
         std::int32_t first, last;  // segment range [first, last)
         std::int32_t left, right;  // children, -1 for a leaf
     };

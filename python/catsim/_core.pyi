@@ -1,0 +1,195 @@
+"""catsim numeric core (SI units). Private: use the catsim Python API.
+
+Type stubs for the pybind11 extension ``catsim._core`` (sources in ``cpp/bindings``).
+Units are SI throughout: lengths in metres, moments in N·m, bending stiffness in
+N·m², angles in radians from +x, counter-clockwise.
+
+Every array argument must be a ``numpy.ndarray`` of dtype float64 (native byte
+order), C-contiguous, of the stated shape, with finite values; anything else
+raises ``TypeError`` (not an array, wrong dtype) or ``ValueError`` (shape,
+layout, NaN / inf, out of range) naming the argument. Nothing is silently cast
+or copied.
+"""
+
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+_F64 = NDArray[np.float64]
+
+class ArcChain:
+    """Arc-chain catheter model in SI units (m, N*m).
+
+    Parameters
+    ----------
+    section_lengths : ndarray of float64, shape (n,)
+        Section lengths l_1..l_n in m, n >= 1, each > 0.
+    bending_stiffness : float
+        EI in N·m², finite and > 0.
+    """
+
+    def __init__(self, section_lengths: _F64, bending_stiffness: float) -> None: ...
+    @property
+    def n_sections(self) -> int:
+        """Number of sections n."""
+    @property
+    def length(self) -> float:
+        """Total length l in m (sum of the section lengths)."""
+    @property
+    def bending_stiffness(self) -> float:
+        """EI in N·m²."""
+    @property
+    def section_lengths(self) -> _F64:
+        """Copy of the section lengths, shape (n,), in m."""
+    def points(self, moments: _F64, s: _F64, base: _F64, heading: float) -> _F64:
+        """Shape points (len(s), 2) at arc lengths s (m) from the base.
+
+        Parameters
+        ----------
+        moments : ndarray of float64, shape (n,)
+            Section moments in N·m.
+        s : ndarray of float64, shape (k,)
+            Arc lengths from the base, any order. Beyond the tip the last arc
+            continues, below 0 the first one.
+        base : ndarray of float64, shape (2,)
+            Base point in m.
+        heading : float
+            Base heading in rad.
+        """
+    def tip(self, moments: _F64, base: _F64, heading: float) -> tuple[_F64, float]:
+        """Tip point (2,) and heading."""
+
+class Polyline:
+    """Planar polyline with arc-length queries, in metres.
+
+    Parameters
+    ----------
+    vertices : ndarray of float64, shape (N, 2)
+        N >= 2 finite vertices, no two consecutive ones equal.
+    """
+
+    def __init__(self, vertices: _F64) -> None: ...
+    @property
+    def length(self) -> float:
+        """Total arc length in m."""
+    @property
+    def n_vertices(self) -> int:
+        """Number of vertices N."""
+    @property
+    def vertices(self) -> _F64:
+        """Copy of the vertices, shape (N, 2)."""
+    @property
+    def arc_lengths(self) -> _F64:
+        """Cumulative arc length of each vertex, shape (N,), first 0, last ``length``."""
+    def points_at(self, s: _F64) -> _F64:
+        """Points (len(s), 2) at arc lengths s; the end segments extend beyond [0, length]."""
+    def tangents_at(self, s: _F64) -> _F64:
+        """Unit tangents (len(s), 2) at arc lengths s.
+
+        At a vertex the incoming segment's; outside [0, length] the end segment's.
+        """
+    def distance(self, points: _F64, s_max: float) -> _F64:
+        """Distance from each point (K, 2) to the prefix [0, s_max].
+
+        ``s_max`` is clamped to [0, length]; the last segment of the prefix is cut
+        at ``s_max``. Returns shape (K,). Releases the GIL.
+        """
+    def nearest_arc_length(self, points: _F64, s_max: float) -> _F64:
+        """Arc length of the nearest point of the prefix [0, s_max], shape (K,)."""
+
+class StepEvaluator:
+    """Batch objective and constraints of one tracking step (SI units).
+
+    Parameters
+    ----------
+    chain : ArcChain
+        The catheter (copied).
+    path : Polyline
+        The extended path: access segment + centerline (shared, not copied).
+    gamma : float
+        Weight of the mean body distance in J = d_tip + gamma * d_body_mean, finite, >= 0.
+    base_motion : {"rail", "straight"}
+        ``"rail"``: the base moves to the path point and tangent at d + dd.
+        ``"straight"`` (P 8): the base moves by dd along its heading; its new heading
+        is the path tangent at the nearest point of the prefix [0, target_arc].
+    """
+
+    def __init__(
+        self,
+        chain: ArcChain,
+        path: Polyline,
+        gamma: float = 1.0,
+        base_motion: Literal["rail", "straight"] = "rail",
+    ) -> None: ...
+    @property
+    def gamma(self) -> float:
+        """Weight of d_body_mean in the objective."""
+    @property
+    def base_motion(self) -> Literal["rail", "straight"]:
+        """``"rail"`` or ``"straight"``."""
+    @property
+    def n_actuators(self) -> int:
+        """Number of catheter sections n."""
+    def base_after(
+        self,
+        moments: _F64,
+        depth: float,
+        base: _F64,
+        heading: float,
+        dd: float,
+        target_arc: float,
+    ) -> tuple[_F64, float]:
+        """Base point (2,) and heading after pushing by dd from insertion depth ``depth``."""
+    def evaluate(
+        self,
+        moments: _F64,
+        depth: float,
+        base: _F64,
+        heading: float,
+        target_arc: float,
+        body_samples: _F64,
+        actions: _F64,
+        n_threads: int = 1,
+    ) -> dict[str, _F64]:
+        """Evaluate K candidate actions (K, n + 1); returns a dict of (K,) arrays.
+
+        Parameters
+        ----------
+        moments : ndarray of float64, shape (n,)
+            Moments M_t in N·m.
+        depth : float
+            Insertion depth d_t in m (arc length of the base on the path).
+        base : ndarray of float64, shape (2,)
+            Base point at step t, m.
+        heading : float
+            Base heading at step t, rad.
+        target_arc : float
+            Arc length s_{t+1} of the target on the path, m.
+        body_samples : ndarray of float64, shape (S,)
+            S >= 1 arc lengths from the base, each in (0, catheter length].
+        actions : ndarray of float64, shape (K, n + 1)
+            Candidates (dM_1..dM_n, dd).
+        n_threads : int
+            Worker threads (>= 1); the results do not depend on it, bit for bit.
+            Releases the GIL.
+
+        Returns
+        -------
+        dict
+            ``"objective"``, ``"d_tip"``, ``"d_body_mean"``, ``"d_body_max"``, each (K,).
+        """
+
+def action_bounds(
+    moments: _F64,
+    tip_to_target: float,
+    moment_step_max: float,
+    moment_limit: float = ...,
+) -> tuple[_F64, _F64]:
+    """Action bounds (lower, upper) of method.md section 3, each of length n + 1.
+
+    dM_i in [min(-M_max, -|M_i|), max(M_max, |M_i|)], intersected with
+    |M_i + dM_i| <= moment_limit when that is finite (default inf: no limit);
+    dd in [0.5, 2] * tip_to_target. ``tip_to_target`` >= 0, ``moment_step_max`` > 0,
+    ``moment_limit`` > 0.
+    """

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Runs both test suites: the C++ tests (ctest, plain and with ASan + UBSan)
+# and the Python tests (pytest) against a fresh install of the package.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PYTHON="${PYTHON:-python3}"
+JOBS="${JOBS:-$(nproc 2>/dev/null || echo 2)}"
+
+echo "== build requirements (Eigen from cmeel-eigen when the system has none)"
+"$PYTHON" -m pip install --quiet "cmeel-eigen>=3.4" "pybind11>=2.12" "scikit-build-core>=0.10" cmake ninja
+
+echo "== C++ tests"
+cmake -S . -B build/ctest -G Ninja -DCMAKE_BUILD_TYPE=Release -DCATSIM_BUILD_TESTS=ON \
+  -DPython_EXECUTABLE="$(command -v "$PYTHON")"
+cmake --build build/ctest -j "$JOBS"
+ctest --test-dir build/ctest --output-on-failure
+
+echo "== C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer"
+cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCATSIM_BUILD_TESTS=ON -DCATSIM_SANITIZE=ON \
+  -DPython_EXECUTABLE="$(command -v "$PYTHON")"
+cmake --build build/asan -j "$JOBS"
+ctest --test-dir build/asan --output-on-failure
+
+echo "== install catsim and run pytest"
+"$PYTHON" -m pip install --quiet ".[test]"
+"$PYTHON" -m pytest

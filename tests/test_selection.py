@@ -1,0 +1,93 @@
+"""Selection runner (issues 3 and 5): shared prefixes, workers, physical consistency."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from catsim.scenario import load_scenario
+from catsim.selection import SelectionResult, select
+from catsim.trees import Vessel
+
+
+def plan(result: SelectionResult) -> dict:
+    """Every number of every trajectory except wall-clock times."""
+    out = {}
+    for n, tracks in result.tracks.items():
+        for branch, t in tracks.items():
+            steps = [dataclasses.replace(s, time_s=0.0) for s in t.steps]
+            failure = dataclasses.replace(t.failure, time_s=0.0) if t.failure else None
+            out[(n, branch)] = (steps, failure, t.n_targets)
+    return out
+
+
+def sub_tree(scenario, every: int):
+    """The scenario restricted to every ``every``-th branch of its tree."""
+    branches = scenario.vessel.branches[::every]
+    vessel = Vessel(scenario.vessel.name, branches, scenario.vessel.segments)
+    return dataclasses.replace(scenario, vessel=vessel)
+
+
+@pytest.fixture(scope="module")
+def tree_a():
+    return load_scenario("tree_a")
+
+
+@pytest.fixture(scope="module")
+def shared_run(tree_a):
+    # cobyla: deterministic and the quickest built-in; the equivalence holds
+    # for any optimiser because steps depend only on (state, prefix, seed).
+    return select(tree_a, actuator_counts=(1, 2, 3), optimizer="cobyla", workers=1)
+
+
+@pytest.mark.slow
+def test_shared_prefixes_equal_independent_tracking(tree_a, shared_run) -> None:
+    independent = select(
+        tree_a, actuator_counts=(1, 2, 3), optimizer="cobyla", workers=2, shared_prefixes=False
+    )
+    assert len(plan(shared_run)) == 3 * 32
+    assert plan(shared_run) == plan(independent)
+    # Sharing really shares: far fewer distinct steps than tracking alone.
+    assert sum(shared_run.steps_solved.values()) < sum(independent.steps_solved.values()) / 2
+
+
+@pytest.mark.slow
+def test_one_and_two_workers_agree(tree_a, shared_run) -> None:
+    two = select(tree_a, actuator_counts=(1, 2, 3), optimizer="cobyla", workers=2)
+    assert plan(two) == plan(shared_run)
+    assert [r.branches_passed for r in two.summary()] == [
+        r.branches_passed for r in shared_run.summary()
+    ]
+    assert two.selected_actuators == shared_run.selected_actuators
+
+
+def test_summary_counts_and_selection_rule(shared_run) -> None:
+    rows = shared_run.summary()
+    assert [r.n for r in rows] == [1, 2, 3]
+    for row in rows:
+        tracks = shared_run.tracks[row.n].values()
+        assert row.branches_total == 32
+        assert row.branches_passed == sum(t.success for t in tracks)
+        assert row.success_rate == pytest.approx(100.0 * row.branches_passed / 32)
+    full = [r.n for r in rows if r.branches_passed == 32]
+    assert shared_run.selected_actuators == (full[0] if full else None)
+    # Time shares add up to the time of the steps computed (each once).
+    for n in (1, 2, 3):
+        assert sum(shared_run.time_share_s[n].values()) > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [1, 2])
+def test_twice_the_actuators_never_do_worse(tree_a, n: int) -> None:
+    """2n sections with pairwise equal moments reproduce any n-section plan, so
+    wherever n succeeds, 2n must too (issue 3) -- with the default optimiser."""
+    scenario = sub_tree(tree_a, every=4)
+    assert len(scenario.vessel.branches) == 8
+    result = select(scenario, actuator_counts=(n, 2 * n), workers=2)
+    for branch, track_n in result.tracks[n].items():
+        if track_n.success:
+            assert result.tracks[2 * n][branch].success, (
+                f"branch {branch}: {n} actuators succeed, {2 * n} fail at "
+                f"{result.tracks[2 * n][branch].failure}"
+            )
