@@ -26,10 +26,13 @@ double capsule_gap(const NodeT& n, const Vec2& p) {
     return std::sqrt(ex * ex + ey * ey);
 }
 
-// Squared lower bound on the distance from p to any segment of the node.
+// Squared lower bound on the distance from p to any segment of the node. The
+// box is cheap; the capsule, which needs a square root, is only consulted when
+// the box alone would not prune against the current best `best2`.
 template <class NodeT>
-double node_bound2(const NodeT& n, const Vec2& p) {
+double node_bound2(const NodeT& n, const Vec2& p, double best2) {
     const double box = box_distance2(n.min_x, n.min_y, n.max_x, n.max_y, p);
+    if (box > best2) return box;
     const double gap = std::max(0.0, capsule_gap(n, p) - n.radius);
     return std::max(box, gap * gap);
 }
@@ -55,6 +58,7 @@ Polyline::Polyline(Points2d vertices) : vertices_(std::move(vertices)) {
         arc_lengths_[i + 1] = arc_lengths_[i] + len;
     }
     nodes_.reserve(static_cast<std::size_t>(2 * (n / kLeafSize + 1)));
+    leaf_of_.assign(static_cast<std::size_t>(n - 1), 0);
     build(0, static_cast<std::int32_t>(n - 1));
 }
 
@@ -70,6 +74,7 @@ std::int32_t Polyline::build(std::int32_t first, std::int32_t last) {
     node.min_y = block.col(1).minCoeff();
     node.max_y = block.col(1).maxCoeff();
     node.left = node.right = -1;
+    node.parent = -1;
     node.chord_x = vertices_(first, 0);
     node.chord_y = vertices_(first, 1);
     const double cx = vertices_(last, 0) - node.chord_x, cy = vertices_(last, 1) - node.chord_y;
@@ -89,6 +94,10 @@ std::int32_t Polyline::build(std::int32_t first, std::int32_t last) {
         const std::int32_t right = build(mid, last);
         nodes_[static_cast<std::size_t>(index)].left = left;
         nodes_[static_cast<std::size_t>(index)].right = right;
+        nodes_[static_cast<std::size_t>(left)].parent = index;
+        nodes_[static_cast<std::size_t>(right)].parent = index;
+    } else {
+        for (std::int32_t i = first; i < last; ++i) leaf_of_[static_cast<std::size_t>(i)] = index;
     }
     return index;
 }
@@ -149,39 +158,61 @@ NearestPoint Polyline::nearest(const Vec2& p, double s_max, Eigen::Index hint) c
             best_i = i;
         }
     };
-    if (hint >= 0 && hint <= last) consider(hint);
-
-    // Depth-first, nearer child first. Each stack entry keeps its bound so a
-    // node is bounded once; a fixed-size stack suffices since the tree is
-    // balanced (depth <= 64 for any 32-bit segment count).
+    // Search a subtree depth-first, nearer child first. Each stack entry keeps
+    // its bound so a node is bounded once; a fixed-size stack suffices since
+    // the tree is balanced (depth <= 64 for any 32-bit segment count).
     struct Entry {
         std::int32_t node;
         double bound2;
     };
-    Entry stack[128];
-    int top = 0;
-    stack[top++] = {0, node_bound2(nodes_[0], p)};
-    while (top > 0) {
-        const Entry entry = stack[--top];
-        if (entry.bound2 > best) continue;
-        const Node& node = nodes_[static_cast<std::size_t>(entry.node)];
-        if (node.first > last) continue;
-        if (node.left < 0) {
-            const Eigen::Index end = std::min<Eigen::Index>(node.last - 1, last);
-            for (Eigen::Index i = node.first; i <= end; ++i) consider(i);
-            continue;
+    auto search = [&](std::int32_t root, double root_bound2) {
+        Entry stack[128];
+        int top = 0;
+        stack[top++] = {root, root_bound2};
+        while (top > 0) {
+            const Entry entry = stack[--top];
+            if (entry.bound2 > best) continue;
+            const Node& node = nodes_[static_cast<std::size_t>(entry.node)];
+            if (node.first > last) continue;
+            if (node.left < 0) {
+                const Eigen::Index end = std::min<Eigen::Index>(node.last - 1, last);
+                for (Eigen::Index i = node.first; i <= end; ++i) consider(i);
+                continue;
+            }
+            const Node& l = nodes_[static_cast<std::size_t>(node.left)];
+            const Node& r = nodes_[static_cast<std::size_t>(node.right)];
+            // The right child holds later segments: skip it whole past the prefix.
+            const double dl = node_bound2(l, p, best);
+            const double dr = r.first > last ? std::numeric_limits<double>::infinity() : node_bound2(r, p, best);
+            if (dl <= dr) {
+                if (dr <= best) stack[top++] = {node.right, dr};
+                stack[top++] = {node.left, dl};
+            } else {
+                stack[top++] = {node.left, dl};
+                stack[top++] = {node.right, dr};
+            }
         }
-        const Node& l = nodes_[static_cast<std::size_t>(node.left)];
-        const Node& r = nodes_[static_cast<std::size_t>(node.right)];
-        // The right child of a node holds later segments: skip it whole past the prefix.
-        const double dl = node_bound2(l, p);
-        const double dr = r.first > last ? std::numeric_limits<double>::infinity() : node_bound2(r, p);
-        if (dl <= dr) {
-            if (dr <= best) stack[top++] = {node.right, dr};
-            stack[top++] = {node.left, dl};
-        } else {
-            stack[top++] = {node.left, dl};
-            stack[top++] = {node.right, dr};
+    };
+
+    if (hint < 0 || hint > last) {
+        search(0, 0.0);
+    } else {
+        // Coherent queries: start in the hint's leaf, then climb to the root
+        // and search each sibling subtree that the best distance cannot rule
+        // out. Every segment lies in the leaf or in exactly one such sibling,
+        // so this is exact; it needs one bound per level instead of two.
+        std::int32_t node = leaf_of_[static_cast<std::size_t>(hint)];
+        search(node, 0.0);
+        while (nodes_[static_cast<std::size_t>(node)].parent >= 0) {
+            const std::int32_t parent = nodes_[static_cast<std::size_t>(node)].parent;
+            const Node& pn = nodes_[static_cast<std::size_t>(parent)];
+            const std::int32_t sibling = pn.left == node ? pn.right : pn.left;
+            const Node& sn = nodes_[static_cast<std::size_t>(sibling)];
+            if (sn.first <= last) {
+                const double b = node_bound2(sn, p, best);
+                if (b <= best) search(sibling, b);
+            }
+            node = parent;
         }
     }
     return {std::sqrt(best), arc_lengths_[best_i] + best_t, best_i};

@@ -36,3 +36,13 @@ def finite_array(value: ArrayLike, name: str, shape: tuple[int | None, ...]) -> 
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} contains NaN or infinite values")
     return arr
+
+
+def finite_scalar(value: object, name: str) -> float:
+    """Return ``value`` as a finite float, or raise TypeError / ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return v

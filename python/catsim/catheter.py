@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from catsim import _core
-from catsim._validate import finite_array, positive
+from catsim._validate import finite_array, finite_scalar, positive
 from catsim.units import bending_stiffness, cm_to_m, m_to_cm
 
 
@@ -113,7 +113,7 @@ class Catheter:
         """
         arc = np.linspace(0.0, self.length, 101) if s is None else finite_array(s, "s", (None,))
         pts = self._chain.points(
-            self._moments(moments), np.asarray(cm_to_m(arc)), self._base(base), float(heading)
+            self._moments(moments), np.asarray(cm_to_m(arc)), self._base(base), finite_scalar(heading, "heading")
         )
         return np.asarray(m_to_cm(pts))
 
@@ -122,7 +122,7 @@ class Catheter:
     ) -> tuple[NDArray[np.float64], float]:
         """Tip point (cm) and tip heading (rad) for the given moments and base pose."""
         point, tip_heading = self._chain.tip(
-            self._moments(moments), self._base(base), float(heading)
+            self._moments(moments), self._base(base), finite_scalar(heading, "heading")
         )
         return np.asarray(m_to_cm(point)), float(tip_heading)
 

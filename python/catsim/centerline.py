@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from catsim import _core
-from catsim._validate import finite_array, positive
+from catsim._validate import finite_array, finite_scalar, positive
 from catsim.units import cm_to_m, m_to_cm
 
 
@@ -61,7 +61,7 @@ class Centerline:
     def distance(self, points: ArrayLike, s_max: float | None = None) -> NDArray[np.float64]:
         """Distance (cm) from each of the (K, 2) ``points`` to the prefix [0, s_max] of the path."""
         pts = finite_array(points, "points", (None, 2))
-        limit = self.length if s_max is None else float(s_max)
+        limit = self.length if s_max is None else finite_scalar(s_max, "s_max")
         return np.asarray(
             m_to_cm(self._path.distance(np.asarray(cm_to_m(pts)), float(cm_to_m(limit))))
         )
@@ -71,7 +71,7 @@ class Centerline:
     ) -> NDArray[np.float64]:
         """Arc length (cm) of the point of the prefix [0, s_max] nearest to each point."""
         pts = finite_array(points, "points", (None, 2))
-        limit = self.length if s_max is None else float(s_max)
+        limit = self.length if s_max is None else finite_scalar(s_max, "s_max")
         out = self._path.nearest_arc_length(np.asarray(cm_to_m(pts)), float(cm_to_m(limit)))
         return np.asarray(m_to_cm(out))
 
@@ -85,7 +85,10 @@ class Centerline:
 
     @staticmethod
     def _arc(s: ArrayLike) -> tuple[NDArray[np.float64], bool]:
-        arr = np.asarray(s, dtype=np.float64)
+        try:
+            arr = np.asarray(s, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise TypeError(f"s must be a number or an array of numbers, got {s!r}") from None
         scalar = arr.ndim == 0
         arc = finite_array(np.atleast_1d(arr), "s", (None,))
         return arc, scalar

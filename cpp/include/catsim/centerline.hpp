@@ -63,6 +63,7 @@ private:
         double chord_x, chord_y, chord_ux, chord_uy, chord_len, radius;
         std::int32_t first, last;  // segment range [first, last)
         std::int32_t left, right;  // children, -1 for a leaf
+        std::int32_t parent;       // -1 for the root
     };
     struct Prefix {
         Eigen::Index last_segment;  // segments > last_segment are excluded
@@ -79,6 +80,7 @@ private:
     Eigen::VectorXd segment_lengths_;
     Eigen::VectorXd arc_lengths_;
     std::vector<Node> nodes_;
+    std::vector<std::int32_t> leaf_of_;  // leaf node holding each segment
 };
 
 }  // namespace catsim
