@@ -46,13 +46,14 @@ void bind_centerline(py::module_& m) {
                 const auto q = checked_array(points, "points", 2, 2);
                 checked_scalar(s_max, "s_max");
                 const auto Q = as_matrix(q);
+                // Split the interleaved (K, 2) rows into coordinate arrays for the scan.
+                const Eigen::VectorXd xs = Q.col(0), ys = Q.col(1);
                 Eigen::VectorXd out(Q.rows());
                 {
-                    // Safe: only reads the polyline and the numpy buffer `q`, which
-                    // this frame keeps alive; no Python object is touched.
+                    // Safe: only reads the polyline and arrays owned by this frame;
+                    // no Python object is touched.
                     py::gil_scoped_release release;
-                    Eigen::Index hint = -1;
-                    for (Eigen::Index i = 0; i < Q.rows(); ++i) out[i] = p.distance(Q.row(i).transpose(), s_max, &hint);
+                    p.distances(xs.data(), ys.data(), Q.rows(), s_max, out.data());
                 }
                 return out;
             },

@@ -57,6 +57,17 @@ Polyline::Polyline(Points2d vertices) : vertices_(std::move(vertices)) {
         directions_.row(i) = (d / len).transpose();
         arc_lengths_[i + 1] = arc_lengths_[i] + len;
     }
+    seg_x_.resize(static_cast<std::size_t>(n - 1));
+    seg_y_.resize(seg_x_.size());
+    seg_dx_.resize(seg_x_.size());
+    seg_dy_.resize(seg_x_.size());
+    for (Eigen::Index i = 0; i + 1 < n; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        seg_x_[k] = vertices_(i, 0);
+        seg_y_[k] = vertices_(i, 1);
+        seg_dx_[k] = directions_(i, 0);
+        seg_dy_[k] = directions_(i, 1);
+    }
     nodes_.reserve(static_cast<std::size_t>(2 * (n / kLeafSize + 1)));
     leaf_of_.assign(static_cast<std::size_t>(n - 1), 0);
     build(0, static_cast<std::int32_t>(n - 1));
@@ -216,6 +227,33 @@ NearestPoint Polyline::nearest(const Vec2& p, double s_max, Eigen::Index hint) c
         }
     }
     return {std::sqrt(best), arc_lengths_[best_i] + best_t, best_i};
+}
+
+void Polyline::distances(const double* xs, const double* ys, Eigen::Index count, double s_max,
+                         double* out) const {
+    const Prefix pre = prefix(s_max);
+    if (pre.last_segment + 1 > kScanSegments) {
+        Eigen::Index hint = -1;
+        for (Eigen::Index j = 0; j < count; ++j) out[j] = distance(Vec2(xs[j], ys[j]), s_max, &hint);
+        return;
+    }
+    for (Eigen::Index j = 0; j < count; ++j) out[j] = std::numeric_limits<double>::infinity();
+    for (Eigen::Index i = 0; i <= pre.last_segment; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        const double ax = seg_x_[k], ay = seg_y_[k], dx = seg_dx_[k], dy = seg_dy_[k];
+        const double usable = i == pre.last_segment ? pre.last_length : segment_lengths_[i];
+        // Same arithmetic as segment_distance2, so the minimum is the same number.
+        for (Eigen::Index j = 0; j < count; ++j) {
+            const double px = xs[j] - ax, py = ys[j] - ay;
+            double along = px * dx + py * dy;
+            along = along < 0.0 ? 0.0 : along;
+            along = usable < along ? usable : along;
+            const double ex = px - along * dx, ey = py - along * dy;
+            const double d2 = ex * ex + ey * ey;
+            out[j] = d2 < out[j] ? d2 : out[j];
+        }
+    }
+    for (Eigen::Index j = 0; j < count; ++j) out[j] = std::sqrt(out[j]);
 }
 
 double Polyline::distance(const Vec2& p, double s_max, Eigen::Index* hint) const {

@@ -117,13 +117,14 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
     auto run_chunk = [&](Eigen::Index begin, Eigen::Index end) {
         std::vector<double> moments(static_cast<std::size_t>(n));
         std::vector<Pose> poses(static_cast<std::size_t>(n) + 1);
+        const std::size_t S = layout.sigma.size();
+        std::vector<double> xs(S), ys(S), dist(S);
         for (Eigen::Index k = begin; k < end; ++k) {
             for (int i = 0; i < n; ++i) moments[static_cast<std::size_t>(i)] = state.moments[i] + actions(k, i);
             const Pose base = advance_base(path, state, actions(k, n), target_arc, motion_);
             chain_.section_poses(moments.data(), base, poses.data());
 
-            double sum = 0.0, worst = 0.0;
-            Eigen::Index hint = -1;
+            std::size_t j = 0;
             for (const auto& run : layout.runs) {
                 const Pose& start = poses[static_cast<std::size_t>(run.section)];
                 const double kappa = moments[static_cast<std::size_t>(run.section)] * inv_ei;
@@ -156,10 +157,16 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
                         ux = std::cos(mid);
                         uy = std::sin(mid);
                     }
-                    const double d = path.distance(p, target_arc, &hint);
-                    sum += d;
-                    worst = std::max(worst, d);
+                    xs[j] = p.x();
+                    ys[j] = p.y();
+                    ++j;
                 }
+            }
+            path.distances(xs.data(), ys.data(), static_cast<Eigen::Index>(S), target_arc, dist.data());
+            double sum = 0.0, worst = 0.0;
+            for (std::size_t q = 0; q < S; ++q) {
+                sum += dist[q];
+                worst = std::max(worst, dist[q]);
             }
             const double tip = (poses.back().point - target).norm();
             const double mean = sum * inv_s;

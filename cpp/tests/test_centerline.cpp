@@ -105,6 +105,30 @@ TEST(dense_polyline_builds_a_hierarchy) {
     }
 }
 
+TEST(batch_scan_equals_hierarchy_bit_for_bit) {
+    // Short prefixes take the vectorised scan, long ones the hierarchy; both
+    // must give the very same numbers (shared-prefix tracking relies on it).
+    std::mt19937_64 rng(17);
+    std::uniform_real_distribution<double> u(-2.0, 2.0);
+    for (int n : {3, 10, static_cast<int>(Polyline::kScanSegments) + 2, 60}) {
+        const Points2d v = random_walk(rng, n);
+        Polyline path(v);
+        std::vector<double> xs(200), ys(200), out(200);
+        for (int j = 0; j < 200; ++j) {
+            xs[j] = u(rng);
+            ys[j] = u(rng);
+        }
+        for (double frac : {0.1, 0.5, 1.0}) {
+            const double s_max = frac * path.length();
+            path.distances(xs.data(), ys.data(), 200, s_max, out.data());
+            for (int j = 0; j < 200; ++j) {
+                CHECK(out[j] == path.distance(Vec2(xs[j], ys[j]), s_max));
+                CHECK_NEAR(out[j], brute_distance(v, Vec2(xs[j], ys[j]), s_max), 1e-12);
+            }
+        }
+    }
+}
+
 TEST(rejects_degenerate_polylines) {
     Points2d one(1, 2);
     one << 0, 0;

@@ -50,6 +50,17 @@ public:
     NearestPoint nearest(const Vec2& p, double s_max, Eigen::Index hint = -1) const;
     double distance(const Vec2& p, double s_max, Eigen::Index* hint = nullptr) const;
 
+    // Distances from `count` points (xs[j], ys[j]) to the prefix [0, s_max],
+    // written to out[j]. Meant for runs of nearby points such as the samples of
+    // one catheter body: short prefixes are scanned segment by segment in a loop
+    // the compiler vectorises over the points; longer ones use the hierarchy with
+    // each point's answer as the next one's hint. Both give the same values as
+    // distance(), to the last bit.
+    void distances(const double* xs, const double* ys, Eigen::Index count, double s_max, double* out) const;
+
+    // Prefixes with at most this many segments are scanned without the hierarchy.
+    static constexpr Eigen::Index kScanSegments = 16;
+
     // Number of BVH nodes (for tests and diagnostics).
     std::size_t n_nodes() const { return nodes_.size(); }
 
@@ -77,6 +88,8 @@ private:
 
     Points2d vertices_;
     Points2d directions_;  // unit direction of each segment
+    // The same segment data as separate arrays, for the vectorised scan.
+    std::vector<double> seg_x_, seg_y_, seg_dx_, seg_dy_;
     Eigen::VectorXd segment_lengths_;
     Eigen::VectorXd arc_lengths_;
     std::vector<Node> nodes_;
