@@ -355,8 +355,7 @@ def select(
     started = time.perf_counter()
     try:
         if n_workers == 1:
-            for n, group in roots:
-                assembler.add(_run_group(ctx, n, group, None, True), ([], []))
+            _run_serial(ctx, roots, assembler)
         else:
             _run_pool(ctx, roots, small, n_workers, assembler)
     except KeyboardInterrupt:
@@ -365,6 +364,21 @@ def select(
     if any(len(result.tracks.get(n, {})) < len(branches) for n in counts):
         result.complete = False
     return result
+
+
+def _run_serial(
+    ctx: _Context, roots: list[tuple[int, tuple[int, ...]]], assembler: _Assembler
+) -> None:
+    """Depth-first in this process, one group at a time, so that an interrupt
+    keeps every branch finished so far."""
+    todo: list[tuple[int, tuple[int, ...], TrackState | None]] = [
+        (n, g, None) for n, g in reversed(roots)
+    ]
+    while todo:
+        n, group, state = todo.pop()
+        out = _run_group(ctx, n, group, state, depth_first=False)
+        assembler.add(out, assembler.prefix.pop((n, group), ([], [])))
+        todo.extend((n, child, out.state) for child in reversed(out.children))
 
 
 def _run_pool(

@@ -1,0 +1,217 @@
+"""CMA-ES with feasible-first ranking and IPOP restarts (plugin ``cmaes``).
+
+Built on the ``cma`` package (:class:`cma.CMAEvolutionStrategy`, ask/tell); every
+population is evaluated in one batch call.
+
+Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation)
+------------------------------------------------------------------------------
+* The warm start and the hints are evaluated first, in one batch; the best of them
+  (by Deb's rules) is the first mean, with step size ``sigma0`` (in units of the
+  range).
+* Bounds: CMA-ES samples without bounds and each sample is mirrored into the box
+  (:func:`~catsim.optimizers.base.reflect_into_unit_box`) before evaluation. This
+  is vectorised and much cheaper than ``cma``'s per-solution boundary handlers.
+* Constraints: ``tell`` receives the rank of each sample under Deb's feasible-first
+  rules (feasible before infeasible, infeasible by total violation, feasible by
+  objective). CMA-ES only uses ranks, so this is exactly feasible-first selection.
+* Stopping: once a feasible point is known, the run stops when the best feasible
+  objective has improved by at most ``function_tolerance * max(1, |f|)`` over
+  ``stall_iterations`` iterations (default ``10 + 30 nvars / population``, the
+  length of ``cma``'s own fitness history), or when CMA-ES itself has converged
+  (``tolx`` = ``x_tolerance``, condition number), or when the budget (the smaller
+  of the problem's and ``max_evaluations``) is spent.
+* Restarts (IPOP): while nothing feasible has been found, a run that converges or
+  whose least violation improves by less than ``restart_tolerance`` (relative) over
+  ``stall_iterations`` iterations is restarted from a uniform random mean with the
+  population multiplied by ``population_growth``, up to ``max_restarts`` times or
+  until the budget is spent.
+
+Reproducibility: ``cma`` is given its own normal generator, seeded from
+``problem.rng`` (``randn`` option, ``seed`` disabled), so it never touches NumPy's
+global random state and two runs with equal inputs are bit-identical. ``cma``'s
+printing, log files and warnings are switched off around every call into it.
+
+``iterations`` in the result counts CMA-ES iterations over all restarts.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+import numpy as np
+
+from catsim.optimizers.base import (
+    Incumbent,
+    OptimizerOptions,
+    OptimizerResult,
+    StepProblem,
+    check_positive,
+    reflect_into_unit_box,
+)
+
+__all__ = ["CMAES", "CMAESOptions"]
+
+_T = TypeVar("_T")
+
+
+@dataclass(frozen=True)
+class CMAESOptions(OptimizerOptions):
+    """Options of the ``cmaes`` optimiser (see the module docstring for their roles).
+
+    Attributes
+    ----------
+    population_size : int or None
+        Samples per iteration of the first run; None = ``max(16, 4 + 3 ln nvars)``
+        (larger than ``cma``'s default because each iteration has a fixed cost).
+    sigma0 : float
+        Initial step size in units of the range.
+    max_evaluations : int or None
+        Budget cap below the problem's own; None = the problem's budget.
+    stall_iterations : int or None
+        Window of the stall tests; None = ``10 + ceil(30 * nvars / population)``
+        (the length of ``cma``'s own fitness history).
+    function_tolerance : float
+        Stall tolerance of the feasible objective, relative to ``max(1, |f|)``.
+    restart_tolerance : float
+        Relative improvement of the least violation below which an infeasible run
+        is restarted.
+    x_tolerance : float
+        ``cma``'s ``tolx`` in the unit box.
+    max_restarts : int
+        Restarts allowed while infeasible.
+    population_growth : float
+        Population factor per restart (IPOP).
+    """
+
+    population_size: int | None = None
+    sigma0: float = 0.25
+    max_evaluations: int | None = None
+    stall_iterations: int | None = None
+    function_tolerance: float = 1e-6
+    restart_tolerance: float = 0.01
+    x_tolerance: float = 1e-7
+    max_restarts: int = 9
+    population_growth: float = 2.0
+
+    def validate(self) -> None:
+        """Check ranges (see :class:`OptimizerOptions`)."""
+        check_positive(self, "sigma0", "max_evaluations", "stall_iterations", "x_tolerance")
+        if self.population_size is not None and self.population_size < 2:
+            raise ValueError(f"option 'population_size' must be >= 2, got {self.population_size}")
+        if self.function_tolerance < 0 or self.restart_tolerance < 0:
+            raise ValueError("options 'function_tolerance' and 'restart_tolerance' must be >= 0")
+        if self.max_restarts < 0:
+            raise ValueError(f"option 'max_restarts' must be >= 0, got {self.max_restarts}")
+        if self.population_growth < 1:
+            raise ValueError(
+                f"option 'population_growth' must be >= 1, got {self.population_growth}"
+            )
+
+
+def _quiet(call: Callable[..., _T], *args: Any) -> _T:
+    """Call into ``cma`` with its warnings suppressed (tests treat warnings as errors)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return call(*args)
+
+
+class CMAES:
+    """CMA-ES (pycma) with feasible-first ranking and IPOP restarts while infeasible.
+
+    Parameters
+    ----------
+    **options
+        See :class:`CMAESOptions`; values may be strings (``"32"``).
+    """
+
+    name = "cmaes"
+
+    def __init__(self, **options: Any) -> None:
+        self.options = CMAESOptions.from_mapping(options, context="optimizer 'cmaes'")
+
+    def __repr__(self) -> str:
+        return f"CMAES({self.options})"
+
+    def minimize(self, problem: StepProblem) -> OptimizerResult:
+        """Run CMA-ES on ``problem`` (see the module docstring)."""
+        import cma  # deferred: importing cma costs ~0.1 s
+
+        opt = self.options
+        n = problem.nvars
+        rng = problem.rng
+        best = Incumbent(problem, opt.max_evaluations)
+        starts = np.vstack((problem.warm_start[None, :], problem.hints))[: best.remaining]
+        best.evaluate(starts)
+        assert best.x is not None
+        mean = np.clip(problem.to_unit(best.x), 0.0, 1.0)
+
+        # A private normal generator for cma: no global NumPy state is read or written.
+        normal = np.random.default_rng(int(rng.integers(1, 2**31 - 1)))
+
+        def randn(*shape: int) -> np.ndarray:
+            return normal.standard_normal(shape)
+
+        popsize = opt.population_size or max(16, 4 + int(3 * math.log(n)))
+        iterations = 0
+        for restart in range(opt.max_restarts + 1):
+            if best.remaining < 2 or (restart > 0 and best.feasible):
+                break
+            if restart > 0:
+                mean = rng.random(n)
+                popsize = math.ceil(popsize * opt.population_growth)
+            lam = min(popsize, best.remaining)
+            es = _quiet(
+                cma.CMAEvolutionStrategy,
+                mean,
+                opt.sigma0,
+                {
+                    "popsize": lam,
+                    "randn": randn,
+                    "seed": np.nan,  # with our randn, cma must not seed np.random
+                    "verbose": -9,
+                    "verb_disp": 0,
+                    "verb_log": 0,
+                    "verb_filenameprefix": "",
+                    "verb_time": False,
+                    "signals_filename": "",  # else cma polls a file in every stop()
+                    "tolx": opt.x_tolerance,
+                    "tolfunhist": 0,  # ranks are passed: cma's fitness-history
+                    "tolstagnation": 0,  # criteria would fire falsely
+                    "tolflatfitness": 10**9,
+                    "maxiter": 10**9,
+                    "maxfevals": 10**12,
+                },
+            )
+            history: list[float] = []
+            window = opt.stall_iterations or 10 + math.ceil(30 * n / lam)
+            was_feasible = best.feasible
+            while best.remaining >= lam:
+                samples = _quiet(es.ask)
+                z = reflect_into_unit_box(np.asarray(samples))
+                f, _, v = best.evaluate(problem.from_unit(z))
+                iterations += 1
+                ranks = np.empty(lam)
+                ranks[np.lexsort((f, v))] = np.arange(lam)
+                _quiet(es.tell, samples, ranks.tolist())
+                if best.feasible != was_feasible:
+                    history.clear()
+                    was_feasible = True
+                if best.feasible:
+                    history.append(best.objective)
+                    tol = opt.function_tolerance * max(1.0, abs(history[-1]))
+                else:
+                    history.append(best.violation)
+                    tol = opt.restart_tolerance * history[-1]
+                if len(history) > window and history[-1 - window] - history[-1] <= tol:
+                    break
+                # cma's full termination test costs as much as an evaluation batch;
+                # check its step size (tolx) every iteration and the rest now and then.
+                if es.sigma * math.sqrt(float(es.dC.max())) < opt.x_tolerance or (
+                    iterations % 8 == 0 and _quiet(es.stop)
+                ):
+                    break
+        return best.result(iterations=iterations)

@@ -1,0 +1,655 @@
+"""Optimiser plugin interface, registry and the built-in optimisers (ga, cmaes, cobyla).
+
+The optimisers are checked on constrained problems whose solutions are known in
+closed form (written out in each test), for bound activity, infeasibility (least
+violation), bit-identical reproducibility, budget and batch discipline; the registry
+for entry-point loading, option coercion and error messages.
+"""
+
+from __future__ import annotations
+
+import inspect
+import subprocess
+import sys
+from collections.abc import Callable
+from importlib.metadata import EntryPoint, entry_points
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from catsim.optimizers import (
+    ENTRY_POINT_GROUP,
+    BatchEvaluation,
+    Incumbent,
+    OptimizerOptions,
+    OptimizerPluginWarning,
+    OptimizerResult,
+    StepProblem,
+    available_optimizers,
+    create_optimizer,
+    feasible_first_order,
+    reflect_into_unit_box,
+    total_violation,
+)
+from catsim.optimizers import base as opt_base
+from catsim.optimizers.cmaes import CMAES
+from catsim.optimizers.cobyla import Cobyla
+from catsim.optimizers.ga import GAOptions, GeneticAlgorithm
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parents[1]
+BUILTINS = {"ga": GeneticAlgorithm, "cmaes": CMAES, "cobyla": Cobyla}
+ALL = pytest.mark.parametrize("name", sorted(BUILTINS))
+
+# Accuracy each method reaches on the smooth test problems with default options: the
+# GA is a global, population-based method and converges slowest.
+OBJ_TOL = {"ga": 2e-2, "cmaes": 1e-4, "cobyla": 1e-5}
+X_TOL = {"ga": 1e-1, "cmaes": 1e-2, "cobyla": 1e-3}
+
+
+class Recorder:
+    """Wraps a vectorised (objective, constraints) function; records every batch."""
+
+    def __init__(self, fun: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]) -> None:
+        self.fun = fun
+        self.batches: list[np.ndarray] = []
+
+    def __call__(self, X: np.ndarray) -> BatchEvaluation:
+        assert X.dtype == np.float64 and X.flags.c_contiguous and X.ndim == 2
+        self.batches.append(X.copy())
+        obj, cons = self.fun(X)
+        return BatchEvaluation(np.asarray(obj, float), np.asarray(cons, float))
+
+    @property
+    def sizes(self) -> list[int]:
+        return [b.shape[0] for b in self.batches]
+
+
+def make_problem(
+    fun: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    lower,
+    upper,
+    warm=None,
+    *,
+    seed=0,
+    budget=20000,
+    hints=None,
+) -> tuple[StepProblem, Recorder]:
+    lower = np.asarray(lower, float)
+    upper = np.asarray(upper, float)
+    warm = (lower + upper) / 2 if warm is None else np.asarray(warm, float)
+    rec = Recorder(fun)
+    problem = StepProblem(
+        lower=lower,
+        upper=upper,
+        warm_start=warm,
+        evaluate=rec,
+        rng=np.random.default_rng(seed),
+        max_evaluations=budget,
+        hints=np.empty((0, lower.size)) if hints is None else np.asarray(hints, float),
+    )
+    return problem, rec
+
+
+def ball_constrained(a, b, r):
+    """Minimise |x - a| subject to |x - b| <= r (second constraint always inactive)."""
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+
+    def fun(X):
+        c = np.linalg.norm(X - b, axis=1) - r
+        return np.linalg.norm(X - a, axis=1), np.stack((c, np.full_like(c, -1.0)), axis=1)
+
+    return fun
+
+
+def two_disjoint_balls(b1, r1, b2, r2):
+    """Objective sum(x); constraints |x - b1| <= r1 and |x - b2| <= r2 (disjoint)."""
+
+    def fun(X):
+        c1 = np.linalg.norm(X - b1, axis=1) - r1
+        c2 = np.linalg.norm(X - b2, axis=1) - r2
+        return X.sum(axis=1), np.stack((c1, c2), axis=1)
+
+    return fun
+
+
+def check_consistent(res: OptimizerResult, problem: StepProblem, rec: Recorder) -> None:
+    """The result is an evaluated point with its own values, inside bounds and budget."""
+    assert res.evaluations == sum(rec.sizes) <= problem.max_evaluations
+    assert np.all(res.x >= problem.lower) and np.all(res.x <= problem.upper)
+    obj, cons = rec.fun(res.x[None, :])
+    assert res.objective == obj[0]
+    np.testing.assert_array_equal(res.constraints, cons[0])
+    assert any((b == res.x).all(axis=1).any() for b in rec.batches)
+
+
+# ------------------------------------------------------------------ closed-form problems
+
+
+@ALL
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_active_ball_constraint(name, n):
+    # a lies outside the ball, so the optimum is the ball point nearest to a:
+    # x* = b + r (a - b)/|a - b|, J* = |a - b| - r.
+    rs = np.random.default_rng(100 + n)
+    a = rs.uniform(-3, 3, n)
+    b = rs.uniform(-3, 3, n)
+    r = 0.4 * np.linalg.norm(a - b)
+    x_star = b + r * (a - b) / np.linalg.norm(a - b)
+    j_star = np.linalg.norm(a - b) - r
+    problem, rec = make_problem(ball_constrained(a, b, r), -np.full(n, 5.0), np.full(n, 5.0))
+    res = BUILTINS[name]().minimize(problem)
+    check_consistent(res, problem, rec)
+    assert res.feasible
+    assert res.objective == pytest.approx(j_star, abs=OBJ_TOL[name])
+    assert np.abs(res.x - x_star).max() < X_TOL[name]
+
+
+@ALL
+def test_inactive_constraint_interior_optimum(name):
+    # a inside the ball: x* = a, J* = 0. Scales differ per variable as in catsim
+    # (moments in [-5, 5], push in [0.1, 0.4]).
+    lower = np.array([-5.0, -5.0, -5.0, 0.1])
+    upper = np.array([5.0, 5.0, 5.0, 0.4])
+    a = np.array([1.5, -2.0, 0.5, 0.3])
+    scale = upper - lower
+
+    def fun(X):
+        d = np.linalg.norm((X - a) / scale, axis=1)
+        return d, np.stack((d - 0.3, np.full_like(d, -1.0)), axis=1)
+
+    problem, rec = make_problem(fun, lower, upper, warm=[0.0, 0.0, 0.0, 0.2])
+    res = BUILTINS[name]().minimize(problem)
+    check_consistent(res, problem, rec)
+    assert res.feasible
+    assert res.objective < OBJ_TOL[name]
+    assert np.abs((res.x - a) / scale).max() < X_TOL[name]
+
+
+@ALL
+def test_box_bounds_active(name):
+    # Separable quadratic with its free minimum outside the box in two variables:
+    # the constrained minimiser is clip(a) = (5, 0.4, -1), J* = (1/10)^2 + (0.1/0.3)^2.
+    lower = np.array([-5.0, 0.1, -3.0])
+    upper = np.array([5.0, 0.4, 3.0])
+    a = np.array([6.0, 0.5, -1.0])
+    scale = np.array([10.0, 0.3, 6.0])
+
+    def fun(X):
+        f = (((X - a) / scale) ** 2).sum(axis=1)
+        return f, np.full((X.shape[0], 2), -1.0)
+
+    problem, rec = make_problem(fun, lower, upper)
+    res = BUILTINS[name]().minimize(problem)
+    check_consistent(res, problem, rec)
+    x_star = np.array([5.0, 0.4, -1.0])
+    j_star = 0.1**2 + (0.1 / 0.3) ** 2
+    assert res.objective == pytest.approx(j_star, abs=OBJ_TOL[name])
+    assert np.abs((res.x - x_star) / scale).max() < X_TOL[name] / 10
+
+
+@ALL
+def test_infeasible_problem_returns_least_violation(name):
+    # Two disjoint balls: by the triangle inequality the total violation
+    # (|x-b1| - r1) + (|x-b2| - r2) >= |b1 - b2| - r1 - r2, with equality on the
+    # segment between the balls; here |b1 - b2| = 4 and r1 + r2 = 1.5.
+    b1 = np.array([-2.0, 0.0, 0.0])
+    b2 = np.array([2.0, 0.0, 0.0])
+    # The warm start is off the segment: its violation is 2 sqrt(10.25) - 1.5 = 4.90.
+    problem, rec = make_problem(
+        two_disjoint_balls(b1, 0.5, b2, 1.0),
+        -np.full(3, 4.0),
+        np.full(3, 4.0),
+        warm=[0.0, 2.0, 1.5],
+        budget=6000,
+    )
+    res = BUILTINS[name]().minimize(problem)
+    check_consistent(res, problem, rec)
+    assert not res.feasible
+    assert res.violation == pytest.approx(4.0 - 1.5, abs=OBJ_TOL[name])
+    # Never feasible, so the search goes on until the budget (CMA-ES may leave less
+    # than one population unused).
+    assert res.evaluations >= problem.max_evaluations - 64
+
+
+@ALL
+def test_degenerate_feasible_set_in_nine_dimensions(name):
+    # The "2n actuators reproduce n" situation: 8 variables act only through pair
+    # sums y = (x0+x1, x2+x3, ...), and the target y* = S u* comes from a known
+    # u*, so the feasible set (|S x - y*| <= 0.05, |x8 - 0.3| <= 0.02) is a thin
+    # slab around a 4-dimensional plane, far from the warm start.
+    rs = np.random.default_rng(7)
+    u_star = rs.uniform(-2.0, 2.0, 8)
+    S = np.kron(np.eye(4), np.ones((1, 2)))
+    y_star = S @ u_star
+
+    def fun(X):
+        tip = np.linalg.norm(X[:, :8] @ S.T - y_star, axis=1)
+        push = np.abs(X[:, 8] - 0.3)
+        return tip + push, np.stack((tip - 0.05, push - 0.02), axis=1)
+
+    lower = np.r_[np.full(8, -5.0), 0.1]
+    upper = np.r_[np.full(8, 5.0), 0.4]
+    problem, rec = make_problem(fun, lower, upper, warm=np.r_[np.zeros(8), 0.2])
+    res = BUILTINS[name]().minimize(problem)
+    check_consistent(res, problem, rec)
+    assert res.feasible
+    obj, _ = fun(np.r_[u_star, 0.3][None, :])
+    assert obj[0] == 0.0  # the known point is optimal, so J* = 0
+    assert res.objective < 0.05
+
+
+@ALL
+@pytest.mark.parametrize("where", ["warm_start", "hint"])
+def test_isolated_feasible_start_is_found(name, where):
+    # Feasible only at one exact point (the constraint is a step with no slope), so
+    # only evaluating that very start can find it: warm start and hints are always
+    # among the evaluated candidates.
+    n = 5
+    special = np.array([0.3, -0.7, 1.1, 0.05, 0.25])
+
+    def fun(X):
+        hit = (X == special).all(axis=1)
+        c = np.where(hit, -1.0, 1.0)
+        return X.sum(axis=1), np.stack((c, c), axis=1)
+
+    lower, upper = -np.full(n, 2.0), np.full(n, 2.0)
+    if where == "warm_start":
+        problem, rec = make_problem(fun, lower, upper, warm=special, budget=3000)
+    else:
+        hints = np.vstack((np.ones(n), special))
+        problem, rec = make_problem(fun, lower, upper, hints=hints, budget=3000)
+    res = BUILTINS[name]().minimize(problem)
+    assert res.feasible
+    np.testing.assert_array_equal(res.x, special)
+    check_consistent(res, problem, rec)
+
+
+@ALL
+def test_nan_evaluations_never_win(name):
+    # Objective |x|^2, but NaN (objective and constraints) for x0 < -0.5: the optimum
+    # x* = 0, J* = 0 lies in the finite part, and no NaN point may be returned.
+    def fun(X):
+        f = (X**2).sum(axis=1)
+        c = np.full((X.shape[0], 2), -1.0)
+        bad = X[:, 0] < -0.5
+        f[bad] = np.nan
+        c[bad] = np.nan
+        return f, c
+
+    problem, _ = make_problem(fun, -np.full(3, 2.0), np.full(3, 2.0), warm=[1.0, 1.0, 1.0])
+    res = BUILTINS[name]().minimize(problem)
+    assert res.feasible and np.isfinite(res.objective)
+    assert res.objective < OBJ_TOL[name]
+
+
+# ------------------------------------------------------------- budget and batch shape
+
+
+def test_ga_batches_follow_matlab_defaults():
+    # MATLAB defaults: population 50 for <= 5 variables, else 200; ceil(5 %) elites,
+    # which are carried over without re-evaluation: later batches hold 50 - 3 = 47
+    # and 200 - 10 = 190 children. One batch call per generation.
+    for n, size, elites in [(3, 50, 3), (6, 200, 10)]:
+        a = np.full(n, 0.5)
+        problem, rec = make_problem(
+            ball_constrained(a, np.zeros(n), 2.0), -np.ones(n), np.ones(n), budget=5000
+        )
+        res = GeneticAlgorithm().minimize(problem)
+        assert rec.sizes[0] == size
+        assert set(rec.sizes[1:-1]) == {size - elites}
+        assert len(rec.sizes) == res.iterations
+
+
+def test_ga_stops_on_stall_once_feasible():
+    # The unconstrained optimum x* = a is feasible: the GA must stop on stall well
+    # before its budget, and before 100 * nvars generations.
+    n = 3
+    problem, _ = make_problem(
+        ball_constrained(np.full(n, 0.2), np.zeros(n), 1.0), -np.ones(n), np.ones(n)
+    )
+    res = GeneticAlgorithm().minimize(problem)
+    assert res.feasible
+    assert res.evaluations < problem.max_evaluations / 2
+    assert res.iterations < 100 * n
+
+
+def test_population_evaluated_in_one_batch_cmaes_and_cobyla_starts():
+    n = 4
+    fun = ball_constrained(np.full(n, 0.5), np.zeros(n), 2.0)
+    hints = np.full((2, n), 0.1)
+    problem, rec = make_problem(fun, -np.ones(n), np.ones(n), hints=hints)
+    CMAES(population_size=20).minimize(problem)
+    # warm start + 2 hints first, then whole populations
+    assert rec.sizes[0] == 3 and set(rec.sizes[1:]) == {20}
+
+    problem, rec = make_problem(fun, -np.ones(n), np.ones(n), hints=hints)
+    Cobyla(random_starts=5).minimize(problem)
+    # warm start + 2 hints + 5 seeded starts together, then NLopt's single points
+    assert rec.sizes[0] == 8 and set(rec.sizes[1:]) == {1}
+
+
+@ALL
+def test_option_budget_caps_the_problem_budget(name):
+    n = 3
+    problem, rec = make_problem(
+        two_disjoint_balls(np.full(n, -2.0), 0.5, np.full(n, 2.0), 0.5),
+        -np.ones(n) * 3,
+        np.ones(n) * 3,
+        budget=5000,
+    )
+    res = BUILTINS[name](max_evaluations=700).minimize(problem)
+    assert res.evaluations == sum(rec.sizes) <= 700
+
+
+# ---------------------------------------------------------------- reproducibility
+
+
+def _run_recorded(name: str, seed: int) -> tuple[OptimizerResult, list[np.ndarray]]:
+    rs = np.random.default_rng(5)
+    a, b = rs.uniform(-2, 2, 4), rs.uniform(-2, 2, 4)
+    problem, rec = make_problem(
+        ball_constrained(a, b, 1.0), -np.full(4, 3.0), np.full(4, 3.0), seed=seed, budget=4000
+    )
+    return BUILTINS[name]().minimize(problem), rec.batches
+
+
+@ALL
+def test_bit_identical_reproducibility(name):
+    # The legacy global generator is what must stay untouched, hence NPY002.
+    state_before = np.random.get_state()  # noqa: NPY002
+    res1, batches1 = _run_recorded(name, seed=42)
+    # The global NumPy generator is neither used nor changed by the optimiser ...
+    after = np.random.get_state()  # noqa: NPY002
+    assert after[0] == state_before[0] and after[2:] == state_before[2:]
+    np.testing.assert_array_equal(after[1], state_before[1])
+    # ... so unrelated global random calls in between change nothing.
+    np.random.seed(12345)  # noqa: NPY002
+    np.random.random(1000)  # noqa: NPY002
+    res2, batches2 = _run_recorded(name, seed=42)
+    np.testing.assert_array_equal(res1.x, res2.x)
+    assert res1.objective == res2.objective
+    np.testing.assert_array_equal(res1.constraints, res2.constraints)
+    assert (res1.evaluations, res1.iterations) == (res2.evaluations, res2.iterations)
+    assert len(batches1) == len(batches2)
+    assert all(np.array_equal(p, q) for p, q in zip(batches1, batches2, strict=True))
+    # A different step seed gives a different search.
+    _, batches3 = _run_recorded(name, seed=43)
+    assert len(batches3) != len(batches1) or not all(
+        np.array_equal(p, q) for p, q in zip(batches1, batches3, strict=False)
+    )
+
+
+# ---------------------------------------------------------------- step problem view
+
+
+def _dummy(X):
+    return BatchEvaluation(np.zeros(len(X)), np.zeros((len(X), 2)))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"lower": [0.0, 1.0]}, ValueError, "lower must be < upper.*variable 1"),
+        ({"upper": [1.0]}, ValueError, "same shape"),
+        ({"warm_start": [2.0, 0.5]}, ValueError, "warm_start .* outside the bounds"),
+        ({"warm_start": [0.5]}, ValueError, "warm_start must have shape"),
+        ({"lower": [0.0, np.nan]}, ValueError, "lower must be finite"),
+        ({"hints": np.zeros((2, 3))}, ValueError, r"hints must have shape \(h, 2\)"),
+        ({"max_evaluations": 0}, ValueError, "max_evaluations must be an integer >= 1"),
+        ({"max_evaluations": 10.5}, ValueError, "max_evaluations"),
+        ({"rng": np.random.RandomState(0)}, TypeError, "numpy.random.Generator"),
+        ({"evaluate": None}, TypeError, "evaluate must be callable"),
+    ],
+)
+def test_step_problem_rejects_bad_input(kwargs, error, match):
+    args = {
+        "lower": [0.0, 0.0],
+        "upper": [1.0, 1.0],
+        "warm_start": [0.5, 0.5],
+        "evaluate": _dummy,
+        "rng": np.random.default_rng(0),
+        "max_evaluations": 10,
+    }
+    args.update(kwargs)
+    with pytest.raises(error, match=match):
+        StepProblem(**args)
+
+
+def test_step_problem_view():
+    p = StepProblem(
+        lower=[-5.0, 0.1],
+        upper=[5.0, 0.4],
+        warm_start=[0.0, 0.4 + 1e-12],  # rounding-level excursion is clipped
+        evaluate=_dummy,
+        rng=np.random.default_rng(0),
+        max_evaluations=10,
+        hints=[[7.0, 0.2]],  # hints are clipped into the box
+    )
+    assert p.nvars == 2
+    assert p.warm_start.tolist() == [0.0, 0.4]
+    assert p.hints.tolist() == [[5.0, 0.2]]
+    np.testing.assert_array_equal(
+        p.clip(np.array([[-9.0, 0.3], [1.0, 9.0]])), [[-5, 0.3], [1, 0.4]]
+    )
+    # unit box: (x - lower) / (upper - lower), and back
+    np.testing.assert_allclose(p.to_unit(np.array([0.0, 0.25])), [0.5, 0.5])
+    np.testing.assert_allclose(
+        p.from_unit(np.array([[0.5, 0.5], [1.0, 0.0]])), [[0, 0.25], [5, 0.1]]
+    )
+    assert p.from_unit(np.array([1.0, 1.0]))[1] <= 0.4
+    assert StepProblem(p.lower, p.upper, p.warm_start, _dummy, p.rng, 5).hints.shape == (0, 2)
+    with pytest.raises(ValueError):  # read-only views
+        p.lower[0] = 1.0
+
+
+def test_wrong_evaluation_shape_is_reported():
+    def bad(X):
+        return BatchEvaluation(np.zeros(len(X)), np.zeros((len(X), 3)))
+
+    p = StepProblem([0.0], [1.0], [0.5], bad, np.random.default_rng(0), 10)
+    with pytest.raises(RuntimeError, match=r"StepProblem.evaluate returned .*\(1, 2\)"):
+        Incumbent(p).evaluate(np.array([[0.5]]))
+
+
+# ------------------------------------------------------------------- ranking helpers
+
+
+def test_total_violation_and_feasible_first_order():
+    cons = np.array([[-1.0, 2.0], [0.5, 0.25], [np.nan, -1.0], [-0.0, 0.0]])
+    # sum of positive parts by hand: 2, 0.75, NaN -> inf, 0
+    np.testing.assert_array_equal(total_violation(cons), [2.0, 0.75, np.inf, 0.0])
+    objective = np.array([5.0, 1.0, 3.0, 0.0, 2.0, np.nan])
+    violation = np.array([0.0, 0.5, 0.0, 0.1, 0.0, 0.0])
+    # feasible by objective (2 -> idx 4, 3 -> idx 2, 5 -> idx 0, NaN last), then
+    # infeasible by violation (0.1 -> idx 3, 0.5 -> idx 1)
+    assert feasible_first_order(objective, violation).tolist() == [4, 2, 0, 5, 3, 1]
+
+
+def test_incumbent_keeps_best_by_deb_rules():
+    table = {0.0: (5.0, [0.1, -1.0]), 1.0: (1.0, [0.3, 0.2]), 2.0: (9.0, [-1.0, 0.0])}
+
+    def fun(X):
+        rows = [table[float(x)] for x in X[:, 0]]
+        return BatchEvaluation(
+            np.array([r[0] for r in rows]), np.array([r[1] for r in rows], dtype=float)
+        )
+
+    p = StepProblem([0.0], [3.0], [1.0], fun, np.random.default_rng(0), 10)
+    best = Incumbent(p)
+    best.evaluate(np.array([[1.0]]))  # violation 0.5
+    assert best.x.tolist() == [1.0] and not best.feasible
+    best.evaluate(np.array([[0.0]]))  # violation 0.1 < 0.5 wins despite the larger J
+    assert best.x.tolist() == [0.0]
+    best.evaluate(np.array([[1.0], [2.0]]))  # feasible (c = 0 counts) beats everything
+    assert best.x.tolist() == [2.0] and best.feasible and best.remaining == 6
+    res = best.result(iterations=3)
+    assert res.feasible and res.objective == 9.0 and res.evaluations == 4
+    with pytest.raises(RuntimeError, match="exceeds the remaining budget"):
+        best.evaluate(np.zeros((7, 1)))
+
+
+def test_reflect_into_unit_box():
+    z = np.array([0.25, 1.25, -0.25, 2.5, -1.75, 1.0, 0.0])
+    # mirror at 0 and 1: 1.25 -> 0.75, -0.25 -> 0.25, 2.5 -> 0.5, -1.75 -> 0.25
+    np.testing.assert_allclose(reflect_into_unit_box(z), [0.25, 0.75, 0.25, 0.5, 0.25, 1.0, 0.0])
+
+
+# ------------------------------------------------------------------------- options
+
+
+def test_options_are_coerced_from_strings():
+    ga = GeneticAlgorithm(
+        population_size="80", crossover_fraction="0.7", max_generations="none", blend=1
+    )
+    o = ga.options
+    assert o.population_size == 80 and type(o.population_size) is int
+    assert o.crossover_fraction == 0.7 and o.max_generations is None
+    assert o.blend == 1.0 and type(o.blend) is float
+    # dashes as on a command line, integral floats and exponents for ints
+    o = GAOptions.from_mapping({"population-size": 60.0, "stall_generations": "1e2"})
+    assert (o.population_size, o.stall_generations) == (60, 100)
+    cob = create_optimizer("cobyla", {"stop_when_feasible": "false", "random_starts": "3"})
+    assert cob.options.stop_when_feasible is False and cob.options.random_starts == 3
+
+
+def test_custom_options_class_coercion():
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Opts(OptimizerOptions):
+        flag: bool = False
+        label: str = "x"
+        count: int | None = 3
+
+    assert Opts.from_mapping({"flag": "yes"}).flag is True
+    assert Opts.from_mapping({"flag": "OFF"}).flag is False
+    assert Opts.from_mapping({"flag": 1}).flag is True
+    assert Opts.from_mapping({"count": "null"}).count is None
+    assert Opts.from_mapping({"label": "abc"}).as_dict() == {
+        "flag": False,
+        "label": "abc",
+        "count": 3,
+    }
+    for key, value, msg in [
+        ("flag", "maybe", "must be a boolean"),
+        ("count", "8.5", "must be an integer"),
+        ("count", True, "must be an integer"),
+        ("label", 5, "must be a string"),
+    ]:
+        with pytest.raises(ValueError, match=f"my.toml: option '{key}' {msg}"):
+            Opts.from_mapping({key: value}, context="my.toml")
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"crossover_fraction": "abc"}, "option 'crossover_fraction' must be a number"),
+        ({"crossover_fraction": "nan"}, "must be finite"),
+        ({"crossover_fraction": 1.5}, r"'crossover_fraction' must lie in \[0, 1\]"),
+        ({"population_size": 1}, "'population_size' must be >= 2"),
+        ({"population_size": 10, "elite_count": 10}, "'elite_count' .* smaller"),
+        ({"stall_generations": 0}, "'stall_generations' must be > 0"),
+    ],
+)
+def test_bad_option_values_name_the_option(options, match):
+    with pytest.raises(ValueError, match=f"optimizer 'ga': .*{match}"):
+        create_optimizer("ga", options)
+
+
+@ALL
+def test_unknown_option_lists_valid_ones(name):
+    cls = BUILTINS[name]
+    with pytest.raises(ValueError) as info:
+        create_optimizer(name, {"max_evals": 10})
+    msg = str(info.value)
+    assert "unknown option 'max_evals'" in msg
+    assert "did you mean 'max_evaluations'" in msg
+    # every declared option is listed
+    opts_cls = type(cls().options)
+    assert all(field in msg for field in opts_cls.field_names())
+
+
+# ------------------------------------------------------------------------ registry
+
+
+def test_builtin_entry_points_match_pyproject():
+    with open(ROOT / "pyproject.toml", "rb") as fh:
+        declared = tomllib.load(fh)["project"]["entry-points"][ENTRY_POINT_GROUP]
+    assert set(declared) == {"ga", "cmaes", "cobyla"}
+    installed = {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    assert {k: installed.get(k) for k in declared} == declared
+
+
+def test_available_and_create_through_entry_points():
+    found = available_optimizers()
+    assert {"ga", "cmaes", "cobyla"} <= set(found)
+    for name, cls in BUILTINS.items():
+        assert found[name] == inspect.getdoc(cls).splitlines()[0]
+        obj = create_optimizer(name)
+        assert type(obj) is cls and obj.name == name
+
+
+def test_package_does_not_import_plugins_directly():
+    code = (
+        "import sys, catsim.optimizers as o; "
+        "print(sorted(m for m in sys.modules if m.startswith('catsim.optimizers.')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "['catsim.optimizers.base']"
+
+
+def test_unknown_optimizer_lists_available_ones():
+    with pytest.raises(ValueError, match=r"unknown optimizer 'gaa' \(did you mean 'ga'\?\)") as e:
+        create_optimizer("gaa")
+    assert "available optimizers: cmaes, cobyla, ga" in str(e.value)
+
+
+@pytest.fixture
+def extra_plugins(monkeypatch):
+    """Add entry points to the real ones: two broken plugins and a bad factory."""
+    real = opt_base.entry_points
+    extra = [
+        EntryPoint("broken", "catsim_no_such_module:Optimizer", ENTRY_POINT_GROUP),
+        EntryPoint("typo", "catsim.optimizers.ga:NoSuchClass", ENTRY_POINT_GROUP),
+        EntryPoint("notanoptimizer", "builtins:dict", ENTRY_POINT_GROUP),
+    ]
+
+    def fake(**kwargs):
+        return [*real(**kwargs), *extra]
+
+    monkeypatch.setattr(opt_base, "entry_points", fake)
+
+
+def test_broken_plugin_warns_and_others_still_work(extra_plugins):
+    with pytest.warns(OptimizerPluginWarning) as record:
+        found = available_optimizers()
+    messages = " ".join(str(w.message) for w in record)
+    assert "'broken'" in messages and "ModuleNotFoundError" in messages
+    assert "'typo'" in messages and "AttributeError" in messages
+    assert {"ga", "cmaes", "cobyla"} <= set(found)
+    assert "broken" not in found and "typo" not in found
+    # Creating a working plugin loads only that one: no warning at all.
+    assert isinstance(create_optimizer("ga"), GeneticAlgorithm)
+    with pytest.warns(OptimizerPluginWarning), pytest.raises(ValueError, match="failed to load"):
+        create_optimizer("broken")
+    with pytest.raises(TypeError, match="no minimize"):
+        create_optimizer("notanoptimizer")
+
+
+def test_duplicate_plugin_name_warns(monkeypatch):
+    real = opt_base.entry_points
+
+    def fake(**kwargs):
+        return [*real(**kwargs), EntryPoint("ga", "other_pkg:GA", ENTRY_POINT_GROUP)]
+
+    monkeypatch.setattr(opt_base, "entry_points", fake)
+    with pytest.warns(OptimizerPluginWarning, match="registered twice"):
+        obj = create_optimizer("ga")
+    assert isinstance(obj, GeneticAlgorithm)  # the first registration wins
