@@ -46,10 +46,17 @@ ROOT = Path(__file__).resolve().parents[1]
 BUILTINS = {"ga": GeneticAlgorithm, "cmaes": CMAES, "cobyla": Cobyla}
 ALL = pytest.mark.parametrize("name", sorted(BUILTINS))
 
-# Accuracy each method reaches on the smooth test problems with default options: the
-# GA is a global, population-based method and converges slowest.
-OBJ_TOL = {"ga": 2e-2, "cmaes": 1e-4, "cobyla": 1e-5}
-X_TOL = {"ga": 1e-1, "cmaes": 1e-2, "cobyla": 1e-3}
+# The default stopping rules are tuned for tracking speed (a stall tolerance of 1e-4
+# on a cm-scale objective); the closed-form accuracy checks ask for tight ones.
+PRECISE = {
+    "ga": {"function_tolerance": 1e-8},
+    "cmaes": {"function_tolerance": 1e-8, "stall_iterations": 30},
+    "cobyla": {"x_tolerance": 1e-7},
+}
+# Accuracy each method then reaches on the smooth test problems: the GA is a global,
+# population-based method and converges slowest.
+OBJ_TOL = {"ga": 2e-2, "cmaes": 1e-6, "cobyla": 1e-6}
+X_TOL = {"ga": 1e-1, "cmaes": 1e-3, "cobyla": 1e-3}
 
 
 class Recorder:
@@ -144,7 +151,7 @@ def test_active_ball_constraint(name, n):
     x_star = b + r * (a - b) / np.linalg.norm(a - b)
     j_star = np.linalg.norm(a - b) - r
     problem, rec = make_problem(ball_constrained(a, b, r), -np.full(n, 5.0), np.full(n, 5.0))
-    res = BUILTINS[name]().minimize(problem)
+    res = BUILTINS[name](**PRECISE[name]).minimize(problem)
     check_consistent(res, problem, rec)
     assert res.feasible
     assert res.objective == pytest.approx(j_star, abs=OBJ_TOL[name])
@@ -165,7 +172,7 @@ def test_inactive_constraint_interior_optimum(name):
         return d, np.stack((d - 0.3, np.full_like(d, -1.0)), axis=1)
 
     problem, rec = make_problem(fun, lower, upper, warm=[0.0, 0.0, 0.0, 0.2])
-    res = BUILTINS[name]().minimize(problem)
+    res = BUILTINS[name](**PRECISE[name]).minimize(problem)
     check_consistent(res, problem, rec)
     assert res.feasible
     assert res.objective < OBJ_TOL[name]
@@ -186,7 +193,7 @@ def test_box_bounds_active(name):
         return f, np.full((X.shape[0], 2), -1.0)
 
     problem, rec = make_problem(fun, lower, upper)
-    res = BUILTINS[name]().minimize(problem)
+    res = BUILTINS[name](**PRECISE[name]).minimize(problem)
     check_consistent(res, problem, rec)
     x_star = np.array([5.0, 0.4, -1.0])
     j_star = 0.1**2 + (0.1 / 0.3) ** 2
@@ -212,7 +219,7 @@ def test_infeasible_problem_returns_least_violation(name):
     res = BUILTINS[name]().minimize(problem)
     check_consistent(res, problem, rec)
     assert not res.feasible
-    assert res.violation == pytest.approx(4.0 - 1.5, abs=OBJ_TOL[name])
+    assert res.violation == pytest.approx(4.0 - 1.5, abs=1e-4)  # default options
     # Never feasible, so the search goes on until the budget (CMA-ES may leave less
     # than one population unused).
     assert res.evaluations >= problem.max_evaluations - 64
@@ -346,6 +353,55 @@ def test_option_budget_caps_the_problem_budget(name):
     )
     res = BUILTINS[name](max_evaluations=700).minimize(problem)
     assert res.evaluations == sum(rec.sizes) <= 700
+
+
+@ALL
+@pytest.mark.parametrize("budget", [1, 3, 7])
+def test_tiny_budgets_are_respected(name, budget):
+    n = 3
+    hints = np.full((4, n), 0.5)  # more starting points than the budget allows
+    problem, rec = make_problem(
+        two_disjoint_balls(np.full(n, -2.0), 0.5, np.full(n, 2.0), 0.5),
+        -np.full(n, 3.0),
+        np.full(n, 3.0),
+        warm=[0.1, 0.2, 0.3],
+        budget=budget,
+        hints=hints,
+    )
+    res = BUILTINS[name]().minimize(problem)
+    check_consistent(res, problem, rec)
+    assert 1 <= res.evaluations <= budget
+    if budget == 1:  # only the warm start fits
+        np.testing.assert_array_equal(res.x, [0.1, 0.2, 0.3])
+
+
+@pytest.mark.parametrize(
+    ("name", "options"),
+    [
+        ("ga", {"population_size": 2}),
+        ("ga", {"population_size": 3, "elite_count": 0}),
+        ("ga", {"crossover_fraction": 0.0, "local_fraction": 1.0}),
+        ("ga", {"crossover_fraction": 1.0, "local_fraction": 0.0, "blend": 0.0}),
+        ("ga", {"immigrant_fraction": 1.0, "max_generations": 3}),
+        ("cmaes", {"population_size": 4, "max_restarts": 0}),
+        ("cmaes", {"sigma0": 2.0, "population_growth": 1.0}),
+        ("cobyla", {"random_starts": 0, "stop_when_feasible": False}),
+        ("cobyla", {"max_evaluations_per_start": 5, "restart_samples": 1}),
+    ],
+)
+def test_extreme_options_still_give_valid_results(name, options):
+    # Easy problem: J = |x - a| with a = (0.3, 0.3, 0.3) feasible (|a| <= 1), so J* = 0;
+    # whatever the options, the result is a valid, budget-respecting evaluated point
+    # at least as good as the warm start (J = |a| = 0.52).
+    n = 3
+    a = np.full(n, 0.3)
+    problem, rec = make_problem(
+        ball_constrained(a, np.zeros(n), 1.0), -np.ones(n), np.ones(n), budget=2000
+    )
+    res = create_optimizer(name, options).minimize(problem)
+    check_consistent(res, problem, rec)
+    warm_objective = rec.fun(problem.warm_start[None, :])[0][0]
+    assert res.feasible and res.objective <= warm_objective
 
 
 # ---------------------------------------------------------------- reproducibility
@@ -545,6 +601,15 @@ def test_custom_options_class_coercion():
     ]:
         with pytest.raises(ValueError, match=f"my.toml: option '{key}' {msg}"):
             Opts.from_mapping({key: value}, context="my.toml")
+
+
+def test_malformed_option_tables():
+    with pytest.raises(ValueError, match="option 'population_size' is given twice"):
+        GAOptions.from_mapping({"population_size": 60, "population-size": 70})
+    with pytest.raises(ValueError, match="options must be a table"):
+        create_optimizer("ga", [("population_size", 60)])  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="options must be a table"):
+        GAOptions.from_mapping("population_size=60")  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize(

@@ -65,7 +65,7 @@ def test_builtin_values_match_method_table(name):
     assert (s.tracking.body_samples, s.tracking.gamma) == (samples, gamma)
     assert (s.tracking.sample_scheme, s.tracking.body_metric, s.tracking.base_motion) == \
         ("grid", "max", "rail")
-    assert s.optimizer.name == "cmaes" and dict(s.optimizer.options) == {}
+    assert s.optimizer.name == "ga" and dict(s.optimizer.options) == {}
     assert s.seed == 0
 
 
@@ -110,7 +110,7 @@ def test_minimal_file_gets_the_defaults():
     assert (t.body_samples, t.gamma, t.sample_scheme, t.body_metric, t.base_motion) == \
         (100, 1.0, "grid", "max", "rail")
     assert t.moment_limit_nm is None
-    assert s.optimizer == OptimizerSpec("cmaes", {})
+    assert s.optimizer == OptimizerSpec("ga", {})
     assert (s.seed, s.description) == (0, "")
     assert s.vessel.name == "minimal" and s.vessel.branch_ids == ("main",)
 
@@ -214,7 +214,7 @@ def test_describe_summarises_on_one_screen():
     assert len(lines) <= 24 and max(map(len, lines)) <= 100
     for needle in ("tree_b", "256 branches", "EI = 0.020106 N·m²", "l = 2 cm", "r = 0.4 cm",
                    "n_br = 9", "d_tip <= 0.1 cm", "d_body (max) <= 0.2 cm", "M_max = 5 N·m",
-                   "spacing 0.2 cm", "S = 100", "cmaes", "Seed       0"):
+                   "spacing 0.2 cm", "S = 100", "ga", "Seed       0"):
         assert needle in text, needle
     one = describe(load_scenario("scenario_1"))
     assert "1 branch, length 36" in one and "n_points = 18 -> 18 nominal points" in one

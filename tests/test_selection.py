@@ -36,15 +36,15 @@ def tree_a():
 
 @pytest.fixture(scope="module")
 def shared_run(tree_a):
-    # cobyla: deterministic and the quickest built-in; the equivalence holds
+    # ga: the quickest built-in (and the default); the equivalence holds
     # for any optimiser because steps depend only on (state, prefix, seed).
-    return select(tree_a, actuator_counts=(1, 2, 3), optimizer="cobyla", workers=1)
+    return select(tree_a, actuator_counts=(1, 2, 3), optimizer="ga", workers=1)
 
 
 @pytest.mark.slow
 def test_shared_prefixes_equal_independent_tracking(tree_a, shared_run) -> None:
     independent = select(
-        tree_a, actuator_counts=(1, 2, 3), optimizer="cobyla", workers=2, shared_prefixes=False
+        tree_a, actuator_counts=(1, 2, 3), optimizer="ga", workers=2, shared_prefixes=False
     )
     assert len(plan(shared_run)) == 3 * 32
     assert plan(shared_run) == plan(independent)
@@ -54,7 +54,7 @@ def test_shared_prefixes_equal_independent_tracking(tree_a, shared_run) -> None:
 
 @pytest.mark.slow
 def test_one_and_two_workers_agree(tree_a, shared_run) -> None:
-    two = select(tree_a, actuator_counts=(1, 2, 3), optimizer="cobyla", workers=2)
+    two = select(tree_a, actuator_counts=(1, 2, 3), optimizer="ga", workers=2)
     assert plan(two) == plan(shared_run)
     assert [r.branches_passed for r in two.summary()] == [
         r.branches_passed for r in shared_run.summary()

@@ -104,3 +104,26 @@ def test_plugin_options_are_validated(plugin_on_path):
         create_optimizer("randomsearch", {"batchsize": 10})
     with pytest.raises(ValueError, match="option 'spread' must be > 0"):
         create_optimizer("randomsearch", {"spread": "0"})
+
+
+def test_installed_plugin_tracks_a_trajectory_by_name(plugin_on_path):
+    """A whole trajectory with the third-party optimiser, chosen by name only."""
+    from catsim import Catheter, Centerline
+    from catsim.scenario import TrackingSettings
+    from catsim.tracking import track
+
+    settings = TrackingSettings(
+        tip_threshold_cm=0.1, body_threshold_cm=0.2, moment_step_max_nm=5.0, spacing_cm=0.2
+    )
+    # A straight vessel 2 cm long: 10 targets at 0.2 cm; pushing by d_TN with the
+    # moments kept (the warm start every optimiser evaluates) is exact here.
+    result = track(
+        Centerline([[0.0, 0.0], [0.0, 2.0]]),
+        Catheter(2.0, 0.4, 1e8, n_actuators=2),
+        settings,
+        create_optimizer("randomsearch"),
+        seed=0,
+    )
+    assert result.success and result.steps_completed == 10
+    assert result.steps[-1].tip == pytest.approx((0.0, 2.0), abs=0.1)
+    assert all(s.d_tip <= 0.1 and s.d_body_max <= 0.2 for s in result.steps)

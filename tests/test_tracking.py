@@ -55,7 +55,9 @@ def test_arc_centerline_recovers_curvature_moment(name: str) -> None:
     radius = 4.0
     points = pieces_to_polyline(["line 1", f"arc {radius} 120"])
     cat = Catheter(2.0, 0.4, 1e8, n_actuators=1)
-    result = track(Centerline(points), cat, settings(tip_threshold_cm=0.05), create_optimizer(name), seed=1)
+    result = track(
+        Centerline(points), cat, settings(tip_threshold_cm=0.05), create_optimizer(name), seed=1
+    )
     assert result.success
     # Closed form: a section lying on an arc of curvature 1/R carries M = EI / R.
     expected = bending_stiffness(0.4, 1e8) / (radius / 100.0)

@@ -25,7 +25,9 @@ def finite_array(value: ArrayLike, name: str, shape: tuple[int | None, ...]) -> 
         arr = np.ascontiguousarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{name} must be an array of numbers: {exc}") from None
-    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)):
+    if arr.ndim != len(shape) or any(
+        s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
+    ):
         want = (
             "("
             + ", ".join("N" if s is None else str(s) for s in shape)

@@ -113,7 +113,10 @@ class Catheter:
         """
         arc = np.linspace(0.0, self.length, 101) if s is None else finite_array(s, "s", (None,))
         pts = self._chain.points(
-            self._moments(moments), np.asarray(cm_to_m(arc)), self._base(base), finite_scalar(heading, "heading")
+            self._moments(moments),
+            np.asarray(cm_to_m(arc)),
+            self._base(base),
+            finite_scalar(heading, "heading"),
         )
         return np.asarray(m_to_cm(pts))
 

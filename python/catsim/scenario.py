@@ -37,7 +37,7 @@ modulus in Pa, moments in N·m, written ``_nm``, angles in degrees)::
     base_motion = "rail"         # "rail" | "straight"
 
     [optimizer]
-    name = "cmaes"
+    name = "ga"
     options = {}                 # free-form, passed to the optimiser plugin
 
 Every field is checked on loading. A problem raises :class:`ScenarioError`, whose
@@ -477,7 +477,7 @@ class OptimizerSpec:
         Free-form options passed to the plugin.
     """
 
-    name: str = "cmaes"
+    name: str = "ga"
     options: Mapping[str, Any] = field(default_factory=lambda: FrozenMapping({}))
 
     def __post_init__(self) -> None:
@@ -624,7 +624,7 @@ _TRACKING = {
     "base_motion": '"rail" (default) or "straight"',
 }
 _OPTIMIZER = {
-    "name": 'optimiser plugin name (default "cmaes")',
+    "name": 'optimiser plugin name (default "ga")',
     "options": "table of options passed to the optimiser",
 }
 
@@ -897,7 +897,7 @@ def _parse_optimizer(ctx: _Ctx, data: Mapping[str, Any]) -> OptimizerSpec:
     if t is None:
         return OptimizerSpec()
     _check_keys(ctx, t, p, _OPTIMIZER)
-    name = _string(ctx, t, "name", p, default="cmaes", nonempty=True)
+    name = _string(ctx, t, "name", p, default="ga", nonempty=True)
     options = _table(ctx, t, "options", p, required=False) or {}
     return OptimizerSpec(name, _json_ready(ctx, options, _join(p, "options")))
 

@@ -210,8 +210,9 @@ class Tracker:
 
     def problem(
         self, state: TrackState
-    ) -> tuple[StepProblem, Callable[[NDArray[np.float64]], BatchEvaluation]]:
-        """The step problem for the step after ``state``, and its raw batch function."""
+    ) -> tuple[StepProblem, Callable[[NDArray[np.float64]], dict[str, NDArray[np.float64]]]]:
+        """The step problem for the step after ``state``, and a function that
+        measures candidates in full (objective, d_tip, d_body_mean, d_body_max, cm)."""
         t = state.steps_done
         n = self.catheter.n_actuators
         target_arc_m = self.target_arc_m(t)
@@ -280,8 +281,7 @@ class Tracker:
             hints=np.array(hints, dtype=np.float64).reshape(-1, n + 1),
             constraint_names=CONSTRAINTS,
         )
-        self._evaluate_full = evaluate_full
-        return problem, evaluate
+        return problem, evaluate_full
 
     def step(self, state: TrackState) -> tuple[StepRecord | StepFailure, TrackState]:
         """Solve and apply one step. On failure the returned state is unchanged."""
@@ -290,11 +290,11 @@ class Tracker:
             raise ValueError("the trajectory is already complete")
         n = self.catheter.n_actuators
         started = time.perf_counter()
-        problem, _ = self.problem(state)
+        problem, measure = self.problem(state)
         result: OptimizerResult = self.optimizer.minimize(problem)
         x = np.clip(np.asarray(result.x, dtype=np.float64), problem.lower, problem.upper)
         # Re-evaluate the returned action: the record must describe what is applied.
-        full = self._evaluate_full(x[None, :])
+        full = measure(x[None, :])
         elapsed = time.perf_counter() - started
         d_tip = float(full["d_tip"][0])
         d_mean = float(full["d_body_mean"][0])

@@ -113,7 +113,7 @@ ENTRY_POINT_GROUP = "catsim.optimizers"
 # --------------------------------------------------------------------------- data types
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: compare fields explicitly
 class BatchEvaluation:
     """Objective and constraint values of a batch of ``K`` candidates.
 
@@ -144,7 +144,7 @@ def _float_vector(value: Any, name: str) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: compare fields explicitly
 class StepProblem:
     """One tracking step's optimisation problem, as an optimiser sees it.
 
@@ -279,7 +279,7 @@ class StepProblem:
         return x
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: compare fields explicitly
 class OptimizerResult:
     """Best action an optimiser found for one step.
 
@@ -627,11 +627,19 @@ class OptimizerOptions:
         """
         names = cls.field_names()
         hints = typing.get_type_hints(cls)
+        if options is None:
+            options = {}
+        if not isinstance(options, Mapping):
+            raise ValueError(
+                f"{context}: options must be a table of name = value, got {type(options).__name__}"
+            )
         values: dict[str, Any] = {}
-        for key, value in dict(options or {}).items():
+        for key, value in options.items():
             if not isinstance(key, str):
                 raise ValueError(f"{context}: option names must be strings, got {key!r}")
             name = key.strip().replace("-", "_")
+            if name in values:
+                raise ValueError(f"{context}: option {name!r} is given twice")
             if name not in names:
                 close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
                 hint = f" (did you mean {close[0]!r}?)" if close else ""
@@ -775,6 +783,11 @@ def create_optimizer(name: str, options: Mapping[str, Any] | None = None) -> Opt
         raise ValueError(
             f"optimizer {name!r} ({ep.value}) is registered but failed to load "
             f"(see the OptimizerPluginWarning); registered optimizers: {listing}"
+        )
+    if options is not None and not isinstance(options, Mapping):
+        raise ValueError(
+            f"optimizer {name!r}: options must be a table of name = value, "
+            f"got {type(options).__name__}"
         )
     opts = dict(options or {})
     try:

@@ -16,10 +16,13 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
   objective). CMA-ES only uses ranks, so this is exactly feasible-first selection.
 * Stopping: once a feasible point is known, the run stops when the best feasible
   objective has improved by at most ``function_tolerance * max(1, |f|)`` over
-  ``stall_iterations`` iterations (default ``10 + 30 nvars / population``, the
-  length of ``cma``'s own fitness history), or when CMA-ES itself has converged
-  (``tolx`` = ``x_tolerance``, condition number), or when the budget (the smaller
-  of the problem's and ``max_evaluations``) is spent.
+  ``stall_iterations`` iterations in which at least a quarter of the samples were
+  feasible (or over three times as many iterations of any kind: right after the
+  first feasible find the best value can stand still while the population is
+  still being pulled into the feasible region), or when CMA-ES itself has
+  converged (``tolx`` = ``x_tolerance``, checked every iteration; ``cma``'s other
+  criteria every 8 iterations), or when the budget (the smaller of the problem's
+  and ``max_evaluations``) is spent.
 * Restarts (IPOP): while nothing feasible has been found, a run that converges or
   whose least violation improves by less than ``restart_tolerance`` (relative) over
   ``stall_iterations`` iterations is restarted from a uniform random mean with the
@@ -56,6 +59,7 @@ from catsim.optimizers.base import (
 __all__ = ["CMAES", "CMAESOptions"]
 
 _T = TypeVar("_T")
+_MIN_POPSIZE = 4  # below this cma's recombination (mu = popsize // 2) degenerates
 
 
 @dataclass(frozen=True)
@@ -71,9 +75,8 @@ class CMAESOptions(OptimizerOptions):
         Initial step size in units of the range.
     max_evaluations : int or None
         Budget cap below the problem's own; None = the problem's budget.
-    stall_iterations : int or None
-        Window of the stall tests; None = ``10 + ceil(30 * nvars / population)``
-        (the length of ``cma``'s own fitness history).
+    stall_iterations : int
+        Window of the stall tests (see the module docstring).
     function_tolerance : float
         Stall tolerance of the feasible objective, relative to ``max(1, |f|)``.
     restart_tolerance : float
@@ -90,8 +93,8 @@ class CMAESOptions(OptimizerOptions):
     population_size: int | None = None
     sigma0: float = 0.25
     max_evaluations: int | None = None
-    stall_iterations: int | None = None
-    function_tolerance: float = 1e-6
+    stall_iterations: int = 10
+    function_tolerance: float = 1e-4
     restart_tolerance: float = 0.01
     x_tolerance: float = 1e-7
     max_restarts: int = 9
@@ -100,8 +103,10 @@ class CMAESOptions(OptimizerOptions):
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
         check_positive(self, "sigma0", "max_evaluations", "stall_iterations", "x_tolerance")
-        if self.population_size is not None and self.population_size < 2:
-            raise ValueError(f"option 'population_size' must be >= 2, got {self.population_size}")
+        if self.population_size is not None and self.population_size < _MIN_POPSIZE:
+            raise ValueError(
+                f"option 'population_size' must be >= {_MIN_POPSIZE}, got {self.population_size}"
+            )
         if self.function_tolerance < 0 or self.restart_tolerance < 0:
             raise ValueError("options 'function_tolerance' and 'restart_tolerance' must be >= 0")
         if self.max_restarts < 0:
@@ -158,7 +163,8 @@ class CMAES:
         popsize = opt.population_size or max(16, 4 + int(3 * math.log(n)))
         iterations = 0
         for restart in range(opt.max_restarts + 1):
-            if best.remaining < 2 or (restart > 0 and best.feasible):
+            # cma needs a few samples per iteration; a smaller remainder stays unused.
+            if best.remaining < _MIN_POPSIZE or (restart > 0 and best.feasible):
                 break
             if restart > 0:
                 mean = rng.random(n)
@@ -186,8 +192,9 @@ class CMAES:
                     "maxfevals": 10**12,
                 },
             )
-            history: list[float] = []
-            window = opt.stall_iterations or 10 + math.ceil(30 * n / lam)
+            window = opt.stall_iterations
+            settled: list[float] = []  # best objective at iterations >= 1/4 feasible
+            history: list[float] = []  # best objective (or violation) at every iteration
             was_feasible = best.feasible
             while best.remaining >= lam:
                 samples = _quiet(es.ask)
@@ -201,13 +208,25 @@ class CMAES:
                     history.clear()
                     was_feasible = True
                 if best.feasible:
-                    history.append(best.objective)
-                    tol = opt.function_tolerance * max(1.0, abs(history[-1]))
+                    # Right after the first feasible find, the population is still
+                    # being pulled into the feasible region and the best objective
+                    # may stand still meanwhile: the stall window only counts
+                    # iterations with at least a quarter of the samples feasible
+                    # (at most 3 windows of all iterations, for tiny feasible sets).
+                    f_best = best.objective
+                    tol = opt.function_tolerance * max(1.0, abs(f_best))
+                    history.append(f_best)
+                    if 4 * np.count_nonzero(v == 0.0) >= lam:
+                        settled.append(f_best)
+                    if (len(settled) > window and settled[-1 - window] - f_best <= tol) or (
+                        len(history) > 3 * window and history[-1 - 3 * window] - f_best <= tol
+                    ):
+                        break
                 else:
                     history.append(best.violation)
                     tol = opt.restart_tolerance * history[-1]
-                if len(history) > window and history[-1 - window] - history[-1] <= tol:
-                    break
+                    if len(history) > window and history[-1 - window] - history[-1] <= tol:
+                        break  # stuck while infeasible: restart
                 # cma's full termination test costs as much as an evaluation batch;
                 # check its step size (tolx) every iteration and the rest now and then.
                 if es.sigma * math.sqrt(float(es.dC.max())) < opt.x_tolerance or (

@@ -85,7 +85,7 @@ class CobylaOptions(OptimizerOptions):
 
     random_starts: int = 8
     initial_step: float = 0.2
-    x_tolerance: float = 1e-6
+    x_tolerance: float = 1e-5
     function_tolerance: float = 1e-8
     max_evaluations: int | None = None
     max_evaluations_per_start: int | None = None

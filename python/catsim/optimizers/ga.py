@@ -18,16 +18,23 @@ Algorithm (all in the unit box ``[0, 1]^nvars``, mapped to the bounds for evalua
   they are not re-evaluated), makes ``round(crossover_fraction * (P - elites))``
   children by blend crossover (each gene uniform on the segment between two parents,
   extended by ``blend`` of its length at both ends) and the rest by Gaussian mutation
-  whose per-variable standard deviation is ``mutation_scale`` times the current
-  population's spread, so the step size shrinks as the population converges. Children
-  leaving the box are mirrored back in.
+  whose per-variable standard deviation is ``mutation_scale`` times that of the best
+  quarter of the population, so the step size shrinks as the population converges.
+  Children leaving the box are mirrored back in.
 * Stopping: after ``max_generations`` (default ``100 * nvars``) or when the budget
   (the smaller of the problem's and ``max_evaluations``) is spent. Once a feasible
   point is known, the run stops when the best feasible objective has improved by at
   most ``function_tolerance * max(1, |f|)`` over ``stall_generations`` generations.
-  While nothing feasible has been found the run never stops early: when the least
-  violation stalls the same way, all but the elites are re-drawn (a restart), and
-  the search goes on until the budget is spent.
+  The defaults (10 generations, 1e-4) are looser than MATLAB's (50, 1e-6): catsim's
+  objective is a distance in cm, where 1e-4 is a micrometre, and a step must cost
+  milliseconds.
+* While nothing feasible has been found the run does not stop on stall (only on
+  the generation limit or the budget). Meanwhile a share ``immigrant_fraction`` of
+  every generation's children are uniform random points, so that a small feasible
+  region far from the population's basin is still found; and when the least
+  violation improves by less than ``restart_tolerance`` (relative) over
+  ``stall_generations`` generations, the population is re-drawn uniformly (a
+  restart; the incumbent is kept).
 
 ``iterations`` in the result counts generations (including the first).
 """
@@ -74,7 +81,7 @@ class GAOptions(OptimizerOptions):
     max_evaluations : int or None
         Budget cap below the problem's own; None = the problem's budget.
     mutation_scale : float
-        Mutation standard deviation in units of the population's spread.
+        Mutation standard deviation in units of the best quarter's spread.
     blend : float
         Extension of the crossover segment beyond each parent (0 = MATLAB's
         intermediate crossover with ratio 1).
@@ -83,6 +90,12 @@ class GAOptions(OptimizerOptions):
         around the warm start.
     local_fraction : float
         Share of the random initial points drawn around the warm start.
+    immigrant_fraction : float
+        Share of the children replaced by uniform random points while nothing
+        feasible has been found.
+    restart_tolerance : float
+        Relative improvement of the least violation below which an infeasible
+        population is re-drawn.
     """
 
     population_size: int | None = None
@@ -90,7 +103,7 @@ class GAOptions(OptimizerOptions):
     crossover_fraction: float = 0.8
     max_generations: int | None = None
     stall_generations: int = 10
-    function_tolerance: float = 1e-6
+    function_tolerance: float = 1e-4
     max_evaluations: int | None = None
     mutation_scale: float = 1.0
     blend: float = 0.25
