@@ -468,10 +468,9 @@ def test_main_help_and_version() -> None:
 
 
 def _env() -> dict[str, str]:
-    env = dict(os.environ)
-    src = str(Path(__file__).resolve().parents[1] / "python")
-    env["PYTHONPATH"] = src + os.pathsep + env.get("PYTHONPATH", "")
-    return env
+    # The installed catsim, as a user runs it (never the source tree: its
+    # extension module is built only into the installed package).
+    return dict(os.environ)
 
 
 def test_python_dash_m_catsim(files: dict[str, Path], tmp_path: Path,

@@ -1053,7 +1053,10 @@ def describe(scenario: Scenario) -> str:
     c = s.catheter
     t = s.tracking
     v = s.vessel
-    lines = [f"Scenario {s.name}" + (f"  ({s.source})" if s.source else "")]
+    # Built-in files live deep inside site-packages: name them, don't print the path.
+    builtin = s.source is not None and builtin_scenarios().get(s.name) == s.source
+    where = "  (built-in)" if builtin else (f"  ({s.source})" if s.source else "")
+    lines = [f"Scenario {s.name}{where}"]
     if s.description:
         lines.append(f"  {s.description}")
 
