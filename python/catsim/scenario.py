@@ -913,6 +913,14 @@ def _build(ctx: _Ctx, data: Mapping[str, Any], name: str, source: Path | None) -
     catheter = _parse_catheter(ctx, data)
     tracking = _parse_tracking(ctx, data)
     vessel, spec = _parse_vessel(ctx, data, name, tracking)
+    # The catheter starts straight in the access vessel with its tip at the start;
+    # a vessel shorter than the catheter is never entered by the whole body.
+    shortest = min(vessel.branches, key=lambda b: b.length_cm)
+    if shortest.length_cm < catheter.length_cm:
+        which = "the centerline" if len(vessel.branches) == 1 else f"branch {shortest.id!r}"
+        raise ctx.error("vessel", f"is shorter than the catheter: {which} is "
+                        f"{shortest.length_cm:.6g} cm long, catheter.length_cm = "
+                        f"{catheter.length_cm:.6g} cm", shortest.length_cm)
     optimizer = _parse_optimizer(ctx, data)
     return Scenario(name, source, description, catheter, vessel, tracking, optimizer, seed,
                     FrozenMapping(spec))
