@@ -242,7 +242,8 @@ class Tracker:
         body_key = "d_body_max" if self.settings.body_metric == "max" else "d_body_mean"
         evaluator = self._evaluator
 
-        def evaluate(actions: NDArray[np.float64]) -> BatchEvaluation:
+        def measure(actions: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+            # The one crossing into the core: insertion column cm -> m, distances m -> cm.
             u = np.array(actions, dtype=np.float64, order="C", copy=True)
             if u.ndim != 2 or u.shape[1] != n + 1:
                 raise ValueError(f"actions must have shape (K, {n + 1}), got {u.shape}")
@@ -250,18 +251,12 @@ class Tracker:
             r = evaluator.evaluate(
                 state.moments, depth_m, base_m, state.heading, target_arc_m, sigma_m, u
             )
-            d_tip = r["d_tip"] * CM_PER_METRE
-            d_body = r[body_key] * CM_PER_METRE
-            constraints = np.column_stack([d_tip - thresholds[0], d_body - thresholds[1]])
-            return BatchEvaluation(objective=r["objective"] * CM_PER_METRE, constraints=constraints)
+            return {k: v * CM_PER_METRE for k, v in r.items()}
 
-        def evaluate_full(actions: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
-            u = np.array(actions, dtype=np.float64, order="C", copy=True)
-            u[:, n] *= 1.0 / CM_PER_METRE
-            r = evaluator.evaluate(
-                state.moments, depth_m, base_m, state.heading, target_arc_m, sigma_m, u
-            )
-            return {k: np.asarray(m_to_cm(v)) for k, v in r.items()}
+        def evaluate(actions: NDArray[np.float64]) -> BatchEvaluation:
+            r = measure(actions)
+            constraints = np.column_stack([r["d_tip"], r[body_key]]) - thresholds
+            return BatchEvaluation(objective=r["objective"], constraints=constraints)
 
         warm = np.concatenate([np.zeros(n), [tip_to_target]])
         warm = np.clip(warm, lower, upper)
@@ -281,7 +276,7 @@ class Tracker:
             hints=np.array(hints, dtype=np.float64).reshape(-1, n + 1),
             constraint_names=CONSTRAINTS,
         )
-        return problem, evaluate_full
+        return problem, measure
 
     def step(self, state: TrackState) -> tuple[StepRecord | StepFailure, TrackState]:
         """Solve and apply one step. On failure the returned state is unchanged."""
