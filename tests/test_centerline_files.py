@@ -59,8 +59,9 @@ def test_circle_npy_in_mm(tmp_path):
 
 
 def test_units_in_metres_scale_points_and_radius(tmp_path):
-    path = write_csv(tmp_path / "m.csv", [[0.0, 0.0, 0.002], [0.0, 0.1, 0.003]],
-                     ("x", "y", "radius"))
+    path = write_csv(
+        tmp_path / "m.csv", [[0.0, 0.0, 0.002], [0.0, 0.1, 0.003]], ("x", "y", "radius")
+    )
     data = load_centerline(path, units="m")
     np.testing.assert_allclose(data.points_cm, [[0.0, 0.0], [0.0, 10.0]], rtol=1e-15)
     np.testing.assert_allclose(data.radius_cm, [0.2, 0.3], rtol=1e-15)
@@ -148,8 +149,9 @@ def test_resampling_by_hand(tmp_path):
     # L shape, length 2: with spacing 0.5 the vertices are every 0.5 of arc length.
     rows = [[0.0, 0.0], [0.3, 0.0], [1.0, 0.0], [1.0, 1.0]]
     data = load_centerline(write_csv(tmp_path / "l.csv", rows), resample_spacing_cm=0.5)
-    np.testing.assert_allclose(data.points_cm, [[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 1]],
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        data.points_cm, [[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 1]], atol=1e-15
+    )
     assert data.resampled
     # Spacing 0.3 does not divide 2: the largest uniform spacing below it is 2/7.
     pts, _ = resample_uniform(np.array(rows), 0.3)
@@ -178,21 +180,24 @@ def test_structured_npy(tmp_path):
     np.testing.assert_allclose(data.radius_cm, [0.5, 0.5, 0.25])
 
 
-@pytest.mark.parametrize("name, text, match", [
-    ("empty.csv", "", "empty"),
-    ("header_only.csv", "x,y\n", "no data rows"),
-    ("unknown_col.csv", "x,y,w\n1,2,3\n", "unknown column 'w'"),
-    ("dup_col.csv", "x,y,r,radius\n1,2,3,4\n", "duplicate column"),
-    ("no_y.csv", "x,z\n1,2\n", "no 'y' column"),
-    ("five.csv", "1,2,3,4,5\n", "5 columns without a header"),
-    ("short_row.csv", "x,y\n1,2\n3\n", r"short_row\.csv:3: expected 2 values"),
-    ("text_cell.csv", "x,y\n1,2\n3,abc\n", r"text_cell\.csv:3: column 'y': 'abc' is not a"),
-    ("nan_cell.csv", "x,y\n1,2\nnan,4\n", "not finite"),
-    ("neg_radius.csv", "x,y,radius\n0,0,1\n1,0,-1\n", "radius must be positive"),
-    ("one_point.csv", "1,1\n1,1\n", "at least two distinct points"),
-    ("single.csv", "1,1\n", "at least two distinct points"),
-    ("vessel.vtp", "<VTKFile/>", "unsupported file type '.vtp'"),
-])
+@pytest.mark.parametrize(
+    "name, text, match",
+    [
+        ("empty.csv", "", "empty"),
+        ("header_only.csv", "x,y\n", "no data rows"),
+        ("unknown_col.csv", "x,y,w\n1,2,3\n", "unknown column 'w'"),
+        ("dup_col.csv", "x,y,r,radius\n1,2,3,4\n", "duplicate column"),
+        ("no_y.csv", "x,z\n1,2\n", "no 'y' column"),
+        ("five.csv", "1,2,3,4,5\n", "5 columns without a header"),
+        ("short_row.csv", "x,y\n1,2\n3\n", r"short_row\.csv:3: expected 2 values"),
+        ("text_cell.csv", "x,y\n1,2\n3,abc\n", r"text_cell\.csv:3: column 'y': 'abc' is not a"),
+        ("nan_cell.csv", "x,y\n1,2\nnan,4\n", "not finite"),
+        ("neg_radius.csv", "x,y,radius\n0,0,1\n1,0,-1\n", "radius must be positive"),
+        ("one_point.csv", "1,1\n1,1\n", "at least two distinct points"),
+        ("single.csv", "1,1\n", "at least two distinct points"),
+        ("vessel.vtp", "<VTKFile/>", "unsupported file type '.vtp'"),
+    ],
+)
 def test_bad_text_files(tmp_path, name, text, match):
     path = tmp_path / name
     path.write_text(text)
@@ -213,13 +218,16 @@ def test_missing_file_and_bad_binary(tmp_path):
         load_centerline(binary)
 
 
-@pytest.mark.parametrize("array, match", [
-    (np.zeros((2, 2, 2)), r"array of shape \(2, 2, 2\)"),
-    (np.zeros((4, 5)), r"array of shape \(4, 5\)"),
-    (np.array([[0, 0], [1, 1j]]), "expected real numbers"),
-    (np.array([[0.0, 0.0], [np.inf, 1.0]]), "NaN or inf"),
-    (np.array([[0, 0], [1, 1]], dtype=object), "cannot read"),
-])
+@pytest.mark.parametrize(
+    "array, match",
+    [
+        (np.zeros((2, 2, 2)), r"array of shape \(2, 2, 2\)"),
+        (np.zeros((4, 5)), r"array of shape \(4, 5\)"),
+        (np.array([[0, 0], [1, 1j]]), "expected real numbers"),
+        (np.array([[0.0, 0.0], [np.inf, 1.0]]), "NaN or inf"),
+        (np.array([[0, 0], [1, 1]], dtype=object), "cannot read"),
+    ],
+)
 def test_bad_npy_files(tmp_path, array, match):
     path = tmp_path / "bad.npy"
     np.save(path, array, allow_pickle=True)
@@ -227,11 +235,14 @@ def test_bad_npy_files(tmp_path, array, match):
         load_centerline(path)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(units="inch"), "units must be one of mm, cm, m"),
-    (dict(resample_spacing_cm=0.0), "resample_spacing_cm must be a positive"),
-    (dict(radius=[1.0]), "one value per point"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(units="inch"), "units must be one of mm, cm, m"),
+        (dict(resample_spacing_cm=0.0), "resample_spacing_cm must be a positive"),
+        (dict(radius=[1.0]), "one value per point"),
+    ],
+)
 def test_bad_processing_arguments(kwargs, match):
     with pytest.raises(CenterlineFileError, match=match):
         centerline_from_points([[0.0, 0.0], [1.0, 0.0]], **kwargs)

@@ -20,36 +20,12 @@ import pytest
 
 from catsim import cli
 from catsim.scenario import describe, load_scenario
+from conftest import small_tree_toml
 
-TREE_TOML = """\
-description = "test tree, 4 branches"
-seed = 1
-[catheter]
-length_cm = 2.0
-radius_cm = 0.4
-youngs_modulus_pa = 1.0e8
-actuator_count_min = 1
-actuator_count_max = 2
-[vessel.tree]
-n_br = 3
-lambda1 = 0.75
-lambda2 = 0.8
-phi1_deg = {phi1}
-phi2_deg = -30.0
-root_length_cm = 1.0
-[tracking]
-tip_threshold_cm = 0.1
-body_threshold_cm = {body}
-moment_step_max_nm = 5.0
-spacing_cm = 0.4
-body_samples = 20
-[optimizer]
-name = "cobyla"
-options = {{random_starts = 2}}
-"""
-
-HEADER = ("actuators | success rate (%) | mean time / branch (s) | mean discrepancy (cm) | "
-          "branches passed")
+HEADER = (
+    "actuators | success rate (%) | mean time / branch (s) | mean discrepancy (cm) | "
+    "branches passed"
+)
 
 
 def run(argv: list[str]) -> tuple[int, str, str]:
@@ -70,19 +46,20 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         "none": d / "none.toml",
         "typo": d / "typo.toml",
     }
-    paths["sharp"].write_text(TREE_TOML.format(phi1=75.0, body=0.2), encoding="utf-8")
-    paths["none"].write_text(TREE_TOML.format(phi1=75.0, body=0.01), encoding="utf-8")
-    paths["typo"].write_text(TREE_TOML.format(phi1=75.0, body=0.2).replace(
-        "radius_cm", "radius_mm"), encoding="utf-8")
+    paths["sharp"].write_text(small_tree_toml(), encoding="utf-8")
+    paths["none"].write_text(small_tree_toml(body_threshold_cm=0.01), encoding="utf-8")
+    paths["typo"].write_text(small_tree_toml().replace("radius_cm", "radius_mm"), encoding="utf-8")
     return paths
 
 
 @pytest.fixture(scope="module")
-def selected(files: dict[str, Path], tmp_path_factory: pytest.TempPathFactory
-             ) -> tuple[int, str, str, Path]:
+def selected(
+    files: dict[str, Path], tmp_path_factory: pytest.TempPathFactory
+) -> tuple[int, str, str, Path]:
     out = tmp_path_factory.mktemp("runs") / "sharp"
-    code, stdout, stderr = run(["select", "--tree", str(files["sharp"]), "--workers", "1",
-                                "--out", str(out)])
+    code, stdout, stderr = run(
+        ["select", "--tree", str(files["sharp"]), "--workers", "1", "--out", str(out)]
+    )
     return code, stdout, stderr, out
 
 
@@ -96,8 +73,15 @@ def expected_table(results_dir: Path) -> list[str]:
         rate = 100.0 * passed / len(data["branch_ids"])
         time_s = np.mean([t["time_share_s"] for t in tracks])
         disc = np.mean([np.mean([s["d_body_mean"] for s in t["steps"]]) for t in tracks])
-        lines.append([str(n), f"{rate:.1f}", f"{time_s:.3f}", f"{disc:.4f}",
-                      f"{passed} / {len(data['branch_ids'])}"])
+        lines.append(
+            [
+                str(n),
+                f"{rate:.1f}",
+                f"{time_s:.3f}",
+                f"{disc:.4f}",
+                f"{passed} / {len(data['branch_ids'])}",
+            ]
+        )
     return [" | ".join(c.strip() for c in row) for row in lines]
 
 
@@ -117,15 +101,21 @@ def test_select_prints_table_and_selection(selected: tuple[int, str, str, Path])
     assert [cells(x) for x in lines[2:4]] == expected_table(out)
     # Selected design by hand: the smallest n whose rows pass every branch.
     data = json.loads((out / "results.json").read_text(encoding="utf-8"))
-    full = [n for n in data["actuator_counts"]
-            if all(t["failure"] is None and len(t["steps"]) == t["n_targets"]
-                   for t in data["tracks"][str(n)].values())]
+    full = [
+        n
+        for n in data["actuator_counts"]
+        if all(
+            t["failure"] is None and len(t["steps"]) == t["n_targets"]
+            for t in data["tracks"][str(n)].values()
+        )
+    ]
     assert full and full[0] == 2
     assert lines[4] == "selected design: 2 actuators (smallest count with 100 % success)"
 
 
 def test_select_non_tty_stdout_holds_only_table_and_selection(
-        selected: tuple[int, str, str, Path]) -> None:
+    selected: tuple[int, str, str, Path],
+) -> None:
     _, stdout, stderr, out = selected
     assert len(stdout.splitlines()) == 2 + 2 + 1  # header, rule, 2 rows, selection
     assert "results saved to" not in stdout
@@ -135,8 +125,13 @@ def test_select_non_tty_stdout_holds_only_table_and_selection(
 
 def test_select_writes_results_files(selected: tuple[int, str, str, Path]) -> None:
     out = selected[3]
-    for name in ("results.json", "summary.csv", "branches.csv", "plans/n1/branch_00.csv",
-                 "plans/n2/branch_11.csv"):
+    for name in (
+        "results.json",
+        "summary.csv",
+        "branches.csv",
+        "plans/n1/branch_00.csv",
+        "plans/n2/branch_11.csv",
+    ):
         assert (out / name).is_file(), name
     data = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert data["command"][:2] == ["catsim", "select"]
@@ -160,24 +155,49 @@ def test_report_prints_one_plan(selected: tuple[int, str, str, Path]) -> None:
     assert f"failed at step {t['failure']['step']} of {t['n_targets']}" in lines[-1]
 
 
-def test_select_quiet(files: dict[str, Path], tmp_path: Path,
-                      selected: tuple[int, str, str, Path]) -> None:
-    code, stdout, stderr = run(["select", "--tree", str(files["sharp"]), "--workers", "1",
-                                "--out", str(tmp_path / "q"), "--quiet"])
+def test_select_quiet(
+    files: dict[str, Path], tmp_path: Path, selected: tuple[int, str, str, Path]
+) -> None:
+    code, stdout, stderr = run(
+        [
+            "select",
+            "--tree",
+            str(files["sharp"]),
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path / "q"),
+            "--quiet",
+        ]
+    )
     assert code == cli.EXIT_OK
     assert stderr == ""
     lines = stdout.splitlines()
     assert lines[0] == HEADER and len(lines) == 5
     # Same numbers as the first run except the timing column (deterministic seeds).
     strip_time = [[c for i, c in enumerate(cells(x).split(" | ")) if i != 2] for x in lines[2:]]
-    first = [[c for i, c in enumerate(cells(x).split(" | ")) if i != 2]
-             for x in selected[1].splitlines()[2:]]
+    first = [
+        [c for i, c in enumerate(cells(x).split(" | ")) if i != 2]
+        for x in selected[1].splitlines()[2:]
+    ]
     assert strip_time == first
 
 
 def test_select_no_design_exits_3(files: dict[str, Path], tmp_path: Path) -> None:
-    code, stdout, _ = run(["select", "--tree", str(files["none"]), "--workers", "1",
-                           "--actuators", "1-2", "--out", str(tmp_path / "none"), "--quiet"])
+    code, stdout, _ = run(
+        [
+            "select",
+            "--tree",
+            str(files["none"]),
+            "--workers",
+            "1",
+            "--actuators",
+            "1-2",
+            "--out",
+            str(tmp_path / "none"),
+            "--quiet",
+        ]
+    )
     assert code == cli.EXIT_NONE
     rows = stdout.splitlines()[2:4]
     assert [r.split("|")[-1].strip() for r in rows] == ["0 / 4", "0 / 4"]
@@ -187,9 +207,25 @@ def test_select_no_design_exits_3(files: dict[str, Path], tmp_path: Path) -> Non
 
 
 def test_select_actuator_list_and_independent(files: dict[str, Path], tmp_path: Path) -> None:
-    code, stdout, _ = run(["select", "--tree", str(files["sharp"]), "--workers", "1",
-                           "--actuators", "2", "--independent", "--seed", "1",
-                           "--opt", "random_starts=2", "--out", str(tmp_path / "i"), "--quiet"])
+    code, stdout, _ = run(
+        [
+            "select",
+            "--tree",
+            str(files["sharp"]),
+            "--workers",
+            "1",
+            "--actuators",
+            "2",
+            "--independent",
+            "--seed",
+            "1",
+            "--opt",
+            "random_starts=2",
+            "--out",
+            str(tmp_path / "i"),
+            "--quiet",
+        ]
+    )
     assert code == cli.EXIT_OK
     assert [cells(x).split(" | ")[0] for x in stdout.splitlines()[2:-1]] == ["2"]
     data = json.loads((tmp_path / "i" / "results.json").read_text(encoding="utf-8"))
@@ -198,7 +234,8 @@ def test_select_actuator_list_and_independent(files: dict[str, Path], tmp_path: 
 
 
 def test_select_interrupted_saves_partial_results(
-        files: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    files: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     from catsim import selection
 
     real = selection.select
@@ -213,8 +250,9 @@ def test_select_interrupted_saves_partial_results(
 
     monkeypatch.setattr(selection, "select", interrupted)
     out = tmp_path / "ctrl-c"
-    code, stdout, stderr = run(["select", "--tree", str(files["sharp"]), "--workers", "1",
-                                "--out", str(out)])
+    code, stdout, stderr = run(
+        ["select", "--tree", str(files["sharp"]), "--workers", "1", "--out", str(out)]
+    )
     assert code == cli.EXIT_INTERRUPTED
     assert stdout.splitlines()[0] == HEADER
     assert "run interrupted" in stdout.splitlines()[-1]
@@ -235,10 +273,28 @@ def test_real_ctrl_c_exits_130_with_partial_results(tmp_path: Path) -> None:
     # A real SIGINT to a running `python -m catsim select` (two workers).
     out = tmp_path / "sigint"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "catsim", "select", "--tree", "tree_a", "--actuators", "1",
-         "--optimizer", "cobyla", "--opt", "random_starts=2", "--workers", "2",
-         "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(),
+        [
+            sys.executable,
+            "-m",
+            "catsim",
+            "select",
+            "--tree",
+            "tree_a",
+            "--actuators",
+            "1",
+            "--optimizer",
+            "cobyla",
+            "--opt",
+            "random_starts=2",
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_env(),
         # Background jobs may inherit an ignored SIGINT; restore the default.
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
@@ -275,10 +331,21 @@ def test_real_ctrl_c_exits_130_with_partial_results(tmp_path: Path) -> None:
         (["--opt", "novalue"], "--opt 'novalue': expected KEY=VALUE"),
     ],
 )
-def test_select_bad_input_exits_2(files: dict[str, Path], tmp_path: Path, argv: list[str],
-                                  message: str) -> None:
-    code, stdout, stderr = run(["select", "--tree", str(files["sharp"]), "--workers", "1",
-                                "--out", str(tmp_path / "x"), *argv])
+def test_select_bad_input_exits_2(
+    files: dict[str, Path], tmp_path: Path, argv: list[str], message: str
+) -> None:
+    code, stdout, stderr = run(
+        [
+            "select",
+            "--tree",
+            str(files["sharp"]),
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path / "x"),
+            *argv,
+        ]
+    )
     assert code == cli.EXIT_USAGE
     assert stdout == ""
     assert message in stderr
@@ -310,15 +377,22 @@ def test_argparse_errors_are_one_line() -> None:
 
 @pytest.mark.parametrize(
     ("text", "counts"),
-    [("1-4", (1, 2, 3, 4)), ("2", (2,)), ("1,3,4", (1, 3, 4)), ("4,1", (1, 4)),
-     ("1-2,4", (1, 2, 4)), (" 2 - 3 ", (2, 3))],
+    [
+        ("1-4", (1, 2, 3, 4)),
+        ("2", (2,)),
+        ("1,3,4", (1, 3, 4)),
+        ("4,1", (1, 4)),
+        ("1-2,4", (1, 2, 4)),
+        (" 2 - 3 ", (2, 3)),
+    ],
 )
 def test_parse_actuators(text: str, counts: tuple[int, ...]) -> None:
     assert cli.parse_actuators(text) == counts
 
 
-def test_rich_table_when_stdout_is_a_terminal(selected: tuple[int, str, str, Path],
-                                              monkeypatch: pytest.MonkeyPatch) -> None:
+def test_rich_table_when_stdout_is_a_terminal(
+    selected: tuple[int, str, str, Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.setattr(cli, "_is_tty", lambda stream: True)
     code, stdout, _ = run(["report", str(selected[3])])
     assert code == cli.EXIT_OK
@@ -333,16 +407,36 @@ def test_rich_table_when_stdout_is_a_terminal(selected: tuple[int, str, str, Pat
 
 def test_track_prints_plan_and_writes_files(files: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "t"
-    code, stdout, stderr = run(["track", "--scenario", str(files["sharp"]), "--actuators", "2",
-                                "--branch", "11", "--out", str(out)])
+    code, stdout, stderr = run(
+        [
+            "track",
+            "--scenario",
+            str(files["sharp"]),
+            "--actuators",
+            "2",
+            "--branch",
+            "11",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == cli.EXIT_OK
     data = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert data["kind"] == "track" and list(data["tracks"]["2"]) == ["11"]
     t = data["tracks"]["2"]["11"]
     lines = stdout.splitlines()
     header = [c.strip() for c in lines[0].split("|")]
-    assert header == ["step", "target s (cm)", "M_1 (N·m)", "M_2 (N·m)", "Δd (cm)",
-                      "depth (cm)", "d_tip (cm)", "d_body mean (cm)", "d_body max (cm)"]
+    assert header == [
+        "step",
+        "target s (cm)",
+        "M_1 (N·m)",
+        "M_2 (N·m)",
+        "Δd (cm)",
+        "depth (cm)",
+        "d_tip (cm)",
+        "d_body mean (cm)",
+        "d_body max (cm)",
+    ]
     assert len(lines) == 2 + t["n_targets"] + 1
     for line, s in zip(lines[2:-1], t["steps"], strict=True):
         c = [x.strip() for x in line.split("|")]
@@ -357,11 +451,20 @@ def test_track_prints_plan_and_writes_files(files: dict[str, Path], tmp_path: Pa
     assert f"results saved to {out}" in stderr
 
 
-def test_track_failure_reports_step_and_threshold(files: dict[str, Path],
-                                                  tmp_path: Path) -> None:
+def test_track_failure_reports_step_and_threshold(files: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "f"
-    code, stdout, _ = run(["track", "--scenario", str(files["sharp"]), "--actuators", "1",
-                           "--out", str(out), "--quiet"])
+    code, stdout, _ = run(
+        [
+            "track",
+            "--scenario",
+            str(files["sharp"]),
+            "--actuators",
+            "1",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert code == cli.EXIT_NONE
     f = json.loads((out / "results.json").read_text(encoding="utf-8"))["tracks"]["1"]["00"]
     f = f["failure"]
@@ -375,16 +478,29 @@ def test_track_failure_reports_step_and_threshold(files: dict[str, Path],
 
 
 def test_track_bad_branch_lists_valid_ids(files: dict[str, Path]) -> None:
-    code, stdout, stderr = run(["track", "--scenario", str(files["sharp"]), "--actuators", "1",
-                                "--branch", "22"])
+    code, stdout, stderr = run(
+        ["track", "--scenario", str(files["sharp"]), "--actuators", "1", "--branch", "22"]
+    )
     assert code == cli.EXIT_USAGE and stdout == ""
     assert "no branch '22'" in stderr and "'00'" in stderr
 
 
 def test_report_track_folder(files: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "r"
-    _, stdout, _ = run(["track", "--scenario", str(files["sharp"]), "--actuators", "2",
-                        "--branch", "10", "--out", str(out), "--quiet"])
+    _, stdout, _ = run(
+        [
+            "track",
+            "--scenario",
+            str(files["sharp"]),
+            "--actuators",
+            "2",
+            "--branch",
+            "10",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     code, again, _ = run(["report", str(out)])
     assert code == cli.EXIT_OK and again == stdout
 
@@ -397,15 +513,21 @@ def test_report_bad_folder(tmp_path: Path) -> None:
 # -------------------------------------------------------------------- other commands
 
 
-def test_plot_command_writes_figures(selected: tuple[int, str, str, Path],
-                                     tmp_path: Path) -> None:
-    code, stdout, _ = run(["plot", str(selected[3]), "--out", str(tmp_path / "fig"),
-                           "--branch", "01", "--every", "2"])
+def test_plot_command_writes_figures(selected: tuple[int, str, str, Path], tmp_path: Path) -> None:
+    code, stdout, _ = run(
+        ["plot", str(selected[3]), "--out", str(tmp_path / "fig"), "--branch", "01", "--every", "2"]
+    )
     assert code == cli.EXIT_OK
     written = [Path(p) for p in stdout.split()]
     names = sorted(p.name for p in written)
-    assert names == ["plan_n2_01.png", "plan_n2_01.svg", "shapes_n2_01.png",
-                     "shapes_n2_01.svg", "tree.png", "tree.svg"]
+    assert names == [
+        "plan_n2_01.png",
+        "plan_n2_01.svg",
+        "shapes_n2_01.png",
+        "shapes_n2_01.svg",
+        "tree.png",
+        "tree.svg",
+    ]
     assert all(p.stat().st_size > 1000 for p in written)
     code, _, stderr = run(["plot", str(selected[3]), "--actuators", "3"])
     assert code == cli.EXIT_USAGE and "no trajectories with 3 actuators" in stderr
@@ -473,14 +595,29 @@ def _env() -> dict[str, str]:
     return dict(os.environ)
 
 
-def test_python_dash_m_catsim(files: dict[str, Path], tmp_path: Path,
-                              selected: tuple[int, str, str, Path]) -> None:
+def test_python_dash_m_catsim(
+    files: dict[str, Path], tmp_path: Path, selected: tuple[int, str, str, Path]
+) -> None:
     # Two workers: the process pool path, end to end; results equal the in-process run.
     out = tmp_path / "sub"
     proc = subprocess.run(
-        [sys.executable, "-m", "catsim", "select", "--tree", str(files["sharp"]),
-         "--workers", "2", "--out", str(out)],
-        capture_output=True, text=True, timeout=300, env=_env(), check=False,
+        [
+            sys.executable,
+            "-m",
+            "catsim",
+            "select",
+            "--tree",
+            str(files["sharp"]),
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=_env(),
+        check=False,
     )
     assert proc.returncode == cli.EXIT_OK, proc.stderr
     lines = proc.stdout.splitlines()
@@ -488,16 +625,25 @@ def test_python_dash_m_catsim(files: dict[str, Path], tmp_path: Path,
     assert [cells(x) for x in lines[2:4]] == expected_table(out)
     first = json.loads((selected[3] / "results.json").read_text(encoding="utf-8"))
     again = json.loads((out / "results.json").read_text(encoding="utf-8"))
-    assert [r["branches_passed"] for r in again["by_actuators"]] == \
-        [r["branches_passed"] for r in first["by_actuators"]]
+    assert [r["branches_passed"] for r in again["by_actuators"]] == [
+        r["branches_passed"] for r in first["by_actuators"]
+    ]
     assert again["workers"] == 2
 
 
 def test_cli_import_is_light() -> None:
     # `catsim --help` must not pay for matplotlib, the selection runner or the core.
-    code = ("import sys, catsim.cli; "
-            "print(sorted(m for m in ('matplotlib', 'catsim.selection', 'catsim._core', "
-            "'catsim.plotting', 'rich') if m in sys.modules))")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60, env=_env(), check=True)
+    code = (
+        "import sys, catsim.cli; "
+        "print(sorted(m for m in ('matplotlib', 'catsim.selection', 'catsim._core', "
+        "'catsim.plotting', 'rich') if m in sys.modules))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=_env(),
+        check=True,
+    )
     assert proc.stdout.strip() == "[]"

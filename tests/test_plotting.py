@@ -19,33 +19,7 @@ from catsim.results import load_results, save_selection, save_track
 from catsim.scenario import load_scenario
 from catsim.selection import select
 from catsim.tracking import StepRecord, TrackResult, track
-
-TREE_TOML = """\
-seed = 1
-[catheter]
-length_cm = 2.0
-radius_cm = 0.4
-youngs_modulus_pa = 1.0e8
-actuator_count_min = 1
-actuator_count_max = 2
-[vessel.tree]
-n_br = 3
-lambda1 = 0.75
-lambda2 = 0.8
-phi1_deg = 75.0
-phi2_deg = -30.0
-root_length_cm = 1.0
-[tracking]
-tip_threshold_cm = 0.1
-body_threshold_cm = 0.2
-moment_step_max_nm = 5.0
-spacing_cm = 0.4
-body_samples = 20
-base_motion = "{motion}"
-[optimizer]
-name = "cobyla"
-options = {{random_starts = 2}}
-"""
+from conftest import small_tree_toml
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -54,7 +28,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 def data(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     d = tmp_path_factory.mktemp("plot")
     path = d / "tree.toml"
-    path.write_text(TREE_TOML.format(motion="rail"), encoding="utf-8")
+    path.write_text(small_tree_toml(base_motion="rail"), encoding="utf-8")
     out = save_selection(select(load_scenario(path), workers=1), d / "run")
     return load_results(out)
 
@@ -64,17 +38,31 @@ def straight(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """One trajectory with the paper's straight base motion (P 8)."""
     d = tmp_path_factory.mktemp("straight")
     path = d / "tree.toml"
-    path.write_text(TREE_TOML.format(motion="straight"), encoding="utf-8")
+    path.write_text(small_tree_toml(base_motion="straight"), encoding="utf-8")
     sc = load_scenario(path)
     branch = sc.vessel.branch("11")
     spec = sc.catheter
-    cat = Catheter(spec.length_cm, spec.radius_cm, spec.youngs_modulus_pa,
-                   section_lengths=spec.sections_for(2))
-    result = track(Centerline(branch.points), cat, sc.tracking,
-                   create_optimizer("cobyla", {"random_starts": 2}), seed=1, branch="11")
+    cat = Catheter(
+        spec.length_cm, spec.radius_cm, spec.youngs_modulus_pa, section_lengths=spec.sections_for(2)
+    )
+    result = track(
+        Centerline(branch.points),
+        cat,
+        sc.tracking,
+        create_optimizer("cobyla", {"random_starts": 2}),
+        seed=1,
+        branch="11",
+    )
     assert result.steps, "the straight-motion trajectory must complete some steps"
-    out = save_track(result, sc, d / "run", optimizer="cobyla",
-                     optimizer_options={"random_starts": 2}, seed=1, wall_time_s=0.0)
+    out = save_track(
+        result,
+        sc,
+        d / "run",
+        optimizer="cobyla",
+        optimizer_options={"random_starts": 2},
+        seed=1,
+        wall_time_s=0.0,
+    )
     return load_results(out)
 
 
@@ -91,9 +79,12 @@ def _check_files(paths: list[Path]) -> None:
 def test_first_success_by_hand(data: dict[str, Any]) -> None:
     expected = {}
     for b in data["branch_ids"]:
-        ok = [int(n) for n in sorted(data["tracks"], key=int)
-              if data["tracks"][n][b]["failure"] is None
-              and len(data["tracks"][n][b]["steps"]) == data["tracks"][n][b]["n_targets"]]
+        ok = [
+            int(n)
+            for n in sorted(data["tracks"], key=int)
+            if data["tracks"][n][b]["failure"] is None
+            and len(data["tracks"][n][b]["steps"]) == data["tracks"][n][b]["n_targets"]
+        ]
         expected[b] = ok[0] if ok else None
     assert plotting.first_success(data) == expected
     assert set(expected.values()) == {1, 2}  # this tree needs two actuators somewhere
@@ -139,8 +130,7 @@ def test_geometry_reproduces_recorded_tips_straight(straight: dict[str, Any]) ->
 
 
 @pytest.mark.parametrize(("n", "branch"), [(1, "00"), (2, "11")])
-def test_shapes_and_plan_figures(data: dict[str, Any], tmp_path: Path, n: int,
-                                 branch: str) -> None:
+def test_shapes_and_plan_figures(data: dict[str, Any], tmp_path: Path, n: int, branch: str) -> None:
     fig = plotting.plot_shapes(data, n, branch, every=2)
     ax = fig.axes[0]
     assert ax.get_xlabel() == "x (cm)" and ax.get_aspect() == 1.0
@@ -154,8 +144,11 @@ def test_shapes_and_plan_figures(data: dict[str, Any], tmp_path: Path, n: int,
     assert ax_s.get_ylabel() == "insertion step Δd (cm)"
     assert ax_e.get_ylabel() == "distance (cm)" and ax_e.get_xlabel() == "step"
     # Threshold lines at the scenario's values.
-    horizontal = {round(line.get_ydata()[0], 12) for line in ax_e.get_lines()
-                  if len(set(line.get_ydata())) == 1 and len(line.get_ydata()) == 2}
+    horizontal = {
+        round(line.get_ydata()[0], 12)
+        for line in ax_e.get_lines()
+        if len(set(line.get_ydata())) == 1 and len(line.get_ydata()) == 2
+    }
     assert {0.1, 0.2} <= horizontal
     assert len(ax_m.get_legend().get_texts()) == n
     _check_files(plotting.save_figure(fig, tmp_path / f"plan_{n}_{branch}"))
@@ -180,8 +173,15 @@ def test_animation_gif(data: dict[str, Any], tmp_path: Path) -> None:
 def test_make_figures(data: dict[str, Any], tmp_path: Path) -> None:
     written = plotting.make_figures(data, tmp_path / "figs", n=2, branch="10", animate="10")
     names = sorted(p.name for p in written)
-    assert names == ["animation_n2_10.gif", "plan_n2_10.png", "plan_n2_10.svg",
-                     "shapes_n2_10.png", "shapes_n2_10.svg", "tree.png", "tree.svg"]
+    assert names == [
+        "animation_n2_10.gif",
+        "plan_n2_10.png",
+        "plan_n2_10.svg",
+        "shapes_n2_10.png",
+        "shapes_n2_10.svg",
+        "tree.png",
+        "tree.svg",
+    ]
     _check_files([p for p in written if p.suffix != ".gif"])
 
 
@@ -199,21 +199,45 @@ def test_single_centerline_figures(tmp_path: Path) -> None:
     path = tmp_path / "line.toml"
     path.write_text(
         "[catheter]\nlength_cm = 2.0\nradius_cm = 0.4\nyoungs_modulus_pa = 1e8\n"
-        "[vessel]\npieces = [\"line 3\", \"arc 2 +90\"]\n"
+        '[vessel]\npieces = ["line 3", "arc 2 +90"]\n'
         "[tracking]\ntip_threshold_cm = 0.1\nbody_threshold_cm = 0.2\n"
-        "moment_step_max_nm = 1.0\nspacing_cm = 0.5\n", encoding="utf-8")
+        "moment_step_max_nm = 1.0\nspacing_cm = 0.5\n",
+        encoding="utf-8",
+    )
     sc = load_scenario(path)
     steps = [
-        StepRecord(step=k, target_arc=0.5 * k, target=(0.0, 0.5 * k), moments=(0.0,),
-                   moment_change=(0.0,), insertion_step=0.5, depth=0.5 * k,
-                   tip=(0.0, 0.5 * k), tip_heading=math.pi / 2, d_tip=0.0, d_body_mean=0.0,
-                   d_body_max=0.0, objective=0.0, evaluations=1, time_s=0.01)
+        StepRecord(
+            step=k,
+            target_arc=0.5 * k,
+            target=(0.0, 0.5 * k),
+            moments=(0.0,),
+            moment_change=(0.0,),
+            insertion_step=0.5,
+            depth=0.5 * k,
+            tip=(0.0, 0.5 * k),
+            tip_heading=math.pi / 2,
+            d_tip=0.0,
+            d_body_mean=0.0,
+            d_body_max=0.0,
+            objective=0.0,
+            evaluations=1,
+            time_s=0.01,
+        )
         for k in (1, 2)
     ]
     result = TrackResult("main", 1, 10, steps)
-    data = load_results(save_track(result, sc, tmp_path / "run", optimizer="cobyla",
-                                   optimizer_options={}, seed=0, wall_time_s=0.0,
-                                   complete=False))
+    data = load_results(
+        save_track(
+            result,
+            sc,
+            tmp_path / "run",
+            optimizer="cobyla",
+            optimizer_options={},
+            seed=0,
+            wall_time_s=0.0,
+            complete=False,
+        )
+    )
     geo = plotting.trajectory_geometry(data, 1, "main")
     # By hand: base at depth d on the access path is (0, d - 2); the tip is 2 cm ahead.
     np.testing.assert_allclose(geo.bases, [[0, -2], [0, -1.5], [0, -1]], atol=1e-12)

@@ -26,72 +26,73 @@ from catsim.results import (
 from catsim.scenario import load_scenario
 from catsim.selection import SelectionResult, select
 from catsim.tracking import StepFailure, StepRecord, TrackResult
+from conftest import small_tree_toml
 
 # A 4-branch tree (n_br = 3) with a sharp first fork: one actuator tracks only
 # some branches, two track all of them (fast: a few dozen COBYLA steps).
-TREE_TOML = """\
-description = "test tree, 4 branches"
-seed = 1
-[catheter]
-length_cm = 2.0
-radius_cm = 0.4
-youngs_modulus_pa = 1.0e8
-actuator_count_min = 1
-actuator_count_max = 2
-[vessel.tree]
-n_br = 3
-lambda1 = 0.75
-lambda2 = 0.8
-phi1_deg = 75.0
-phi2_deg = -30.0
-root_length_cm = 1.0
-[tracking]
-tip_threshold_cm = 0.1
-body_threshold_cm = 0.2
-moment_step_max_nm = 5.0
-spacing_cm = 0.4
-body_samples = 20
-[optimizer]
-name = "cobyla"
-options = {random_starts = 2}
-"""
-
-SUMMARY_KEYS = {"n", "success_rate", "mean_time_s", "mean_full_time_s", "mean_discrepancy_cm",
-                "branches_passed", "branches_total", "steps_solved"}
+SUMMARY_KEYS = {
+    "n",
+    "success_rate",
+    "mean_time_s",
+    "mean_full_time_s",
+    "mean_discrepancy_cm",
+    "branches_passed",
+    "branches_total",
+    "steps_solved",
+}
 
 
 @pytest.fixture(scope="module")
 def scenario_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("scenario") / "tree4.toml"
-    path.write_text(TREE_TOML, encoding="utf-8")
+    path.write_text(small_tree_toml(), encoding="utf-8")
     return path
 
 
 @pytest.fixture(scope="module")
-def live(scenario_file: Path, tmp_path_factory: pytest.TempPathFactory
-         ) -> tuple[SelectionResult, Path]:
+def live(
+    scenario_file: Path, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[SelectionResult, Path]:
     result = select(load_scenario(scenario_file), workers=1)
-    out = save_selection(result, tmp_path_factory.mktemp("results") / "run",
-                         command=["catsim", "select"])
+    out = save_selection(
+        result, tmp_path_factory.mktemp("results") / "run", command=["catsim", "select"]
+    )
     return result, out
 
 
 def _record(step: int, n: int, d_body_mean: float = 0.01) -> StepRecord:
     """A hand-made step record with distinct, exactly representable-in-repr values."""
     return StepRecord(
-        step=step, target_arc=0.4 * step, target=(0.1 * step, 0.4 * step),
+        step=step,
+        target_arc=0.4 * step,
+        target=(0.1 * step, 0.4 * step),
         moments=tuple(0.5 * (i + 1) * step for i in range(n)),
         moment_change=tuple(0.5 * (i + 1) for i in range(n)),
-        insertion_step=0.4, depth=0.4 * step, tip=(0.1 * step + 1e-3, 0.4 * step),
-        tip_heading=1.5, d_tip=1e-3, d_body_mean=d_body_mean, d_body_max=3 * d_body_mean,
-        objective=1e-3 + d_body_mean, evaluations=40 + step, time_s=0.25,
+        insertion_step=0.4,
+        depth=0.4 * step,
+        tip=(0.1 * step + 1e-3, 0.4 * step),
+        tip_heading=1.5,
+        d_tip=1e-3,
+        d_body_mean=d_body_mean,
+        d_body_max=3 * d_body_mean,
+        objective=1e-3 + d_body_mean,
+        evaluations=40 + step,
+        time_s=0.25,
     )
 
 
 def _failure(step: int, n: int) -> StepFailure:
-    return StepFailure(step=step, target_arc=0.4 * step, d_tip=0.3, d_body_mean=0.1,
-                       d_body_max=0.5, broken=("d_tip", "d_body"),
-                       action=(0.1,) * n + (0.2,), evaluations=500, time_s=1.5)
+    return StepFailure(
+        step=step,
+        target_arc=0.4 * step,
+        d_tip=0.3,
+        d_body_mean=0.1,
+        d_body_max=0.5,
+        broken=("d_tip", "d_body"),
+        action=(0.1,) * n + (0.2,),
+        evaluations=500,
+        time_s=1.5,
+    )
 
 
 # ------------------------------------------------------------------------- strict JSON
@@ -134,8 +135,19 @@ def test_track_without_steps_writes_null_discrepancy() -> None:
 def test_saved_json_has_the_required_keys(live: tuple[SelectionResult, Path]) -> None:
     out = live[1]
     data = json.loads((out / "results.json").read_text(encoding="utf-8"))
-    for key in ("scenario", "versions", "optimizer", "seed", "shared_prefixes", "workers",
-                "wall_time_s", "complete", "by_actuators", "selected_actuators", "tracks"):
+    for key in (
+        "scenario",
+        "versions",
+        "optimizer",
+        "seed",
+        "shared_prefixes",
+        "workers",
+        "wall_time_s",
+        "complete",
+        "by_actuators",
+        "selected_actuators",
+        "tracks",
+    ):
         assert key in data, key
     assert set(data["versions"]) >= {"catsim", "numpy", "cma", "nlopt", "python", "platform"}
     assert data["optimizer"]["name"] == "cobyla"
@@ -207,12 +219,19 @@ def test_plan_csv_rows_equal_step_records(live: tuple[SelectionResult, Path]) ->
             assert len(rows) == len(track.steps)
             for row, rec in zip(rows, track.steps, strict=True):
                 expected = {
-                    "step": rec.step, "target_arc_cm": rec.target_arc,
-                    "target_x_cm": rec.target[0], "target_y_cm": rec.target[1],
-                    "insertion_step_cm": rec.insertion_step, "depth_cm": rec.depth,
-                    "tip_x_cm": rec.tip[0], "tip_y_cm": rec.tip[1], "d_tip_cm": rec.d_tip,
-                    "d_body_mean_cm": rec.d_body_mean, "d_body_max_cm": rec.d_body_max,
-                    "objective": rec.objective, "evaluations": rec.evaluations,
+                    "step": rec.step,
+                    "target_arc_cm": rec.target_arc,
+                    "target_x_cm": rec.target[0],
+                    "target_y_cm": rec.target[1],
+                    "insertion_step_cm": rec.insertion_step,
+                    "depth_cm": rec.depth,
+                    "tip_x_cm": rec.tip[0],
+                    "tip_y_cm": rec.tip[1],
+                    "d_tip_cm": rec.d_tip,
+                    "d_body_mean_cm": rec.d_body_mean,
+                    "d_body_max_cm": rec.d_body_max,
+                    "objective": rec.objective,
+                    "evaluations": rec.evaluations,
                     "time_s": rec.time_s,
                 }
                 for i in range(n):
@@ -238,12 +257,12 @@ def test_hand_built_selection_round_trip(scenario_file: Path, tmp_path: Path) ->
     ids = ("00", "01", "10", "11")
     tracks = {
         1: {b: TrackResult(b, 1, 3, [_record(1, 1)], _failure(2, 1)) for b in ids},
-        2: {b: TrackResult(b, 2, 3, [_record(k, 2, 0.01 * k) for k in (1, 2, 3)])
-            for b in ids},
+        2: {b: TrackResult(b, 2, 3, [_record(k, 2, 0.01 * k) for k in (1, 2, 3)]) for b in ids},
     }
     shares = {n: {b: 0.5 for b in ids} for n in (1, 2)}
-    result = SelectionResult(scenario, "cobyla", {}, 1, (1, 2), True, 1, tracks, shares,
-                             {1: 2, 2: 6}, 1.25, True)
+    result = SelectionResult(
+        scenario, "cobyla", {}, 1, (1, 2), True, 1, tracks, shares, {1: 2, 2: 6}, 1.25, True
+    )
     data = load_results(save_selection(result, tmp_path / "hand"))
     rows = summary_from_results(data)
     # By hand: n = 1 passes nothing; n = 2 passes all, discrepancy mean(0.01, 0.02, 0.03).
@@ -259,8 +278,20 @@ def test_hand_built_selection_round_trip(scenario_file: Path, tmp_path: Path) ->
 def test_partial_results_are_marked_incomplete(scenario_file: Path, tmp_path: Path) -> None:
     scenario = load_scenario(scenario_file)
     tracks = {1: {"00": TrackResult("00", 1, 3, [_record(k, 1) for k in (1, 2, 3)])}}
-    result = SelectionResult(scenario, "cobyla", {}, 1, (1, 2), True, 1, tracks,
-                             {1: {"00": 0.75}}, {1: 3}, 0.5, complete=False)
+    result = SelectionResult(
+        scenario,
+        "cobyla",
+        {},
+        1,
+        (1, 2),
+        True,
+        1,
+        tracks,
+        {1: {"00": 0.75}},
+        {1: 3},
+        0.5,
+        complete=False,
+    )
     data = load_results(save_selection(result, tmp_path / "partial"))
     assert data["complete"] is False
     assert data["selected_actuators"] is None
@@ -273,8 +304,15 @@ def test_partial_results_are_marked_incomplete(scenario_file: Path, tmp_path: Pa
 def test_save_track_writes_one_branch(scenario_file: Path, tmp_path: Path) -> None:
     scenario = load_scenario(scenario_file)
     track = TrackResult("10", 2, 4, [_record(1, 2, 0.02), _record(2, 2, 0.04)], _failure(3, 2))
-    out = save_track(track, scenario, tmp_path / "one", optimizer="cobyla",
-                     optimizer_options={"random_starts": "3"}, seed=5, wall_time_s=2.0)
+    out = save_track(
+        track,
+        scenario,
+        tmp_path / "one",
+        optimizer="cobyla",
+        optimizer_options={"random_starts": "3"},
+        seed=5,
+        wall_time_s=2.0,
+    )
     data = load_results(out)
     assert data["kind"] == "track" and data["branch_ids"] == ["10"]
     assert data["optimizer"]["resolved_options"]["random_starts"] == 3
@@ -313,13 +351,17 @@ def test_load_results_bad_file(tmp_path: Path, text: str, message: str) -> None:
     assert "results.json" in str(info.value)
 
 
-def test_load_results_names_the_broken_field(live: tuple[SelectionResult, Path],
-                                             tmp_path: Path) -> None:
+def test_load_results_names_the_broken_field(
+    live: tuple[SelectionResult, Path], tmp_path: Path
+) -> None:
     data = json.loads((live[1] / "results.json").read_text(encoding="utf-8"))
     del data["tracks"]["2"]["01"]["steps"][0]["d_tip"]
     (tmp_path / "results.json").write_text(json.dumps(data), encoding="utf-8")
-    with pytest.raises(ResultsError, match=r"tracks\.2\.01: not a valid trajectory record: "
-                                           r"missing key 'd_tip'"):
+    with pytest.raises(
+        ResultsError,
+        match=r"tracks\.2\.01: not a valid trajectory record: "
+        r"missing key 'd_tip'",
+    ):
         load_results(tmp_path)
     data["tracks"]["2"]["01"]["steps"][0]["d_tip"] = 0.0
     data["complete"] = "yes"

@@ -50,11 +50,13 @@ def test_builtin_scenarios_are_the_four_paper_cases():
 @pytest.mark.parametrize("name", sorted(PAPER_TABLE))
 def test_builtin_values_match_method_table(name):
     s = load_scenario(name)
-    length, radius, modulus, m_max, d_tip, d_body, (key, value), samples, gamma = \
-        PAPER_TABLE[name]
+    length, radius, modulus, m_max, d_tip, d_body, (key, value), samples, gamma = PAPER_TABLE[name]
     assert s.name == name and s.source == builtin_scenarios()[name]
-    assert (s.catheter.length_cm, s.catheter.radius_cm, s.catheter.youngs_modulus_pa) == \
-        (length, radius, modulus)
+    assert (s.catheter.length_cm, s.catheter.radius_cm, s.catheter.youngs_modulus_pa) == (
+        length,
+        radius,
+        modulus,
+    )
     assert s.catheter.actuator_counts == (1, 2, 3, 4)
     assert s.tracking.moment_step_max_nm == m_max
     assert s.tracking.moment_limit_nm is None  # off in the paper
@@ -63,8 +65,11 @@ def test_builtin_values_match_method_table(name):
     other = "n_points" if key == "spacing_cm" else "spacing_cm"
     assert getattr(s.tracking, other) is None
     assert (s.tracking.body_samples, s.tracking.gamma) == (samples, gamma)
-    assert (s.tracking.sample_scheme, s.tracking.body_metric, s.tracking.base_motion) == \
-        ("grid", "max", "rail")
+    assert (s.tracking.sample_scheme, s.tracking.body_metric, s.tracking.base_motion) == (
+        "grid",
+        "max",
+        "rail",
+    )
     assert s.optimizer.name == "ga" and dict(s.optimizer.options) == {}
     assert s.seed == 0
 
@@ -107,8 +112,13 @@ def test_minimal_file_gets_the_defaults():
     assert dict(s.catheter.section_lengths_cm) == {}
     assert s.catheter.sections_for(4) == (2.5, 2.5, 2.5, 2.5)
     t = s.tracking
-    assert (t.body_samples, t.gamma, t.sample_scheme, t.body_metric, t.base_motion) == \
-        (100, 1.0, "grid", "max", "rail")
+    assert (t.body_samples, t.gamma, t.sample_scheme, t.body_metric, t.base_motion) == (
+        100,
+        1.0,
+        "grid",
+        "max",
+        "rail",
+    )
     assert t.moment_limit_nm is None
     assert s.optimizer == OptimizerSpec("ga", {})
     assert (s.seed, s.description) == (0, "")
@@ -133,8 +143,13 @@ def test_centerline_file_scenario_relative_path_and_units():
     assert c.actuator_counts == (2, 4)
     assert c.sections_for(2) == (0.5, 1.5) and c.sections_for(4) == (0.5,) * 4
     assert (t.spacing_cm, t.n_points, t.moment_limit_nm) == (0.5, None, 20.0)
-    assert (t.sample_scheme, t.body_metric, t.base_motion, t.body_samples, t.gamma) == \
-        ("mc", "mean", "straight", 50, 0.5)
+    assert (t.sample_scheme, t.body_metric, t.base_motion, t.body_samples, t.gamma) == (
+        "mc",
+        "mean",
+        "straight",
+        50,
+        0.5,
+    )
     assert o.name == "cobyla" and dict(o.options) == {"maxeval": 200, "rhobeg": 0.5}
     assert s.seed == 7
 
@@ -165,8 +180,10 @@ def test_3d_centerline_warns_above_body_threshold(tmp_path, body, warns):
     path = tmp_path / "helix.toml"
     path.write_text(HELIX_SCENARIO.format(file="vessels/helix.npy", body=body))
     if warns:
-        with pytest.warns(PlanarApproximationWarning,
-                          match=r"helix\.toml: vessel\.centerline\.file.*best-fit plane"):
+        with pytest.warns(
+            PlanarApproximationWarning,
+            match=r"helix\.toml: vessel\.centerline\.file.*best-fit plane",
+        ):
             s = load_scenario(path)
     else:
         s = load_scenario(path)  # warnings are errors in this suite
@@ -176,10 +193,13 @@ def test_3d_centerline_warns_above_body_threshold(tmp_path, body, warns):
 
 def test_inline_points_vessel(tmp_path):
     path = tmp_path / "inline.toml"
-    path.write_text(HELIX_SCENARIO.replace('[vessel.centerline]\nfile = "{file}"',
-                                           "[vessel]\nname = 'L'\npoints_cm = [[0, 0], [0, 1], "
-                                           "[0, 1], [1, 1]]\nradius_cm = [0.3, 0.3, 0.3, 0.2]")
-                    .format(body=0.2))
+    path.write_text(
+        HELIX_SCENARIO.replace(
+            '[vessel.centerline]\nfile = "{file}"',
+            "[vessel]\nname = 'L'\npoints_cm = [[0, 0], [0, 1], "
+            "[0, 1], [1, 1]]\nradius_cm = [0.3, 0.3, 0.3, 0.2]",
+        ).format(body=0.2)
+    )
     s = load_scenario(path)
     np.testing.assert_array_equal(s.vessel.branch("main").points, [[0, 0], [0, 1], [1, 1]])
     np.testing.assert_array_equal(s.vessel.branch("main").radius_cm, [0.3, 0.3, 0.2])
@@ -199,8 +219,16 @@ def test_to_dict_is_json_and_round_trips(name):
 
 def test_to_dict_of_hand_built_scenario():
     vessel = Vessel.from_centerline("v", [[0.0, 0.0], [0.0, 3.0]])
-    s = Scenario("hand", None, "", CatheterSpec(1.0, 0.1, 1e8, (1, 3)), vessel,
-                 TrackingSettings(0.1, 0.2, 1.0, n_points=3), OptimizerSpec(), 5)
+    s = Scenario(
+        "hand",
+        None,
+        "",
+        CatheterSpec(1.0, 0.1, 1e8, (1, 3)),
+        vessel,
+        TrackingSettings(0.1, 0.2, 1.0, n_points=3),
+        OptimizerSpec(),
+        5,
+    )
     d = s.to_dict()
     assert d["catheter"]["actuator_counts"] == [1, 3]
     assert d["vessel"] == {"name": "v", "points_cm": [[0.0, 0.0], [0.0, 3.0]]}
@@ -212,9 +240,21 @@ def test_describe_summarises_on_one_screen():
     text = describe(load_scenario("tree_b"))
     lines = text.splitlines()
     assert len(lines) <= 24 and max(map(len, lines)) <= 100
-    for needle in ("tree_b", "256 branches", "EI = 0.020106 N·m²", "l = 2 cm", "r = 0.4 cm",
-                   "n_br = 9", "d_tip <= 0.1 cm", "d_body (max) <= 0.2 cm", "M_max = 5 N·m",
-                   "spacing 0.2 cm", "S = 100", "ga", "Seed       0"):
+    for needle in (
+        "tree_b",
+        "256 branches",
+        "EI = 0.020106 N·m²",
+        "l = 2 cm",
+        "r = 0.4 cm",
+        "n_br = 9",
+        "d_tip <= 0.1 cm",
+        "d_body (max) <= 0.2 cm",
+        "M_max = 5 N·m",
+        "spacing 0.2 cm",
+        "S = 100",
+        "ga",
+        "Seed       0",
+    ):
         assert needle in text, needle
     one = describe(load_scenario("scenario_1"))
     assert "1 branch, length 36" in one and "n_points = 18 -> 18 nominal points" in one
@@ -236,8 +276,9 @@ def test_tracking_settings_checks_its_own_fields():
         TrackingSettings(0.1, 0.2, 1.0)
     with pytest.raises(ValueError, match="sample_scheme"):
         TrackingSettings(0.1, 0.2, 1.0, spacing_cm=0.2, sample_scheme="random")
-    np.testing.assert_allclose(TrackingSettings(0.1, 0.2, 1.0, spacing_cm=0.4)
-                               .nominal_arc_lengths(1.0), [0.4, 0.8, 1.0])
+    np.testing.assert_allclose(
+        TrackingSettings(0.1, 0.2, 1.0, spacing_cm=0.4).nominal_arc_lengths(1.0), [0.4, 0.8, 1.0]
+    )
 
 
 def expectations(path: Path) -> tuple[str, str | None]:
@@ -274,7 +315,8 @@ def test_error_format_from_the_contract(tmp_path):
     with pytest.raises(ScenarioError) as info:
         load_scenario(path)
     assert str(info.value).endswith(
-        "tree_a.toml: catheter.radius_cm = -0.4: must be a positive number (cm)")
+        "tree_a.toml: catheter.radius_cm = -0.4: must be a positive number (cm)"
+    )
     assert info.value.value == -0.4 and isinstance(info.value, ValueError)
 
 
@@ -284,16 +326,19 @@ def test_unknown_name_lists_builtins():
     assert info.value.field is None
 
 
-@pytest.mark.parametrize("name, content, match", [
-    ("syntax.toml", "[catheter\nlength_cm = 1\n", "not valid TOML"),
-    ("dup.toml", "a = 1\na = 2\n", "not valid TOML"),
-    ("latin1.toml", None, "not a UTF-8"),
-    ("vessel.csv", "x,y\n0,0\n", "must be a .toml file"),
-])
+@pytest.mark.parametrize(
+    "name, content, match",
+    [
+        ("syntax.toml", "[catheter\nlength_cm = 1\n", "not valid TOML"),
+        ("dup.toml", "a = 1\na = 2\n", "not valid TOML"),
+        ("latin1.toml", None, "not a UTF-8"),
+        ("vessel.csv", "x,y\n0,0\n", "must be a .toml file"),
+    ],
+)
 def test_whole_file_problems(tmp_path, name, content, match):
     path = tmp_path / name
     if content is None:
-        path.write_bytes(b"description = \"caf\xe9\"\n")
+        path.write_bytes(b'description = "caf\xe9"\n')
     else:
         path.write_text(content)
     with pytest.raises(ScenarioError, match=match) as info:
@@ -315,12 +360,19 @@ def test_from_dict_errors_name_the_field():
 
 
 def test_modules_do_not_need_the_compiled_core():
-    code = ("import sys, catsim.scenario, catsim.trees, catsim.vessels, catsim.centerline_files;"
-            "catsim.scenario.load_scenario('tree_b');"
-            "assert 'catsim._core' not in sys.modules, 'core imported'")
+    code = (
+        "import sys, catsim.scenario, catsim.trees, catsim.vessels, catsim.centerline_files;"
+        "catsim.scenario.load_scenario('tree_b');"
+        "assert 'catsim._core' not in sys.modules, 'core imported'"
+    )
     python_dir = Path(__file__).resolve().parents[1] / "python"
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            env={"PYTHONPATH": str(python_dir), "PATH": ""}, timeout=60)
+    result = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(python_dir), "PATH": ""},
+        timeout=60,
+    )
     assert result.returncode == 0, result.stderr
 
 

@@ -127,9 +127,18 @@ def test_branch_lookup_lists_valid_ids():
 
 def test_small_tree_by_hand():
     # n_br = 2, L0 = 2, heading 0: root (0,0)->(2,0); children of length 1 at +90 / -90 deg.
-    vessel = fractal_tree(FractalTreeParams(n_br=2, lambda1=0.5, lambda2=0.5, phi1_deg=90.0,
-                                            phi2_deg=-90.0, root_length_cm=2.0,
-                                            root_heading_deg=0.0), name="tiny")
+    vessel = fractal_tree(
+        FractalTreeParams(
+            n_br=2,
+            lambda1=0.5,
+            lambda2=0.5,
+            phi1_deg=90.0,
+            phi2_deg=-90.0,
+            root_length_cm=2.0,
+            root_heading_deg=0.0,
+        ),
+        name="tiny",
+    )
     assert vessel.branch_ids == ("0", "1")
     np.testing.assert_allclose(vessel.branch("0").points, [[0, 0], [2, 0], [2, 1]], atol=1e-15)
     np.testing.assert_allclose(vessel.branch("1").points, [[0, 0], [2, 0], [2, -1]], atol=1e-15)
@@ -144,19 +153,21 @@ def test_depth_one_tree_is_a_single_segment():
     assert vessel.branches[0].points[1] == pytest.approx([0.0, 3.0], abs=1e-15)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(n_br=18), "at most 2\\^16 branches"),
-    (dict(n_br=0), "n_br must be between 1"),
-    (dict(n_br=3.0), "n_br must be an integer"),
-    (dict(n_br=True), "n_br must be an integer"),
-    (dict(lambda1=0.0), "lambda1 must be a positive"),
-    (dict(lambda2=float("nan")), "lambda2 must be a positive"),
-    (dict(root_length_cm=-1.0), "root_length_cm must be a positive"),
-    (dict(phi1_deg=float("inf")), "phi1_deg must be a finite"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(n_br=18), "at most 2\\^16 branches"),
+        (dict(n_br=0), "n_br must be between 1"),
+        (dict(n_br=3.0), "n_br must be an integer"),
+        (dict(n_br=True), "n_br must be an integer"),
+        (dict(lambda1=0.0), "lambda1 must be a positive"),
+        (dict(lambda2=float("nan")), "lambda2 must be a positive"),
+        (dict(root_length_cm=-1.0), "root_length_cm must be a positive"),
+        (dict(phi1_deg=float("inf")), "phi1_deg must be a finite"),
+    ],
+)
 def test_tree_params_are_checked(kwargs, match):
-    base = dict(n_br=3, lambda1=0.7, lambda2=0.8, phi1_deg=30.0, phi2_deg=-30.0,
-                root_length_cm=4.0)
+    base = dict(n_br=3, lambda1=0.7, lambda2=0.8, phi1_deg=30.0, phi2_deg=-30.0, root_length_cm=4.0)
     with pytest.raises(ValueError, match=match):
         FractalTreeParams(**{**base, **kwargs})
 
@@ -171,16 +182,20 @@ def test_single_centerline_vessel():
     assert vessel.branch("main").length_cm == pytest.approx(2.0)
     pts[0, 0] = 5.0  # the vessel holds its own copy
     assert vessel.branch("main").points[0, 0] == 0.0
-    assert vessel == Vessel.from_centerline("line", [[0, 0], [0, 1], [1, 1]],
-                                            radius_cm=[0.2, 0.2, 0.3])
+    assert vessel == Vessel.from_centerline(
+        "line", [[0, 0], [0, 1], [1, 1]], radius_cm=[0.2, 0.2, 0.3]
+    )
 
 
-@pytest.mark.parametrize("points, match", [
-    ([[0.0, 0.0]], "at least 2 points"),
-    ([[0.0, 0.0], [0.0, 0.0]], "two distinct points"),
-    ([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], r"shape \(N, 2\)"),
-    ([[0.0, 0.0], [np.nan, 1.0]], "finite"),
-])
+@pytest.mark.parametrize(
+    "points, match",
+    [
+        ([[0.0, 0.0]], "at least 2 points"),
+        ([[0.0, 0.0], [0.0, 0.0]], "two distinct points"),
+        ([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], r"shape \(N, 2\)"),
+        ([[0.0, 0.0], [np.nan, 1.0]], "finite"),
+    ],
+)
 def test_branch_rejects_bad_points(points, match):
     with pytest.raises(ValueError, match=match):
         Branch("main", np.array(points))

@@ -21,10 +21,18 @@ from catsim.vessels import (
 )
 
 # The piece lists of method.md section 6, written out here independently of the files.
-SCENARIO_1 = [("line", 8.0), ("arc", 10.0, 40.0), ("line", 4.0), ("arc", 6.0, -60.0),
-              ("line", 3.0), ("arc", 5.0, 50.0), ("line", 3.373)]
-SCENARIO_2 = [("line", 1.0)] + [p for k in range(4)
-                                for p in (("arc", 0.15, 90.0 * (-1) ** k), ("line", 0.9))]
+SCENARIO_1 = [
+    ("line", 8.0),
+    ("arc", 10.0, 40.0),
+    ("line", 4.0),
+    ("arc", 6.0, -60.0),
+    ("line", 3.0),
+    ("arc", 5.0, 50.0),
+    ("line", 3.373),
+]
+SCENARIO_2 = [("line", 1.0)] + [
+    p for k in range(4) for p in (("arc", 0.15, 90.0 * (-1) ** k), ("line", 0.9))
+]
 
 
 def walk_closed_form(pieces, x=0.0, y=0.0, heading=math.pi / 2):
@@ -59,8 +67,9 @@ def sample_exact_curve(pieces, step=0.01):
             cx, cy = x - side * radius * math.sin(heading), y + side * radius * math.cos(heading)
             n = max(2, math.ceil(radius * abs(turn) / step))
             h = heading + np.linspace(0.0, turn, n)[1:]
-            out.extend(np.column_stack((cx + side * radius * np.sin(h),
-                                        cy - side * radius * np.cos(h))))
+            out.extend(
+                np.column_stack((cx + side * radius * np.sin(h), cy - side * radius * np.cos(h)))
+            )
             heading += turn
             x, y = out[-1]
     return np.array(out)
@@ -78,10 +87,13 @@ def distance_to_polyline(points, poly):
     return np.concatenate(out)
 
 
-@pytest.mark.parametrize("name, pieces, n_points, length", [
-    ("scenario_1", SCENARIO_1, 18, 36.0),
-    ("scenario_2", SCENARIO_2, 26, 5.542),
-])
+@pytest.mark.parametrize(
+    "name, pieces, n_points, length",
+    [
+        ("scenario_1", SCENARIO_1, 18, 36.0),
+        ("scenario_2", SCENARIO_2, 26, 5.542),
+    ],
+)
 def test_paper_single_trajectories(name, pieces, n_points, length):
     scenario = load_scenario(name)
     branch = scenario.vessel.branch("main")
@@ -106,8 +118,7 @@ def test_polyline_stays_within_1e_4_of_the_exact_curve(pieces):
     assert distance_to_polyline(exact, poly).max() < 1e-4
 
 
-@pytest.mark.parametrize("radius, turn", [(10.0, 40.0), (0.15, -90.0), (6.0, -60.0),
-                                          (1.0, 360.0)])
+@pytest.mark.parametrize("radius, turn", [(10.0, 40.0), (0.15, -90.0), (6.0, -60.0), (1.0, 360.0)])
 def test_arc_vertices_on_circle_and_sagitta_bound(radius, turn):
     poly = pieces_to_polyline([f"arc {radius} {turn:+}"])
     side = math.copysign(1.0, turn)
@@ -138,48 +149,59 @@ def test_lines_add_only_their_end_vertex():
     assert polyline_length(poly) == 3.0
 
 
-@pytest.mark.parametrize("spec, expected", [
-    ("line 8", LinePiece(8.0)),
-    ("  LINE   3.373 ", LinePiece(3.373)),
-    ("arc 10 +40", ArcPiece(10.0, 40.0)),
-    ("arc 6 -60", ArcPiece(6.0, -60.0)),
-    ("arc 6 \u221260", ArcPiece(6.0, -60.0)),  # the minus sign method.md prints
-    ("arc 0.15, 90", ArcPiece(0.15, 90.0)),
-    (("line", 8), LinePiece(8.0)),
-    (["arc", 10, -40.0], ArcPiece(10.0, -40.0)),
-    (("arc", "5", "+50"), ArcPiece(5.0, 50.0)),
-    (ArcPiece(2.0, 10.0), ArcPiece(2.0, 10.0)),
-])
+@pytest.mark.parametrize(
+    "spec, expected",
+    [
+        ("line 8", LinePiece(8.0)),
+        ("  LINE   3.373 ", LinePiece(3.373)),
+        ("arc 10 +40", ArcPiece(10.0, 40.0)),
+        ("arc 6 -60", ArcPiece(6.0, -60.0)),
+        ("arc 6 \u221260", ArcPiece(6.0, -60.0)),  # the minus sign method.md prints
+        ("arc 0.15, 90", ArcPiece(0.15, 90.0)),
+        (("line", 8), LinePiece(8.0)),
+        (["arc", 10, -40.0], ArcPiece(10.0, -40.0)),
+        (("arc", "5", "+50"), ArcPiece(5.0, 50.0)),
+        (ArcPiece(2.0, 10.0), ArcPiece(2.0, 10.0)),
+    ],
+)
 def test_parse_piece(spec, expected):
     assert parse_piece(spec) == expected
 
 
 def test_piece_strings_round_trip():
-    for piece in (LinePiece(8.0), LinePiece(3.373), ArcPiece(10.0, 40.0), ArcPiece(0.15, -90.0),
-                  ArcPiece(1 / 3, 1e-3)):
+    for piece in (
+        LinePiece(8.0),
+        LinePiece(3.373),
+        ArcPiece(10.0, 40.0),
+        ArcPiece(0.15, -90.0),
+        ArcPiece(1 / 3, 1e-3),
+    ):
         assert parse_piece(str(piece)) == piece
     assert str(ArcPiece(10.0, 40.0)) == "arc 10 +40"
     assert ArcPiece(2.0, -90.0).length_cm == pytest.approx(math.pi)
 
 
-@pytest.mark.parametrize("spec, match", [
-    ("", "empty piece"),
-    ("line", "exactly one value"),
-    ("line 1 2", "exactly one value"),
-    ("line 0", "must be positive"),
-    ("line -1", "must be positive"),
-    ("line abc", "must be a number"),
-    ("line nan", "must be finite"),
-    ("line inf", "must be finite"),
-    ("arc 10", "exactly two values"),
-    ("arc 0 40", "radius must be positive"),
-    ("arc 10 0", "non-zero"),
-    ("arc 10 400", "at most 360"),
-    ("curve 3", "unknown piece kind"),
-    (("line", True), "must be a number"),
-    (("line", None), "must be a number"),
-    (42, "must be a string or a tuple"),
-])
+@pytest.mark.parametrize(
+    "spec, match",
+    [
+        ("", "empty piece"),
+        ("line", "exactly one value"),
+        ("line 1 2", "exactly one value"),
+        ("line 0", "must be positive"),
+        ("line -1", "must be positive"),
+        ("line abc", "must be a number"),
+        ("line nan", "must be finite"),
+        ("line inf", "must be finite"),
+        ("arc 10", "exactly two values"),
+        ("arc 0 40", "radius must be positive"),
+        ("arc 10 0", "non-zero"),
+        ("arc 10 400", "at most 360"),
+        ("curve 3", "unknown piece kind"),
+        (("line", True), "must be a number"),
+        (("line", None), "must be a number"),
+        (42, "must be a string or a tuple"),
+    ],
+)
 def test_bad_pieces(spec, match):
     with pytest.raises(PieceError, match=match):
         parse_piece(spec)
@@ -197,12 +219,15 @@ def test_bad_piece_index_is_reported():
         parse_pieces("line 8")
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(start=(0.0,)), "start must be two"),
-    (dict(start=(0.0, float("nan"))), "start must be two"),
-    (dict(heading_deg=float("inf")), "heading_deg"),
-    (dict(max_sagitta_cm=0.0), "max_sagitta_cm"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(start=(0.0,)), "start must be two"),
+        (dict(start=(0.0, float("nan"))), "start must be two"),
+        (dict(heading_deg=float("inf")), "heading_deg"),
+        (dict(max_sagitta_cm=0.0), "max_sagitta_cm"),
+    ],
+)
 def test_bad_polyline_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         pieces_to_polyline(["line 1"], **kwargs)
@@ -211,8 +236,7 @@ def test_bad_polyline_arguments(kwargs, match):
 def test_nominal_arc_lengths_by_hand():
     np.testing.assert_allclose(nominal_arc_lengths(1.0, spacing_cm=0.3), [0.3, 0.6, 0.9, 1.0])
     # 1.0 is 5 * 0.2 up to rounding: no sliver of a last step.
-    np.testing.assert_allclose(nominal_arc_lengths(1.0, spacing_cm=0.2),
-                               [0.2, 0.4, 0.6, 0.8, 1.0])
+    np.testing.assert_allclose(nominal_arc_lengths(1.0, spacing_cm=0.2), [0.2, 0.4, 0.6, 0.8, 1.0])
     np.testing.assert_allclose(nominal_arc_lengths(1.0, n_points=4), [0.25, 0.5, 0.75, 1.0])
     assert nominal_arc_lengths(0.1, spacing_cm=0.5).tolist() == [0.1]
     for s in (0.2, 0.3, 0.7):
@@ -220,13 +244,16 @@ def test_nominal_arc_lengths_by_hand():
         assert arcs[-1] == 3.0 and np.all(np.diff(arcs) > 1e-6)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(), "exactly one"),
-    (dict(spacing_cm=0.1, n_points=3), "exactly one"),
-    (dict(spacing_cm=0.0), "spacing_cm"),
-    (dict(n_points=0), "n_points"),
-    (dict(n_points=2.0), "n_points"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(), "exactly one"),
+        (dict(spacing_cm=0.1, n_points=3), "exactly one"),
+        (dict(spacing_cm=0.0), "spacing_cm"),
+        (dict(n_points=0), "n_points"),
+        (dict(n_points=2.0), "n_points"),
+    ],
+)
 def test_nominal_arc_lengths_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
         nominal_arc_lengths(1.0, **kwargs)

@@ -79,8 +79,9 @@ class CenterlineFileError(ValueError):
         What is wrong, without the file prefix.
     """
 
-    def __init__(self, reason: str, *, file: Path | str | None = None,
-                 line: int | None = None) -> None:
+    def __init__(
+        self, reason: str, *, file: Path | str | None = None, line: int | None = None
+    ) -> None:
         self.file = None if file is None else Path(file)
         self.line = line
         self.reason = reason
@@ -143,6 +144,7 @@ class CenterlineData:
 
 # ----------------------------------------------------------------------------- reading
 
+
 def _split(line: str, delimiter: str | None) -> list[str]:
     if delimiter is None:
         return line.split()
@@ -177,23 +179,31 @@ def _read_text_columns(path: Path) -> dict[str, NDArray[np.float64]]:
             if key not in _COLUMN_ALIASES:
                 raise CenterlineFileError(
                     f"unknown column {token!r} in the header; allowed columns: x, y, z, "
-                    f"radius (or r)", file=path, line=first_no)
+                    f"radius (or r)",
+                    file=path,
+                    line=first_no,
+                )
             names.append(_COLUMN_ALIASES[key])
         if len(set(names)) != len(names):
-            raise CenterlineFileError(f"duplicate column in the header {tokens!r}",
-                                      file=path, line=first_no)
+            raise CenterlineFileError(
+                f"duplicate column in the header {tokens!r}", file=path, line=first_no
+            )
         for required in ("x", "y"):
             if required not in names:
-                raise CenterlineFileError(f"the header has no {required!r} column; "
-                                          f"columns x and y are required", file=path,
-                                          line=first_no)
+                raise CenterlineFileError(
+                    f"the header has no {required!r} column; columns x and y are required",
+                    file=path,
+                    line=first_no,
+                )
         data_rows = rows[1:]
     else:
         if len(tokens) not in _POSITIONAL_COLUMNS:
             raise CenterlineFileError(
                 f"{len(tokens)} columns without a header; expected 2 (x, y), 3 (x, y, z) or "
-                f"4 (x, y, z, radius), or a header naming the columns", file=path,
-                line=first_no)
+                f"4 (x, y, z, radius), or a header naming the columns",
+                file=path,
+                line=first_no,
+            )
         names = list(_POSITIONAL_COLUMNS[len(tokens)])
         data_rows = rows
 
@@ -203,17 +213,22 @@ def _read_text_columns(path: Path) -> dict[str, NDArray[np.float64]]:
     for r, (line_no, line) in enumerate(data_rows):
         fields = _split(line, delimiter)
         if len(fields) != len(names):
-            raise CenterlineFileError(f"expected {len(names)} values ({', '.join(names)}), "
-                                      f"got {len(fields)}", file=path, line=line_no)
+            raise CenterlineFileError(
+                f"expected {len(names)} values ({', '.join(names)}), got {len(fields)}",
+                file=path,
+                line=line_no,
+            )
         for c, field_text in enumerate(fields):
             try:
                 values[r, c] = float(field_text)
             except ValueError:
-                raise CenterlineFileError(f"column {names[c]!r}: {field_text!r} is not a "
-                                          f"number", file=path, line=line_no) from None
+                raise CenterlineFileError(
+                    f"column {names[c]!r}: {field_text!r} is not a number", file=path, line=line_no
+                ) from None
             if not math.isfinite(values[r, c]):
-                raise CenterlineFileError(f"column {names[c]!r}: {field_text!r} is not finite",
-                                          file=path, line=line_no)
+                raise CenterlineFileError(
+                    f"column {names[c]!r}: {field_text!r} is not finite", file=path, line=line_no
+                )
     return {name: values[:, c] for c, name in enumerate(names)}
 
 
@@ -232,27 +247,34 @@ def _read_npy_columns(path: Path) -> dict[str, NDArray[np.float64]]:
         for field_name in arr.dtype.names:
             key = field_name.strip().lower()
             if key not in _COLUMN_ALIASES:
-                raise CenterlineFileError(f"unknown field {field_name!r}; allowed fields: x, y, "
-                                          f"z, radius (or r)", file=path)
+                raise CenterlineFileError(
+                    f"unknown field {field_name!r}; allowed fields: x, y, z, radius (or r)",
+                    file=path,
+                )
             if _COLUMN_ALIASES[key] in columns:
                 raise CenterlineFileError(f"duplicate field {field_name!r}", file=path)
             columns[_COLUMN_ALIASES[key]] = _numeric(arr[field_name], path, field_name)
         for required in ("x", "y"):
             if required not in columns:
-                raise CenterlineFileError(f"no {required!r} field; fields x and y are required",
-                                          file=path)
+                raise CenterlineFileError(
+                    f"no {required!r} field; fields x and y are required", file=path
+                )
         return columns
     if arr.ndim != 2 or arr.shape[1] not in _POSITIONAL_COLUMNS:
-        raise CenterlineFileError(f"array of shape {arr.shape}; expected (N, 2) x, y; (N, 3) "
-                                  f"x, y, z or (N, 4) x, y, z, radius", file=path)
+        raise CenterlineFileError(
+            f"array of shape {arr.shape}; expected (N, 2) x, y; (N, 3) "
+            f"x, y, z or (N, 4) x, y, z, radius",
+            file=path,
+        )
     values = _numeric(arr, path, "array")
     return {name: values[:, c] for c, name in enumerate(_POSITIONAL_COLUMNS[arr.shape[1]])}
 
 
 def _numeric(arr: NDArray, path: Path, what: str) -> NDArray[np.float64]:
     if arr.dtype.kind not in "iuf":
-        raise CenterlineFileError(f"{what}: expected real numbers, got dtype {arr.dtype}",
-                                  file=path)
+        raise CenterlineFileError(
+            f"{what}: expected real numbers, got dtype {arr.dtype}", file=path
+        )
     out = np.asarray(arr, dtype=np.float64)
     if out.size == 0:
         raise CenterlineFileError(f"{what}: no data", file=path)
@@ -289,11 +311,13 @@ def read_centerline_columns(path: str | Path) -> dict[str, NDArray[np.float64]]:
         return _read_text_columns(p)
     if suffix == ".npy":
         return _read_npy_columns(p)
-    raise CenterlineFileError(f"unsupported file type {p.suffix!r}; use one of "
-                              f"{', '.join(CSV_SUFFIXES)} or .npy", file=p)
+    raise CenterlineFileError(
+        f"unsupported file type {p.suffix!r}; use one of {', '.join(CSV_SUFFIXES)} or .npy", file=p
+    )
 
 
 # -------------------------------------------------------------------------- processing
+
 
 def project_to_best_fit_plane(
     points: ArrayLike,
@@ -430,24 +454,29 @@ def centerline_from_points(
     """
     src = None if source is None else Path(source)
     if units not in LENGTH_UNITS_TO_CM:
-        raise CenterlineFileError(f"units must be one of {', '.join(LENGTH_UNITS_TO_CM)}, "
-                                  f"got {units!r}", file=src)
+        raise CenterlineFileError(
+            f"units must be one of {', '.join(LENGTH_UNITS_TO_CM)}, got {units!r}", file=src
+        )
     pts = np.array(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] not in (2, 3):
-        raise CenterlineFileError(f"points must have shape (N, 2) or (N, 3), got {pts.shape}",
-                                  file=src)
+        raise CenterlineFileError(
+            f"points must have shape (N, 2) or (N, 3), got {pts.shape}", file=src
+        )
     if not np.all(np.isfinite(pts)):
         raise CenterlineFileError("points contain NaN or inf", file=src)
     rad = None
     if radius is not None:
         rad = np.array(radius, dtype=np.float64)
         if rad.shape != (pts.shape[0],):
-            raise CenterlineFileError(f"radius must have one value per point "
-                                      f"({pts.shape[0]}), got shape {rad.shape}", file=src)
+            raise CenterlineFileError(
+                f"radius must have one value per point ({pts.shape[0]}), got shape {rad.shape}",
+                file=src,
+            )
         if not np.all(np.isfinite(rad) & (rad > 0.0)):
             bad = int(np.flatnonzero(~(np.isfinite(rad) & (rad > 0.0)))[0])
-            raise CenterlineFileError(f"radius must be positive and finite; point {bad} has "
-                                      f"radius {rad[bad]!r}", file=src)
+            raise CenterlineFileError(
+                f"radius must be positive and finite; point {bad} has radius {rad[bad]!r}", file=src
+            )
     scale = LENGTH_UNITS_TO_CM[units]
     pts = pts * scale
     if rad is not None:
@@ -460,15 +489,20 @@ def centerline_from_points(
 
     pts, rad, n_removed = remove_consecutive_duplicates(pts, rad)
     if pts.shape[0] < 2:
-        raise CenterlineFileError(f"a centerline needs at least two distinct points, got "
-                                  f"{pts.shape[0]} (after removing {n_removed} duplicates)",
-                                  file=src)
+        raise CenterlineFileError(
+            f"a centerline needs at least two distinct points, got "
+            f"{pts.shape[0]} (after removing {n_removed} duplicates)",
+            file=src,
+        )
     resampled = False
     if resample_spacing_cm is not None:
         if isinstance(resample_spacing_cm, bool) or not (
-                math.isfinite(resample_spacing_cm) and resample_spacing_cm > 0.0):
-            raise CenterlineFileError(f"resample_spacing_cm must be a positive number (cm), "
-                                      f"got {resample_spacing_cm!r}", file=src)
+            math.isfinite(resample_spacing_cm) and resample_spacing_cm > 0.0
+        ):
+            raise CenterlineFileError(
+                f"resample_spacing_cm must be a positive number (cm), got {resample_spacing_cm!r}",
+                file=src,
+            )
         pts, rad = resample_uniform(pts, resample_spacing_cm, rad)
         resampled = True
 
@@ -478,15 +512,25 @@ def centerline_from_points(
             f"{where}the 3-D centerline lies up to {out_of_plane:.4g} cm from its best-fit "
             f"plane, more than the body threshold {warn_above_cm:g} cm: the planar catheter "
             f"model is only an approximation for this vessel",
-            PlanarApproximationWarning, stacklevel=2)
+            PlanarApproximationWarning,
+            stacklevel=2,
+        )
 
     pts.flags.writeable = False
     if rad is not None:
         rad.flags.writeable = False
-    return CenterlineData(points_cm=pts, radius_cm=rad, source=src, units=units, is_3d=is_3d,
-                          out_of_plane_cm=out_of_plane, plane_origin_cm=origin,
-                          plane_normal=normal, duplicates_removed=n_removed,
-                          resampled=resampled)
+    return CenterlineData(
+        points_cm=pts,
+        radius_cm=rad,
+        source=src,
+        units=units,
+        is_3d=is_3d,
+        out_of_plane_cm=out_of_plane,
+        plane_origin_cm=origin,
+        plane_normal=normal,
+        duplicates_removed=n_removed,
+        resampled=resampled,
+    )
 
 
 def load_centerline(
@@ -523,6 +567,11 @@ def load_centerline(
     columns = read_centerline_columns(path)
     names = ["x", "y", "z"] if "z" in columns else ["x", "y"]
     points = np.column_stack([columns[n] for n in names])
-    return centerline_from_points(points, radius=columns.get("radius"), units=units,
-                                  resample_spacing_cm=resample_spacing_cm,
-                                  warn_above_cm=warn_above_cm, source=path)
+    return centerline_from_points(
+        points,
+        radius=columns.get("radius"),
+        units=units,
+        resample_spacing_cm=resample_spacing_cm,
+        warn_above_cm=warn_above_cm,
+        source=path,
+    )

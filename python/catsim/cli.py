@@ -88,8 +88,10 @@ def parse_actuators(text: str) -> tuple[int, ...]:
         For anything else, or a count outside 1..64.
     """
     counts: set[int] = set()
-    what = (f"--actuators {text!r}: expected a count (2), a range (1-4) or a list (1,3,4) "
-            f"of actuator counts from 1 to {MAX_ACTUATORS}")
+    what = (
+        f"--actuators {text!r}: expected a count (2), a range (1-4) or a list (1,3,4) "
+        f"of actuator counts from 1 to {MAX_ACTUATORS}"
+    )
     tokens = [t.strip() for t in str(text).split(",")]
     if not tokens or any(not t for t in tokens):
         raise UsageError(what)
@@ -100,8 +102,9 @@ def parse_actuators(text: str) -> tuple[int, ...]:
         lo = int(m.group(1))
         hi = int(m.group(2)) if m.group(2) is not None else lo
         if lo > hi:
-            raise UsageError(f"--actuators {text!r}: range {token!r} runs backwards "
-                             f"(write {hi}-{lo})")
+            raise UsageError(
+                f"--actuators {text!r}: range {token!r} runs backwards (write {hi}-{lo})"
+            )
         if lo < 1 or hi > MAX_ACTUATORS:
             raise UsageError(what)
         counts.update(range(lo, hi + 1))
@@ -177,8 +180,9 @@ def _fmt(value: float, spec: str, missing: str = "n/a") -> str:
     return missing if value is None or not math.isfinite(value) else format(value, spec)
 
 
-def summary_rows(rows: Sequence[ActuatorSummary],
-                 done: Mapping[int, int] | None = None) -> list[list[str]]:
+def summary_rows(
+    rows: Sequence[ActuatorSummary], done: Mapping[int, int] | None = None
+) -> list[list[str]]:
     """Cells of the summary table, one list per actuator count (see :data:`SUMMARY_HEADER`).
 
     ``done`` (actuator count -> branches finished) marks a partial run: rates are
@@ -189,13 +193,21 @@ def summary_rows(rows: Sequence[ActuatorSummary],
         passed = f"{r.branches_passed} / {r.branches_total}"
         if done is not None and done.get(r.n, 0) < r.branches_total:
             passed += f" ({done.get(r.n, 0)} done)"
-        out.append([str(r.n), _fmt(r.success_rate, ".1f"), _fmt(r.mean_time_s, ".3f"),
-                    _fmt(r.mean_discrepancy_cm, ".4f"), passed])
+        out.append(
+            [
+                str(r.n),
+                _fmt(r.success_rate, ".1f"),
+                _fmt(r.mean_time_s, ".3f"),
+                _fmt(r.mean_discrepancy_cm, ".4f"),
+                passed,
+            ]
+        )
     return out
 
 
-def plain_table(header: Sequence[str], rows: Sequence[Sequence[str]],
-                left: Sequence[int] = ()) -> str:
+def plain_table(
+    header: Sequence[str], rows: Sequence[Sequence[str]], left: Sequence[int] = ()
+) -> str:
     """An aligned plain-text table: ``|`` between columns, values right-aligned.
 
     Columns whose index is in ``left`` are left-aligned.
@@ -203,8 +215,10 @@ def plain_table(header: Sequence[str], rows: Sequence[Sequence[str]],
     widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(header)]
 
     def line(cells: Sequence[str]) -> str:
-        parts = [c.ljust(w) if i in left else c.rjust(w)
-                 for i, (c, w) in enumerate(zip(cells, widths, strict=True))]
+        parts = [
+            c.ljust(w) if i in left else c.rjust(w)
+            for i, (c, w) in enumerate(zip(cells, widths, strict=True))
+        ]
         return " | ".join(parts).rstrip()
 
     # Header cells are left-aligned so that the header line reads the same
@@ -214,8 +228,13 @@ def plain_table(header: Sequence[str], rows: Sequence[Sequence[str]],
     return "\n".join(out)
 
 
-def _print_table(header: Sequence[str], rows: Sequence[Sequence[str]], *, title: str | None,
-                 left: Sequence[int] = ()) -> None:
+def _print_table(
+    header: Sequence[str],
+    rows: Sequence[Sequence[str]],
+    *,
+    title: str | None,
+    left: Sequence[int] = (),
+) -> None:
     out = sys.stdout
     if _is_tty(out):
         from rich.console import Console
@@ -231,12 +250,13 @@ def _print_table(header: Sequence[str], rows: Sequence[Sequence[str]], *, title:
         print(plain_table(header, rows, left), file=out)
 
 
-def selection_line(rows: Sequence[ActuatorSummary], selected: int | None,
-                   complete: bool) -> str:
+def selection_line(rows: Sequence[ActuatorSummary], selected: int | None, complete: bool) -> str:
     """The sentence naming the selected design (or why there is none)."""
     if not complete:
-        return ("selected design: none (run interrupted before every branch was tracked; "
-                "partial results)")
+        return (
+            "selected design: none (run interrupted before every branch was tracked; "
+            "partial results)"
+        )
     if selected is not None:
         return f"selected design: {_actuators(selected)} (smallest count with 100 % success)"
     top = max((r.n for r in rows), default=0)
@@ -245,12 +265,27 @@ def selection_line(rows: Sequence[ActuatorSummary], selected: int | None,
 
 def _plan_table(track: TrackResult) -> tuple[list[str], list[list[str]]]:
     n = track.n_actuators
-    header = ["step", "target s (cm)", *(f"M_{i} (N·m)" for i in range(1, n + 1)),
-              "Δd (cm)", "depth (cm)", "d_tip (cm)", "d_body mean (cm)", "d_body max (cm)"]
+    header = [
+        "step",
+        "target s (cm)",
+        *(f"M_{i} (N·m)" for i in range(1, n + 1)),
+        "Δd (cm)",
+        "depth (cm)",
+        "d_tip (cm)",
+        "d_body mean (cm)",
+        "d_body max (cm)",
+    ]
     rows = [
-        [str(s.step), f"{s.target_arc:.3f}", *(f"{m:+.4f}" for m in s.moments),
-         f"{s.insertion_step:.4f}", f"{s.depth:.4f}", f"{s.d_tip:.4f}",
-         f"{s.d_body_mean:.4f}", f"{s.d_body_max:.4f}"]
+        [
+            str(s.step),
+            f"{s.target_arc:.3f}",
+            *(f"{m:+.4f}" for m in s.moments),
+            f"{s.insertion_step:.4f}",
+            f"{s.depth:.4f}",
+            f"{s.d_tip:.4f}",
+            f"{s.d_body_mean:.4f}",
+            f"{s.d_body_max:.4f}",
+        ]
         for s in track.steps
     ]
     return header, rows
@@ -265,27 +300,38 @@ def track_outcome(track: TrackResult, tracking: Mapping[str, Any]) -> str:
     metric = str(tracking.get("body_metric", "max"))
     head = f"branch {track.branch}, {_actuators(track.n_actuators)}: "
     if track.success:
-        return (head + f"success, {track.steps_completed} / {track.n_targets} steps, "
-                f"discrepancy {_fmt(track.discrepancy, '.4f')} cm, "
-                f"time {track.total_time_s:.3f} s")
+        return (
+            head + f"success, {track.steps_completed} / {track.n_targets} steps, "
+            f"discrepancy {_fmt(track.discrepancy, '.4f')} cm, "
+            f"time {track.total_time_s:.3f} s"
+        )
     f = track.failure
     if f is None:
-        return head + (f"incomplete (interrupted), {track.steps_completed} / "
-                       f"{track.n_targets} steps done")
+        return head + (
+            f"incomplete (interrupted), {track.steps_completed} / {track.n_targets} steps done"
+        )
     d_body = f.d_body_max if metric == "max" else f.d_body_mean
     broken = ", ".join(
-        f"d_tip {_fmt(f.d_tip, '.4f')} > {tip_limit:g} cm" if b == "d_tip" else
-        f"d_body ({metric}) {_fmt(d_body, '.4f')} > {body_limit:g} cm"
+        f"d_tip {_fmt(f.d_tip, '.4f')} > {tip_limit:g} cm"
+        if b == "d_tip"
+        else f"d_body ({metric}) {_fmt(d_body, '.4f')} > {body_limit:g} cm"
         for b in f.broken
     )
-    return (head + f"failed at step {f.step} of {track.n_targets} (target at s = "
-            f"{f.target_arc:.3f} cm): best d_tip = {_fmt(f.d_tip, '.4f')} cm, "
-            f"d_body mean / max = {_fmt(f.d_body_mean, '.4f')} / "
-            f"{_fmt(f.d_body_max, '.4f')} cm; broken: {broken}")
+    return (
+        head + f"failed at step {f.step} of {track.n_targets} (target at s = "
+        f"{f.target_arc:.3f} cm): best d_tip = {_fmt(f.d_tip, '.4f')} cm, "
+        f"d_body mean / max = {_fmt(f.d_body_mean, '.4f')} / "
+        f"{_fmt(f.d_body_max, '.4f')} cm; broken: {broken}"
+    )
 
 
-def _print_summary(rows: Sequence[ActuatorSummary], selected: int | None, complete: bool,
-                   title: str | None, done: Mapping[int, int]) -> None:
+def _print_summary(
+    rows: Sequence[ActuatorSummary],
+    selected: int | None,
+    complete: bool,
+    title: str | None,
+    done: Mapping[int, int],
+) -> None:
     _print_table(SUMMARY_HEADER, summary_rows(rows, None if complete else done), title=title)
     print(selection_line(rows, selected, complete), file=sys.stdout)
 
@@ -303,8 +349,9 @@ def _note(args: argparse.Namespace, message: str) -> None:
 
 
 @contextmanager
-def _progress(enabled: bool, tasks: Sequence[tuple[Any, str, int]]
-              ) -> Iterator[Callable[[Any, int], None]]:
+def _progress(
+    enabled: bool, tasks: Sequence[tuple[Any, str, int]]
+) -> Iterator[Callable[[Any, int], None]]:
     """A rich progress display on stderr, one bar per task ``(key, label, total)``.
 
     Yields ``advance(key, k)``; a no-op when ``enabled`` is False.
@@ -376,9 +423,12 @@ def _cmd_select(args: argparse.Namespace, argv: Sequence[str]) -> int:
     counts = counts or tuple(scenario.catheter.actuator_counts)
     n_branches = len(scenario.vessel.branches)
     show = not args.quiet and _is_tty(sys.stderr)
-    _note(args, f"catsim select: {scenario.name}, {n_branches} branch"
-          f"{'es' if n_branches != 1 else ''}, actuators {', '.join(map(str, counts))}, "
-          f"optimizer {opt_name}")
+    _note(
+        args,
+        f"catsim select: {scenario.name}, {n_branches} branch"
+        f"{'es' if n_branches != 1 else ''}, actuators {', '.join(map(str, counts))}, "
+        f"optimizer {opt_name}",
+    )
     tasks = [(n, f"n = {n}", n_branches) for n in counts]
     with _progress(show, tasks) as advance:
         result = selection.select(
@@ -393,9 +443,13 @@ def _cmd_select(args: argparse.Namespace, argv: Sequence[str]) -> int:
         )
     save_selection(result, out, command=["catsim", *argv])
     rows = result.summary()
-    _print_summary(rows, result.selected_actuators, result.complete,
-                   title=f"{scenario.name}: actuator selection",
-                   done={n: len(result.tracks.get(n, {})) for n in counts})
+    _print_summary(
+        rows,
+        result.selected_actuators,
+        result.complete,
+        title=f"{scenario.name}: actuator selection",
+        done={n: len(result.tracks.get(n, {})) for n in counts},
+    )
     if not result.complete:
         _note(args, f"interrupted: partial results saved to {out}")
         return EXIT_INTERRUPTED
@@ -407,8 +461,11 @@ def _cmd_track(args: argparse.Namespace, argv: Sequence[str]) -> int:
     cli_options = parse_options(args.opt)
     scenario = _load_scenario(args.scenario)
     try:
-        branch = (scenario.vessel.branch(args.branch) if args.branch is not None
-                  else scenario.vessel.branches[0])
+        branch = (
+            scenario.vessel.branch(args.branch)
+            if args.branch is not None
+            else scenario.vessel.branches[0]
+        )
     except ValueError as exc:
         raise UsageError(f"--branch: {exc}") from None
     n = int(args.actuators)
@@ -424,16 +481,20 @@ def _cmd_track(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from catsim.tracking import StepFailure, Tracker, TrackResult
 
     spec = scenario.catheter
-    catheter = Catheter(spec.length_cm, spec.radius_cm, spec.youngs_modulus_pa,
-                        section_lengths=spec.sections_for(n))
+    catheter = Catheter(
+        spec.length_cm, spec.radius_cm, spec.youngs_modulus_pa, section_lengths=spec.sections_for(n)
+    )
     # The step loop of catsim.tracking.track, run here one step at a time so that
     # Ctrl-C keeps the steps already done.
     tracker = Tracker(Centerline(branch.points), catheter, scenario.tracking, optimizer, seed)
     track = TrackResult(branch.id, n, tracker.n_targets)
     state = tracker.initial_state()
     complete = True
-    _note(args, f"catsim track: {scenario.name}, branch {branch.id}, {_actuators(n)}, "
-          f"{tracker.n_targets} steps, optimizer {opt_name}")
+    _note(
+        args,
+        f"catsim track: {scenario.name}, branch {branch.id}, {_actuators(n)}, "
+        f"{tracker.n_targets} steps, optimizer {opt_name}",
+    )
     started = time.perf_counter()
     show = not args.quiet and _is_tty(sys.stderr)
     try:
@@ -448,10 +509,22 @@ def _cmd_track(args: argparse.Namespace, argv: Sequence[str]) -> int:
     except KeyboardInterrupt:
         complete = False
     wall = time.perf_counter() - started
-    save_track(track, scenario, out, optimizer=opt_name, optimizer_options=options, seed=seed,
-               wall_time_s=wall, complete=complete, command=["catsim", *argv])
-    _print_track(track, scenario.to_dict()["tracking"],
-                 title=f"{scenario.name}: plan for branch {branch.id}, {_actuators(n)}")
+    save_track(
+        track,
+        scenario,
+        out,
+        optimizer=opt_name,
+        optimizer_options=options,
+        seed=seed,
+        wall_time_s=wall,
+        complete=complete,
+        command=["catsim", *argv],
+    )
+    _print_track(
+        track,
+        scenario.to_dict()["tracking"],
+        title=f"{scenario.name}: plan for branch {branch.id}, {_actuators(n)}",
+    )
     if not complete:
         _note(args, f"interrupted: partial results saved to {out}")
         return EXIT_INTERRUPTED
@@ -495,15 +568,22 @@ def _cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
     tracking = data["scenario"]["tracking"]
     if data["kind"] == "track" or args.branch is not None or args.actuators is not None:
         track = _pick_track(data, args.actuators, args.branch)
-        _print_track(track, tracking, title=f"{name}: plan for branch {track.branch}, "
-                     f"{_actuators(track.n_actuators)}")
+        _print_track(
+            track,
+            tracking,
+            title=f"{name}: plan for branch {track.branch}, {_actuators(track.n_actuators)}",
+        )
         if not data["complete"]:
             _note(args, "note: this run was interrupted (partial results)")
         return EXIT_OK
     rows = summary_from_results(data)
-    _print_summary(rows, data["selected_actuators"], data["complete"],
-                   title=f"{name}: actuator selection",
-                   done={int(n): len(v) for n, v in data["tracks"].items()})
+    _print_summary(
+        rows,
+        data["selected_actuators"],
+        data["complete"],
+        title=f"{name}: actuator selection",
+        done={int(n): len(v) for n, v in data["tracks"].items()},
+    )
     return EXIT_OK
 
 
@@ -517,8 +597,9 @@ def _cmd_plot(args: argparse.Namespace, argv: Sequence[str]) -> int:
     _pick_track(data, n, branch)  # a clear error for a missing trajectory
     if args.animate is not None:
         _pick_track(data, n, args.animate)
-    written = plotting.make_figures(data, out, n=n, branch=branch, every=args.every,
-                                    animate=args.animate)
+    written = plotting.make_figures(
+        data, out, n=n, branch=branch, every=args.every, animate=args.animate
+    )
     for path in written:
         print(path)
     return EXIT_OK
@@ -537,8 +618,9 @@ def _cmd_list(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 warnings.simplefilter("ignore")
                 sc = load_scenario(path)
             nb = len(sc.vessel.branches)
-            line = (sc.description or "(no description)") + \
-                f" [{nb} branch{'es' if nb != 1 else ''}]"
+            line = (
+                sc.description or "(no description)"
+            ) + f" [{nb} branch{'es' if nb != 1 else ''}]"
         except ScenarioError as exc:
             line = f"(invalid: {exc.reason})"
         print(f"  {name:<14} {line}")
@@ -631,99 +713,195 @@ examples:
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--optimizer", metavar="NAME",
-                   help="optimiser plugin (see 'catsim list'); default: the scenario's")
-    p.add_argument("--opt", action="append", metavar="KEY=VALUE", default=[],
-                   help="optimiser option, repeatable, merged over the scenario's options "
-                        "(e.g. --opt sigma0=0.3)")
-    p.add_argument("--seed", type=_seed_arg, metavar="S",
-                   help="run seed (integer >= 0); default: the scenario's seed")
-    p.add_argument("--out", metavar="DIR",
-                   help="results folder; default results/<scenario>-<timestamp>")
-    p.add_argument("--quiet", action="store_true",
-                   help="no progress and no notes: print only the final table")
+    p.add_argument(
+        "--optimizer",
+        metavar="NAME",
+        help="optimiser plugin (see 'catsim list'); default: the scenario's",
+    )
+    p.add_argument(
+        "--opt",
+        action="append",
+        metavar="KEY=VALUE",
+        default=[],
+        help="optimiser option, repeatable, merged over the scenario's options "
+        "(e.g. --opt sigma0=0.3)",
+    )
+    p.add_argument(
+        "--seed",
+        type=_seed_arg,
+        metavar="S",
+        help="run seed (integer >= 0); default: the scenario's seed",
+    )
+    p.add_argument(
+        "--out", metavar="DIR", help="results folder; default results/<scenario>-<timestamp>"
+    )
+    p.add_argument(
+        "--quiet", action="store_true", help="no progress and no notes: print only the final table"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``catsim`` argument parser with all subcommands."""
-    parser = _Parser(prog="catsim", formatter_class=_FORMATTER, epilog=_MAIN_EPILOG,
-                     description=_wrap("Simulator and planner for multi-actuator soft catheter "
-                                 "robots: per-step plans and actuator selection over "
-                                 "vessel trees."))
+    parser = _Parser(
+        prog="catsim",
+        formatter_class=_FORMATTER,
+        epilog=_MAIN_EPILOG,
+        description=_wrap(
+            "Simulator and planner for multi-actuator soft catheter "
+            "robots: per-step plans and actuator selection over "
+            "vessel trees."
+        ),
+    )
     parser.add_argument("--version", action="version", version=f"catsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    p = sub.add_parser("select", help="choose the number of actuators for a vessel tree",
-                       description=_wrap("Track every branch of a vessel for each actuator count "
-                                   "and select the smallest count that tracks all of them."),
-                       epilog=_SELECT_EPILOG, formatter_class=_FORMATTER)
-    p.add_argument("--tree", "--scenario", dest="tree", required=True, metavar="NAME_OR_FILE",
-                   help="built-in scenario name (see 'catsim list') or a .toml scenario file")
-    p.add_argument("--actuators", metavar="COUNTS",
-                   help="actuator counts: a range 1-4, a count 2 or a list 1,3,4; "
-                        "default: the scenario's")
+    p = sub.add_parser(
+        "select",
+        help="choose the number of actuators for a vessel tree",
+        description=_wrap(
+            "Track every branch of a vessel for each actuator count "
+            "and select the smallest count that tracks all of them."
+        ),
+        epilog=_SELECT_EPILOG,
+        formatter_class=_FORMATTER,
+    )
+    p.add_argument(
+        "--tree",
+        "--scenario",
+        dest="tree",
+        required=True,
+        metavar="NAME_OR_FILE",
+        help="built-in scenario name (see 'catsim list') or a .toml scenario file",
+    )
+    p.add_argument(
+        "--actuators",
+        metavar="COUNTS",
+        help="actuator counts: a range 1-4, a count 2 or a list 1,3,4; default: the scenario's",
+    )
     _add_common(p)
-    p.add_argument("--workers", type=_positive_int, metavar="N",
-                   help="worker processes (default: the number of cores; 1 = no pool)")
-    p.add_argument("--independent", action="store_true",
-                   help="track each branch alone instead of sharing the steps of common "
-                        "prefixes (same results, more work; for checking)")
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        metavar="N",
+        help="worker processes (default: the number of cores; 1 = no pool)",
+    )
+    p.add_argument(
+        "--independent",
+        action="store_true",
+        help="track each branch alone instead of sharing the steps of common "
+        "prefixes (same results, more work; for checking)",
+    )
     p.set_defaults(func=_cmd_select)
 
-    p = sub.add_parser("track", help="plan one trajectory along one branch",
-                       description=_wrap("Track one branch of a scenario with one catheter design "
-                                   "and print the per-step plan."),
-                       epilog=_TRACK_EPILOG, formatter_class=_FORMATTER)
-    p.add_argument("--scenario", "--tree", dest="scenario", required=True,
-                   metavar="NAME_OR_FILE",
-                   help="built-in scenario name (see 'catsim list') or a .toml scenario file")
-    p.add_argument("--actuators", type=_count_arg, required=True, metavar="N",
-                   help="number of actuators of the catheter")
-    p.add_argument("--branch", metavar="ID",
-                   help="branch id, e.g. 01101 for a tree, main for a single centerline; "
-                        "default: the first branch")
+    p = sub.add_parser(
+        "track",
+        help="plan one trajectory along one branch",
+        description=_wrap(
+            "Track one branch of a scenario with one catheter design and print the per-step plan."
+        ),
+        epilog=_TRACK_EPILOG,
+        formatter_class=_FORMATTER,
+    )
+    p.add_argument(
+        "--scenario",
+        "--tree",
+        dest="scenario",
+        required=True,
+        metavar="NAME_OR_FILE",
+        help="built-in scenario name (see 'catsim list') or a .toml scenario file",
+    )
+    p.add_argument(
+        "--actuators",
+        type=_count_arg,
+        required=True,
+        metavar="N",
+        help="number of actuators of the catheter",
+    )
+    p.add_argument(
+        "--branch",
+        metavar="ID",
+        help="branch id, e.g. 01101 for a tree, main for a single centerline; "
+        "default: the first branch",
+    )
     _add_common(p)
     p.set_defaults(func=_cmd_track)
 
-    p = sub.add_parser("report", help="print the results of a results folder again",
-                       description=_wrap("Print the summary table and selected design (or a "
-                                   "trajectory's plan) from DIR/results.json."),
-                       epilog=_REPORT_EPILOG, formatter_class=_FORMATTER)
+    p = sub.add_parser(
+        "report",
+        help="print the results of a results folder again",
+        description=_wrap(
+            "Print the summary table and selected design (or a "
+            "trajectory's plan) from DIR/results.json."
+        ),
+        epilog=_REPORT_EPILOG,
+        formatter_class=_FORMATTER,
+    )
     p.add_argument("folder", metavar="DIR", help="results folder written by select or track")
-    p.add_argument("--actuators", type=_count_arg, metavar="N",
-                   help="print the plan of one trajectory with N actuators "
-                        "(default with --branch: the selected design)")
-    p.add_argument("--branch", metavar="ID",
-                   help="print the plan of this branch (default with --actuators: the first)")
+    p.add_argument(
+        "--actuators",
+        type=_count_arg,
+        metavar="N",
+        help="print the plan of one trajectory with N actuators "
+        "(default with --branch: the selected design)",
+    )
+    p.add_argument(
+        "--branch",
+        metavar="ID",
+        help="print the plan of this branch (default with --actuators: the first)",
+    )
     p.set_defaults(func=_cmd_report)
 
-    p = sub.add_parser("plot", help="draw figures from a results folder",
-                       description=_wrap("Draw figures (PNG and SVG) and an optional GIF from "
-                                   "DIR/results.json."),
-                       epilog=_PLOT_EPILOG, formatter_class=_FORMATTER)
+    p = sub.add_parser(
+        "plot",
+        help="draw figures from a results folder",
+        description=_wrap("Draw figures (PNG and SVG) and an optional GIF from DIR/results.json."),
+        epilog=_PLOT_EPILOG,
+        formatter_class=_FORMATTER,
+    )
     p.add_argument("folder", metavar="DIR", help="results folder written by select or track")
-    p.add_argument("--branch", metavar="ID",
-                   help="branch of the trajectory figures (default: the first)")
-    p.add_argument("--actuators", type=_count_arg, metavar="N",
-                   help="actuator count of the trajectory figures (default: the selected "
-                        "design, else the largest count)")
-    p.add_argument("--every", type=_positive_int, metavar="K",
-                   help="draw the catheter at every K-th step (default: about 12 shapes)")
-    p.add_argument("--animate", metavar="BRANCH",
-                   help="also write a GIF of the catheter moving along this branch")
+    p.add_argument(
+        "--branch", metavar="ID", help="branch of the trajectory figures (default: the first)"
+    )
+    p.add_argument(
+        "--actuators",
+        type=_count_arg,
+        metavar="N",
+        help="actuator count of the trajectory figures (default: the selected "
+        "design, else the largest count)",
+    )
+    p.add_argument(
+        "--every",
+        type=_positive_int,
+        metavar="K",
+        help="draw the catheter at every K-th step (default: about 12 shapes)",
+    )
+    p.add_argument(
+        "--animate",
+        metavar="BRANCH",
+        help="also write a GIF of the catheter moving along this branch",
+    )
     p.add_argument("--out", metavar="DIR2", help="figure folder (default DIR/figures)")
     p.set_defaults(func=_cmd_plot)
 
-    p = sub.add_parser("list", help="list built-in scenarios and installed optimisers",
-                       description=_wrap("List built-in scenarios and installed optimiser plugins, "
-                                   "one line each."), formatter_class=_FORMATTER)
+    p = sub.add_parser(
+        "list",
+        help="list built-in scenarios and installed optimisers",
+        description=_wrap(
+            "List built-in scenarios and installed optimiser plugins, one line each."
+        ),
+        formatter_class=_FORMATTER,
+    )
     p.set_defaults(func=_cmd_list)
 
-    p = sub.add_parser("validate", help="check a scenario file and summarise it",
-                       description=_wrap("Load and validate a scenario and print its summary."),
-                       epilog="example:\n  catsim validate my_tree.toml\n\n"
-                              "exit status: 0 valid, 2 invalid (the message names the "
-                              "file and the field)", formatter_class=_FORMATTER)
+    p = sub.add_parser(
+        "validate",
+        help="check a scenario file and summarise it",
+        description=_wrap("Load and validate a scenario and print its summary."),
+        epilog="example:\n  catsim validate my_tree.toml\n\n"
+        "exit status: 0 valid, 2 invalid (the message names the "
+        "file and the field)",
+        formatter_class=_FORMATTER,
+    )
     p.add_argument("file", metavar="FILE", help="a .toml scenario file or a built-in name")
     p.set_defaults(func=_cmd_validate)
     return parser

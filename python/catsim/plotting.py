@@ -137,8 +137,14 @@ def plot_tree(data: Mapping[str, Any]) -> Figure:
         segment_ids = {s.id for s in vessel.segments}
         for seg in vessel.segments:
             if not single and seg.id not in leaf_ids:
-                ax.plot(seg.points[:, 0], seg.points[:, 1], color=TRUNK_COLOUR, lw=1.2,
-                        solid_capstyle="round", zorder=1)
+                ax.plot(
+                    seg.points[:, 0],
+                    seg.points[:, 1],
+                    color=TRUNK_COLOUR,
+                    lw=1.2,
+                    solid_capstyle="round",
+                    zorder=1,
+                )
         for branch in vessel.branches:
             if branch.id not in tracked:
                 colour, lw = "0.85", 1.0
@@ -154,30 +160,53 @@ def plot_tree(data: Mapping[str, Any]) -> Figure:
             ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=lw, solid_capstyle="round", zorder=2)
             ax.plot(*branch.points[-1], "o", color=colour, ms=3.5, zorder=3)
             if len(vessel.branches) <= 32:
-                ax.annotate(branch.id, branch.points[-1], xytext=(3, 2),
-                            textcoords="offset points", fontsize=6.5, color="0.2")
+                ax.annotate(
+                    branch.id,
+                    branch.points[-1],
+                    xytext=(3, 2),
+                    textcoords="offset points",
+                    fontsize=6.5,
+                    color="0.2",
+                )
         ax.plot(*vessel.branches[0].points[0], "k^", ms=6, zorder=4)
         handles = []
         for n in counts:
             k = sum(1 for b in tracked if first.get(b) == n)
-            handles.append(Line2D([], [], color=colours[n], lw=2.2,
-                                  label=f"{n} actuator{'s' if n != 1 else ''} ({k})"))
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    color=colours[n],
+                    lw=2.2,
+                    label=f"{n} actuator{'s' if n != 1 else ''} ({k})",
+                )
+            )
         k_none = sum(1 for b in tracked if first.get(b) is None)
-        handles.append(Line2D([], [], color=NONE_COLOUR, lw=2.2,
-                              label=f"none up to n = {max(counts)} ({k_none})"))
+        handles.append(
+            Line2D(
+                [], [], color=NONE_COLOUR, lw=2.2, label=f"none up to n = {max(counts)} ({k_none})"
+            )
+        )
         if len(tracked) < len(vessel.branches):
             handles.append(Line2D([], [], color="0.85", lw=1.0, label="not tracked"))
         handles.append(Line2D([], [], color="k", marker="^", ls="", label="vessel start"))
-        ax.legend(handles=handles, title="first actuator count\nthat tracks the branch\n"
-                  "(number of branches)", loc="upper left", bbox_to_anchor=(1.02, 1.0),
-                  frameon=False, alignment="left")
+        ax.legend(
+            handles=handles,
+            title="first actuator count\nthat tracks the branch\n(number of branches)",
+            loc="upper left",
+            bbox_to_anchor=(1.02, 1.0),
+            frameon=False,
+            alignment="left",
+        )
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x (cm)")
         ax.set_ylabel("y (cm)")
         status = "" if data.get("complete", True) else " (interrupted run: partial)"
         sel = data.get("selected_actuators")
-        ax.set_title(f"{scenario.name}: {len(vessel.branches)} branches, selected design "
-                     f"{'none' if sel is None else f'n = {sel}'}{status}")
+        ax.set_title(
+            f"{scenario.name}: {len(vessel.branches)} branches, selected design "
+            f"{'none' if sel is None else f'n = {sel}'}{status}"
+        )
     return fig
 
 
@@ -219,8 +248,9 @@ class TrajectoryGeometry:
     tips: NDArray[np.float64]
 
 
-def trajectory_geometry(data: Mapping[str, Any], n: int, branch: str,
-                        samples: int = 81) -> TrajectoryGeometry:
+def trajectory_geometry(
+    data: Mapping[str, Any], n: int, branch: str, samples: int = 81
+) -> TrajectoryGeometry:
     """Recompute base poses and catheter shapes of one trajectory from its plan.
 
     Rail base motion (default, method.md section 2): the base after a step is the
@@ -248,8 +278,12 @@ def trajectory_geometry(data: Mapping[str, Any], n: int, branch: str,
     track = track_from_results(data, n, branch)
     scenario = _scenario(data)
     spec = scenario.catheter
-    catheter = Catheter(spec.length_cm, spec.radius_cm, spec.youngs_modulus_pa,
-                        section_lengths=spec.sections_for(int(n)))
+    catheter = Catheter(
+        spec.length_cm,
+        spec.radius_cm,
+        spec.youngs_modulus_pa,
+        section_lengths=spec.sections_for(int(n)),
+    )
     points = scenario.vessel.branch(branch).points
     line = Centerline(points)
     access_len = catheter.length
@@ -276,8 +310,10 @@ def trajectory_geometry(data: Mapping[str, Any], n: int, branch: str,
             headings.append(heading_at(s))
     moments = [np.zeros(int(n))] + [np.asarray(r.moments) for r in track.steps]
     arc = np.linspace(0.0, catheter.length, samples)
-    shapes = [catheter.shape(m, arc, base=b, heading=h)
-              for m, b, h in zip(moments, bases, headings, strict=True)]
+    shapes = [
+        catheter.shape(m, arc, base=b, heading=h)
+        for m, b, h in zip(moments, bases, headings, strict=True)
+    ]
     return TrajectoryGeometry(
         track=track,
         centerline=np.asarray(points),
@@ -294,30 +330,53 @@ def _default_every(k: int) -> int:
     return max(1, math.ceil(k / 12))
 
 
-def _draw_vessel(ax: Any, geo: TrajectoryGeometry, data: Mapping[str, Any],
-                 context: bool = True) -> None:
+def _draw_vessel(
+    ax: Any, geo: TrajectoryGeometry, data: Mapping[str, Any], context: bool = True
+) -> None:
     if context:
         scenario = _scenario(data)
         for seg in scenario.vessel.segments:
             ax.plot(seg.points[:, 0], seg.points[:, 1], color="0.85", lw=1.0, zorder=0)
-    ax.plot(geo.access[:, 0], geo.access[:, 1], color="0.35", lw=1.2, ls="--", zorder=1,
-            label="access vessel")
-    ax.plot(geo.centerline[:, 0], geo.centerline[:, 1], color="0.2", lw=1.4, zorder=1,
-            label=f"centerline, branch {geo.track.branch}")
-    ax.plot(geo.targets[:, 0], geo.targets[:, 1], "o", ms=2.5, mfc="white", mec="0.2",
-            mew=0.7, zorder=2, label="nominal points")
+    ax.plot(
+        geo.access[:, 0],
+        geo.access[:, 1],
+        color="0.35",
+        lw=1.2,
+        ls="--",
+        zorder=1,
+        label="access vessel",
+    )
+    ax.plot(
+        geo.centerline[:, 0],
+        geo.centerline[:, 1],
+        color="0.2",
+        lw=1.4,
+        zorder=1,
+        label=f"centerline, branch {geo.track.branch}",
+    )
+    ax.plot(
+        geo.targets[:, 0],
+        geo.targets[:, 1],
+        "o",
+        ms=2.5,
+        mfc="white",
+        mec="0.2",
+        mew=0.7,
+        zorder=2,
+        label="nominal points",
+    )
 
 
 def _mark_failure(ax: Any, geo: TrajectoryGeometry) -> None:
     f = geo.track.failure
     if f is not None and f.step - 1 < len(geo.targets):
         q = geo.targets[f.step - 1]
-        ax.plot(*q, "x", color="crimson", ms=8, mew=2, zorder=6,
-                label=f"failed target (step {f.step})")
+        ax.plot(
+            *q, "x", color="crimson", ms=8, mew=2, zorder=6, label=f"failed target (step {f.step})"
+        )
 
 
-def plot_shapes(data: Mapping[str, Any], n: int, branch: str,
-                every: int | None = None) -> Figure:
+def plot_shapes(data: Mapping[str, Any], n: int, branch: str, every: int | None = None) -> Figure:
     """Catheter shapes at every ``every``-th step drawn over the centerline.
 
     Shapes are coloured by step (colour bar); the initial straight catheter in the
@@ -350,11 +409,25 @@ def plot_shapes(data: Mapping[str, Any], n: int, branch: str,
         norm = matplotlib.colors.Normalize(vmin=0, vmax=max(k, 1) / 0.9)
         for t in shown:
             shape = geo.shapes[t]
-            ax.plot(shape[:, 0], shape[:, 1], color=cmap(norm(t)) if t else "0.5",
-                    lw=2.0, alpha=0.9, solid_capstyle="round", zorder=3)
+            ax.plot(
+                shape[:, 0],
+                shape[:, 1],
+                color=cmap(norm(t)) if t else "0.5",
+                lw=2.0,
+                alpha=0.9,
+                solid_capstyle="round",
+                zorder=3,
+            )
             ax.plot(*geo.bases[t], "s", color=cmap(norm(t)) if t else "0.5", ms=3, zorder=4)
-        ax.plot(geo.tips[1:, 0], geo.tips[1:, 1], ".", color="k", ms=2.5, zorder=5,
-                label="tip after each step")
+        ax.plot(
+            geo.tips[1:, 0],
+            geo.tips[1:, 1],
+            ".",
+            color="k",
+            ms=2.5,
+            zorder=5,
+            label="tip after each step",
+        )
         _mark_failure(ax, geo)
         ax.plot([], [], color="0.5", lw=2.0, label="catheter (step 0: initial)")
         ax.plot([], [], "s", color="0.5", ms=3, ls="", label="catheter base")
@@ -366,16 +439,22 @@ def plot_shapes(data: Mapping[str, Any], n: int, branch: str,
         ax.set_xlabel("x (cm)")
         ax.set_ylabel("y (cm)")
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncols=2, frameon=False)
-        outcome = "success" if geo.track.success else (
-            f"failed at step {geo.track.failure.step}" if geo.track.failure else "incomplete")
-        ax.set_title(f"branch {branch}, {n} actuator{'s' if n != 1 else ''}: {outcome}, "
-                     f"{k} / {geo.track.n_targets} steps\n"
-                     f"catheter shown every {every} step{'s' if every != 1 else ''}")
+        outcome = (
+            "success"
+            if geo.track.success
+            else (f"failed at step {geo.track.failure.step}" if geo.track.failure else "incomplete")
+        )
+        ax.set_title(
+            f"branch {branch}, {n} actuator{'s' if n != 1 else ''}: {outcome}, "
+            f"{k} / {geo.track.n_targets} steps\n"
+            f"catheter shown every {every} step{'s' if every != 1 else ''}"
+        )
     return fig
 
 
-def _geometry_figsize(geo: TrajectoryGeometry, side: float, extra_width: float,
-                      extra_height: float) -> tuple[float, float]:
+def _geometry_figsize(
+    geo: TrajectoryGeometry, side: float, extra_width: float, extra_height: float
+) -> tuple[float, float]:
     """A figure size whose plot area (longer side ``side`` inches) follows the
     trajectory's aspect ratio, plus room for labels, colour bar and legend."""
     pts = np.vstack([geo.access, geo.centerline, *geo.shapes])
@@ -411,18 +490,25 @@ def plot_plan(data: Mapping[str, Any], n: int, branch: str) -> Figure:
     steps = np.array([s.step for s in track.steps], dtype=float)
     # Step 0 is the initial state: moments zero, depth zero (method.md section 2).
     steps0 = np.concatenate([[0.0], steps])
-    moments = np.vstack([np.zeros((1, int(n))),
-                         np.array([s.moments for s in track.steps]).reshape(-1, int(n))])
+    moments = np.vstack(
+        [np.zeros((1, int(n))), np.array([s.moments for s in track.steps]).reshape(-1, int(n))]
+    )
     depth = np.concatenate([[0.0], [s.depth for s in track.steps]])
-    outside: dict[str, Any] = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0),
-                               "frameon": False}
+    outside: dict[str, Any] = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "frameon": False}
     with _style():
         fig = _figure(figsize=(7.5, 6.5))
         ax_m, ax_d, ax_e = fig.subplots(3, 1, sharex=True)
         colours = matplotlib.colormaps["tab10"]
         for i in range(int(n)):
-            ax_m.plot(steps0, moments[:, i], "-o", ms=2.5, lw=1.2, color=colours(i % 10),
-                      label=f"$M_{{{i + 1}}}$")
+            ax_m.plot(
+                steps0,
+                moments[:, i],
+                "-o",
+                ms=2.5,
+                lw=1.2,
+                color=colours(i % 10),
+                label=f"$M_{{{i + 1}}}$",
+            )
         ax_m.axhline(0.0, color="0.3", lw=0.6)
         ax_m.set_ylabel("moment (N·m)")
         ax_m.legend(**outside)
@@ -431,11 +517,15 @@ def plot_plan(data: Mapping[str, Any], n: int, branch: str) -> Figure:
         # The insertion step is ~100x smaller than the depth: its own axis on the right.
         ax_s = ax_d.twinx()
         ax_s.grid(False)
-        ax_s.bar(steps, [s.insertion_step for s in track.steps], width=0.6, color="0.75",
-                 label="insertion step Δd (right)")
+        ax_s.bar(
+            steps,
+            [s.insertion_step for s in track.steps],
+            width=0.6,
+            color="0.75",
+            label="insertion step Δd (right)",
+        )
         ax_s.set_ylabel("insertion step Δd (cm)")
-        ax_d.plot(steps0, depth, "-o", ms=2.5, lw=1.2, color="C0",
-                  label="insertion depth d (left)")
+        ax_d.plot(steps0, depth, "-o", ms=2.5, lw=1.2, color="C0", label="insertion depth d (left)")
         ax_d.set_zorder(ax_s.get_zorder() + 1)  # the depth line above the bars
         ax_d.patch.set_visible(False)
         ax_d.set_ylabel("insertion depth d (cm)")
@@ -443,24 +533,52 @@ def plot_plan(data: Mapping[str, Any], n: int, branch: str) -> Figure:
         handles = ax_d.get_legend_handles_labels()[0] + ax_s.get_legend_handles_labels()[0]
         ax_d.legend(handles=handles, **{**outside, "bbox_to_anchor": (1.1, 1.0)})
 
-        ax_e.plot(steps, [s.d_tip for s in track.steps], "-o", ms=2.5, lw=1.2, color="C3",
-                  label="$d_{tip}$")
-        ax_e.plot(steps, [s.d_body_mean for s in track.steps], "-s", ms=2.5, lw=1.2,
-                  color="C0", label="$d_{body}$ mean")
-        ax_e.plot(steps, [s.d_body_max for s in track.steps], "-^", ms=2.5, lw=1.2,
-                  color="C2", label="$d_{body}$ max")
+        ax_e.plot(
+            steps,
+            [s.d_tip for s in track.steps],
+            "-o",
+            ms=2.5,
+            lw=1.2,
+            color="C3",
+            label="$d_{tip}$",
+        )
+        ax_e.plot(
+            steps,
+            [s.d_body_mean for s in track.steps],
+            "-s",
+            ms=2.5,
+            lw=1.2,
+            color="C0",
+            label="$d_{body}$ mean",
+        )
+        ax_e.plot(
+            steps,
+            [s.d_body_max for s in track.steps],
+            "-^",
+            ms=2.5,
+            lw=1.2,
+            color="C2",
+            label="$d_{body}$ max",
+        )
         body_colour = "C2" if metric == "max" else "C0"
-        ax_e.axhline(tip_limit, color="C3", ls="--", lw=1.0,
-                     label=f"tip threshold {tip_limit:g} cm")
-        ax_e.axhline(body_limit, color=body_colour, ls="--", lw=1.0,
-                     label=f"body threshold ({metric}) {body_limit:g} cm")
+        ax_e.axhline(
+            tip_limit, color="C3", ls="--", lw=1.0, label=f"tip threshold {tip_limit:g} cm"
+        )
+        ax_e.axhline(
+            body_limit,
+            color=body_colour,
+            ls="--",
+            lw=1.0,
+            label=f"body threshold ({metric}) {body_limit:g} cm",
+        )
         f = track.failure
         if f is not None:
             for value, colour in ((f.d_tip, "C3"), (f.d_body_mean, "C0"), (f.d_body_max, "C2")):
                 if math.isfinite(value):
                     ax_e.plot(f.step, value, "x", color=colour, ms=7, mew=2)
-            ax_e.plot([], [], "x", color="k", ms=7, mew=2,
-                      label=f"best found at failing step {f.step}")
+            ax_e.plot(
+                [], [], "x", color="k", ms=7, mew=2, label=f"best found at failing step {f.step}"
+            )
             for ax in (ax_m, ax_d, ax_e):
                 ax.axvline(f.step, color="crimson", lw=0.8, alpha=0.6)
         ax_e.set_ylim(bottom=0.0)
@@ -473,8 +591,16 @@ def plot_plan(data: Mapping[str, Any], n: int, branch: str) -> Figure:
     return fig
 
 
-def animate_branch(data: Mapping[str, Any], n: int, branch: str, path: str | Path, *,
-                   fps: float = 5.0, max_frames: int = 150, dpi: float = 100.0) -> Path:
+def animate_branch(
+    data: Mapping[str, Any],
+    n: int,
+    branch: str,
+    path: str | Path,
+    *,
+    fps: float = 5.0,
+    max_frames: int = 150,
+    dpi: float = 100.0,
+) -> Path:
     """Write a GIF of the catheter moving along ``branch`` (one frame per step).
 
     Long trajectories are subsampled to at most ``max_frames`` frames (the last
@@ -499,16 +625,19 @@ def animate_branch(data: Mapping[str, Any], n: int, branch: str, path: str | Pat
         _draw_vessel(ax, geo, data)
         _mark_failure(ax, geo)
         (trail,) = ax.plot([], [], "-", color="C1", lw=0.8, alpha=0.7, label="tip path")
-        (body,) = ax.plot([], [], color="C3", lw=2.5, solid_capstyle="round", zorder=4,
-                          label="catheter")
+        (body,) = ax.plot(
+            [], [], color="C3", lw=2.5, solid_capstyle="round", zorder=4, label="catheter"
+        )
         (tip,) = ax.plot([], [], "o", color="C3", ms=4, zorder=5)
-        (target,) = ax.plot([], [], "o", ms=6, mfc="none", mec="C0", mew=1.2, zorder=5,
-                            label="current target")
+        (target,) = ax.plot(
+            [], [], "o", ms=6, mfc="none", mec="C0", mew=1.2, zorder=5, label="current target"
+        )
         _zoom(ax, geo)
         ax.set_xlabel("x (cm)")
         ax.set_ylabel("y (cm)")
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncols=2, frameon=False,
-                  fontsize=7)
+        ax.legend(
+            loc="upper center", bbox_to_anchor=(0.5, -0.12), ncols=2, frameon=False, fontsize=7
+        )
         title = ax.set_title("")
         writer = PillowWriter(fps=fps)
         with writer.saving(fig, str(out), dpi):
@@ -519,8 +648,10 @@ def animate_branch(data: Mapping[str, Any], n: int, branch: str, path: str | Pat
                 trail.set_data(geo.tips[: t + 1, 0], geo.tips[: t + 1, 1])
                 if t > 0:
                     target.set_data([geo.targets[t - 1, 0]], [geo.targets[t - 1, 1]])
-                title.set_text(f"branch {branch}, {n} actuator{'s' if n != 1 else ''}: "
-                               f"step {t} / {geo.track.n_targets}")
+                title.set_text(
+                    f"branch {branch}, {n} actuator{'s' if n != 1 else ''}: "
+                    f"step {t} / {geo.track.n_targets}"
+                )
                 writer.grab_frame()
     return out
 
@@ -528,8 +659,9 @@ def animate_branch(data: Mapping[str, Any], n: int, branch: str, path: str | Pat
 # ------------------------------------------------------------------------------- files
 
 
-def save_figure(fig: Figure, stem: str | Path,
-                formats: Sequence[str] = ("png", "svg")) -> list[Path]:
+def save_figure(
+    fig: Figure, stem: str | Path, formats: Sequence[str] = ("png", "svg")
+) -> list[Path]:
     """Save ``fig`` as ``stem.<format>`` for each format; returns the paths."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
@@ -542,8 +674,15 @@ def save_figure(fig: Figure, stem: str | Path,
     return written
 
 
-def make_figures(data: Mapping[str, Any], out_dir: str | Path, *, n: int, branch: str,
-                 every: int | None = None, animate: str | None = None) -> list[Path]:
+def make_figures(
+    data: Mapping[str, Any],
+    out_dir: str | Path,
+    *,
+    n: int,
+    branch: str,
+    every: int | None = None,
+    animate: str | None = None,
+) -> list[Path]:
     """Write the tree figure, the shapes and plan figures of (``n``, ``branch``) and,
     with ``animate`` = a branch id, the GIF of that branch.
 

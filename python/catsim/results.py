@@ -327,8 +327,9 @@ def _optimizer_record(name: str, options: Mapping[str, Any]) -> dict[str, Any]:
     return record
 
 
-def _header(kind: str, scenario: Scenario, complete: bool,
-            command: Sequence[str] | None) -> dict[str, Any]:
+def _header(
+    kind: str, scenario: Scenario, complete: bool, command: Sequence[str] | None
+) -> dict[str, Any]:
     return {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -342,8 +343,9 @@ def _header(kind: str, scenario: Scenario, complete: bool,
     }
 
 
-def selection_to_dict(result: SelectionResult, *,
-                      command: Sequence[str] | None = None) -> dict[str, Any]:
+def selection_to_dict(
+    result: SelectionResult, *, command: Sequence[str] | None = None
+) -> dict[str, Any]:
     """The full ``results.json`` content of an actuator selection run.
 
     Parameters
@@ -368,8 +370,10 @@ def selection_to_dict(result: SelectionResult, *,
             "tracks": {
                 str(n): {
                     b: track_to_dict(t, result.time_share_s.get(n, {}).get(b))
-                    for b, t in sorted(result.tracks.get(n, {}).items(),
-                                       key=lambda kv: result.branch_ids.index(kv[0]))
+                    for b, t in sorted(
+                        result.tracks.get(n, {}).items(),
+                        key=lambda kv: result.branch_ids.index(kv[0]),
+                    )
                 }
                 for n in result.actuator_counts
             },
@@ -421,11 +425,22 @@ def plan_header(n_actuators: int) -> list[str]:
     """Columns of a plan CSV for ``n_actuators`` actuators (moments in N·m, lengths in cm)."""
     n = int(n_actuators)
     return [
-        "step", "target_arc_cm", "target_x_cm", "target_y_cm",
+        "step",
+        "target_arc_cm",
+        "target_x_cm",
+        "target_y_cm",
         *(f"M_{i}" for i in range(1, n + 1)),
         *(f"dM_{i}" for i in range(1, n + 1)),
-        "insertion_step_cm", "depth_cm", "tip_x_cm", "tip_y_cm",
-        "d_tip_cm", "d_body_mean_cm", "d_body_max_cm", "objective", "evaluations", "time_s",
+        "insertion_step_cm",
+        "depth_cm",
+        "tip_x_cm",
+        "tip_y_cm",
+        "d_tip_cm",
+        "d_body_mean_cm",
+        "d_body_max_cm",
+        "objective",
+        "evaluations",
+        "time_s",
     ]
 
 
@@ -433,9 +448,22 @@ def plan_rows(track: TrackResult) -> list[list[float | int]]:
     """Rows of the plan CSV of ``track``, one per :class:`StepRecord`, in header order."""
     return [
         [
-            s.step, s.target_arc, s.target[0], s.target[1], *s.moments, *s.moment_change,
-            s.insertion_step, s.depth, s.tip[0], s.tip[1],
-            s.d_tip, s.d_body_mean, s.d_body_max, s.objective, s.evaluations, s.time_s,
+            s.step,
+            s.target_arc,
+            s.target[0],
+            s.target[1],
+            *s.moments,
+            *s.moment_change,
+            s.insertion_step,
+            s.depth,
+            s.tip[0],
+            s.tip[1],
+            s.d_tip,
+            s.d_body_mean,
+            s.d_body_max,
+            s.objective,
+            s.evaluations,
+            s.time_s,
         ]
         for s in track.steps
     ]
@@ -473,27 +501,55 @@ def save_results(data: Mapping[str, Any], out_dir: str | Path) -> Path:
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    _write_csv(out / "summary.csv", SUMMARY_KEYS,
-               [[row[k] for k in SUMMARY_KEYS] for row in data["by_actuators"]])
+    _write_csv(
+        out / "summary.csv",
+        SUMMARY_KEYS,
+        [[row[k] for k in SUMMARY_KEYS] for row in data["by_actuators"]],
+    )
     branch_rows = []
     for n_text, by_branch in data["tracks"].items():
         for b, t in by_branch.items():
             track = track_from_dict(t)
             f = track.failure
-            branch_rows.append([
-                int(n_text), b, int(track.success), track.steps_completed, track.n_targets,
-                track.total_time_s, t.get("time_share_s"), track.discrepancy,
-                "" if f is None else f.step, "" if f is None else "+".join(f.broken),
-                "" if f is None else f.d_tip, "" if f is None else f.d_body_mean,
-                "" if f is None else f.d_body_max,
-            ])
-            _write_csv(out / plan_csv_path(track.n_actuators, b),
-                       plan_header(track.n_actuators), plan_rows(track))
+            branch_rows.append(
+                [
+                    int(n_text),
+                    b,
+                    int(track.success),
+                    track.steps_completed,
+                    track.n_targets,
+                    track.total_time_s,
+                    t.get("time_share_s"),
+                    track.discrepancy,
+                    "" if f is None else f.step,
+                    "" if f is None else "+".join(f.broken),
+                    "" if f is None else f.d_tip,
+                    "" if f is None else f.d_body_mean,
+                    "" if f is None else f.d_body_max,
+                ]
+            )
+            _write_csv(
+                out / plan_csv_path(track.n_actuators, b),
+                plan_header(track.n_actuators),
+                plan_rows(track),
+            )
     _write_csv(
         out / "branches.csv",
-        ["n", "branch", "success", "steps_completed", "n_targets", "total_time_s",
-         "time_share_s", "discrepancy_cm", "failed_step", "broken", "failure_d_tip_cm",
-         "failure_d_body_mean_cm", "failure_d_body_max_cm"],
+        [
+            "n",
+            "branch",
+            "success",
+            "steps_completed",
+            "n_targets",
+            "total_time_s",
+            "time_share_s",
+            "discrepancy_cm",
+            "failed_step",
+            "broken",
+            "failure_d_tip_cm",
+            "failure_d_body_mean_cm",
+            "failure_d_body_max_cm",
+        ],
         branch_rows,
     )
     text = json.dumps(strict_json(data), indent=1, allow_nan=False, ensure_ascii=False)
@@ -503,8 +559,9 @@ def save_results(data: Mapping[str, Any], out_dir: str | Path) -> Path:
     return out
 
 
-def save_selection(result: SelectionResult, out_dir: str | Path, *,
-                   command: Sequence[str] | None = None) -> Path:
+def save_selection(
+    result: SelectionResult, out_dir: str | Path, *, command: Sequence[str] | None = None
+) -> Path:
     """Save a selection run (complete or partial) to ``out_dir``; see :func:`save_results`."""
     return save_results(selection_to_dict(result, command=command), out_dir)
 
@@ -523,8 +580,14 @@ def save_track(
 ) -> Path:
     """Save one trajectory to ``out_dir``; see :func:`track_run_to_dict`."""
     data = track_run_to_dict(
-        track, scenario, optimizer=optimizer, optimizer_options=optimizer_options, seed=seed,
-        wall_time_s=wall_time_s, complete=complete, command=command,
+        track,
+        scenario,
+        optimizer=optimizer,
+        optimizer_options=optimizer_options,
+        seed=seed,
+        wall_time_s=wall_time_s,
+        complete=complete,
+        command=command,
     )
     return save_results(data, out_dir)
 
@@ -571,20 +634,29 @@ def load_results(out_dir: str | Path) -> dict[str, Any]:
     if data.get("format") != FORMAT:
         raise ResultsError(path, "format", f"must be {FORMAT!r}, got {data.get('format')!r}")
     if data.get("format_version") != FORMAT_VERSION:
-        raise ResultsError(path, "format_version",
-                           f"this catsim reads version {FORMAT_VERSION}, "
-                           f"got {data.get('format_version')!r}")
+        raise ResultsError(
+            path,
+            "format_version",
+            f"this catsim reads version {FORMAT_VERSION}, got {data.get('format_version')!r}",
+        )
     for key in _REQUIRED:
         if key not in data:
             raise ResultsError(path, key, "missing required key")
     kinds = {bool: "boolean", dict: "object", list: "array"}
-    checks = (("complete", bool), ("scenario", dict), ("optimizer", dict),
-              ("actuator_counts", list), ("branch_ids", list), ("by_actuators", list),
-              ("tracks", dict))
+    checks = (
+        ("complete", bool),
+        ("scenario", dict),
+        ("optimizer", dict),
+        ("actuator_counts", list),
+        ("branch_ids", list),
+        ("by_actuators", list),
+        ("tracks", dict),
+    )
     for key, tp in checks:
         if not isinstance(data[key], tp):
-            raise ResultsError(path, key, f"must be a JSON {kinds[tp]}, got "
-                               f"{type(data[key]).__name__}")
+            raise ResultsError(
+                path, key, f"must be a JSON {kinds[tp]}, got {type(data[key]).__name__}"
+            )
     sel = data["selected_actuators"]
     if sel is not None and (isinstance(sel, bool) or not isinstance(sel, int)):
         raise ResultsError(path, "selected_actuators", f"must be an integer or null, got {sel!r}")
@@ -603,8 +675,9 @@ def load_results(out_dir: str | Path) -> dict[str, Any]:
                 track_from_dict(t)
             except (KeyError, TypeError, IndexError, ValueError) as exc:
                 detail = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
-                raise ResultsError(path, f"tracks.{n_text}.{b}",
-                                   f"not a valid trajectory record: {detail}") from None
+                raise ResultsError(
+                    path, f"tracks.{n_text}.{b}", f"not a valid trajectory record: {detail}"
+                ) from None
     data["_path"] = str(path.parent)
     return data
 
@@ -652,14 +725,19 @@ def track_from_results(data: Mapping[str, Any], n: int, branch: str) -> TrackRes
     by_branch = data["tracks"].get(str(int(n)))
     if by_branch is None:
         have = ", ".join(sorted(data["tracks"], key=int)) or "none"
-        raise ResultsError(file, "tracks", f"no trajectories with {n} actuators "
-                           f"(actuator counts here: {have})")
+        raise ResultsError(
+            file, "tracks", f"no trajectories with {n} actuators (actuator counts here: {have})"
+        )
     if branch not in by_branch:
         ids = list(by_branch)
-        shown = ", ".join(repr(i) for i in ids[:12]) + (f", ... ({len(ids)} in all)"
-                                                       if len(ids) > 12 else "")
-        raise ResultsError(file, f"tracks.{int(n)}", f"no branch {branch!r} "
-                           f"(branches with {n} actuators: {shown or 'none'})")
+        shown = ", ".join(repr(i) for i in ids[:12]) + (
+            f", ... ({len(ids)} in all)" if len(ids) > 12 else ""
+        )
+        raise ResultsError(
+            file,
+            f"tracks.{int(n)}",
+            f"no branch {branch!r} (branches with {n} actuators: {shown or 'none'})",
+        )
     return track_from_dict(by_branch[branch])
 
 
@@ -674,8 +752,10 @@ def selection_from_results(data: Mapping[str, Any]) -> SelectionResult:
 
     scenario = scenario_from_dict(data["scenario"])
     tracks = tracks_from_results(data)
-    shares = {int(n): {b: _float(t["time_share_s"]) for b, t in by_branch.items()}
-              for n, by_branch in data["tracks"].items()}
+    shares = {
+        int(n): {b: _float(t["time_share_s"]) for b, t in by_branch.items()}
+        for n, by_branch in data["tracks"].items()
+    }
     return SelectionResult(
         scenario=scenario,
         optimizer=data["optimizer"]["name"],

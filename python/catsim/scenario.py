@@ -118,8 +118,11 @@ def _show(value: Any, limit: int = 60) -> str:
     elif isinstance(value, str):
         text = '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     elif isinstance(value, float):
-        text = "nan" if math.isnan(value) else ("inf" if value == math.inf else
-                                                "-inf" if value == -math.inf else repr(value))
+        text = (
+            "nan"
+            if math.isnan(value)
+            else ("inf" if value == math.inf else "-inf" if value == -math.inf else repr(value))
+        )
     elif isinstance(value, Mapping):
         text = "{" + ", ".join(f"{k} = {_show(v, limit)}" for k, v in value.items()) + "}"
     elif isinstance(value, (list, tuple)):
@@ -167,14 +170,22 @@ class ScenarioError(ValueError):
         What is wrong and what is allowed.
     """
 
-    def __init__(self, file: str | Path | None, field: str | None, reason: str,
-                 value: Any = _NO_VALUE, *, display: str | None = None) -> None:
+    def __init__(
+        self,
+        file: str | Path | None,
+        field: str | None,
+        reason: str,
+        value: Any = _NO_VALUE,
+        *,
+        display: str | None = None,
+    ) -> None:
         self.file = None if file is None else Path(file)
         self.field = field
         self.value = None if value is _NO_VALUE else value
         self.reason = reason
-        where = display if display is not None else (str(file) if file is not None
-                                                     else "<scenario>")
+        where = (
+            display if display is not None else (str(file) if file is not None else "<scenario>")
+        )
         parts = [where]
         if field is not None:
             parts.append(field if value is _NO_VALUE else f"{field} = {_show(value)}")
@@ -185,12 +196,12 @@ class ScenarioError(ValueError):
     def __reduce__(self) -> tuple[Any, ...]:
         # Keep the attributes across pickling (e.g. from a worker process).
         value = _NO_VALUE if self.value is None else self.value
-        return (_rebuild_scenario_error, (self.file, self.field, self.reason, value,
-                                          self._display))
+        return (_rebuild_scenario_error, (self.file, self.field, self.reason, value, self._display))
 
 
-def _rebuild_scenario_error(file: Path | None, field: str | None, reason: str, value: Any,
-                            display: str) -> ScenarioError:
+def _rebuild_scenario_error(
+    file: Path | None, field: str | None, reason: str, value: Any, display: str
+) -> ScenarioError:
     return ScenarioError(file, field, reason, value, display=display)
 
 
@@ -214,8 +225,9 @@ def _join(prefix: str, key: str) -> str:
 _Schema = Mapping[str, str]
 
 
-def _check_keys(ctx: _Ctx, table: Mapping[str, Any], prefix: str, schema: _Schema,
-                required: Sequence[str] = ()) -> None:
+def _check_keys(
+    ctx: _Ctx, table: Mapping[str, Any], prefix: str, schema: _Schema, required: Sequence[str] = ()
+) -> None:
     """Reject unknown keys (with a did-you-mean) and missing required keys."""
     allowed = list(schema)
     for key in table:
@@ -223,15 +235,18 @@ def _check_keys(ctx: _Ctx, table: Mapping[str, Any], prefix: str, schema: _Schem
             close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
             hint = f"did you mean {close[0]!r}? " if close else ""
             where = f"[{prefix}]" if prefix else "the top level"
-            raise ctx.error(_join(prefix, str(key)),
-                            f"unknown key; {hint}allowed in {where}: {', '.join(allowed)}")
+            raise ctx.error(
+                _join(prefix, str(key)),
+                f"unknown key; {hint}allowed in {where}: {', '.join(allowed)}",
+            )
     for key in required:
         if key not in table:
             raise ctx.error(_join(prefix, key), f"missing required key ({schema[key]})")
 
 
-def _table(ctx: _Ctx, parent: Mapping[str, Any], key: str, prefix: str, *,
-           required: bool) -> dict[str, Any] | None:
+def _table(
+    ctx: _Ctx, parent: Mapping[str, Any], key: str, prefix: str, *, required: bool
+) -> dict[str, Any] | None:
     field = _join(prefix, key)
     if key not in parent:
         if required:
@@ -243,12 +258,23 @@ def _table(ctx: _Ctx, parent: Mapping[str, Any], key: str, prefix: str, *,
     return dict(value)
 
 
-def _number(ctx: _Ctx, table: Mapping[str, Any], key: str, prefix: str, *, unit: str,
-            sign: str = "positive", default: Any = _NO_VALUE) -> float:
+def _number(
+    ctx: _Ctx,
+    table: Mapping[str, Any],
+    key: str,
+    prefix: str,
+    *,
+    unit: str,
+    sign: str = "positive",
+    default: Any = _NO_VALUE,
+) -> float:
     """A finite float; ``sign`` is "positive", "nonnegative" or "any"."""
     field = _join(prefix, key)
-    what = {"positive": "a positive number", "nonnegative": "a number >= 0",
-            "any": "a finite number"}[sign] + (f" ({unit})" if unit else "")
+    what = {
+        "positive": "a positive number",
+        "nonnegative": "a number >= 0",
+        "any": "a finite number",
+    }[sign] + (f" ({unit})" if unit else "")
     if key not in table:
         if default is _NO_VALUE:
             raise ctx.error(field, f"missing required key ({what})")
@@ -264,11 +290,21 @@ def _number(ctx: _Ctx, table: Mapping[str, Any], key: str, prefix: str, *, unit:
     return v
 
 
-def _integer(ctx: _Ctx, table: Mapping[str, Any], key: str, prefix: str, *, minimum: int,
-             maximum: int | None = None, default: Any = _NO_VALUE, what: str = "") -> int:
+def _integer(
+    ctx: _Ctx,
+    table: Mapping[str, Any],
+    key: str,
+    prefix: str,
+    *,
+    minimum: int,
+    maximum: int | None = None,
+    default: Any = _NO_VALUE,
+    what: str = "",
+) -> int:
     field = _join(prefix, key)
-    rng = f"an integer >= {minimum}" if maximum is None else \
-        f"an integer from {minimum} to {maximum}"
+    rng = (
+        f"an integer >= {minimum}" if maximum is None else f"an integer from {minimum} to {maximum}"
+    )
     desc = rng + (f" ({what})" if what else "")
     if key not in table:
         if default is _NO_VALUE:
@@ -282,8 +318,9 @@ def _integer(ctx: _Ctx, table: Mapping[str, Any], key: str, prefix: str, *, mini
     return value
 
 
-def _choice(ctx: _Ctx, table: Mapping[str, Any], key: str, prefix: str,
-            choices: Sequence[str], default: str) -> str:
+def _choice(
+    ctx: _Ctx, table: Mapping[str, Any], key: str, prefix: str, choices: Sequence[str], default: str
+) -> str:
     field = _join(prefix, key)
     allowed = " | ".join(f'"{c}"' for c in choices)
     value = table.get(key, default)
@@ -296,8 +333,15 @@ def _choice(ctx: _Ctx, table: Mapping[str, Any], key: str, prefix: str,
     return value
 
 
-def _string(ctx: _Ctx, table: Mapping[str, Any], key: str, prefix: str, *, default: Any,
-            nonempty: bool = False) -> str:
+def _string(
+    ctx: _Ctx,
+    table: Mapping[str, Any],
+    key: str,
+    prefix: str,
+    *,
+    default: Any,
+    nonempty: bool = False,
+) -> str:
     field = _join(prefix, key)
     if key not in table:
         if default is _NO_VALUE:
@@ -318,8 +362,7 @@ def _json_ready(ctx: _Ctx, value: Any, field: str) -> Any:
     if isinstance(value, (list, tuple)):
         return [_json_ready(ctx, v, f"{field}[{i}]") for i, v in enumerate(value)]
     if isinstance(value, (datetime.date, datetime.time)):
-        raise ctx.error(field, "dates and times are not allowed (use a string or a number)",
-                        value)
+        raise ctx.error(field, "dates and times are not allowed (use a string or a number)", value)
     if isinstance(value, float) and not math.isfinite(value):
         raise ctx.error(field, "NaN and inf are not allowed", value)
     if value is None or isinstance(value, (bool, int, float, str)):
@@ -328,6 +371,7 @@ def _json_ready(ctx: _Ctx, value: Any, field: str) -> Any:
 
 
 # ----------------------------------------------------------------------------- records
+
 
 class FrozenMapping(Mapping[Any, Any]):
     """A read-only mapping that, unlike ``types.MappingProxyType``, pickles:
@@ -355,8 +399,7 @@ class FrozenMapping(Mapping[Any, Any]):
 
 
 def _frozen_sections(sections: Mapping[int, Sequence[float]]) -> Mapping[int, tuple[float, ...]]:
-    return FrozenMapping({int(n): tuple(float(x) for x in v)
-                                   for n, v in sorted(sections.items())})
+    return FrozenMapping({int(n): tuple(float(x) for x in v) for n, v in sorted(sections.items())})
 
 
 @dataclass(frozen=True)
@@ -382,7 +425,8 @@ class CatheterSpec:
     youngs_modulus_pa: float
     actuator_counts: tuple[int, ...] = (1, 2, 3, 4)
     section_lengths_cm: Mapping[int, tuple[float, ...]] = field(
-        default_factory=lambda: FrozenMapping({}))
+        default_factory=lambda: FrozenMapping({})
+    )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "actuator_counts", tuple(int(n) for n in self.actuator_counts))
@@ -453,16 +497,20 @@ class TrackingSettings:
     def __post_init__(self) -> None:
         if (self.spacing_cm is None) == (self.n_points is None):
             raise ValueError("TrackingSettings: give exactly one of spacing_cm and n_points")
-        for name, choices in (("sample_scheme", SAMPLE_SCHEMES), ("body_metric", BODY_METRICS),
-                              ("base_motion", BASE_MOTIONS)):
+        for name, choices in (
+            ("sample_scheme", SAMPLE_SCHEMES),
+            ("body_metric", BODY_METRICS),
+            ("base_motion", BASE_MOTIONS),
+        ):
             if getattr(self, name) not in choices:
-                raise ValueError(f"TrackingSettings: {name} must be one of {choices}, "
-                                 f"got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"TrackingSettings: {name} must be one of {choices}, "
+                    f"got {getattr(self, name)!r}"
+                )
 
     def nominal_arc_lengths(self, length_cm: float) -> np.ndarray:
         """Arc lengths (cm) of the nominal points on a centerline of length ``length_cm``."""
-        return nominal_arc_lengths(length_cm, spacing_cm=self.spacing_cm,
-                                   n_points=self.n_points)
+        return nominal_arc_lengths(length_cm, spacing_cm=self.spacing_cm, n_points=self.n_points)
 
 
 @dataclass(frozen=True)
@@ -481,8 +529,7 @@ class OptimizerSpec:
     options: Mapping[str, Any] = field(default_factory=lambda: FrozenMapping({}))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "options", FrozenMapping(copy.deepcopy(
-            dict(self.options))))
+        object.__setattr__(self, "options", FrozenMapping(copy.deepcopy(dict(self.options))))
 
 
 @dataclass(frozen=True)
@@ -527,20 +574,36 @@ class Scenario:
         """
         cat = self.catheter
         counts = list(cat.actuator_counts)
-        catheter: dict[str, Any] = {"length_cm": cat.length_cm, "radius_cm": cat.radius_cm,
-                                    "youngs_modulus_pa": cat.youngs_modulus_pa}
+        catheter: dict[str, Any] = {
+            "length_cm": cat.length_cm,
+            "radius_cm": cat.radius_cm,
+            "youngs_modulus_pa": cat.youngs_modulus_pa,
+        }
         if counts == list(range(counts[0], counts[-1] + 1)):
             catheter["actuator_count_min"], catheter["actuator_count_max"] = counts[0], counts[-1]
         else:
             catheter["actuator_counts"] = counts
         if cat.section_lengths_cm:
-            catheter["section_lengths_cm"] = {str(n): list(v)
-                                              for n, v in cat.section_lengths_cm.items()}
+            catheter["section_lengths_cm"] = {
+                str(n): list(v) for n, v in cat.section_lengths_cm.items()
+            }
         tr = self.tracking
-        tracking = {k: getattr(tr, k) for k in
-                    ("tip_threshold_cm", "body_threshold_cm", "moment_step_max_nm",
-                     "moment_limit_nm", "spacing_cm", "n_points", "body_samples", "gamma",
-                     "sample_scheme", "body_metric", "base_motion")}
+        tracking = {
+            k: getattr(tr, k)
+            for k in (
+                "tip_threshold_cm",
+                "body_threshold_cm",
+                "moment_step_max_nm",
+                "moment_limit_nm",
+                "spacing_cm",
+                "n_points",
+                "body_samples",
+                "gamma",
+                "sample_scheme",
+                "body_metric",
+                "base_motion",
+            )
+        }
         tracking = {k: v for k, v in tracking.items() if v is not None}  # TOML has no null
         if self.vessel_spec is not None:
             vessel = copy.deepcopy(dict(self.vessel_spec))
@@ -550,8 +613,10 @@ class Scenario:
             if branch.radius_cm is not None:
                 vessel["radius_cm"] = branch.radius_cm.tolist()
         else:  # a hand-built tree: record its geometry (not loadable as a scenario)
-            vessel = {"name": self.vessel.name,
-                      "branches_cm": {b.id: b.points.tolist() for b in self.vessel.branches}}
+            vessel = {
+                "name": self.vessel.name,
+                "branches_cm": {b.id: b.points.tolist() for b in self.vessel.branches},
+            }
         return {
             "name": self.name,
             "source": None if self.source is None else str(self.source),
@@ -560,8 +625,10 @@ class Scenario:
             "catheter": catheter,
             "vessel": vessel,
             "tracking": tracking,
-            "optimizer": {"name": self.optimizer.name,
-                          "options": copy.deepcopy(dict(self.optimizer.options))},
+            "optimizer": {
+                "name": self.optimizer.name,
+                "options": copy.deepcopy(dict(self.optimizer.options)),
+            },
         }
 
 
@@ -641,25 +708,38 @@ def _parse_catheter(ctx: _Ctx, data: Mapping[str, Any]) -> CatheterSpec:
     if "actuator_counts" in t:
         for key in ("actuator_count_min", "actuator_count_max"):
             if key in t:
-                raise ctx.error(_join(p, key), "give either catheter.actuator_counts or "
-                                "catheter.actuator_count_min/max, not both", t[key])
+                raise ctx.error(
+                    _join(p, key),
+                    "give either catheter.actuator_counts or "
+                    "catheter.actuator_count_min/max, not both",
+                    t[key],
+                )
         raw = t["actuator_counts"]
         field = _join(p, "actuator_counts")
         if not isinstance(raw, list) or not raw:
-            raise ctx.error(field, f"must be a non-empty array of integers from 1 to "
-                            f"{MAX_ACTUATORS}", raw)
+            raise ctx.error(
+                field, f"must be a non-empty array of integers from 1 to {MAX_ACTUATORS}", raw
+            )
         for i, n in enumerate(raw):
             if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_ACTUATORS:
-                raise ctx.error(f"{field}[{i}]", f"must be an integer from 1 to "
-                                f"{MAX_ACTUATORS}", n)
+                raise ctx.error(f"{field}[{i}]", f"must be an integer from 1 to {MAX_ACTUATORS}", n)
         if len(set(raw)) != len(raw) or raw != sorted(raw):
             raise ctx.error(field, "must be strictly increasing (no repeats)", raw)
         counts = tuple(raw)
     else:
-        n_min = _integer(ctx, t, "actuator_count_min", p, minimum=1, maximum=MAX_ACTUATORS,
-                         default=1)
-        n_max = _integer(ctx, t, "actuator_count_max", p, minimum=n_min, maximum=MAX_ACTUATORS,
-                         default=max(4, n_min), what="at least catheter.actuator_count_min")
+        n_min = _integer(
+            ctx, t, "actuator_count_min", p, minimum=1, maximum=MAX_ACTUATORS, default=1
+        )
+        n_max = _integer(
+            ctx,
+            t,
+            "actuator_count_max",
+            p,
+            minimum=n_min,
+            maximum=MAX_ACTUATORS,
+            default=max(4, n_min),
+            what="at least catheter.actuator_count_min",
+        )
         counts = tuple(range(n_min, n_max + 1))
 
     sections: dict[int, tuple[float, ...]] = {}
@@ -672,26 +752,41 @@ def _parse_catheter(ctx: _Ctx, data: Mapping[str, Any]) -> CatheterSpec:
         except ValueError:
             n = 0
         if n < 1 or str(n) != str(key).strip():
-            raise ctx.error(field, f"key must be an actuator count (an integer such as 2), got "
-                            f"{key!r}", value)
+            raise ctx.error(
+                field, f"key must be an actuator count (an integer such as 2), got {key!r}", value
+            )
         if n not in counts:
-            raise ctx.error(field, f"actuator count {n} is not among the scenario's actuator "
-                            f"counts {list(counts)}", value)
+            raise ctx.error(
+                field,
+                f"actuator count {n} is not among the scenario's actuator counts {list(counts)}",
+                value,
+            )
         if not isinstance(value, list) or len(value) != n:
             got = f"{len(value)} values" if isinstance(value, list) else _kind(value)
-            raise ctx.error(field, f"must be an array of {n} section lengths in cm (one per "
-                            f"actuator), got {got}", value)
+            raise ctx.error(
+                field,
+                f"must be an array of {n} section lengths in cm (one per actuator), got {got}",
+                value,
+            )
         lengths = []
         for i, x in enumerate(value):
-            if isinstance(x, bool) or not isinstance(x, (int, float)) \
-                    or not math.isfinite(x) or x <= 0:
+            if (
+                isinstance(x, bool)
+                or not isinstance(x, (int, float))
+                or not math.isfinite(x)
+                or x <= 0
+            ):
                 raise ctx.error(f"{field}[{i}]", "must be a positive number (cm)", x)
             lengths.append(float(x))
         total = math.fsum(lengths)
         if abs(total - length) > SECTION_SUM_RTOL * length:
-            raise ctx.error(field, f"sections sum to {total:.10g} cm but catheter.length_cm is "
-                            f"{length:.10g} cm; they must match within a relative "
-                            f"{SECTION_SUM_RTOL:g}", value)
+            raise ctx.error(
+                field,
+                f"sections sum to {total:.10g} cm but catheter.length_cm is "
+                f"{length:.10g} cm; they must match within a relative "
+                f"{SECTION_SUM_RTOL:g}",
+                value,
+            )
         sections[n] = tuple(lengths)
     return CatheterSpec(length, radius, modulus, counts, sections)
 
@@ -700,27 +795,31 @@ def _parse_tracking(ctx: _Ctx, data: Mapping[str, Any]) -> TrackingSettings:
     p = "tracking"
     t = _table(ctx, data, "tracking", "", required=True)
     assert t is not None
-    _check_keys(ctx, t, p, _TRACKING, ("tip_threshold_cm", "body_threshold_cm",
-                                       "moment_step_max_nm"))
+    _check_keys(
+        ctx, t, p, _TRACKING, ("tip_threshold_cm", "body_threshold_cm", "moment_step_max_nm")
+    )
     tip = _number(ctx, t, "tip_threshold_cm", p, unit="cm")
     body = _number(ctx, t, "body_threshold_cm", p, unit="cm")
     step = _number(ctx, t, "moment_step_max_nm", p, unit="N·m")
-    limit = _number(ctx, t, "moment_limit_nm", p, unit="N·m; leave it out for no limit",
-                    default=None)
+    limit = _number(
+        ctx, t, "moment_limit_nm", p, unit="N·m; leave it out for no limit", default=None
+    )
     if ("spacing_cm" in t) == ("n_points" in t):
         got = "both" if "spacing_cm" in t else "neither"
-        raise ctx.error(_join(p, "spacing_cm"), f"give exactly one of tracking.spacing_cm "
-                        f"(cm) and tracking.n_points, got {got}")
+        raise ctx.error(
+            _join(p, "spacing_cm"),
+            f"give exactly one of tracking.spacing_cm (cm) and tracking.n_points, got {got}",
+        )
     spacing = _number(ctx, t, "spacing_cm", p, unit="cm", default=None)
     n_points = _integer(ctx, t, "n_points", p, minimum=1, maximum=MAX_POINTS, default=None)
-    samples = _integer(ctx, t, "body_samples", p, minimum=1, maximum=MAX_BODY_SAMPLES,
-                       default=100)
+    samples = _integer(ctx, t, "body_samples", p, minimum=1, maximum=MAX_BODY_SAMPLES, default=100)
     gamma = _number(ctx, t, "gamma", p, unit="", sign="nonnegative", default=1.0)
     scheme = _choice(ctx, t, "sample_scheme", p, SAMPLE_SCHEMES, "grid")
     metric = _choice(ctx, t, "body_metric", p, BODY_METRICS, "max")
     motion = _choice(ctx, t, "base_motion", p, BASE_MOTIONS, "rail")
-    return TrackingSettings(tip, body, step, limit, spacing, n_points, samples, gamma, scheme,
-                            metric, motion)
+    return TrackingSettings(
+        tip, body, step, limit, spacing, n_points, samples, gamma, scheme, metric, motion
+    )
 
 
 def _xy(ctx: _Ctx, value: Any, field: str) -> list[float]:
@@ -734,8 +833,9 @@ def _xy(ctx: _Ctx, value: Any, field: str) -> list[float]:
     return out
 
 
-def _parse_vessel(ctx: _Ctx, data: Mapping[str, Any], name: str,
-                  tracking: TrackingSettings) -> tuple[Vessel, dict[str, Any]]:
+def _parse_vessel(
+    ctx: _Ctx, data: Mapping[str, Any], name: str, tracking: TrackingSettings
+) -> tuple[Vessel, dict[str, Any]]:
     p = "vessel"
     t = _table(ctx, data, "vessel", "", required=True)
     assert t is not None
@@ -743,11 +843,16 @@ def _parse_vessel(ctx: _Ctx, data: Mapping[str, Any], name: str,
     forms = [k for k in _VESSEL_FORMS if k in t]
     if len(forms) != 1:
         got = "none" if not forms else ", ".join(f"vessel.{k}" for k in forms)
-        raise ctx.error(p, f"needs exactly one of {', '.join('vessel.' + k for k in _VESSEL_FORMS)}"
-                        f"; got {got}")
+        raise ctx.error(
+            p, f"needs exactly one of {', '.join('vessel.' + k for k in _VESSEL_FORMS)}; got {got}"
+        )
     form = forms[0]
-    for key, owner in (("start_cm", "pieces"), ("heading_deg", "pieces"),
-                       ("radius_cm", "points_cm"), ("source_file", "points_cm")):
+    for key, owner in (
+        ("start_cm", "pieces"),
+        ("heading_deg", "pieces"),
+        ("radius_cm", "points_cm"),
+        ("source_file", "points_cm"),
+    ):
         if key in t and form != owner:
             raise ctx.error(_join(p, key), f"only allowed with vessel.{owner}", t[key])
     vessel_name = _string(ctx, t, "name", p, default=name, nonempty=True)
@@ -757,13 +862,22 @@ def _parse_vessel(ctx: _Ctx, data: Mapping[str, Any], name: str,
         tp = _join(p, "tree")
         tt = _table(ctx, t, "tree", p, required=True)
         assert tt is not None
-        _check_keys(ctx, tt, tp, _TREE, ("n_br", "lambda1", "lambda2", "phi1_deg", "phi2_deg",
-                                         "root_length_cm"))
+        _check_keys(
+            ctx,
+            tt,
+            tp,
+            _TREE,
+            ("n_br", "lambda1", "lambda2", "phi1_deg", "phi2_deg", "root_length_cm"),
+        )
         n_br = tt["n_br"]
         if isinstance(n_br, int) and not isinstance(n_br, bool) and n_br > max_tree_depth():
-            raise ctx.error(_join(tp, "n_br"), f"would create 2^{n_br - 1} = {2 ** (n_br - 1)} "
-                            f"branches, more than 2^16; allowed: an integer from 1 to "
-                            f"{max_tree_depth()}", n_br)
+            raise ctx.error(
+                _join(tp, "n_br"),
+                f"would create 2^{n_br - 1} = {2 ** (n_br - 1)} "
+                f"branches, more than 2^16; allowed: an integer from 1 to "
+                f"{max_tree_depth()}",
+                n_br,
+            )
         params = FractalTreeParams(
             n_br=_integer(ctx, tt, "n_br", tp, minimum=1, maximum=max_tree_depth()),
             lambda1=_number(ctx, tt, "lambda1", tp, unit=""),
@@ -771,21 +885,28 @@ def _parse_vessel(ctx: _Ctx, data: Mapping[str, Any], name: str,
             phi1_deg=_number(ctx, tt, "phi1_deg", tp, unit="degrees", sign="any"),
             phi2_deg=_number(ctx, tt, "phi2_deg", tp, unit="degrees", sign="any"),
             root_length_cm=_number(ctx, tt, "root_length_cm", tp, unit="cm"),
-            root_heading_deg=_number(ctx, tt, "root_heading_deg", tp, unit="degrees",
-                                     sign="any", default=90.0),
+            root_heading_deg=_number(
+                ctx, tt, "root_heading_deg", tp, unit="degrees", sign="any", default=90.0
+            ),
         )
         vessel = fractal_tree(params, name=vessel_name)
-        spec["tree"] = {"n_br": params.n_br, "lambda1": params.lambda1,
-                        "lambda2": params.lambda2, "phi1_deg": params.phi1_deg,
-                        "phi2_deg": params.phi2_deg, "root_length_cm": params.root_length_cm,
-                        "root_heading_deg": params.root_heading_deg}
+        spec["tree"] = {
+            "n_br": params.n_br,
+            "lambda1": params.lambda1,
+            "lambda2": params.lambda2,
+            "phi1_deg": params.phi1_deg,
+            "phi2_deg": params.phi2_deg,
+            "root_length_cm": params.root_length_cm,
+            "root_heading_deg": params.root_heading_deg,
+        }
 
     elif form == "pieces":
         field = _join(p, "pieces")
         raw = t["pieces"]
         if not isinstance(raw, list) or not raw:
-            raise ctx.error(field, 'must be a non-empty array of pieces such as "line 8" or '
-                            '"arc 10 +40"', raw)
+            raise ctx.error(
+                field, 'must be a non-empty array of pieces such as "line 8" or "arc 10 +40"', raw
+            )
         start = _xy(ctx, t["start_cm"], _join(p, "start_cm")) if "start_cm" in t else [0.0, 0.0]
         heading = _number(ctx, t, "heading_deg", p, unit="degrees", sign="any", default=90.0)
         try:
@@ -813,28 +934,37 @@ def _parse_vessel(ctx: _Ctx, data: Mapping[str, Any], name: str,
         except CenterlineFileError as exc:
             raise ctx.error(_join(cp, "file"), str(exc), file_text) from None
         _warn_planar(ctx, data_cl, tracking, _join(cp, "file"))
-        vessel = Vessel.from_centerline(vessel_name, data_cl.points_cm,
-                                        radius_cm=data_cl.radius_cm)
+        vessel = Vessel.from_centerline(vessel_name, data_cl.points_cm, radius_cm=data_cl.radius_cm)
         spec["points_cm"] = data_cl.points_cm.tolist()
         if data_cl.radius_cm is not None:
             spec["radius_cm"] = data_cl.radius_cm.tolist()
-        spec["source_file"] = {"file": str(path.resolve()), "units": units,
-                               "resample_spacing_cm": resample, "is_3d": data_cl.is_3d,
-                               "out_of_plane_cm": data_cl.out_of_plane_cm,
-                               "duplicates_removed": data_cl.duplicates_removed}
+        spec["source_file"] = {
+            "file": str(path.resolve()),
+            "units": units,
+            "resample_spacing_cm": resample,
+            "is_3d": data_cl.is_3d,
+            "out_of_plane_cm": data_cl.out_of_plane_cm,
+            "duplicates_removed": data_cl.duplicates_removed,
+        }
         spec["source_file"] = {k: v for k, v in spec["source_file"].items() if v is not None}
 
     else:  # inline points
         field = _join(p, "points_cm")
         raw = t["points_cm"]
         if not isinstance(raw, list) or len(raw) < 2:
-            raise ctx.error(field, "must be an array of at least two points [x, y] or "
-                            "[x, y, z] (cm)", raw)
+            raise ctx.error(
+                field, "must be an array of at least two points [x, y] or [x, y, z] (cm)", raw
+            )
         width = None
         for i, row in enumerate(raw):
-            ok = isinstance(row, list) and len(row) in (2, 3) and all(
-                not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
-                for v in row)
+            ok = (
+                isinstance(row, list)
+                and len(row) in (2, 3)
+                and all(
+                    not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+                    for v in row
+                )
+            )
             if not ok or (width is not None and len(row) != width):
                 need = f"{width} finite numbers" if width else "[x, y] or [x, y, z] (cm)"
                 raise ctx.error(f"{field}[{i}]", f"must be {need}", row)
@@ -844,11 +974,18 @@ def _parse_vessel(ctx: _Ctx, data: Mapping[str, Any], name: str,
             rf = _join(p, "radius_cm")
             radius = t["radius_cm"]
             if not isinstance(radius, list) or len(radius) != len(raw):
-                raise ctx.error(rf, f"must be an array of {len(raw)} positive numbers (cm), "
-                                "one per point", radius)
+                raise ctx.error(
+                    rf,
+                    f"must be an array of {len(raw)} positive numbers (cm), one per point",
+                    radius,
+                )
             for i, r in enumerate(radius):
-                if isinstance(r, bool) or not isinstance(r, (int, float)) \
-                        or not math.isfinite(r) or r <= 0:
+                if (
+                    isinstance(r, bool)
+                    or not isinstance(r, (int, float))
+                    or not math.isfinite(r)
+                    or r <= 0
+                ):
                     raise ctx.error(f"{rf}[{i}]", "must be a positive number (cm)", r)
         if "source_file" in t:
             if not isinstance(t["source_file"], Mapping):
@@ -859,28 +996,28 @@ def _parse_vessel(ctx: _Ctx, data: Mapping[str, Any], name: str,
         except CenterlineFileError as exc:
             raise ctx.error(field, exc.reason) from None
         _warn_planar(ctx, data_cl, tracking, field)
-        vessel = Vessel.from_centerline(vessel_name, data_cl.points_cm,
-                                        radius_cm=data_cl.radius_cm)
+        vessel = Vessel.from_centerline(vessel_name, data_cl.points_cm, radius_cm=data_cl.radius_cm)
         spec["points_cm"] = data_cl.points_cm.tolist()
         if data_cl.radius_cm is not None:
             spec["radius_cm"] = data_cl.radius_cm.tolist()
-        spec = {k: spec[k] for k in ("name", "points_cm", "radius_cm", "source_file")
-                if k in spec}
+        spec = {k: spec[k] for k in ("name", "points_cm", "radius_cm", "source_file") if k in spec}
 
     # A nominal spacing longer than a branch would leave a single, oversized step.
     if tracking.spacing_cm is not None:
         shortest = min(vessel.branches, key=lambda b: b.length_cm)
         if shortest.length_cm < tracking.spacing_cm:
-            which = "the centerline" if len(vessel.branches) == 1 else \
-                f"branch {shortest.id!r}"
-            raise ctx.error("tracking.spacing_cm", f"is longer than the vessel: {which} is "
-                            f"only {shortest.length_cm:.6g} cm long; the spacing must be at "
-                            f"most the shortest branch length", tracking.spacing_cm)
+            which = "the centerline" if len(vessel.branches) == 1 else f"branch {shortest.id!r}"
+            raise ctx.error(
+                "tracking.spacing_cm",
+                f"is longer than the vessel: {which} is "
+                f"only {shortest.length_cm:.6g} cm long; the spacing must be at "
+                f"most the shortest branch length",
+                tracking.spacing_cm,
+            )
     return vessel, spec
 
 
-def _warn_planar(ctx: _Ctx, data: CenterlineData, tracking: TrackingSettings,
-                 field: str) -> None:
+def _warn_planar(ctx: _Ctx, data: CenterlineData, tracking: TrackingSettings, field: str) -> None:
     if data.out_of_plane_cm > tracking.body_threshold_cm:
         where = f" ({data.source})" if data.source is not None else ""
         warnings.warn(
@@ -888,7 +1025,9 @@ def _warn_planar(ctx: _Ctx, data: CenterlineData, tracking: TrackingSettings,
             f"{data.out_of_plane_cm:.4g} cm from its best-fit plane, more than "
             f"tracking.body_threshold_cm = {tracking.body_threshold_cm:g}: the planar "
             f"catheter model is only an approximation for this vessel",
-            PlanarApproximationWarning, stacklevel=4)
+            PlanarApproximationWarning,
+            stacklevel=4,
+        )
 
 
 def _parse_optimizer(ctx: _Ctx, data: Mapping[str, Any]) -> OptimizerSpec:
@@ -918,15 +1057,21 @@ def _build(ctx: _Ctx, data: Mapping[str, Any], name: str, source: Path | None) -
     shortest = min(vessel.branches, key=lambda b: b.length_cm)
     if shortest.length_cm < catheter.length_cm:
         which = "the centerline" if len(vessel.branches) == 1 else f"branch {shortest.id!r}"
-        raise ctx.error("vessel", f"is shorter than the catheter: {which} is "
-                        f"{shortest.length_cm:.6g} cm long, catheter.length_cm = "
-                        f"{catheter.length_cm:.6g} cm", shortest.length_cm)
+        raise ctx.error(
+            "vessel",
+            f"is shorter than the catheter: {which} is "
+            f"{shortest.length_cm:.6g} cm long, catheter.length_cm = "
+            f"{catheter.length_cm:.6g} cm",
+            shortest.length_cm,
+        )
     optimizer = _parse_optimizer(ctx, data)
-    return Scenario(name, source, description, catheter, vessel, tracking, optimizer, seed,
-                    FrozenMapping(spec))
+    return Scenario(
+        name, source, description, catheter, vessel, tracking, optimizer, seed, FrozenMapping(spec)
+    )
 
 
 # ------------------------------------------------------------------------ entry points
+
 
 def _scenario_dirs() -> list[Path]:
     here = Path(__file__).resolve().parent
@@ -991,28 +1136,43 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             close = difflib.get_close_matches(name, list(builtins), n=1, cutoff=0.5)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             known = ", ".join(builtins) or "none found"
-            raise ScenarioError(None, None, f"unknown scenario: not a built-in name (built-in: "
-                                f"{known}){hint} and not a .toml file", display=repr(name))
+            raise ScenarioError(
+                None,
+                None,
+                f"unknown scenario: not a built-in name (built-in: "
+                f"{known}){hint} and not a .toml file",
+                display=repr(name),
+            )
     if not path.is_file():
-        raise ScenarioError(path, None, "scenario file not found" if not path.exists()
-                            else "not a file", display=display)
+        raise ScenarioError(
+            path,
+            None,
+            "scenario file not found" if not path.exists() else "not a file",
+            display=display,
+        )
     if path.suffix.lower() != ".toml":
-        raise ScenarioError(path, None, f"a scenario file must be a .toml file, got "
-                            f"{path.suffix or 'no suffix'!r}", display=display)
+        raise ScenarioError(
+            path,
+            None,
+            f"a scenario file must be a .toml file, got {path.suffix or 'no suffix'!r}",
+            display=display,
+        )
     try:
         text = path.read_text(encoding="utf-8")
         data = tomllib.loads(text)
     except UnicodeDecodeError as exc:
-        raise ScenarioError(path, None, f"not a UTF-8 text file ({exc.reason})",
-                            display=display) from None
+        raise ScenarioError(
+            path, None, f"not a UTF-8 text file ({exc.reason})", display=display
+        ) from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(path, None, f"not valid TOML: {exc}", display=display) from None
     ctx = _Ctx(path, display, path.resolve().parent)
     return _build(ctx, data, path.stem, path)
 
 
-def scenario_from_dict(data: Mapping[str, Any], *, name: str | None = None,
-                       base_dir: str | Path | None = None) -> Scenario:
+def scenario_from_dict(
+    data: Mapping[str, Any], *, name: str | None = None, base_dir: str | Path | None = None
+) -> Scenario:
     """Validate a scenario given as a dict (e.g. :meth:`Scenario.to_dict` output).
 
     Parameters
@@ -1037,14 +1197,16 @@ def scenario_from_dict(data: Mapping[str, Any], *, name: str | None = None,
     body = dict(data)
     recorded_name = body.pop("name", None)
     recorded_source = body.pop("source", None)
-    final_name = name or (recorded_name if isinstance(recorded_name, str) and recorded_name
-                          else "scenario")
+    final_name = name or (
+        recorded_name if isinstance(recorded_name, str) and recorded_name else "scenario"
+    )
     source = Path(recorded_source) if isinstance(recorded_source, str) else None
     ctx = _Ctx(None, "<dict>", Path(base_dir) if base_dir is not None else Path.cwd())
     return _build(ctx, body, final_name, source)
 
 
 # ------------------------------------------------------------------------------ summary
+
 
 def _g(x: float) -> str:
     return f"{x:.6g}"
@@ -1069,22 +1231,32 @@ def describe(scenario: Scenario) -> str:
         lines.append(f"  {s.description}")
 
     counts = c.actuator_counts
-    count_text = f"{counts[0]}..{counts[-1]}" if list(counts) == list(
-        range(counts[0], counts[-1] + 1)) else ", ".join(map(str, counts))
-    lines.append(f"Catheter   l = {_g(c.length_cm)} cm, r = {_g(c.radius_cm)} cm, "
-                 f"E = {c.youngs_modulus_pa:.4g} Pa, EI = {c.bending_stiffness_nm2:.5g} N·m²")
-    explicit = ", ".join(f"n={n}: [{', '.join(_g(x) for x in ls)}]"
-                         for n, ls in c.section_lengths_cm.items())
-    lines.append(f"           actuators {count_text}; sections equal (l/n)"
-                 + (f" except {explicit} cm" if explicit else ""))
+    count_text = (
+        f"{counts[0]}..{counts[-1]}"
+        if list(counts) == list(range(counts[0], counts[-1] + 1))
+        else ", ".join(map(str, counts))
+    )
+    lines.append(
+        f"Catheter   l = {_g(c.length_cm)} cm, r = {_g(c.radius_cm)} cm, "
+        f"E = {c.youngs_modulus_pa:.4g} Pa, EI = {c.bending_stiffness_nm2:.5g} N·m²"
+    )
+    explicit = ", ".join(
+        f"n={n}: [{', '.join(_g(x) for x in ls)}]" for n, ls in c.section_lengths_cm.items()
+    )
+    lines.append(
+        f"           actuators {count_text}; sections equal (l/n)"
+        + (f" except {explicit} cm" if explicit else "")
+    )
 
     spec = dict(s.vessel_spec or {})
     lengths = np.array([b.length_cm for b in v.branches])
     if "tree" in spec:
         tr = spec["tree"]
-        kind = (f"fractal tree: n_br = {tr['n_br']}, L0 = {_g(tr['root_length_cm'])} cm, "
-                f"λ = {_g(tr['lambda1'])} / {_g(tr['lambda2'])}, "
-                f"φ = {_g(tr['phi1_deg'])}° / {_g(tr['phi2_deg'])}°")
+        kind = (
+            f"fractal tree: n_br = {tr['n_br']}, L0 = {_g(tr['root_length_cm'])} cm, "
+            f"λ = {_g(tr['lambda1'])} / {_g(tr['lambda2'])}, "
+            f"φ = {_g(tr['phi1_deg'])}° / {_g(tr['phi2_deg'])}°"
+        )
     elif "pieces" in spec:
         kind = f"{len(spec['pieces'])} pieces: " + ", ".join(spec["pieces"])
     elif "source_file" in spec and "file" in spec["source_file"]:
@@ -1101,29 +1273,43 @@ def describe(scenario: Scenario) -> str:
     lines.append("Vessel     " + "\n           ".join(wrapped))
     n_vertices = sum(b.points.shape[0] for b in v.branches)
     if len(v.branches) == 1:
-        lines.append(f"           1 branch, length {_g(lengths[0])} cm, "
-                     f"{v.branches[0].points.shape[0]} vertices")
+        lines.append(
+            f"           1 branch, length {_g(lengths[0])} cm, "
+            f"{v.branches[0].points.shape[0]} vertices"
+        )
     else:
-        lines.append(f"           {len(v.branches)} branches ({len(v.segments)} segments, "
-                     f"{n_vertices} branch vertices)")
-        lines.append(f"           branch length min {_g(lengths.min())} / mean "
-                     f"{_g(lengths.mean())} / max {_g(lengths.max())} cm")
+        lines.append(
+            f"           {len(v.branches)} branches ({len(v.segments)} segments, "
+            f"{n_vertices} branch vertices)"
+        )
+        lines.append(
+            f"           branch length min {_g(lengths.min())} / mean "
+            f"{_g(lengths.mean())} / max {_g(lengths.max())} cm"
+        )
 
     n_nominal = [t.nominal_arc_lengths(float(x)).size for x in lengths]
-    nominal = f"{min(n_nominal)}" if min(n_nominal) == max(n_nominal) else \
-        f"{min(n_nominal)}..{max(n_nominal)}"
-    spacing = f"spacing {_g(t.spacing_cm)} cm" if t.spacing_cm is not None else \
-        f"n_points = {t.n_points}"
-    limit = "no |M| limit" if t.moment_limit_nm is None else \
-        f"|M| <= {_g(t.moment_limit_nm)} N·m"
-    lines.append(f"Tracking   d_tip <= {_g(t.tip_threshold_cm)} cm, d_body ({t.body_metric}) <= "
-                 f"{_g(t.body_threshold_cm)} cm")
+    nominal = (
+        f"{min(n_nominal)}"
+        if min(n_nominal) == max(n_nominal)
+        else f"{min(n_nominal)}..{max(n_nominal)}"
+    )
+    spacing = (
+        f"spacing {_g(t.spacing_cm)} cm" if t.spacing_cm is not None else f"n_points = {t.n_points}"
+    )
+    limit = "no |M| limit" if t.moment_limit_nm is None else f"|M| <= {_g(t.moment_limit_nm)} N·m"
+    lines.append(
+        f"Tracking   d_tip <= {_g(t.tip_threshold_cm)} cm, d_body ({t.body_metric}) <= "
+        f"{_g(t.body_threshold_cm)} cm"
+    )
     lines.append(f"           M_max = {_g(t.moment_step_max_nm)} N·m per step, {limit}")
     lines.append(f"           {spacing} -> {nominal} nominal points per branch")
-    lines.append(f"           S = {t.body_samples} body samples ({t.sample_scheme}), "
-                 f"γ = {_g(t.gamma)}, base motion {t.base_motion}")
+    lines.append(
+        f"           S = {t.body_samples} body samples ({t.sample_scheme}), "
+        f"γ = {_g(t.gamma)}, base motion {t.base_motion}"
+    )
     options = ", ".join(f"{k} = {_show(val, 30)}" for k, val in s.optimizer.options.items())
-    lines.append(f"Optimiser  {s.optimizer.name}" + (f" ({options})" if options
-                                                     else " (default options)"))
+    lines.append(
+        f"Optimiser  {s.optimizer.name}" + (f" ({options})" if options else " (default options)")
+    )
     lines.append(f"Seed       {s.seed}")
     return "\n".join(lines)

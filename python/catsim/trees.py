@@ -91,8 +91,10 @@ class Branch:
         if self.radius_cm is not None:
             rad = np.array(self.radius_cm, dtype=np.float64)
             if rad.shape != (pts.shape[0],):
-                raise ValueError(f"branch {self.id!r}: radius_cm must have shape "
-                                 f"({pts.shape[0]},), got {rad.shape}")
+                raise ValueError(
+                    f"branch {self.id!r}: radius_cm must have shape "
+                    f"({pts.shape[0]},), got {rad.shape}"
+                )
             if not np.all(np.isfinite(rad) & (rad > 0.0)):
                 raise ValueError(f"branch {self.id!r}: radius_cm must be positive and finite")
             rad.flags.writeable = False
@@ -106,8 +108,11 @@ class Branch:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Branch):
             return NotImplemented
-        return (self.id == other.id and _same_array(self.points, other.points)
-                and _same_array(self.radius_cm, other.radius_cm))
+        return (
+            self.id == other.id
+            and _same_array(self.points, other.points)
+            and _same_array(self.radius_cm, other.radius_cm)
+        )
 
     __hash__ = None  # type: ignore[assignment]  # holds arrays: not hashable
 
@@ -134,12 +139,14 @@ class TreeSegment:
     children: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "points",
-                           _readonly_points(self.points, f"segment {self.id!r}", min_points=2))
+        object.__setattr__(
+            self, "points", _readonly_points(self.points, f"segment {self.id!r}", min_points=2)
+        )
         object.__setattr__(self, "children", tuple(self.children))
         if isinstance(self.depth, bool) or not isinstance(self.depth, int) or self.depth < 1:
-            raise ValueError(f"segment {self.id!r}: depth must be an integer >= 1, "
-                             f"got {self.depth!r}")
+            raise ValueError(
+                f"segment {self.id!r}: depth must be an integer >= 1, got {self.depth!r}"
+            )
 
     @property
     def length_cm(self) -> float:
@@ -149,8 +156,12 @@ class TreeSegment:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, TreeSegment):
             return NotImplemented
-        return (self.id == other.id and self.depth == other.depth
-                and self.children == other.children and _same_array(self.points, other.points))
+        return (
+            self.id == other.id
+            and self.depth == other.depth
+            and self.children == other.children
+            and _same_array(self.points, other.points)
+        )
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -204,8 +215,11 @@ class Vessel:
         radius_cm : array_like of shape (N,), optional
             Vessel radius at each vertex in cm.
         """
-        branch = Branch("main", np.asarray(points, dtype=np.float64),
-                        None if radius_cm is None else np.asarray(radius_cm, dtype=np.float64))
+        branch = Branch(
+            "main",
+            np.asarray(points, dtype=np.float64),
+            None if radius_cm is None else np.asarray(radius_cm, dtype=np.float64),
+        )
         return cls(name, (branch,), (TreeSegment("", branch.points, 1, ()),))
 
     @property
@@ -232,8 +246,9 @@ class Vessel:
             ids = self.branch_ids
             shown = ", ".join(repr(i) for i in ids[:16])
             more = f", ... ({len(ids)} in all)" if len(ids) > 16 else ""
-            raise ValueError(f"vessel {self.name!r} has no branch {branch_id!r}; "
-                             f"valid ids: {shown}{more}") from None
+            raise ValueError(
+                f"vessel {self.name!r} has no branch {branch_id!r}; valid ids: {shown}{more}"
+            ) from None
 
     def segment(self, segment_id: str) -> TreeSegment:
         """The segment with id ``segment_id`` (``""`` = root).
@@ -246,19 +261,26 @@ class Vessel:
         try:
             return self._segments_by_id[segment_id]
         except (KeyError, TypeError):
-            raise ValueError(f"vessel {self.name!r} has no segment {segment_id!r} "
-                             f"({len(self.segments)} segments)") from None
+            raise ValueError(
+                f"vessel {self.name!r} has no segment {segment_id!r} "
+                f"({len(self.segments)} segments)"
+            ) from None
 
     def __repr__(self) -> str:
         # The default repr would print every array of a 2^16-branch tree.
-        return (f"Vessel(name={self.name!r}, {len(self.branches)} branches, "
-                f"{len(self.segments)} segments)")
+        return (
+            f"Vessel(name={self.name!r}, {len(self.branches)} branches, "
+            f"{len(self.segments)} segments)"
+        )
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Vessel):
             return NotImplemented
-        return (self.name == other.name and self.branches == other.branches
-                and self.segments == other.segments)
+        return (
+            self.name == other.name
+            and self.branches == other.branches
+            and self.segments == other.segments
+        )
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -294,8 +316,9 @@ class FractalTreeParams:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
             raise ValueError(f"n_br must be an integer, got {n!r}")
         if not 1 <= n <= max_tree_depth():
-            raise ValueError(f"n_br must be between 1 and {max_tree_depth()} "
-                             f"(at most 2^16 branches), got {n!r}")
+            raise ValueError(
+                f"n_br must be between 1 and {max_tree_depth()} (at most 2^16 branches), got {n!r}"
+            )
         for name in ("lambda1", "lambda2", "root_length_cm"):
             value = getattr(self, name)
             if isinstance(value, bool) or not (math.isfinite(value) and value > 0.0):

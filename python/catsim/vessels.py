@@ -176,22 +176,27 @@ def parse_piece(spec: str | Sequence[object] | Piece) -> Piece:
     kind = kind.lower()
     if kind == "line":
         if len(tokens) != 2:
-            raise PieceError(f"a line takes exactly one value, its length: 'line L' (cm); "
-                             f"got {len(tokens) - 1}")
+            raise PieceError(
+                f"a line takes exactly one value, its length: 'line L' (cm); got {len(tokens) - 1}"
+            )
         length = _to_float(tokens[1], "line length (cm)")
         if length <= 0.0:
             raise PieceError(f"line length must be positive (cm), got {length!r}")
         return LinePiece(length)
     if len(tokens) != 3:
-        raise PieceError(f"an arc takes exactly two values: 'arc R THETA' (R in cm, THETA in "
-                         f"degrees, + = CCW); got {len(tokens) - 1}")
+        raise PieceError(
+            f"an arc takes exactly two values: 'arc R THETA' (R in cm, THETA in "
+            f"degrees, + = CCW); got {len(tokens) - 1}"
+        )
     radius = _to_float(tokens[1], "arc radius (cm)")
     angle = _to_float(tokens[2], "arc angle (degrees)")
     if radius <= 0.0:
         raise PieceError(f"arc radius must be positive (cm), got {radius!r}")
     if angle == 0.0 or abs(angle) > MAX_ARC_TURN_DEG:
-        raise PieceError(f"arc angle must be non-zero and at most {MAX_ARC_TURN_DEG:g} degrees "
-                         f"in magnitude, got {angle!r}")
+        raise PieceError(
+            f"arc angle must be non-zero and at most {MAX_ARC_TURN_DEG:g} degrees "
+            f"in magnitude, got {angle!r}"
+        )
     return ArcPiece(radius, angle)
 
 
@@ -279,8 +284,9 @@ def pieces_to_polyline(
             chunks.append(np.array([[x_end, y_end]]))
         else:
             total = math.radians(piece.angle_deg)
-            n_chords = max(1, math.ceil(abs(total) / _arc_step_rad(piece.radius_cm,
-                                                                     max_sagitta_cm)))
+            n_chords = max(
+                1, math.ceil(abs(total) / _arc_step_rad(piece.radius_cm, max_sagitta_cm))
+            )
             phi = total * np.arange(1, n_chords + 1) / n_chords
             # Chord from the arc start to the point after turning phi: length
             # 2R sin(|phi|/2), direction theta0 + phi/2 (closed form, no drift).
@@ -330,8 +336,11 @@ def nominal_arc_lengths(
     if (spacing_cm is None) == (n_points is None):
         raise ValueError("give exactly one of spacing_cm and n_points")
     if n_points is not None:
-        if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)) \
-                or n_points < 1:
+        if (
+            isinstance(n_points, bool)
+            or not isinstance(n_points, (int, np.integer))
+            or n_points < 1
+        ):
             raise ValueError(f"n_points must be an integer >= 1, got {n_points!r}")
         return length_cm * np.arange(1, int(n_points) + 1) / int(n_points)
     assert spacing_cm is not None
