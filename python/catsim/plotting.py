@@ -533,33 +533,13 @@ def plot_plan(data: Mapping[str, Any], n: int, branch: str) -> Figure:
         handles = ax_d.get_legend_handles_labels()[0] + ax_s.get_legend_handles_labels()[0]
         ax_d.legend(handles=handles, **{**outside, "bbox_to_anchor": (1.1, 1.0)})
 
-        ax_e.plot(
-            steps,
-            [s.d_tip for s in track.steps],
-            "-o",
-            ms=2.5,
-            lw=1.2,
-            color="C3",
-            label="$d_{tip}$",
-        )
-        ax_e.plot(
-            steps,
-            [s.d_body_mean for s in track.steps],
-            "-s",
-            ms=2.5,
-            lw=1.2,
-            color="C0",
-            label="$d_{body}$ mean",
-        )
-        ax_e.plot(
-            steps,
-            [s.d_body_max for s in track.steps],
-            "-^",
-            ms=2.5,
-            lw=1.2,
-            color="C2",
-            label="$d_{body}$ max",
-        )
+        for key, marker, colour, label in (
+            ("d_tip", "-o", "C3", "$d_{tip}$"),
+            ("d_body_mean", "-s", "C0", "$d_{body}$ mean"),
+            ("d_body_max", "-^", "C2", "$d_{body}$ max"),
+        ):
+            values = [getattr(s, key) for s in track.steps]
+            ax_e.plot(steps, values, marker, ms=2.5, lw=1.2, color=colour, label=label)
         body_colour = "C2" if metric == "max" else "C0"
         ax_e.axhline(
             tip_limit, color="C3", ls="--", lw=1.0, label=f"tip threshold {tip_limit:g} cm"
