@@ -381,3 +381,16 @@ def test_track_from_results_lists_what_exists(live: tuple[SelectionResult, Path]
         track_from_results(data, 5, "00")
     with pytest.raises(ResultsError, match=r"no branch '22'.*'00'"):
         track_from_results(data, 1, "22")
+
+
+def test_reused_out_folder_keeps_no_stale_plans(tmp_path: Path) -> None:
+    path = tmp_path / "tree.toml"
+    path.write_text(small_tree_toml(), encoding="utf-8")
+    scenario = load_scenario(path)
+    out = tmp_path / "out"
+    save_selection(select(scenario, actuator_counts=(1, 2), workers=1), out)
+    assert {p.parent.name for p in (out / "plans").glob("n*/*.csv")} == {"n1", "n2"}
+    save_selection(select(scenario, actuator_counts=(2,), workers=1), out)
+    # 4 branches, one plan each, for the one count of the second run.
+    plans = sorted((out / "plans").glob("n*/*.csv"))
+    assert {p.parent.name for p in plans} == {"n2"} and len(plans) == 4

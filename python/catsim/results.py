@@ -501,6 +501,12 @@ def save_results(data: Mapping[str, Any], out_dir: str | Path) -> Path:
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    # Reusing a results folder: drop the plans of the earlier run, which may hold
+    # actuator counts or branches this run does not have. Only plan CSVs written
+    # by catsim are removed, and only where an earlier results.json marks the folder.
+    if (out / "results.json").is_file():
+        for old in (out / "plans").glob("n*/branch_*.csv"):
+            old.unlink()
     _write_csv(
         out / "summary.csv",
         SUMMARY_KEYS,
