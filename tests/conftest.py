@@ -4,7 +4,11 @@ from __future__ import annotations
 
 
 def small_tree_toml(
-    *, phi1_deg: float = 75.0, body_threshold_cm: float = 0.2, base_motion: str = "rail"
+    *,
+    phi1_deg: float = 75.0,
+    body_threshold_cm: float = 0.2,
+    base_motion: str = "rail",
+    sample_scheme: str = "grid",
 ) -> str:
     """A scenario file for a 4-branch tree (n_br = 3) that tracks in seconds.
 
@@ -34,6 +38,7 @@ moment_step_max_nm = 5.0
 spacing_cm = 0.4
 body_samples = 20
 base_motion = "{base_motion}"
+sample_scheme = "{sample_scheme}"
 [optimizer]
 name = "cobyla"
 options = {{random_starts = 2}}

@@ -9,6 +9,7 @@ import pytest
 from catsim.scenario import load_scenario
 from catsim.selection import SelectionResult, select
 from catsim.trees import Vessel
+from conftest import small_tree_toml
 
 
 def plan(result: SelectionResult) -> dict:
@@ -91,3 +92,18 @@ def test_twice_the_actuators_never_do_worse(tree_a, n: int) -> None:
                 f"branch {branch}: {n} actuators succeed, {2 * n} fail at "
                 f"{result.tracks[2 * n][branch].failure}"
             )
+
+
+@pytest.mark.parametrize("motion", ["rail", "straight"])
+def test_mc_samples_and_straight_motion_share_prefixes_exactly(tmp_path, motion: str) -> None:
+    # Monte Carlo body samples are drawn per step from (seed, n, step) and the
+    # straight base motion looks up the nearest prefix point: both must still give
+    # identical numbers shared or alone, with one worker or two.
+    path = tmp_path / "tree.toml"
+    path.write_text(small_tree_toml(base_motion=motion, sample_scheme="mc"), encoding="utf-8")
+    scenario = load_scenario(path)
+    shared = select(scenario, workers=1)
+    alone = select(scenario, workers=2, shared_prefixes=False)
+    assert len(plan(shared)) == 2 * 4
+    assert plan(shared) == plan(alone)
+    assert sum(shared.steps_solved.values()) < sum(alone.steps_solved.values())
