@@ -93,6 +93,21 @@ def resample(vertices: np.ndarray, n_vertices: int) -> np.ndarray:
     return result
 
 
+def curved_vessel(n_vertices: int) -> np.ndarray:
+    """Vertices (m) of a smooth, tortuous vessel of about 16 cm made of arcs, with
+    ``n_vertices`` vertices spread evenly along it: a dense centerline as imaging
+    gives one, where no two consecutive segments are collinear."""
+    from catsim.vessels import pieces_to_polyline
+
+    fine = pieces_to_polyline(
+        ["line 3", "arc 3 +70", "arc 2 -110", "arc 4 +60", "line 1", "arc 2.5 -80", "arc 3 +90"],
+        max_sagitta_cm=1e-7,
+    )
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(fine, axis=0).T))])
+    s = np.linspace(0.0, arc[-1], n_vertices)
+    return np.column_stack([np.interp(s, arc, fine[:, 0]), np.interp(s, arc, fine[:, 1])]) * CM
+
+
 def with_access(centerline: np.ndarray) -> np.ndarray:
     """Prepend the straight access segment of length l along the initial tangent."""
     t0 = centerline[1] - centerline[0]
@@ -193,7 +208,10 @@ def main(argv: list[str] | None = None) -> int:
         cases.append(
             Case("10^4-vertex", dense, n, 20 if quick else 100, 5 if quick else 30, seed=n)
         )
-    for case in cases:
+    # A curved dense centerline, C++ only (the references would take minutes).
+    curved = with_access(curved_vessel(10_000))
+    curved_cases = [Case("curved 10^4-vertex", curved, n, 5, 5, seed=n) for n in range(1, 5)]
+    for case in cases + curved_cases:
         case.draw(K)
 
     print("catsim evaluator benchmark" + (" (--quick)" if quick else ""))
@@ -207,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         f"paths: 6-segment branch + access ({len(coarse)} vertices); "
         f"10^4-vertex resampling + access ({len(dense)} vertices)"
     )
-    for case in cases:
+    for case in cases + curved_cases:
         diff = case.check()
         assert diff < 1e-9, f"C++ and the reference disagree by {diff} m on {case.label} n={case.n}"
     print("check: C++ equals the reference to < 1e-9 m on every timed case")
@@ -223,6 +241,10 @@ def main(argv: list[str] | None = None) -> int:
                 t0 = time.perf_counter()
                 run()
                 case.times.setdefault(name, []).append(time.perf_counter() - t0)
+        for case in curved_cases:
+            t0 = time.perf_counter()
+            case.runners()["cpp"][1]()
+            case.times.setdefault("cpp", []).append(time.perf_counter() - t0)
 
     print(TABLE_HEADER)
     print("|---|---|---:|---:|---:|---:|---:|")
@@ -259,6 +281,14 @@ def main(argv: list[str] | None = None) -> int:
         b6, b4 = c6.rate("batched", c6.k_batched), c4.rate("batched", c4.k_batched)
         slow.append(r6 / r4)
         print(f"| {n} | {r6:,.0f} | {r4:,.0f} | {r6 / r4:.1f}x | {b6 / b4:.0f}x |")
+    print()
+
+    print("| n | C++ curved 10^4-vertex evals/s | vs 6-segment |")
+    print("|---|---:|---:|")
+    for case in curved_cases:
+        c6 = next(c for c in cases if c.n == case.n and c.label == "6-segment")
+        rc = case.rate("cpp", K)
+        print(f"| {case.n} | {rc:,.0f} | {c6.rate('cpp', K) / rc:.1f}x slower |")
     print()
 
     coarse_cases = [c for c in cases if c.label == "6-segment"]
