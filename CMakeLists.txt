@@ -43,6 +43,7 @@ endif()
 add_library(catsim_core STATIC
   cpp/src/arc_chain.cpp
   cpp/src/centerline.cpp
+  cpp/src/centerline_clearance.cpp
   cpp/src/step_evaluator.cpp)
 target_include_directories(catsim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
 target_link_libraries(catsim_core PUBLIC Eigen3::Eigen)

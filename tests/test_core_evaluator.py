@@ -54,6 +54,16 @@ def hairpin() -> np.ndarray:
     return np.vstack([[0.0, -L_CAT], [0.0, 0.0], [0.0, 0.03], turn, [0.004, 0.03], [0.004, 0.0]])
 
 
+def dense_s_curve() -> np.ndarray:
+    """Access, then two arcs of radius 1.5 cm turning +100 and -100 degrees, as
+    3000 segments: a dense centerline, which takes the certified fast path."""
+    a = np.linspace(0.0, math.radians(100), 1501)
+    first = np.column_stack([0.015 * (np.cos(a) - 1.0), 0.015 * np.sin(a)])
+    # The second arc mirrors the first through its end point.
+    second = 2 * first[-1] - first[::-1][1:]
+    return np.vstack([[0.0, -L_CAT], first, second])
+
+
 PATHS = {"tree": tree_branch, "curved": curved, "hairpin": hairpin}
 #: Target arc length on each extended path: mid-path, and past the U-turn of the
 #: hairpin so that the prefix holds part of the returning leg.
@@ -219,6 +229,38 @@ def test_base_after_equals_reference(motion):
         p_ref, h_ref = ref.reference_base_after(vertices, depth, base, heading, dd, target, motion)
         np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-15)
         assert h == pytest.approx(h_ref, abs=1e-13)
+
+
+@pytest.mark.parametrize("n", [1, 3])
+@pytest.mark.parametrize("sampling", ["grid", "mc"])
+def test_evaluator_equals_reference_on_a_dense_centerline(sampling, n):
+    rng = np.random.default_rng([n, len(sampling), 3000])
+    vertices = dense_s_curve()
+    assert len(vertices) > 3000
+    target = 0.045  # past the inflection: the body spans both bends
+    lengths, depth, base, heading, moments, d_tn = step_state(vertices, n, target, rng)
+    body = samples(sampling, 100, n, rng)
+    actions = random_actions(moments, d_tn, 60, rng)
+    evaluator = _core.StepEvaluator(_core.ArcChain(lengths, EI), _core.Polyline(vertices), 0.7)
+    got = evaluator.evaluate(moments, depth, base, heading, target, body, actions)
+    expected = ref.reference_evaluate(
+        lengths, EI, vertices, moments, depth, base, heading, target, body, actions, 0.7
+    )
+    for key in KEYS:
+        np.testing.assert_allclose(
+            got[key], expected[key], rtol=1e-9, atol=1e-9 * L_CAT, err_msg=key
+        )
+    assert np.ptp(got["d_body_max"]) > 1e-3  # some bodies leave the vessel far behind
+    # Same numbers in any batch and on any number of threads (which split
+    # batches of at least 64 candidates each).
+    many = np.vstack([actions, random_actions(moments, d_tn, 400, rng)])
+    one = evaluator.evaluate(moments, depth, base, heading, target, body, many)
+    three = evaluator.evaluate(moments, depth, base, heading, target, body, many, n_threads=3)
+    alone = evaluator.evaluate(moments, depth, base, heading, target, body, many[7:8].copy())
+    for key in KEYS:
+        np.testing.assert_array_equal(one[key][:60], got[key], err_msg=key)
+        np.testing.assert_array_equal(three[key], one[key], err_msg=key)
+        assert alone[key][0] == got[key][7]
 
 
 @pytest.mark.parametrize("motion", ["rail", "straight"])

@@ -57,20 +57,48 @@ Polyline::Polyline(Points2d vertices) : vertices_(std::move(vertices)) {
         directions_.row(i) = (d / len).transpose();
         arc_lengths_[i + 1] = arc_lengths_[i] + len;
     }
-    seg_x_.resize(static_cast<std::size_t>(n - 1));
-    seg_y_.resize(seg_x_.size());
-    seg_dx_.resize(seg_x_.size());
-    seg_dy_.resize(seg_x_.size());
+    segments_.resize(static_cast<std::size_t>(n - 1));
     for (Eigen::Index i = 0; i + 1 < n; ++i) {
-        const auto k = static_cast<std::size_t>(i);
-        seg_x_[k] = vertices_(i, 0);
-        seg_y_[k] = vertices_(i, 1);
-        seg_dx_[k] = directions_(i, 0);
-        seg_dy_[k] = directions_(i, 1);
+        Segment& g = segments_[static_cast<std::size_t>(i)];
+        g.x = vertices_(i, 0);
+        g.y = vertices_(i, 1);
+        g.dx = directions_(i, 0);
+        g.dy = directions_(i, 1);
+        g.length = segment_lengths_[i];
+        g.inv_length = static_cast<float>(1.0 / segment_lengths_[i]);
+        g.clear_left = g.clear_right = g.clear_corner = 0.0f;
+        g.bend = 0.0f;
+        // Turn at each end (sin > 0: to the left) and whether it stays below 60 degrees.
+        auto turn = [&](Eigen::Index a, double* sin_turn) {  // from segment a to a + 1
+            const Vec2 u = (vertices_.row(a + 1) - vertices_.row(a)).transpose().normalized();
+            const Vec2 w = (vertices_.row(a + 2) - vertices_.row(a + 1)).transpose().normalized();
+            *sin_turn = u.x() * w.y() - u.y() * w.x();
+            // Turns below 1e-9 rad count as straight: a point well inside the
+            // segment (see certified()) is still nearer to it than to either neighbour.
+            if (std::abs(*sin_turn) < 1e-9) *sin_turn = 0.0;
+            return u.dot(w) > 0.5;  // below 60 degrees
+        };
+        bool left = true, right = true;  // convex on that side so far
+        double sin_turn;
+        if (i >= 1) {
+            const bool acute = turn(i - 1, &sin_turn);
+            left = left && acute && sin_turn <= 0.0;
+            right = right && acute && sin_turn >= 0.0;
+        }
+        if (i + 2 < n) {
+            const bool acute = turn(i, &sin_turn);
+            left = left && acute && sin_turn <= 0.0;
+            right = right && acute && sin_turn >= 0.0;
+            const double next = (vertices_.row(i + 2) - vertices_.row(i + 1)).norm();
+            g.bend = static_cast<float>(sin_turn / (0.5 * (g.length + next)));
+        }
+        g.flags = (left ? kConvexLeft : 0u) | (right ? kConvexRight : 0u);
     }
     nodes_.reserve(static_cast<std::size_t>(2 * (n / kLeafSize + 1)));
     leaf_of_.assign(static_cast<std::size_t>(n - 1), 0);
     build(0, static_cast<std::int32_t>(n - 1));
+    // Short polylines are scanned whole (distances()); only dense ones need certificates.
+    if (n - 1 > kScanSegments) build_clearances();
 }
 
 std::int32_t Polyline::build(std::int32_t first, std::int32_t last) {
@@ -137,7 +165,7 @@ Polyline::Prefix Polyline::prefix(double s_max) const {
     const double s = std::clamp(s_max, 0.0, length());
     const Eigen::Index k = segment_of(s);
     const double usable = std::clamp(s - arc_lengths_[k], 0.0, segment_lengths_[k]);
-    return {k, usable};
+    return {s, k, usable, 0.0};
 }
 
 double Polyline::segment_distance2(const Vec2& p, Eigen::Index i, double usable, double* t) const {
@@ -229,18 +257,17 @@ NearestPoint Polyline::nearest(const Vec2& p, double s_max, Eigen::Index hint) c
     return {std::sqrt(best), arc_lengths_[best_i] + best_t, best_i};
 }
 
-void Polyline::distances(const double* xs, const double* ys, Eigen::Index count, double s_max,
-                         double* out) const {
-    const Prefix pre = prefix(s_max);
+void Polyline::distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
+                         double* out, Eigen::Index* hint) const {
     if (pre.last_segment + 1 > kScanSegments) {
-        Eigen::Index hint = -1;
-        for (Eigen::Index j = 0; j < count; ++j) out[j] = distance(Vec2(xs[j], ys[j]), s_max, &hint);
+        dense_distances(pre, xs, ys, count, out, hint);
         return;
     }
     for (Eigen::Index j = 0; j < count; ++j) out[j] = std::numeric_limits<double>::infinity();
     for (Eigen::Index i = 0; i <= pre.last_segment; ++i) {
         const auto k = static_cast<std::size_t>(i);
-        const double ax = seg_x_[k], ay = seg_y_[k], dx = seg_dx_[k], dy = seg_dy_[k];
+        const Segment& g = segments_[k];
+        const double ax = g.x, ay = g.y, dx = g.dx, dy = g.dy;
         const double usable = i == pre.last_segment ? pre.last_length : segment_lengths_[i];
         // Same arithmetic as segment_distance2, so the minimum is the same number.
         for (Eigen::Index j = 0; j < count; ++j) {

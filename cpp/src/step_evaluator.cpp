@@ -113,12 +113,16 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
     const double inv_ei = 1.0 / chain_.bending_stiffness();
     const double inv_s = 1.0 / static_cast<double>(body_samples.size());
     const Polyline& path = *path_;
+    const Polyline::Prefix reference = path.prepare(target_arc);  // once: every candidate shares it
 
     auto run_chunk = [&](Eigen::Index begin, Eigen::Index end) {
         std::vector<double> moments(static_cast<std::size_t>(n));
         std::vector<Pose> poses(static_cast<std::size_t>(n) + 1);
         const std::size_t S = layout.sigma.size();
         std::vector<double> xs(S), ys(S), dist(S);
+        // Candidates start near each other, so each body's first sample starts
+        // its search where the previous body's last one ended (values unchanged).
+        Eigen::Index hint = -1;
         for (Eigen::Index k = begin; k < end; ++k) {
             for (int i = 0; i < n; ++i) moments[static_cast<std::size_t>(i)] = state.moments[i] + actions(k, i);
             const Pose base = advance_base(path, state, actions(k, n), target_arc, motion_);
@@ -162,7 +166,7 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
                     ++j;
                 }
             }
-            path.distances(xs.data(), ys.data(), static_cast<Eigen::Index>(S), target_arc, dist.data());
+            path.distances(reference, xs.data(), ys.data(), static_cast<Eigen::Index>(S), dist.data(), &hint);
             double sum = 0.0, worst = 0.0;
             for (std::size_t q = 0; q < S; ++q) {
                 sum += dist[q];

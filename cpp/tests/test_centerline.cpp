@@ -1,4 +1,5 @@
 // Polyline queries against brute force over every segment.
+#include <cmath>
 #include <limits>
 #include <random>
 
@@ -126,6 +127,154 @@ TEST(batch_scan_equals_hierarchy_bit_for_bit) {
                 CHECK_NEAR(out[j], brute_distance(v, Vec2(xs[j], ys[j]), s_max), 1e-12);
             }
         }
+    }
+}
+
+namespace {
+// A smooth curve of arcs (radii 1..4, both turning directions), sampled densely:
+// the shape of a real vessel centerline, where the certificates should hold.
+Points2d dense_arcs(int n) {
+    const double radius[] = {2.0, 1.0, 4.0, 1.5};
+    const double turn[] = {1.2, -2.0, 1.0, -1.5};
+    const double total = 2.0 * 1.2 + 1.0 * 2.0 + 4.0 * 1.0 + 1.5 * 1.5;
+    Points2d v(n, 2);
+    double x = 0, y = 0, h = 0, acc = 0;
+    int piece = 0;
+    const double ds = total / (n - 1);
+    v.row(0) << 0, 0;
+    for (int i = 1; i < n; ++i) {
+        while (piece < 3 && acc >= radius[piece] * std::abs(turn[piece])) {
+            acc -= radius[piece] * std::abs(turn[piece]);
+            ++piece;
+        }
+        const double kappa = (turn[piece] > 0 ? 1.0 : -1.0) / radius[piece];
+        // Exact chord of the arc step.
+        x += ds * std::cos(h + 0.5 * kappa * ds);
+        y += ds * std::sin(h + 0.5 * kappa * ds);
+        h += kappa * ds;
+        acc += ds;
+        v.row(i) << x, y;
+    }
+    return v;
+}
+
+// Points that run along the path at a random offset, like a catheter body.
+void body_near(std::mt19937_64& rng, const Polyline& path, double s0, double offset, int count,
+               std::vector<double>& xs, std::vector<double>& ys) {
+    std::normal_distribution<double> g(0.0, 1.0);
+    xs.resize(count);
+    ys.resize(count);
+    const double wobble = offset * g(rng);
+    for (int j = 0; j < count; ++j) {
+        const double s = s0 + 0.02 * j;
+        const catsim::Vec2 q = path.point(s), t = path.tangent(s);
+        const double off = wobble * std::sin(0.1 * j + 1.0) + 0.002 * g(rng);
+        xs[j] = q.x() - off * t.y();
+        ys[j] = q.y() + off * t.x();
+    }
+}
+}  // namespace
+
+TEST(clearances_are_about_the_radius_on_a_dense_arc) {
+    // A circle of radius 2 sampled at 2000 vertices: inside, a window of one
+    // neighbour each side leaves a clearance of about R / 2 (method in
+    // centerline_clearance.cpp); outside, only the far side of the circle
+    // limits it. Hand check: the first excluded vertex, two chords of length
+    // c = 2 R sin(a / 2) from the end of a segment turning by a each, sits at
+    // e = c cos a, n = c sin a, so G = c / (2 sin a) ~ R / 2.
+    const int n = 2000;
+    const double R = 2.0, a = 1.5 * M_PI / (n - 1);
+    Points2d v(n, 2);
+    for (int i = 0; i < n; ++i) v.row(i) << R * std::cos(i * a), R * std::sin(i * a);
+    Polyline path(v);
+    const double c = 2 * R * std::sin(a / 2);
+    const double expect_inside = c / (2 * std::sin(a));
+    for (int j : {100, 500, 1000, 1500}) {
+        const double inside = path.segment_clearance(j, +1);  // counter-clockwise: centre on the left
+        CHECK(inside <= expect_inside * (1 + 1e-9));
+        CHECK(inside >= 0.75 * expect_inside);
+        CHECK(path.segment_clearance(j, -1) > 0.75 * 0.5 * R);  // the far side of the 3/4 circle
+        CHECK(path.vertex_clearance(j) > 0.0);
+    }
+}
+
+TEST(certified_distances_equal_brute_force_and_hierarchy) {
+    std::mt19937_64 rng(23);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    std::normal_distribution<double> g(0.0, 1.0);
+    // A gently wandering random walk (it may cross itself).
+    Points2d walk(3000, 2);
+    walk.row(0) << 0, 0;
+    double heading = 0;
+    for (int i = 1; i < 3000; ++i) {
+        heading += 0.01 * g(rng);
+        walk.row(i) << walk(i - 1, 0) + 0.004 * std::cos(heading), walk(i - 1, 1) + 0.004 * std::sin(heading);
+    }
+    // A hairpin of two dense parallel legs 0.1 apart: the certificate must see the other leg.
+    Points2d pin(2001, 2);
+    for (int i = 0; i <= 1000; ++i) pin.row(i) << 0.0, 0.005 * i;
+    for (int i = 1; i <= 1000; ++i) pin.row(1000 + i) << 0.1, 5.0 - 0.005 * i;
+    const Points2d paths[] = {dense_arcs(10000), walk, pin};
+    for (int which = 0; which < 3; ++which) {
+        const Points2d& v = paths[which];
+        Polyline path(v);
+        int certified = 0, total = 0;
+        for (int body = 0; body < 60; ++body) {
+            std::vector<double> xs, ys;
+            const double s0 = u01(rng) * (path.length() - 2.5);
+            const double offset = body % 3 == 0 ? 0.3 : 0.05;
+            body_near(rng, path, s0, offset, 100, xs, ys);
+            // Some prefixes end mid-body: the samples past the end must take the hierarchy.
+            const bool mid_body = body % 4 == 0;
+            const double s_max = mid_body ? s0 + 1.0 : std::min(path.length(), s0 + 2.1);
+            std::vector<double> out(100);
+            Eigen::Index hint = -1;
+            path.distances(xs.data(), ys.data(), 100, s_max, out.data(), &hint);
+            Eigen::Index h = path.segment_of(s0);
+            for (int j = 0; j < 100; ++j) {
+                const Vec2 p(xs[j], ys[j]);
+                const double want = brute_distance(v, p, s_max);
+                CHECK_NEAR(out[j], want, 1e-12);
+                CHECK(out[j] == path.distance(p, s_max));  // bit for bit with the hierarchy
+                double d;
+                const bool ok = path.certified_distance(p, s_max, &h, &d);
+                if (ok) CHECK(d == out[j]);
+                else h = path.nearest(p, s_max).segment;
+                if (!mid_body && offset < 0.1) {
+                    ++total;
+                    certified += ok ? 1 : 0;
+                }
+            }
+        }
+        // Bodies close to a smooth path are all but certified: the point of the fast path.
+        // (On the hairpin, points between the legs need the hierarchy.)
+        if (which < 2) CHECK(certified >= 0.98 * total);
+    }
+}
+
+TEST(certificates_never_hold_where_they_must_not) {
+    // Random points anywhere, random hints and prefixes, on self-crossing random
+    // walks: whenever the certificate claims a value it is the brute-force one.
+    std::mt19937_64 rng(29);
+    std::uniform_real_distribution<double> u(-3.0, 3.0);
+    for (int n : {18, 200, 2000}) {
+        const Points2d v = random_walk(rng, n);
+        Polyline path(v);
+        int claimed = 0;
+        for (int q = 0; q < 4000; ++q) {
+            const Vec2 p(u(rng), u(rng));
+            const double s_max = path.length() * (0.05 + 0.95 * (u(rng) + 3.0) / 6.0);
+            // Half the hints arbitrary, half next to the true answer (as in a body run).
+            Eigen::Index hint = (q * 7919) % (n - 1);
+            if (q % 2 == 0) hint = std::clamp<Eigen::Index>(path.nearest(p, s_max).segment + q % 5 - 2, 0, n - 2);
+            double d;
+            if (path.certified_distance(p, s_max, &hint, &d)) {
+                ++claimed;
+                CHECK_NEAR(d, brute_distance(v, p, s_max), 1e-12);
+            }
+        }
+        std::printf("n = %d: %d certified\n", n, claimed);
+        CHECK(claimed > 100);  // the test must exercise the certificate, not only its refusals
     }
 }
 

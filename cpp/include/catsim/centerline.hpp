@@ -6,6 +6,14 @@
 // neighbours in space), and a prefix is then a simple index cut: a node whose
 // first segment lies beyond the prefix is skipped whole. Queries are exact: a
 // node is pruned only when its box is at least as far as the best segment found.
+//
+// Dense polylines (more than kScanSegments segments) also get a certified fast
+// path for runs of nearby query points (centerline_clearance.cpp): each segment
+// and corner stores a clearance, the radius up to which a point that projects
+// onto it cannot be nearer to any segment outside a window of kWindow
+// neighbours on each side. A query then costs a few projections and the
+// window's 2 kWindow + 1 or 2 distances; when the certificate does not hold it
+// falls back to the hierarchy. Both give the same numbers.
 #pragma once
 
 #include <cstdint>
@@ -50,16 +58,54 @@ public:
     NearestPoint nearest(const Vec2& p, double s_max, Eigen::Index hint = -1) const;
     double distance(const Vec2& p, double s_max, Eigen::Index* hint = nullptr) const;
 
-    // Distances from `count` points (xs[j], ys[j]) to the prefix [0, s_max],
-    // written to out[j]. Meant for runs of nearby points such as the samples of
-    // one catheter body: short prefixes are scanned segment by segment in a loop
-    // the compiler vectorises over the points; longer ones use the hierarchy with
-    // each point's answer as the next one's hint. Both give the same values as
-    // distance(), to the last bit.
-    void distances(const double* xs, const double* ys, Eigen::Index count, double s_max, double* out) const;
+    // A prefix [0, s_max] prepared for many distance queries: where it ends and,
+    // for dense polylines, the clearance of its end point (which depends on s_max).
+    struct Prefix {
+        double s_max;                // clamped to [0, length]
+        Eigen::Index last_segment;   // segments > last_segment are excluded
+        double last_length;          // usable length of the last segment
+        double end_clearance = 0.0;  // 0: points past the end take the hierarchy
+    };
+    Prefix prepare(double s_max) const;
+
+    // Distances from `count` points (xs[j], ys[j]) to the prefix, written to
+    // out[j]. Meant for runs of nearby points such as the samples of one
+    // catheter body: short prefixes are scanned segment by segment in a loop the
+    // compiler vectorises over the points; longer ones are certified point by
+    // point (see above) or, failing that, searched in the hierarchy with each
+    // point's answer as the next one's hint. All give the same values as
+    // distance(), to the last bit. `hint`, when given, carries a segment near the
+    // first point in and the one found for the first point out: runs such as
+    // the bodies of candidate catheters all start near the same base. Like
+    // nearest()'s hint it changes no value.
+    void distances(const Prefix& prefix, const double* xs, const double* ys, Eigen::Index count,
+                   double* out, Eigen::Index* hint = nullptr) const;
+    void distances(const double* xs, const double* ys, Eigen::Index count, double s_max, double* out,
+                   Eigen::Index* hint = nullptr) const {
+        distances(prepare(s_max), xs, ys, count, out, hint);
+    }
+
+    // The certified fast path on its own, for tests and diagnostics: true and
+    // the distance in *distance when the clearance certificate holds for p
+    // (searching from segment *hint, which is updated), false when the caller
+    // must fall back to nearest(). Always false for polylines of at most
+    // kScanSegments segments, which have no clearances.
+    bool certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const;
+
+    // Clearance of segment i on its left (side = +1) or right (side = -1), and
+    // of the outer side of interior vertex i (1 <= i < n_vertices - 1): see
+    // centerline_clearance.cpp. Zero when none was computed.
+    double segment_clearance(Eigen::Index i, int side) const;
+    double wide_segment_clearance(Eigen::Index i, int side) const;
+    double vertex_clearance(Eigen::Index i) const;
 
     // Prefixes with at most this many segments are scanned without the hierarchy.
     static constexpr Eigen::Index kScanSegments = 16;
+    // Neighbours on each side that a clearance certificate leaves to be checked,
+    // and the wider window of the second certificate tried before the hierarchy
+    // (a point farther out on the inner side of a bend).
+    static constexpr Eigen::Index kWindow = 1;
+    static constexpr Eigen::Index kWideWindow = 5;
 
     // Number of BVH nodes (for tests and diagnostics).
     std::size_t n_nodes() const { return nodes_.size(); }
@@ -76,24 +122,52 @@ private:
         std::int32_t left, right;  // children, -1 for a leaf
         std::int32_t parent;       // -1 for the root
     };
-    struct Prefix {
-        Eigen::Index last_segment;  // segments > last_segment are excluded
-        double last_length;         // usable length of the last segment
+    // One cache line per segment for the certified queries, which visit few
+    // segments each but in no order the prefetcher could guess from one array.
+    struct alignas(64) Segment {
+        double x, y, dx, dy;  // start vertex and unit direction
+        double length;
+        float clear_left, clear_right, clear_corner;  // clearances, rounded down; corner = start vertex
+        float bend;        // turning per length into the next segment (> 0 to the left)
+        float inv_length;  // (bend and inv_length only steer the search)
+        // kConvexLeft / kConvexRight: both neighbours turn away from that side (or
+        // go straight on) by less than 60 degrees, so neither is nearer than this
+        // segment to a point on that side that projects well inside it.
+        std::uint32_t flags;
     };
+    static constexpr std::uint32_t kConvexLeft = 1, kConvexRight = 2;
 
-    Prefix prefix(double s_max) const;
+    Prefix prefix(double s_max) const;  // without the end clearance
     std::int32_t build(std::int32_t first, std::int32_t last);
+    void build_clearances();
+    double tangent_disk_bound(Eigen::Index j, double side, Eigen::Index k) const;
+    double tangent_disk_node_bound(Eigen::Index j, double side, const Node& node) const;
+    double segment_clearance_search(Eigen::Index j, double side, double cap, Eigen::Index window) const;
+    double cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, Eigen::Index lo, Eigen::Index hi,
+                       double limit) const;
+    Eigen::Index segment_near(double s, Eigen::Index lo, Eigen::Index hi) const;
+    bool certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const;
+    void dense_distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
+                         double* out, Eigen::Index* hint) const;
     // Squared distance from p to segment i limited to length `usable`; t = position along it.
     double segment_distance2(const Vec2& p, Eigen::Index i, double usable, double* t) const;
 
     Points2d vertices_;
     Points2d directions_;  // unit direction of each segment
-    // The same segment data as separate arrays, for the vectorised scan.
-    std::vector<double> seg_x_, seg_y_, seg_dx_, seg_dy_;
+    std::vector<Segment> segments_;
     Eigen::VectorXd segment_lengths_;
     Eigen::VectorXd arc_lengths_;
     std::vector<Node> nodes_;
     std::vector<std::int32_t> leaf_of_;  // leaf node holding each segment
+    // Clearances (empty for short polylines): per segment, left and right; per
+    // vertex, the outer side of the corner (0 at the two ends). In full precision;
+    // segments_ holds them rounded down to float.
+    std::vector<double> clearance_left_, clearance_right_, clearance_vertex_;
+    // Clearances for the wide window, per segment: left and right, rounded down.
+    std::vector<float> wide_clearance_;
+    // Arc-length buckets: bucket b starts in segment bucket_segment_[b].
+    std::vector<std::int32_t> bucket_segment_;
+    double bucket_scale_ = 0.0;  // buckets per metre
 };
 
 }  // namespace catsim

@@ -1,0 +1,480 @@
+// Clearance certificates: exact distances to a dense polyline in a few
+// segment distances per query point.
+//
+// The certificate. Let p project onto segment j (foot f inside the segment) at
+// distance d on side N of it. The open disk B(p, d) is tangent to the segment at
+// f, and a point x lies inside it exactly when
+//
+//     G_f(x) = |x - f|^2 / (2 (x - f).N) < d          (with (x - f).N > 0).
+//
+// So if d <= rho_j = inf { G_f(x) : f on segment j, x on a segment outside the
+// window [j - w, j + w] }, no segment outside the window is nearer to p than
+// segment j, and the distance from p to the whole polyline (or to any prefix
+// that holds segment j) is the minimum over the window alone. For a smooth curve
+// of radius R sampled densely, rho_j is about R w / (w + 1) on the inner side and
+// limited only by far parts of the path on the outer side, so almost every
+// point of a catheter body near a vessel centerline is certified.
+//
+// A point that projects onto no segment lies in the outer wedge of a corner v,
+// between the outer normals of its two segments. There d = |p - v| and, writing
+// y = x - v, the disk B(p, d) holds x exactly when |y|^2 / (2 y.n) < d for the
+// unit direction n of p - v. Over the wedge's directions that ratio is smallest
+// either at one of the wedge's two edges, which is the tangent-disk ratio of the
+// adjacent segments at their common end (bounded by their clearances), or, when
+// y itself points into the wedge, it is |y| / 2. The corner's clearance is the
+// least of the three.
+//
+// The infima are computed in closed form per segment pair (G is convex along a
+// segment wherever e and n are affine), over a pruned hierarchy search, and then
+// shrunk by a relative margin so that rounding can never let an excluded segment
+// come out nearer than the window's minimum.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include "catsim/centerline.hpp"
+
+namespace catsim {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// A subtree whose lower bound reaches this share of the best value found so far
+// is not opened; its bound is kept instead. The result stays a lower bound of
+// the infimum, and at worst 1 / kPrune times smaller than it.
+constexpr double kPrune = 0.75;
+// Clearances are shrunk by this factor so that no excluded segment can round
+// below the window's minimum (the gap it leaves is many orders above rounding).
+constexpr double kMargin = 1.0 - 1e-4;
+// Projection steps a certified query may take before it gives up.
+constexpr int kMaxSteps = 8;
+
+// Radius of the smallest disk tangent on side n > 0 to the line of a segment
+// [0, L] at a point of the segment that contains the point (u, n) in its
+// closure, in the segment's frame: (e^2 + n^2) / (2 n), e = distance from u to [0, L].
+double tangent_radius(double u, double n, double L) {
+    const double e = std::max({0.0, -u, u - L});
+    if (!(n > 0.0)) return kInf;
+    return (e * e + n * n) / (2.0 * n);
+}
+
+struct Frame {
+    double ax, ay, tx, ty, side;
+    double u(double x, double y) const { return (x - ax) * tx + (y - ay) * ty; }
+    double n(double x, double y) const { return side * ((y - ay) * tx - (x - ax) * ty); }
+};
+}  // namespace
+
+double Polyline::tangent_disk_bound(Eigen::Index j, double side, Eigen::Index k) const {
+    const Frame f{vertices_(j, 0), vertices_(j, 1), directions_(j, 0), directions_(j, 1), side};
+    const double L = segment_lengths_[j];
+    const double u0 = f.u(vertices_(k, 0), vertices_(k, 1)), n0 = f.n(vertices_(k, 0), vertices_(k, 1));
+    const double u1 = f.u(vertices_(k + 1, 0), vertices_(k + 1, 1));
+    const double n1 = f.n(vertices_(k + 1, 0), vertices_(k + 1, 1));
+    const double du = u1 - u0, dn = n1 - n0;
+    const double touch = 1e-9 * L;  // a crossing this close to segment j counts as touching it
+    double lo = 0.0, hi = 1.0;
+    if (dn == 0.0) {
+        if (n0 < 0.0) return kInf;
+        if (n0 == 0.0) return (std::max(u0, u1) >= -touch && std::min(u0, u1) <= L + touch) ? 0.0 : kInf;
+    } else {
+        const double zero = -n0 / dn;  // where segment k crosses the line of segment j
+        if (zero >= 0.0 && zero <= 1.0) {
+            const double uz = u0 + du * zero;
+            if (uz >= -touch && uz <= L + touch) return 0.0;  // the path touches itself
+        }
+        if (dn > 0.0) lo = std::max(lo, zero);
+        else hi = std::min(hi, zero);
+        if (lo > hi) return kInf;
+    }
+    // Pieces of [lo, hi] on which e is affine: split where u crosses 0 and L.
+    std::array<double, 4> cuts{lo, hi, lo, lo};
+    int n_cuts = 2;
+    if (du != 0.0) {
+        for (double target : {0.0, L}) {
+            const double c = (target - u0) / du;
+            if (c > lo && c < hi) cuts[static_cast<std::size_t>(n_cuts++)] = c;
+        }
+    }
+    for (int i = 1; i < n_cuts; ++i)  // insertion sort of at most four values
+        for (int q = i; q > 0 && cuts[static_cast<std::size_t>(q)] < cuts[static_cast<std::size_t>(q - 1)]; --q)
+            std::swap(cuts[static_cast<std::size_t>(q)], cuts[static_cast<std::size_t>(q - 1)]);
+    auto at = [&](double lam) { return tangent_radius(u0 + du * lam, n0 + dn * lam, L); };
+    double best = kInf;
+    for (int i = 0; i < n_cuts; ++i) best = std::min(best, at(cuts[static_cast<std::size_t>(i)]));
+    if (dn == 0.0) return best;  // n constant: G grows with e, which is least at a cut
+    for (int i = 0; i + 1 < n_cuts; ++i) {
+        const double a = cuts[static_cast<std::size_t>(i)], b = cuts[static_cast<std::size_t>(i + 1)];
+        const double um = u0 + du * 0.5 * (a + b);
+        // e = c0 + c1 lambda on this piece.
+        double c0 = 0.0, c1 = 0.0;
+        if (um < 0.0) {
+            c0 = -u0;
+            c1 = -du;
+        } else if (um > L) {
+            c0 = u0 - L;
+            c1 = du;
+        }
+        // In terms of w = n: e = alpha + beta w and G = alpha^2/(2w) + alpha beta + (1 + beta^2) w / 2,
+        // smallest at w = |alpha| / sqrt(1 + beta^2).
+        const double beta = c1 / dn, alpha = c0 - c1 * n0 / dn;
+        const double w = std::abs(alpha) / std::sqrt(1.0 + beta * beta);
+        best = std::min(best, at(std::clamp((w - n0) / dn, a, b)));
+    }
+    return best;
+}
+
+double Polyline::tangent_disk_node_bound(Eigen::Index j, double side, const Node& node) const {
+    const Frame f{vertices_(j, 0), vertices_(j, 1), directions_(j, 0), directions_(j, 1), side};
+    const double L = segment_lengths_[j];
+    double u_lo = kInf, u_hi = -kInf, n_lo = kInf, n_hi = -kInf;
+    for (double x : {node.min_x, node.max_x}) {
+        for (double y : {node.min_y, node.max_y}) {
+            const double u = f.u(x, y), n = f.n(x, y);
+            u_lo = std::min(u_lo, u);
+            u_hi = std::max(u_hi, u);
+            n_lo = std::min(n_lo, n);
+            n_hi = std::max(n_hi, n);
+        }
+    }
+    if (!(n_hi > 0.0)) return kInf;
+    const double e = std::max({0.0, -u_hi, u_lo - L});
+    n_lo = std::max(n_lo, 0.0);
+    if (e == 0.0) return 0.5 * n_lo;
+    // (e^2 + n^2) / (2 n) grows with e; over n it is least at n = e.
+    const double n = std::clamp(e, n_lo, n_hi);
+    return (e * e + n * n) / (2.0 * n);
+}
+
+double Polyline::segment_clearance_search(Eigen::Index j, double side, double cap, Eigen::Index window) const {
+    const Eigen::Index lo = j - window, hi = j + window;
+    double best = cap, pruned = kInf;
+    std::int32_t stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+        const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
+        if (node.first >= lo && node.last - 1 <= hi) continue;  // all inside the window
+        const double b = tangent_disk_node_bound(j, side, node);
+        if (b >= kPrune * best) {
+            pruned = std::min(pruned, b);
+            continue;
+        }
+        if (node.left < 0) {
+            for (Eigen::Index k = node.first; k < node.last; ++k)
+                if (k < lo || k > hi) best = std::min(best, tangent_disk_bound(j, side, k));
+        } else {
+            stack[top++] = node.right;
+            stack[top++] = node.left;
+        }
+    }
+    return std::min(best, pruned);
+}
+
+double Polyline::cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, Eigen::Index lo,
+                             Eigen::Index hi, double limit) const {
+    // Least |x - apex| / 2 over points x of segments outside [lo, hi] inside the
+    // cone {(x - apex).a1 >= 0, (x - apex).a2 >= 0}, or a lower bound of it
+    // below `limit` (the result is at most `limit`).
+    const double vx = apex.x(), vy = apex.y();
+    auto in1 = [&](double x, double y) { return (x - vx) * a1.x() + (y - vy) * a1.y(); };
+    auto in2 = [&](double x, double y) { return (x - vx) * a2.x() + (y - vy) * a2.y(); };
+    double best = limit, pruned = kInf;
+    std::int32_t stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+        const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
+        if (node.first >= lo && node.last - 1 <= hi) continue;
+        bool any1 = false, any2 = false;
+        for (double x : {node.min_x, node.max_x}) {
+            for (double y : {node.min_y, node.max_y}) {
+                any1 = any1 || in1(x, y) >= 0.0;
+                any2 = any2 || in2(x, y) >= 0.0;
+            }
+        }
+        if (!any1 || !any2) continue;  // the box lies outside one of the half-planes
+        const double dx = std::max({node.min_x - vx, 0.0, vx - node.max_x});
+        const double dy = std::max({node.min_y - vy, 0.0, vy - node.max_y});
+        const double b = 0.5 * std::sqrt(dx * dx + dy * dy);
+        if (b >= kPrune * best) {
+            pruned = std::min(pruned, b);
+            continue;
+        }
+        if (node.left >= 0) {
+            stack[top++] = node.right;
+            stack[top++] = node.left;
+            continue;
+        }
+        for (Eigen::Index k = node.first; k < node.last; ++k) {
+            if (k >= lo && k <= hi) continue;
+            // Clip segment k to the cone: lambda in [a, c] with both tests >= 0.
+            const double x0 = vertices_(k, 0), y0 = vertices_(k, 1);
+            const double ex = vertices_(k + 1, 0) - x0, ey = vertices_(k + 1, 1) - y0;
+            double a = 0.0, c = 1.0;
+            bool empty = false;
+            for (int h = 0; h < 2 && !empty; ++h) {
+                const double f0 = h == 0 ? in1(x0, y0) : in2(x0, y0);
+                const double df = (h == 0 ? in1(x0 + ex, y0 + ey) : in2(x0 + ex, y0 + ey)) - f0;
+                if (df == 0.0) {
+                    empty = f0 < 0.0;
+                } else if (df > 0.0) {
+                    a = std::max(a, -f0 / df);
+                } else {
+                    c = std::min(c, -f0 / df);
+                }
+                empty = empty || a > c;
+            }
+            if (empty) continue;
+            const double len2 = ex * ex + ey * ey;
+            const double t = std::clamp(((vx - x0) * ex + (vy - y0) * ey) / len2, a, c);
+            const double qx = x0 + t * ex - vx, qy = y0 + t * ey - vy;
+            best = std::min(best, 0.5 * std::sqrt(qx * qx + qy * qy));
+        }
+    }
+    return std::min(best, pruned);
+}
+
+void Polyline::build_clearances() {
+    const Eigen::Index ns = n_segments();
+    // Beyond this radius no certificate is sought: such points are far from the
+    // whole path and take the hierarchy.
+    const double width = vertices_.col(0).maxCoeff() - vertices_.col(0).minCoeff();
+    const double height = vertices_.col(1).maxCoeff() - vertices_.col(1).minCoeff();
+    const double cap = std::hypot(width, height);
+    clearance_left_.assign(static_cast<std::size_t>(ns), 0.0);
+    clearance_right_.assign(static_cast<std::size_t>(ns), 0.0);
+    clearance_vertex_.assign(static_cast<std::size_t>(n_vertices()), 0.0);
+    for (Eigen::Index j = 0; j < ns; ++j) {
+        clearance_left_[static_cast<std::size_t>(j)] = segment_clearance_search(j, +1.0, cap, kWindow);
+        clearance_right_[static_cast<std::size_t>(j)] = segment_clearance_search(j, -1.0, cap, kWindow);
+    }
+    for (Eigen::Index v = 1; v < ns; ++v) {
+        const double cross = directions_(v - 1, 0) * directions_(v, 1) - directions_(v - 1, 1) * directions_(v, 0);
+        const double dot = directions_(v - 1, 0) * directions_(v, 0) + directions_(v - 1, 1) * directions_(v, 1);
+        if (cross == 0.0 || dot <= -1.0) continue;  // no wedge (straight on) or a full reversal
+        // A left turn (cross > 0) has its wedge on the right.
+        const auto& side = cross > 0.0 ? clearance_right_ : clearance_left_;
+        const double limit = std::min(side[static_cast<std::size_t>(v - 1)], side[static_cast<std::size_t>(v)]);
+        // The wedge: past the end of segment v - 1 and before the start of segment v.
+        const Vec2 t1 = directions_.row(v - 1).transpose(), t2 = directions_.row(v).transpose();
+        clearance_vertex_[static_cast<std::size_t>(v)] =
+            cone_search(vertices_.row(v).transpose(), t1, -t2, v - 1 - kWindow, v + kWindow, limit);
+    }
+    for (auto* c : {&clearance_left_, &clearance_right_, &clearance_vertex_})
+        for (double& x : *c) x *= kMargin;
+    auto down = [](double x) {  // float no larger than x
+        float f = static_cast<float>(x);
+        return static_cast<double>(f) > x ? std::nextafter(f, 0.0f) : f;
+    };
+    wide_clearance_.resize(static_cast<std::size_t>(2 * ns));
+    for (Eigen::Index j = 0; j < ns; ++j) {
+        const auto i = static_cast<std::size_t>(j);
+        // A wider window can only allow more; only worth it where the narrow one is short.
+        for (int side = 0; side < 2; ++side) {
+            const double narrow = side == 0 ? clearance_left_[i] : clearance_right_[i];
+            const double wide = kMargin * segment_clearance_search(j, side == 0 ? 1.0 : -1.0, cap, kWideWindow);
+            wide_clearance_[2 * i + static_cast<std::size_t>(side)] = down(std::max(narrow, wide));
+        }
+        segments_[i].clear_left = down(clearance_left_[i]);
+        segments_[i].clear_right = down(clearance_right_[i]);
+        segments_[i].clear_corner = down(clearance_vertex_[i]);
+    }
+
+    // Buckets of equal arc length, about one per segment, for jumping to the
+    // segment a projection points at.
+    const Eigen::Index nb = ns;
+    bucket_scale_ = static_cast<double>(nb) / length();
+    bucket_segment_.resize(static_cast<std::size_t>(nb));
+    for (Eigen::Index b = 0; b < nb; ++b)
+        bucket_segment_[static_cast<std::size_t>(b)] =
+            static_cast<std::int32_t>(segment_of(static_cast<double>(b) / bucket_scale_));
+}
+
+Eigen::Index Polyline::segment_near(double s, Eigen::Index lo, Eigen::Index hi) const {
+    const double fb = std::clamp(s * bucket_scale_, 0.0, static_cast<double>(bucket_segment_.size() - 1));
+    Eigen::Index k = bucket_segment_[static_cast<std::size_t>(fb)];
+    const Eigen::Index stop = std::min(hi, k + 64);  // a bounded walk: the caller re-checks anyway
+    while (k < stop && arc_lengths_[k + 1] < s) ++k;
+    return std::clamp(k, lo, hi);
+}
+
+Polyline::Prefix Polyline::prepare(double s_max) const {
+    Prefix pre = prefix(s_max);
+    if (clearance_left_.empty()) return pre;
+    // The end point e of the prefix: a point past it is nearest to e among the
+    // window [m - kWindow, m]; the certificate is the corner one with the wedge
+    // widened to the half-plane ahead of e and only prefix segments counted.
+    const Eigen::Index m = pre.last_segment;
+    const auto i = static_cast<std::size_t>(m);
+    const double limit = std::min(clearance_left_[i], clearance_right_[i]);  // already shrunk
+    const Vec2 t = directions_.row(m).transpose();
+    const Vec2 e = vertices_.row(m).transpose() + pre.last_length * t;
+    pre.end_clearance = kMargin * cone_search(e, t, t, m - kWindow, n_segments(), limit);
+    return pre;
+}
+
+namespace {
+// Squared distance from (px, py) to a segment limited to length `usable`: the
+// arithmetic of Polyline::segment_distance2, so the minimum is the same number.
+inline double segment_d2(double px, double py, double ax, double ay, double dx, double dy, double usable) {
+    const double qx = px - ax, qy = py - ay;
+    const double along = std::clamp(qx * dx + qy * dy, 0.0, usable);
+    const double ex = qx - along * dx, ey = qy - along * dy;
+    return ex * ex + ey * ey;
+}
+}  // namespace
+
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+inline bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const {
+    const Eigen::Index m = pre.last_segment;
+    const Segment* seg = segments_.data();
+    // Arc length from the start of segment g to the foot of a point projecting
+    // t along it at offset n: where the path bends by `bend` per length, the
+    // foot moves 1 / (1 - bend n) times as fast as the projection. This only
+    // steers the search; the checks below decide.
+    // (To first order, so without a division in the chain of dependent steps.)
+    auto ahead = [](const Segment& g, double t, double px, double py) {
+        const double f = std::clamp(static_cast<double>(g.bend) * (py * g.dx - px * g.dy), -0.5, 0.5);
+        return t * (1.0 + f) * static_cast<double>(g.inv_length);
+    };
+    Eigen::Index k = std::clamp<Eigen::Index>(*hint, 0, m);
+    Eigen::Index from = -1;
+    int came = 0;  // +1: left `from` past its end, -1: before its start
+    Eigen::Index first = 0, last = -1;  // the window to scan
+    bool ok = false;
+    for (int step = 0; step < kMaxSteps; ++step) {
+        const Segment& g = seg[k];
+        const double px = p.x() - g.x, py = p.y() - g.y;
+        const double t = px * g.dx + py * g.dy;
+        const double len = k == m ? pre.last_length : g.length;
+        if (t < 0.0) {
+            if (k == 0) return false;  // behind the start
+            if (from == k - 1 && came > 0) {
+                // Past the end of k - 1 and before the start of k: the wedge of corner k.
+                const double c = g.clear_corner;
+                if (!(px * px + py * py <= c * c)) return false;
+                first = k - 1 - kWindow;
+                last = k + kWindow;
+                ok = true;
+                break;
+            }
+            from = k;
+            came = -1;
+            k = step < 4 ? std::max<Eigen::Index>(0, k - 1 + static_cast<Eigen::Index>(ahead(g, t, px, py)))
+                          : std::min(k - 1, segment_near(arc_lengths_[k] + t, 0, m));
+        } else if (t > len) {
+            if (k == m) {
+                // Past the end of the prefix.
+                const double ex = px - len * g.dx, ey = py - len * g.dy;
+                if (!(ex * ex + ey * ey <= pre.end_clearance * pre.end_clearance)) return false;
+                first = m - kWindow;
+                last = m;
+                ok = true;
+                break;
+            }
+            if (from == k + 1 && came < 0) {
+                const Segment& h = seg[k + 1];
+                const double qx = p.x() - h.x, qy = p.y() - h.y;
+                const double c = h.clear_corner;
+                if (!(qx * qx + qy * qy <= c * c)) return false;
+                first = k - kWindow;
+                last = k + 1 + kWindow;
+                ok = true;
+                break;
+            }
+            from = k;
+            came = +1;
+            k = step < 4 ? std::min(m, k + static_cast<Eigen::Index>(ahead(g, t, px, py)))
+                          : std::max(k + 1, segment_near(arc_lengths_[k] + t, 0, m));
+        } else {
+            const double n = py * g.dx - px * g.dy;  // > 0 on the left
+            const double c = n > 0.0 ? g.clear_left : g.clear_right;
+            // On the convex side, well inside the segment, the neighbours are
+            // farther by at least the distance to the nearer end, squared, far
+            // above rounding: the segment alone gives the window's minimum.
+            const double inset = 1e-6 * (len + std::abs(n));
+            if ((g.flags & (n > 0.0 ? kConvexLeft : kConvexRight)) && t >= inset && t <= len - inset &&
+                std::abs(n) <= c) {
+                *d2 = segment_d2(p.x(), p.y(), g.x, g.y, g.dx, g.dy, len);
+                *hint = k;
+                return true;
+            }
+            Eigen::Index w = kWindow;
+            if (!(std::abs(n) <= c)) {
+                const double wide = wide_clearance_[2 * static_cast<std::size_t>(k) + (n > 0.0 ? 0 : 1)];
+                if (!(std::abs(n) <= wide)) return false;
+                w = kWideWindow;
+            }
+            first = k - w;
+            last = k + w;
+            ok = true;
+            break;
+        }
+    }
+    if (!ok) return false;
+    first = std::max<Eigen::Index>(first, 0);
+    last = std::min(last, m);
+    double best = kInf;
+    for (Eigen::Index q = first; q <= last; ++q) {
+        const Segment& g = seg[q];
+        best = std::min(best, segment_d2(p.x(), p.y(), g.x, g.y, g.dx, g.dy, q == m ? pre.last_length : g.length));
+    }
+    *d2 = best;
+    *hint = k;
+    return true;
+}
+
+void Polyline::dense_distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
+                               double* out, Eigen::Index* hint) const {
+    // Certified window first; the hierarchy where the certificate does not hold.
+    // Either way the value is the minimum over the same nearest segment.
+    // h: the segment found for the previous point; step: how far it moved from
+    // the one before. Points along a body advance steadily, so h + step is
+    // usually the very segment the next point projects onto.
+    Eigen::Index h = hint ? *hint : -1, first_h = -1, step = 0;
+    const bool certify = !clearance_left_.empty();
+    for (Eigen::Index j = 0; j < count; ++j) {
+        const Vec2 p(xs[j], ys[j]);
+        double d2;
+        Eigen::Index guess = h < 0 ? -1 : std::clamp<Eigen::Index>(h + step, 0, pre.last_segment);
+        if (certify && guess >= 0 && certified(p, pre, &guess, &d2)) {
+            out[j] = std::sqrt(d2);
+        } else {
+            const NearestPoint np = nearest(p, pre.s_max, h);
+            out[j] = np.distance;
+            guess = np.segment;
+        }
+        step = (h < 0 || j == 0) ? 0 : guess - h;
+        h = guess;
+        if (j == 0) first_h = h;
+    }
+    if (hint) *hint = first_h;
+}
+
+bool Polyline::certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const {
+    if (clearance_left_.empty() || *hint < 0) return false;
+    double d2;
+    if (!certified(p, prepare(s_max), hint, &d2)) return false;
+    *distance = std::sqrt(d2);
+    return true;
+}
+
+double Polyline::segment_clearance(Eigen::Index i, int side) const {
+    if (clearance_left_.empty() || i < 0 || i >= n_segments()) return 0.0;
+    return (side > 0 ? clearance_left_ : clearance_right_)[static_cast<std::size_t>(i)];
+}
+
+double Polyline::wide_segment_clearance(Eigen::Index i, int side) const {
+    if (wide_clearance_.empty() || i < 0 || i >= n_segments()) return 0.0;
+    return wide_clearance_[2 * static_cast<std::size_t>(i) + (side > 0 ? 0 : 1)];
+}
+
+double Polyline::vertex_clearance(Eigen::Index i) const {
+    if (clearance_vertex_.empty() || i < 0 || i >= n_vertices()) return 0.0;
+    return clearance_vertex_[static_cast<std::size_t>(i)];
+}
+
+}  // namespace catsim
