@@ -142,6 +142,16 @@ std::int32_t Polyline::build(std::int32_t first, std::int32_t last) {
 }
 
 Eigen::Index Polyline::segment_of(double s) const {
+    if (!bucket_segment_.empty() && std::isfinite(s)) {
+        // Dense polylines: start in the arc-length bucket, then step to the same
+        // answer as the binary search below.
+        const double fb = std::clamp(s * bucket_scale_, 0.0, static_cast<double>(bucket_segment_.size() - 1));
+        Eigen::Index k = bucket_segment_[static_cast<std::size_t>(fb)];
+        const Eigen::Index last = n_segments() - 1;
+        while (k < last && arc_lengths_[k + 1] < s) ++k;
+        while (k > 0 && arc_lengths_[k] >= s) --k;
+        return k;
+    }
     const double* begin = arc_lengths_.data() + 1;
     const double* end = arc_lengths_.data() + arc_lengths_.size();
     const auto k = static_cast<Eigen::Index>(std::lower_bound(begin, end, s) - begin);
@@ -254,7 +264,7 @@ NearestPoint Polyline::nearest(const Vec2& p, double s_max, Eigen::Index hint) c
             node = parent;
         }
     }
-    return {std::sqrt(best), arc_lengths_[best_i] + best_t, best_i};
+    return {std::sqrt(best), best, arc_lengths_[best_i] + best_t, best_i};
 }
 
 void Polyline::distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,

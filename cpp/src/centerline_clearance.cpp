@@ -284,11 +284,12 @@ void Polyline::build_clearances() {
     // Buckets of equal arc length, about one per segment, for jumping to the
     // segment a projection points at.
     const Eigen::Index nb = ns;
-    bucket_scale_ = static_cast<double>(nb) / length();
-    bucket_segment_.resize(static_cast<std::size_t>(nb));
-    for (Eigen::Index b = 0; b < nb; ++b)
-        bucket_segment_[static_cast<std::size_t>(b)] =
-            static_cast<std::int32_t>(segment_of(static_cast<double>(b) / bucket_scale_));
+    const double scale = static_cast<double>(nb) / length();
+    std::vector<std::int32_t> buckets(static_cast<std::size_t>(nb));
+    for (Eigen::Index b = 0; b < nb; ++b)  // (segment_of still takes the binary search here)
+        buckets[static_cast<std::size_t>(b)] = static_cast<std::int32_t>(segment_of(static_cast<double>(b) / scale));
+    bucket_scale_ = scale;
+    bucket_segment_ = std::move(buckets);
 }
 
 Eigen::Index Polyline::segment_near(double s, Eigen::Index lo, Eigen::Index hi) const {
@@ -324,6 +325,49 @@ inline double segment_d2(double px, double py, double ax, double ay, double dx, 
     return ex * ex + ey * ey;
 }
 }  // namespace
+
+// Least squared distance from p to segments first..last of the prefix (clipped to it).
+inline double Polyline::window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const {
+    const Eigen::Index m = pre.last_segment;
+    first = std::max<Eigen::Index>(first, 0);
+    last = std::min(last, m);
+    double best = kInf;
+    for (Eigen::Index q = first; q <= last; ++q) {
+        const Segment& g = segments_[static_cast<std::size_t>(q)];
+        best = std::min(best, segment_d2(p.x(), p.y(), g.x, g.y, g.dx, g.dy, q == m ? pre.last_length : g.length));
+    }
+    return best;
+}
+
+// The slab case of certified(): p projects onto segment k at t, inside it.
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+inline bool Polyline::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const {
+    const Eigen::Index m = pre.last_segment;
+    const Segment* seg = segments_.data();
+    const Segment& g = seg[k];
+    const double px = p.x() - g.x, py = p.y() - g.y;
+    const double len = k == m ? pre.last_length : g.length;
+    const double n = py * g.dx - px * g.dy;  // > 0 on the left
+    const double c = n > 0.0 ? g.clear_left : g.clear_right;
+    // On the convex side, well inside the segment, the neighbours are farther
+    // by at least the distance to the nearer end, squared, far above rounding:
+    // the segment alone gives the window's minimum.
+    const double inset = 1e-6 * (len + std::abs(n));
+    if ((g.flags & (n > 0.0 ? kConvexLeft : kConvexRight)) && t >= inset && t <= len - inset && std::abs(n) <= c) {
+        *d2 = segment_d2(p.x(), p.y(), g.x, g.y, g.dx, g.dy, len);
+        return true;
+    }
+    Eigen::Index w = kWindow;
+    if (!(std::abs(n) <= c)) {
+        const double wide = wide_clearance_[2 * static_cast<std::size_t>(k) + (n > 0.0 ? 0 : 1)];
+        if (!(std::abs(n) <= wide)) return false;
+        w = kWideWindow;
+    }
+    *d2 = window_d2(p, pre, k - w, k + w);
+    return true;
+}
 
 #if defined(__GNUC__)
 __attribute__((always_inline))
@@ -390,39 +434,13 @@ inline bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* 
             k = step < 4 ? std::min(m, k + static_cast<Eigen::Index>(ahead(g, t, px, py)))
                           : std::max(k + 1, segment_near(arc_lengths_[k] + t, 0, m));
         } else {
-            const double n = py * g.dx - px * g.dy;  // > 0 on the left
-            const double c = n > 0.0 ? g.clear_left : g.clear_right;
-            // On the convex side, well inside the segment, the neighbours are
-            // farther by at least the distance to the nearer end, squared, far
-            // above rounding: the segment alone gives the window's minimum.
-            const double inset = 1e-6 * (len + std::abs(n));
-            if ((g.flags & (n > 0.0 ? kConvexLeft : kConvexRight)) && t >= inset && t <= len - inset &&
-                std::abs(n) <= c) {
-                *d2 = segment_d2(p.x(), p.y(), g.x, g.y, g.dx, g.dy, len);
-                *hint = k;
-                return true;
-            }
-            Eigen::Index w = kWindow;
-            if (!(std::abs(n) <= c)) {
-                const double wide = wide_clearance_[2 * static_cast<std::size_t>(k) + (n > 0.0 ? 0 : 1)];
-                if (!(std::abs(n) <= wide)) return false;
-                w = kWideWindow;
-            }
-            first = k - w;
-            last = k + w;
-            ok = true;
-            break;
+            if (!certify_slab(p, pre, k, t, d2)) return false;
+            *hint = k;
+            return true;
         }
     }
     if (!ok) return false;
-    first = std::max<Eigen::Index>(first, 0);
-    last = std::min(last, m);
-    double best = kInf;
-    for (Eigen::Index q = first; q <= last; ++q) {
-        const Segment& g = seg[q];
-        best = std::min(best, segment_d2(p.x(), p.y(), g.x, g.y, g.dx, g.dy, q == m ? pre.last_length : g.length));
-    }
-    *d2 = best;
+    *d2 = window_d2(p, pre, first, last);
     *hint = k;
     return true;
 }
@@ -436,22 +454,58 @@ void Polyline::dense_distances(const Prefix& pre, const double* xs, const double
     // usually the very segment the next point projects onto.
     Eigen::Index h = hint ? *hint : -1, first_h = -1, step = 0;
     const bool certify = !clearance_left_.empty();
+    const Eigen::Index m = pre.last_segment;
+    const Segment* seg = segments_.data();
     for (Eigen::Index j = 0; j < count; ++j) {
         const Vec2 p(xs[j], ys[j]);
         double d2;
-        Eigen::Index guess = h < 0 ? -1 : std::clamp<Eigen::Index>(h + step, 0, pre.last_segment);
-        if (certify && guess >= 0 && certified(p, pre, &guess, &d2)) {
-            out[j] = std::sqrt(d2);
+        bool done = false;
+        Eigen::Index guess = h < 0 ? -1 : std::clamp<Eigen::Index>(h + step, 0, m);
+        // The segments the point after next will likely need: fetch them early.
+        if (guess >= 0) __builtin_prefetch(seg + std::clamp<Eigen::Index>(guess + 2 * step, 0, m));
+        if (certify && guess >= 1 && guess < m) {
+            // The guess is off by one about as often as it is right: test it and
+            // both neighbours at once, and pick without a branch, since the next
+            // point's guess waits for this one.
+            const Segment* g = seg + guess - 1;
+            double t[3];
+            bool in[3];
+            for (int i = 0; i < 3; ++i) {
+                t[i] = (p.x() - g[i].x) * g[i].dx + (p.y() - g[i].y) * g[i].dy;
+                const double len = guess - 1 + i == m ? pre.last_length : g[i].length;
+                in[i] = (t[i] >= 0.0) & (t[i] <= len);
+            }
+            const int pick = in[1] ? 1 : (in[2] ? 2 : 0);
+            if (in[0] | in[1] | in[2]) {
+                guess += pick - 1;
+                done = certify_slab(p, pre, guess, t[pick], &d2);
+            } else {
+                done = certified(p, pre, &guess, &d2);  // a corner's wedge, or farther off
+            }
+        } else if (certify && guess >= 0) {
+            done = certified(p, pre, &guess, &d2);
+        }
+        if (done) {
+            out[j] = d2;
         } else {
             const NearestPoint np = nearest(p, pre.s_max, h);
-            out[j] = np.distance;
+            out[j] = np.distance2;
             guess = np.segment;
         }
         step = (h < 0 || j == 0) ? 0 : guess - h;
         h = guess;
         if (j == 0) first_h = h;
     }
+    // Square roots last, in a loop that vectorises, off the chain of searches.
+    for (Eigen::Index j = 0; j < count; ++j) out[j] = std::sqrt(out[j]);
     if (hint) *hint = first_h;
+}
+
+bool Polyline::certified_distance_prepared(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* distance) const {
+    double d2;
+    if (!certified(p, pre, hint, &d2)) return false;
+    *distance = d2;
+    return true;
 }
 
 bool Polyline::certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const {

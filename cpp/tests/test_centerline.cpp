@@ -1,4 +1,5 @@
 // Polyline queries against brute force over every segment.
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -276,6 +277,26 @@ TEST(certificates_never_hold_where_they_must_not) {
         std::printf("n = %d: %d certified\n", n, claimed);
         CHECK(claimed > 100);  // the test must exercise the certificate, not only its refusals
     }
+}
+
+TEST(segment_lookup_by_buckets_equals_binary_search) {
+    // Dense polylines look segments up through arc-length buckets; the answer
+    // must be the binary search's: arc[k] < s <= arc[k + 1], clamped.
+    std::mt19937_64 rng(31);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    Points2d v = random_walk(rng, 3000);
+    for (Eigen::Index i = 1; i < v.rows(); ++i)  // uneven lengths: some very short segments
+        if (i % 7 == 0) v.row(i) = v.row(i - 1) + 1e-4 * (v.row(i + (i + 1 < v.rows() ? 1 : 0)) - v.row(i - 1));
+    Polyline path(v);
+    const auto& arc = path.arc_lengths();
+    auto expect = [&](double s) {
+        const auto k = std::lower_bound(arc.data() + 1, arc.data() + arc.size(), s) - (arc.data() + 1);
+        return std::min<Eigen::Index>(k, path.n_segments() - 1);
+    };
+    std::vector<double> queries = {-1.0, 0.0, path.length(), 2 * path.length()};
+    for (int q = 0; q < 20000; ++q) queries.push_back(u01(rng) * path.length());
+    for (Eigen::Index i = 0; i < arc.size(); i += 3) queries.push_back(arc[i]);  // exactly on vertices
+    for (double s : queries) CHECK(path.segment_of(s) == expect(s));
 }
 
 TEST(rejects_degenerate_polylines) {

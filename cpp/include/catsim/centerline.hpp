@@ -26,6 +26,7 @@ namespace catsim {
 // Nearest point of a polyline prefix to a query point.
 struct NearestPoint {
     double distance = 0.0;
+    double distance2 = 0.0;  // its square, as computed (distance = sqrt(distance2))
     double arc_length = 0.0;  // arc length of the nearest point on the path
     Eigen::Index segment = 0;
 };
@@ -91,6 +92,7 @@ public:
     // must fall back to nearest(). Always false for polylines of at most
     // kScanSegments segments, which have no clearances.
     bool certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const;
+    bool certified_distance_prepared(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* distance) const;
 
     // Clearance of segment i on its left (side = +1) or right (side = -1), and
     // of the outer side of interior vertex i (1 <= i < n_vertices - 1): see
@@ -147,6 +149,8 @@ private:
                        double limit) const;
     Eigen::Index segment_near(double s, Eigen::Index lo, Eigen::Index hi) const;
     bool certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const;
+    bool certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const;
+    double window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const;
     void dense_distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
                          double* out, Eigen::Index* hint) const;
     // Squared distance from p to segment i limited to length `usable`; t = position along it.
