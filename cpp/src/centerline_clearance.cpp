@@ -340,6 +340,7 @@ inline double Polyline::window_d2(const Vec2& p, const Prefix& pre, Eigen::Index
 }
 
 // The slab case of certified(): p projects onto segment k at t, inside it.
+static_assert(Polyline::kWindow == 1, "certify_slab scans one neighbour on each side");
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
@@ -359,13 +360,31 @@ inline bool Polyline::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Inde
         *d2 = segment_d2(p.x(), p.y(), g.x, g.y, g.dx, g.dy, len);
         return true;
     }
-    Eigen::Index w = kWindow;
-    if (!(std::abs(n) <= c)) {
-        const double wide = wide_clearance_[2 * static_cast<std::size_t>(k) + (n > 0.0 ? 0 : 1)];
-        if (!(std::abs(n) <= wide)) return false;
-        w = kWideWindow;
+    if (std::abs(n) <= c) {
+        // The window of one neighbour each side. A neighbour that p lies beyond
+        // (before the start of the next segment, past the end of the previous
+        // one) is nearest to p at the shared vertex, which is farther than this
+        // segment by the distance along it to that vertex: skip it then.
+        double best = segment_d2(p.x(), p.y(), g.x, g.y, g.dx, g.dy, len);
+        if (k >= 1) {
+            const Segment& a = seg[k - 1];
+            const double ta = (p.x() - a.x) * a.dx + (p.y() - a.y) * a.dy;
+            if (!(ta > a.length && t >= inset))
+                best = std::min(best, segment_d2(p.x(), p.y(), a.x, a.y, a.dx, a.dy, a.length));
+        }
+        if (k + 1 <= m) {
+            const Segment& b = seg[k + 1];
+            const double tb = (p.x() - b.x) * b.dx + (p.y() - b.y) * b.dy;
+            if (!(tb < 0.0 && t <= len - inset))
+                best = std::min(best, segment_d2(p.x(), p.y(), b.x, b.y, b.dx, b.dy,
+                                                 k + 1 == m ? pre.last_length : b.length));
+        }
+        *d2 = best;
+        return true;
     }
-    *d2 = window_d2(p, pre, k - w, k + w);
+    const double wide = wide_clearance_[2 * static_cast<std::size_t>(k) + (n > 0.0 ? 0 : 1)];
+    if (!(std::abs(n) <= wide)) return false;
+    *d2 = window_d2(p, pre, k - kWideWindow, k + kWideWindow);
     return true;
 }
 
@@ -461,26 +480,31 @@ void Polyline::dense_distances(const Prefix& pre, const double* xs, const double
         double d2;
         bool done = false;
         Eigen::Index guess = h < 0 ? -1 : std::clamp<Eigen::Index>(h + step, 0, m);
-        // The segments the point after next will likely need: fetch them early.
-        if (guess >= 0) __builtin_prefetch(seg + std::clamp<Eigen::Index>(guess + 2 * step, 0, m));
         if (certify && guess >= 1 && guess < m) {
-            // The guess is off by one about as often as it is right: test it and
-            // both neighbours at once, and pick without a branch, since the next
-            // point's guess waits for this one.
-            const Segment* g = seg + guess - 1;
-            double t[3];
-            bool in[3];
-            for (int i = 0; i < 3; ++i) {
-                t[i] = (p.x() - g[i].x) * g[i].dx + (p.y() - g[i].y) * g[i].dy;
-                const double len = guess - 1 + i == m ? pre.last_length : g[i].length;
-                in[i] = (t[i] >= 0.0) & (t[i] <= len);
-            }
-            const int pick = in[1] ? 1 : (in[2] ? 2 : 0);
-            if (in[0] | in[1] | in[2]) {
-                guess += pick - 1;
-                done = certify_slab(p, pre, guess, t[pick], &d2);
+            // The guess is off by one about as often as it is right: when the point
+            // projects off it, take the neighbour on that side, without a branch
+            // since the next point's guess waits for this one.
+            const Segment& c = seg[guess];
+            const double tc = (p.x() - c.x) * c.dx + (p.y() - c.y) * c.dy;
+            const Eigen::Index k = guess + static_cast<Eigen::Index>(tc > c.length) - static_cast<Eigen::Index>(tc < 0.0);
+            const Segment& g = seg[k];
+            const double t = (p.x() - g.x) * g.dx + (p.y() - g.y) * g.dy;
+            const double len = k == m ? pre.last_length : g.length;
+            if (t >= 0.0 && t <= len) {
+                guess = k;
+                done = certify_slab(p, pre, k, t, &d2);
+            } else if ((k > guess && t < 0.0) || (k < guess && t > len)) {
+                // Past the end of one segment and before the start of the next:
+                // the wedge of the corner between them.
+                const Eigen::Index v = std::max(k, guess);
+                const Segment& corner = seg[v];
+                const double qx = p.x() - corner.x, qy = p.y() - corner.y;
+                const double c = corner.clear_corner;
+                guess = v;
+                done = qx * qx + qy * qy <= c * c;
+                if (done) d2 = window_d2(p, pre, v - 1 - kWindow, v + kWindow);
             } else {
-                done = certified(p, pre, &guess, &d2);  // a corner's wedge, or farther off
+                done = certified(p, pre, &guess, &d2);  // farther off
             }
         } else if (certify && guess >= 0) {
             done = certified(p, pre, &guess, &d2);
