@@ -65,20 +65,18 @@ struct Frame {
 };
 }  // namespace
 
-double Polyline::tangent_disk_bound(Eigen::Index j, double side, Eigen::Index k) const {
-    const Frame f{vertices_(j, 0), vertices_(j, 1), directions_(j, 0), directions_(j, 1), side};
-    const double L = segment_lengths_[j];
-    const double u0 = f.u(vertices_(k, 0), vertices_(k, 1)), n0 = f.n(vertices_(k, 0), vertices_(k, 1));
-    const double u1 = f.u(vertices_(k + 1, 0), vertices_(k + 1, 1));
-    const double n1 = f.n(vertices_(k + 1, 0), vertices_(k + 1, 1));
+namespace {
+// inf over points x of the segment (u0, n0)-(u1, n1) of the tangent-disk ratio
+// G(x) of a segment [0, L] on its side n > 0, both in that segment's frame.
+double tangent_disk_bound(double L, double u0, double n0, double u1, double n1) {
     const double du = u1 - u0, dn = n1 - n0;
-    const double touch = 1e-9 * L;  // a crossing this close to segment j counts as touching it
+    const double touch = 1e-9 * L;  // a crossing this close to the segment counts as touching it
     double lo = 0.0, hi = 1.0;
     if (dn == 0.0) {
         if (n0 < 0.0) return kInf;
         if (n0 == 0.0) return (std::max(u0, u1) >= -touch && std::min(u0, u1) <= L + touch) ? 0.0 : kInf;
     } else {
-        const double zero = -n0 / dn;  // where segment k crosses the line of segment j
+        const double zero = -n0 / dn;  // where the segment crosses the line
         if (zero >= 0.0 && zero <= 1.0) {
             const double uz = u0 + du * zero;
             if (uz >= -touch && uz <= L + touch) return 0.0;  // the path touches itself
@@ -124,19 +122,8 @@ double Polyline::tangent_disk_bound(Eigen::Index j, double side, Eigen::Index k)
     return best;
 }
 
-double Polyline::tangent_disk_node_bound(Eigen::Index j, double side, const Node& node) const {
-    const Frame f{vertices_(j, 0), vertices_(j, 1), directions_(j, 0), directions_(j, 1), side};
-    const double L = segment_lengths_[j];
-    double u_lo = kInf, u_hi = -kInf, n_lo = kInf, n_hi = -kInf;
-    for (double x : {node.min_x, node.max_x}) {
-        for (double y : {node.min_y, node.max_y}) {
-            const double u = f.u(x, y), n = f.n(x, y);
-            u_lo = std::min(u_lo, u);
-            u_hi = std::max(u_hi, u);
-            n_lo = std::min(n_lo, n);
-            n_hi = std::max(n_hi, n);
-        }
-    }
+// Lower bound of G over a region whose frame coordinates lie in [u_lo, u_hi] x [n_lo, n_hi].
+double tangent_disk_box_bound(double L, double u_lo, double u_hi, double n_lo, double n_hi) {
     if (!(n_hi > 0.0)) return kInf;
     const double e = std::max({0.0, -u_hi, u_lo - L});
     n_lo = std::max(n_lo, 0.0);
@@ -145,31 +132,67 @@ double Polyline::tangent_disk_node_bound(Eigen::Index j, double side, const Node
     const double n = std::clamp(e, n_lo, n_hi);
     return (e * e + n * n) / (2.0 * n);
 }
+}  // namespace
 
-double Polyline::segment_clearance_search(Eigen::Index j, double side, double cap, Eigen::Index window) const {
-    const Eigen::Index lo = j - window, hi = j + window;
-    double best = cap, pruned = kInf;
+std::array<double, 4> Polyline::segment_clearances(Eigen::Index j, double cap) const {
+    // One search for the four clearances of segment j: left and right, each
+    // with the narrow and the wide window. A subtree is opened while any of
+    // them still needs it; bounds are shared since the sides only flip n.
+    const Frame f{vertices_(j, 0), vertices_(j, 1), directions_(j, 0), directions_(j, 1), 1.0};
+    const double L = segment_lengths_[j];
+    std::array<double, 4> best{cap, cap, cap, cap}, pruned{kInf, kInf, kInf, kInf};
     std::int32_t stack[128];
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
         const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
-        if (node.first >= lo && node.last - 1 <= hi) continue;  // all inside the window
-        const double b = tangent_disk_node_bound(j, side, node);
-        if (b >= kPrune * best) {
-            pruned = std::min(pruned, b);
-            continue;
+        if (node.first >= j - kWindow && node.last - 1 <= j + kWindow) continue;  // inside both windows
+        const bool narrow_only = node.first >= j - kWideWindow && node.last - 1 <= j + kWideWindow;
+        double u_lo = kInf, u_hi = -kInf, n_lo = kInf, n_hi = -kInf;
+        for (double x : {node.min_x, node.max_x}) {
+            for (double y : {node.min_y, node.max_y}) {
+                const double u = f.u(x, y), n = f.n(x, y);
+                u_lo = std::min(u_lo, u);
+                u_hi = std::max(u_hi, u);
+                n_lo = std::min(n_lo, n);
+                n_hi = std::max(n_hi, n);
+            }
         }
-        if (node.left < 0) {
-            for (Eigen::Index k = node.first; k < node.last; ++k)
-                if (k < lo || k > hi) best = std::min(best, tangent_disk_bound(j, side, k));
-        } else {
+        const double side_bound[2] = {tangent_disk_box_bound(L, u_lo, u_hi, n_lo, n_hi),
+                                      tangent_disk_box_bound(L, u_lo, u_hi, -n_hi, -n_lo)};
+        bool open = false;
+        for (std::size_t i = 0; i < 4; ++i) {
+            if (i >= 2 && narrow_only) continue;
+            const double b = side_bound[i % 2];
+            if (b >= kPrune * best[i]) pruned[i] = std::min(pruned[i], b);
+            else open = true;
+        }
+        if (!open) continue;
+        if (node.left >= 0) {
             stack[top++] = node.right;
             stack[top++] = node.left;
+            continue;
+        }
+        for (Eigen::Index k = node.first; k < node.last; ++k) {
+            const Eigen::Index gap = k > j ? k - j : j - k;
+            if (gap <= kWindow) continue;
+            const double u0 = f.u(vertices_(k, 0), vertices_(k, 1)), n0 = f.n(vertices_(k, 0), vertices_(k, 1));
+            const double u1 = f.u(vertices_(k + 1, 0), vertices_(k + 1, 1));
+            const double n1 = f.n(vertices_(k + 1, 0), vertices_(k + 1, 1));
+            const double left = tangent_disk_bound(L, u0, n0, u1, n1);
+            const double right = tangent_disk_bound(L, u0, -n0, u1, -n1);
+            best[0] = std::min(best[0], left);
+            best[1] = std::min(best[1], right);
+            if (gap > kWideWindow) {
+                best[2] = std::min(best[2], left);
+                best[3] = std::min(best[3], right);
+            }
         }
     }
-    return std::min(best, pruned);
+    for (std::size_t i = 0; i < 4; ++i) best[i] = std::min(best[i], pruned[i]);
+    return best;
 }
+
 
 double Polyline::cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, Eigen::Index lo,
                              Eigen::Index hi, double limit) const {
@@ -245,9 +268,15 @@ void Polyline::build_clearances() {
     clearance_left_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_right_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_vertex_.assign(static_cast<std::size_t>(n_vertices()), 0.0);
+    std::vector<double> wide(static_cast<std::size_t>(2 * ns));
     for (Eigen::Index j = 0; j < ns; ++j) {
-        clearance_left_[static_cast<std::size_t>(j)] = segment_clearance_search(j, +1.0, cap, kWindow);
-        clearance_right_[static_cast<std::size_t>(j)] = segment_clearance_search(j, -1.0, cap, kWindow);
+        const auto i = static_cast<std::size_t>(j);
+        const std::array<double, 4> c = segment_clearances(j, cap);
+        clearance_left_[i] = c[0];
+        clearance_right_[i] = c[1];
+        // A wider window can only allow more.
+        wide[2 * i] = kMargin * std::max(c[0], c[2]);
+        wide[2 * i + 1] = kMargin * std::max(c[1], c[3]);
     }
     for (Eigen::Index v = 1; v < ns; ++v) {
         const double cross = directions_(v - 1, 0) * directions_(v, 1) - directions_(v - 1, 1) * directions_(v, 0);
@@ -268,14 +297,9 @@ void Polyline::build_clearances() {
         return static_cast<double>(f) > x ? std::nextafter(f, 0.0f) : f;
     };
     wide_clearance_.resize(static_cast<std::size_t>(2 * ns));
+    for (std::size_t i = 0; i < wide.size(); ++i) wide_clearance_[i] = down(wide[i]);
     for (Eigen::Index j = 0; j < ns; ++j) {
         const auto i = static_cast<std::size_t>(j);
-        // A wider window can only allow more; only worth it where the narrow one is short.
-        for (int side = 0; side < 2; ++side) {
-            const double narrow = side == 0 ? clearance_left_[i] : clearance_right_[i];
-            const double wide = kMargin * segment_clearance_search(j, side == 0 ? 1.0 : -1.0, cap, kWideWindow);
-            wide_clearance_[2 * i + static_cast<std::size_t>(side)] = down(std::max(narrow, wide));
-        }
         segments_[i].clear_left = down(clearance_left_[i]);
         segments_[i].clear_right = down(clearance_right_[i]);
         segments_[i].clear_corner = down(clearance_vertex_[i]);
@@ -465,21 +489,24 @@ inline bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* 
 }
 
 void Polyline::dense_distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
-                               double* out, Eigen::Index* hint) const {
+                               double* out, RunHint* hint) const {
     // Certified window first; the hierarchy where the certificate does not hold.
     // Either way the value is the minimum over the same nearest segment.
-    // h: the segment found for the previous point; step: how far it moved from
-    // the one before. Points along a body advance steadily, so h + step is
-    // usually the very segment the next point projects onto.
-    Eigen::Index h = hint ? *hint : -1, first_h = -1, step = 0;
     const bool certify = !clearance_left_.empty();
     const Eigen::Index m = pre.last_segment;
     const Segment* seg = segments_.data();
-    for (Eigen::Index j = 0; j < count; ++j) {
+    // One chain of nearby points. h: the segment found for the previous point;
+    // step: how far it moved from the one before. Points along a body advance
+    // steadily, so h + step is usually the very segment the next one projects onto.
+    struct Chain {
+        Eigen::Index h, step, first;
+    };
+    auto advance = [&](Chain& chain, Eigen::Index j, bool first) {
         const Vec2 p(xs[j], ys[j]);
         double d2;
         bool done = false;
-        Eigen::Index guess = h < 0 ? -1 : std::clamp<Eigen::Index>(h + step, 0, m);
+        const Eigen::Index h = chain.h;
+        Eigen::Index guess = h < 0 ? -1 : std::clamp<Eigen::Index>(h + chain.step, 0, m);
         if (certify && guess >= 1 && guess < m) {
             // The guess is off by one about as often as it is right: when the point
             // projects off it, take the neighbour on that side, without a branch
@@ -499,9 +526,9 @@ void Polyline::dense_distances(const Prefix& pre, const double* xs, const double
                 const Eigen::Index v = std::max(k, guess);
                 const Segment& corner = seg[v];
                 const double qx = p.x() - corner.x, qy = p.y() - corner.y;
-                const double c = corner.clear_corner;
+                const double r = corner.clear_corner;
                 guess = v;
-                done = qx * qx + qy * qy <= c * c;
+                done = qx * qx + qy * qy <= r * r;
                 if (done) d2 = window_d2(p, pre, v - 1 - kWindow, v + kWindow);
             } else {
                 done = certified(p, pre, &guess, &d2);  // farther off
@@ -516,20 +543,23 @@ void Polyline::dense_distances(const Prefix& pre, const double* xs, const double
             out[j] = np.distance2;
             guess = np.segment;
         }
-        step = (h < 0 || j == 0) ? 0 : guess - h;
-        h = guess;
-        if (j == 0) first_h = h;
+        chain.step = (h < 0 || first) ? 0 : guess - h;
+        chain.h = guess;
+        if (first) chain.first = guess;
+    };
+    // Two halves of the run, interleaved: their chains do not wait for each other.
+    const Eigen::Index half = (count + 1) / 2;
+    Chain a{hint ? hint->start[0] : -1, 0, -1}, b{hint ? hint->start[1] : -1, 0, -1};
+    for (Eigen::Index i = 0; i < half; ++i) {
+        advance(a, i, i == 0);
+        if (half + i < count) advance(b, half + i, i == 0);
     }
-    // Square roots last, in a loop that vectorises, off the chain of searches.
+    // Square roots last, in a loop that vectorises, off the chains of searches.
     for (Eigen::Index j = 0; j < count; ++j) out[j] = std::sqrt(out[j]);
-    if (hint) *hint = first_h;
-}
-
-bool Polyline::certified_distance_prepared(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* distance) const {
-    double d2;
-    if (!certified(p, pre, hint, &d2)) return false;
-    *distance = d2;
-    return true;
+    if (hint) {
+        hint->start[0] = a.first;
+        hint->start[1] = count > half ? b.first : hint->start[1];
+    }
 }
 
 bool Polyline::certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const {

@@ -16,6 +16,7 @@
 // falls back to the hierarchy. Both give the same numbers.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -69,20 +70,26 @@ public:
     };
     Prefix prepare(double s_max) const;
 
+    // Where the previous run of points started, to start the next run's search
+    // near it: runs such as the bodies of candidate catheters all start near
+    // the same base. A run is searched as two interleaved halves (independent
+    // chains of nearby points, so the processor can overlap them); each half
+    // keeps its own start. Like nearest()'s hint, it changes no value.
+    struct RunHint {
+        Eigen::Index start[2] = {-1, -1};
+    };
+
     // Distances from `count` points (xs[j], ys[j]) to the prefix, written to
     // out[j]. Meant for runs of nearby points such as the samples of one
     // catheter body: short prefixes are scanned segment by segment in a loop the
     // compiler vectorises over the points; longer ones are certified point by
     // point (see above) or, failing that, searched in the hierarchy with each
     // point's answer as the next one's hint. All give the same values as
-    // distance(), to the last bit. `hint`, when given, carries a segment near the
-    // first point in and the one found for the first point out: runs such as
-    // the bodies of candidate catheters all start near the same base. Like
-    // nearest()'s hint it changes no value.
+    // distance(), to the last bit.
     void distances(const Prefix& prefix, const double* xs, const double* ys, Eigen::Index count,
-                   double* out, Eigen::Index* hint = nullptr) const;
+                   double* out, RunHint* hint = nullptr) const;
     void distances(const double* xs, const double* ys, Eigen::Index count, double s_max, double* out,
-                   Eigen::Index* hint = nullptr) const {
+                   RunHint* hint = nullptr) const {
         distances(prepare(s_max), xs, ys, count, out, hint);
     }
 
@@ -92,7 +99,6 @@ public:
     // must fall back to nearest(). Always false for polylines of at most
     // kScanSegments segments, which have no clearances.
     bool certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const;
-    bool certified_distance_prepared(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* distance) const;
 
     // Clearance of segment i on its left (side = +1) or right (side = -1), and
     // of the outer side of interior vertex i (1 <= i < n_vertices - 1): see
@@ -142,9 +148,7 @@ private:
     Prefix prefix(double s_max) const;  // without the end clearance
     std::int32_t build(std::int32_t first, std::int32_t last);
     void build_clearances();
-    double tangent_disk_bound(Eigen::Index j, double side, Eigen::Index k) const;
-    double tangent_disk_node_bound(Eigen::Index j, double side, const Node& node) const;
-    double segment_clearance_search(Eigen::Index j, double side, double cap, Eigen::Index window) const;
+    std::array<double, 4> segment_clearances(Eigen::Index j, double cap) const;
     double cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, Eigen::Index lo, Eigen::Index hi,
                        double limit) const;
     Eigen::Index segment_near(double s, Eigen::Index lo, Eigen::Index hi) const;
@@ -152,7 +156,7 @@ private:
     bool certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const;
     double window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const;
     void dense_distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
-                         double* out, Eigen::Index* hint) const;
+                         double* out, RunHint* hint) const;
     // Squared distance from p to segment i limited to length `usable`; t = position along it.
     double segment_distance2(const Vec2& p, Eigen::Index i, double usable, double* t) const;
 
