@@ -268,7 +268,7 @@ NearestPoint Polyline::nearest(const Vec2& p, double s_max, Eigen::Index hint) c
 }
 
 void Polyline::distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
-                         double* out, RunHint* hint) const {
+                         double* out, Eigen::Index* hint) const {
     if (pre.last_segment + 1 > kScanSegments) {
         dense_distances(pre, xs, ys, count, out, hint);
         return;

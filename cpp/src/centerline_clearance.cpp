@@ -489,7 +489,7 @@ inline bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* 
 }
 
 void Polyline::dense_distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
-                               double* out, RunHint* hint) const {
+                               double* out, Eigen::Index* hint) const {
     // Certified window first; the hierarchy where the certificate does not hold.
     // Either way the value is the minimum over the same nearest segment.
     const bool certify = !clearance_left_.empty();
@@ -547,19 +547,11 @@ void Polyline::dense_distances(const Prefix& pre, const double* xs, const double
         chain.h = guess;
         if (first) chain.first = guess;
     };
-    // Two halves of the run, interleaved: their chains do not wait for each other.
-    const Eigen::Index half = (count + 1) / 2;
-    Chain a{hint ? hint->start[0] : -1, 0, -1}, b{hint ? hint->start[1] : -1, 0, -1};
-    for (Eigen::Index i = 0; i < half; ++i) {
-        advance(a, i, i == 0);
-        if (half + i < count) advance(b, half + i, i == 0);
-    }
+    Chain chain{hint ? *hint : -1, 0, -1};
+    for (Eigen::Index j = 0; j < count; ++j) advance(chain, j, j == 0);
     // Square roots last, in a loop that vectorises, off the chains of searches.
     for (Eigen::Index j = 0; j < count; ++j) out[j] = std::sqrt(out[j]);
-    if (hint) {
-        hint->start[0] = a.first;
-        hint->start[1] = count > half ? b.first : hint->start[1];
-    }
+    if (hint && count > 0) *hint = chain.first;
 }
 
 bool Polyline::certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const {

@@ -122,7 +122,7 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
         std::vector<double> xs(S), ys(S), dist(S);
         // Candidates start near each other, so each body's first sample starts
         // its search where the previous body's last one ended (values unchanged).
-        Polyline::RunHint hint;
+        Eigen::Index hint = -1;
         for (Eigen::Index k = begin; k < end; ++k) {
             for (int i = 0; i < n; ++i) moments[static_cast<std::size_t>(i)] = state.moments[i] + actions(k, i);
             const Pose base = advance_base(path, state, actions(k, n), target_arc, motion_);

@@ -229,7 +229,7 @@ TEST(certified_distances_equal_brute_force_and_hierarchy) {
             const bool mid_body = body % 4 == 0;
             const double s_max = mid_body ? s0 + 1.0 : std::min(path.length(), s0 + 2.1);
             std::vector<double> out(100);
-            Polyline::RunHint hint;
+            Eigen::Index hint = -1;
             path.distances(xs.data(), ys.data(), 100, s_max, out.data(), &hint);
             Eigen::Index h = path.segment_of(s0);
             for (int j = 0; j < 100; ++j) {

@@ -70,26 +70,20 @@ public:
     };
     Prefix prepare(double s_max) const;
 
-    // Where the previous run of points started, to start the next run's search
-    // near it: runs such as the bodies of candidate catheters all start near
-    // the same base. A run is searched as two interleaved halves (independent
-    // chains of nearby points, so the processor can overlap them); each half
-    // keeps its own start. Like nearest()'s hint, it changes no value.
-    struct RunHint {
-        Eigen::Index start[2] = {-1, -1};
-    };
-
     // Distances from `count` points (xs[j], ys[j]) to the prefix, written to
     // out[j]. Meant for runs of nearby points such as the samples of one
     // catheter body: short prefixes are scanned segment by segment in a loop the
     // compiler vectorises over the points; longer ones are certified point by
     // point (see above) or, failing that, searched in the hierarchy with each
     // point's answer as the next one's hint. All give the same values as
-    // distance(), to the last bit.
+    // distance(), to the last bit. `hint`, when given, carries a segment near the
+    // first point in and the one found for the first point out: runs such as
+    // the bodies of candidate catheters all start near the same base. Like
+    // nearest()'s hint, it changes no value.
     void distances(const Prefix& prefix, const double* xs, const double* ys, Eigen::Index count,
-                   double* out, RunHint* hint = nullptr) const;
+                   double* out, Eigen::Index* hint = nullptr) const;
     void distances(const double* xs, const double* ys, Eigen::Index count, double s_max, double* out,
-                   RunHint* hint = nullptr) const {
+                   Eigen::Index* hint = nullptr) const {
         distances(prepare(s_max), xs, ys, count, out, hint);
     }
 
@@ -156,7 +150,7 @@ private:
     bool certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const;
     double window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const;
     void dense_distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
-                         double* out, RunHint* hint) const;
+                         double* out, Eigen::Index* hint) const;
     // Squared distance from p to segment i limited to length `usable`; t = position along it.
     double segment_distance2(const Vec2& p, Eigen::Index i, double usable, double* t) const;
 
