@@ -120,8 +120,6 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
         std::vector<Pose> poses(static_cast<std::size_t>(n) + 1);
         const std::size_t S = layout.sigma.size();
         std::vector<double> xs(S), ys(S), dist(S);
-        // Candidates start near each other, so each body's first sample starts
-        // its search where the previous body's last one ended (values unchanged).
         Eigen::Index hint = -1;
         for (Eigen::Index k = begin; k < end; ++k) {
             for (int i = 0; i < n; ++i) moments[static_cast<std::size_t>(i)] = state.moments[i] + actions(k, i);
@@ -166,6 +164,9 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
                     ++j;
                 }
             }
+            // A body lying along the path has its first sample near arc length
+            // depth + sigma: start the search there (a hint: values unchanged).
+            hint = path.segment_of(state.depth + actions(k, n) + layout.sigma.front());
             path.distances(reference, xs.data(), ys.data(), static_cast<Eigen::Index>(S), dist.data(), &hint);
             double sum = 0.0, worst = 0.0;
             for (std::size_t q = 0; q < S; ++q) {
