@@ -42,7 +42,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // A subtree whose lower bound reaches this share of the best value found so far
 // is not opened; its bound is kept instead. The result stays a lower bound of
 // the infimum, and at worst 1 / kPrune times smaller than it.
-constexpr double kPrune = 0.75;
+constexpr double kPrune = 0.9;
 // Clearances are shrunk by this factor so that no excluded segment can round
 // below the window's minimum (the gap it leaves is many orders above rounding).
 constexpr double kMargin = 1.0 - 1e-4;
@@ -134,13 +134,14 @@ double tangent_disk_box_bound(double L, double u_lo, double u_hi, double n_lo, d
 }
 }  // namespace
 
-std::array<double, 4> Polyline::segment_clearances(Eigen::Index j, double cap) const {
+std::array<double, 4> Polyline::segment_clearances(Eigen::Index j, double cap, std::int32_t* rival) const {
     // One search for the four clearances of segment j: left and right, each
     // with the narrow and the wide window. A subtree is opened while any of
     // them still needs it; bounds are shared since the sides only flip n.
     const Frame f{vertices_(j, 0), vertices_(j, 1), directions_(j, 0), directions_(j, 1), 1.0};
     const double L = segment_lengths_[j];
     std::array<double, 4> best{cap, cap, cap, cap}, pruned{kInf, kInf, kInf, kInf};
+    rival[0] = rival[1] = -1;
     std::int32_t stack[128];
     int top = 0;
     stack[top++] = 0;
@@ -158,8 +159,22 @@ std::array<double, 4> Polyline::segment_clearances(Eigen::Index j, double cap) c
                 n_hi = std::max(n_hi, n);
             }
         }
-        const double side_bound[2] = {tangent_disk_box_bound(L, u_lo, u_hi, n_lo, n_hi),
-                                      tangent_disk_box_bound(L, u_lo, u_hi, -n_hi, -n_lo)};
+        double side_bound[2] = {tangent_disk_box_bound(L, u_lo, u_hi, n_lo, n_hi),
+                                tangent_disk_box_bound(L, u_lo, u_hi, -n_hi, -n_lo)};
+        {
+            // The node's capsule (its chord inflated by r) bounds it exactly: a
+            // point within r of the chord lies in the tangent disk of radius rho
+            // only if a chord point lies in the disk of radius rho + r about the
+            // same centre, which works out to G(u, n + r) - r < rho. Tight for
+            // the straight or gently bent runs where the box is loose.
+            const double ex = node.chord_x + node.chord_len * node.chord_ux;
+            const double ey = node.chord_y + node.chord_len * node.chord_uy;
+            const double ua = f.u(node.chord_x, node.chord_y), na = f.n(node.chord_x, node.chord_y);
+            const double ub = f.u(ex, ey), nb = f.n(ex, ey);
+            const double r = node.radius * (1.0 + 1e-9) + 1e-12 * (node.chord_len + L);  // rounding room
+            side_bound[0] = std::max(side_bound[0], tangent_disk_bound(L, ua, na + r, ub, nb + r) - r);
+            side_bound[1] = std::max(side_bound[1], tangent_disk_bound(L, ua, -na + r, ub, -nb + r) - r);
+        }
         bool open = false;
         for (std::size_t i = 0; i < 4; ++i) {
             if (i >= 2 && narrow_only) continue;
@@ -184,6 +199,10 @@ std::array<double, 4> Polyline::segment_clearances(Eigen::Index j, double cap) c
             best[0] = std::min(best[0], left);
             best[1] = std::min(best[1], right);
             if (gap > kWideWindow) {
+                // The segment that limits the wide clearance: where a point that
+                // fails it is likely nearer (the other arm of a sharp corner).
+                if (left < best[2]) rival[0] = static_cast<std::int32_t>(k);
+                if (right < best[3]) rival[1] = static_cast<std::int32_t>(k);
                 best[2] = std::min(best[2], left);
                 best[3] = std::min(best[3], right);
             }
@@ -269,9 +288,10 @@ void Polyline::build_clearances() {
     clearance_right_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_vertex_.assign(static_cast<std::size_t>(n_vertices()), 0.0);
     std::vector<double> wide(static_cast<std::size_t>(2 * ns));
+    rival_.assign(static_cast<std::size_t>(2 * ns), -1);
     for (Eigen::Index j = 0; j < ns; ++j) {
         const auto i = static_cast<std::size_t>(j);
-        const std::array<double, 4> c = segment_clearances(j, cap);
+        const std::array<double, 4> c = segment_clearances(j, cap, &rival_[2 * i]);
         clearance_left_[i] = c[0];
         clearance_right_[i] = c[1];
         // A wider window can only allow more.
@@ -520,6 +540,14 @@ void Polyline::dense_distances(const Prefix& pre, const double* xs, const double
             if (t >= 0.0 && t <= len) {
                 guess = k;
                 done = certify_slab(p, pre, k, t, &d2);
+                if (!done) {
+                    // Too far out for this segment's clearances: perhaps near enough to
+                    // the part of the path that limits them (the other arm of a
+                    // corner) to be certified there. The chain stays on k.
+                    const double side = (p.y() - g.y) * g.dx - (p.x() - g.x) * g.dy;
+                    Eigen::Index r = rival_[2 * static_cast<std::size_t>(k) + (side > 0.0 ? 0 : 1)];
+                    if (r >= 0 && r <= m) done = certified(p, pre, &r, &d2);
+                }
             } else if ((k > guess && t < 0.0) || (k < guess && t > len)) {
                 // Past the end of one segment and before the start of the next:
                 // the wedge of the corner between them.

@@ -142,7 +142,7 @@ private:
     Prefix prefix(double s_max) const;  // without the end clearance
     std::int32_t build(std::int32_t first, std::int32_t last);
     void build_clearances();
-    std::array<double, 4> segment_clearances(Eigen::Index j, double cap) const;
+    std::array<double, 4> segment_clearances(Eigen::Index j, double cap, std::int32_t* rival) const;
     double cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, Eigen::Index lo, Eigen::Index hi,
                        double limit) const;
     Eigen::Index segment_near(double s, Eigen::Index lo, Eigen::Index hi) const;
@@ -167,6 +167,8 @@ private:
     std::vector<double> clearance_left_, clearance_right_, clearance_vertex_;
     // Clearances for the wide window, per segment: left and right, rounded down.
     std::vector<float> wide_clearance_;
+    // Per segment and side, the segment that limits the wide clearance (-1: none).
+    std::vector<std::int32_t> rival_;
     // Arc-length buckets: bucket b starts in segment bucket_segment_[b].
     std::vector<std::int32_t> bucket_segment_;
     double bucket_scale_ = 0.0;  // buckets per metre
