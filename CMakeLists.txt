@@ -35,7 +35,9 @@ endif()
 message(STATUS "catsim: Eigen ${Eigen3_VERSION} from ${Eigen3_DIR}")
 
 if(CATSIM_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # -O1 as the sanitizer documentation recommends: unoptimised code would make
+  # the dense-centerline tests take minutes instead of seconds.
+  add_compile_options(-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

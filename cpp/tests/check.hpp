@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cmath>
+#include <chrono>
 #include <cstdio>
 #include <functional>
 #include <string>
@@ -46,13 +47,15 @@ struct Register {
 inline int run_all() {
     for (auto& [name, f] : Registry::get().tests) {
         const int before = failures();
+        const auto start = std::chrono::steady_clock::now();
         try {
             f();
         } catch (const std::exception& e) {
             ++failures();
             std::fprintf(stderr, "%s: unexpected exception: %s\n", name.c_str(), e.what());
         }
-        std::printf("[%s] %s\n", failures() == before ? "PASS" : "FAIL", name.c_str());
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        std::printf("[%s] %s (%.2f s)\n", failures() == before ? "PASS" : "FAIL", name.c_str(), seconds);
     }
     std::printf("%d checks, %d failed\n", checks(), failures());
     return failures() == 0 ? 0 : 1;
@@ -61,12 +64,22 @@ inline int run_all() {
 }  // namespace check
 
 #define CHECK(expr) ::check::report(static_cast<bool>(expr), #expr, __FILE__, __LINE__)
+// The operands are evaluated once; the message with their values is only built
+// for a failure (building it for every passing check slows sanitizer runs down).
 #define CHECK_CLOSE(a, b, rel)                                                                      \
-    ::check::report(::check::close((a), (b), (rel), 1e-300), #a " ~ " #b, __FILE__, __LINE__,      \
-                    "(" + std::to_string(a) + " vs " + std::to_string(b) + ")")
+    do {                                                                                            \
+        const double a_ = (a), b_ = (b);                                                            \
+        const bool ok_ = ::check::close(a_, b_, (rel), 1e-300);                                     \
+        ::check::report(ok_, #a " ~ " #b, __FILE__, __LINE__,                                       \
+                        ok_ ? std::string() : "(" + std::to_string(a_) + " vs " + std::to_string(b_) + ")"); \
+    } while (0)
 #define CHECK_NEAR(a, b, abs_tol)                                                                   \
-    ::check::report(std::abs((a) - (b)) <= (abs_tol), #a " ~ " #b, __FILE__, __LINE__,            \
-                    "(" + std::to_string(a) + " vs " + std::to_string(b) + ")")
+    do {                                                                                            \
+        const double a_ = (a), b_ = (b);                                                            \
+        const bool ok_ = std::abs(a_ - b_) <= (abs_tol);                                            \
+        ::check::report(ok_, #a " ~ " #b, __FILE__, __LINE__,                                       \
+                        ok_ ? std::string() : "(" + std::to_string(a_) + " vs " + std::to_string(b_) + ")"); \
+    } while (0)
 #define CHECK_THROWS(stmt)                                                                          \
     do {                                                                                            \
         bool thrown_ = false;                                                                       \
