@@ -270,7 +270,8 @@ NearestPoint Polyline::nearest(const Vec2& p, double s_max, Eigen::Index hint) c
 void Polyline::distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
                          double* out, Eigen::Index* hint) const {
     if (pre.last_segment + 1 > kScanSegments) {
-        dense_distances(pre, xs, ys, count, out, hint);
+        const Run run{xs, ys, count, out, hint};
+        dense_distances(pre, &run, 1);
         return;
     }
     for (Eigen::Index j = 0; j < count; ++j) out[j] = std::numeric_limits<double>::infinity();
@@ -291,6 +292,15 @@ void Polyline::distances(const Prefix& pre, const double* xs, const double* ys, 
         }
     }
     for (Eigen::Index j = 0; j < count; ++j) out[j] = std::sqrt(out[j]);
+}
+
+void Polyline::distances(const Prefix& pre, const Run* runs, int n_runs) const {
+    if (n_runs < 0 || n_runs > kMaxRuns) throw std::invalid_argument("distances: 0 to kMaxRuns runs");
+    if (pre.last_segment + 1 > kScanSegments) {
+        dense_distances(pre, runs, n_runs);
+        return;
+    }
+    for (int r = 0; r < n_runs; ++r) distances(pre, runs[r].xs, runs[r].ys, runs[r].count, runs[r].out, runs[r].hint);
 }
 
 double Polyline::distance(const Vec2& p, double s_max, Eigen::Index* hint) const {

@@ -508,8 +508,7 @@ inline bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* 
     return true;
 }
 
-void Polyline::dense_distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
-                               double* out, Eigen::Index* hint) const {
+void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) const {
     // Certified window first; the hierarchy where the certificate does not hold.
     // Either way the value is the minimum over the same nearest segment.
     const bool certify = !clearance_left_.empty();
@@ -521,8 +520,8 @@ void Polyline::dense_distances(const Prefix& pre, const double* xs, const double
     struct Chain {
         Eigen::Index h, step, first;
     };
-    auto advance = [&](Chain& chain, Eigen::Index j, bool first) {
-        const Vec2 p(xs[j], ys[j]);
+    auto advance = [&](const Run& run, Chain& chain, Eigen::Index j, bool first) {
+        const Vec2 p(run.xs[j], run.ys[j]);
         double d2;
         bool done = false;
         const Eigen::Index h = chain.h;
@@ -561,25 +560,50 @@ void Polyline::dense_distances(const Prefix& pre, const double* xs, const double
             } else {
                 done = certified(p, pre, &guess, &d2);  // farther off
             }
+        } else if (certify && guess == m && m >= 1) {
+            // At the end of the prefix (the body's tip runs ahead of its target).
+            const Segment& g = seg[m];
+            const double px = p.x() - g.x, py = p.y() - g.y;
+            const double t = px * g.dx + py * g.dy;
+            if (t >= 0.0 && t <= pre.last_length) {
+                done = certify_slab(p, pre, m, t, &d2);
+            } else if (t > pre.last_length) {
+                const double ex = px - pre.last_length * g.dx, ey = py - pre.last_length * g.dy;
+                done = ex * ex + ey * ey <= pre.end_clearance * pre.end_clearance;
+                if (done) d2 = window_d2(p, pre, m - kWindow, m);
+            } else {
+                done = certified(p, pre, &guess, &d2);
+            }
         } else if (certify && guess >= 0) {
             done = certified(p, pre, &guess, &d2);
         }
         if (done) {
-            out[j] = d2;
+            run.out[j] = d2;
         } else {
             const NearestPoint np = nearest(p, pre.s_max, h);
-            out[j] = np.distance2;
+            run.out[j] = np.distance2;
             guess = np.segment;
         }
         chain.step = (h < 0 || first) ? 0 : guess - h;
         chain.h = guess;
         if (first) chain.first = guess;
     };
-    Chain chain{hint ? *hint : -1, 0, -1};
-    for (Eigen::Index j = 0; j < count; ++j) advance(chain, j, j == 0);
-    // Square roots last, in a loop that vectorises, off the chains of searches.
-    for (Eigen::Index j = 0; j < count; ++j) out[j] = std::sqrt(out[j]);
-    if (hint && count > 0) *hint = chain.first;
+    // Several runs are searched in lockstep: their chains are independent, so
+    // the processor overlaps them instead of waiting on one.
+    Chain chains[kMaxRuns];
+    Eigen::Index longest = 0;
+    for (int r = 0; r < n_runs; ++r) {
+        chains[r] = {runs[r].hint ? *runs[r].hint : -1, 0, -1};
+        longest = std::max(longest, runs[r].count);
+    }
+    for (Eigen::Index j = 0; j < longest; ++j)
+        for (int r = 0; r < n_runs; ++r)
+            if (j < runs[r].count) advance(runs[r], chains[r], j, j == 0);
+    for (int r = 0; r < n_runs; ++r) {
+        // Square roots last, in a loop that vectorises, off the chains of searches.
+        for (Eigen::Index j = 0; j < runs[r].count; ++j) runs[r].out[j] = std::sqrt(runs[r].out[j]);
+        if (runs[r].hint && runs[r].count > 0) *runs[r].hint = chains[r].first;
+    }
 }
 
 bool Polyline::certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const {

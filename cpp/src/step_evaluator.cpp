@@ -116,12 +116,18 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
     const Polyline::Prefix reference = path.prepare(target_arc);  // once: every candidate shares it
 
     auto run_chunk = [&](Eigen::Index begin, Eigen::Index end) {
+        // Bodies are built kBodies at a time and their distances searched
+        // together (see Polyline::Run): on dense centerlines the searches
+        // interleave. Every value is the same as one body at a time.
+        constexpr int kBodies = 2;
         std::vector<double> moments(static_cast<std::size_t>(n));
         std::vector<Pose> poses(static_cast<std::size_t>(n) + 1);
         const std::size_t S = layout.sigma.size();
-        std::vector<double> xs(S), ys(S), dist(S);
-        Eigen::Index hint = -1;
-        for (Eigen::Index k = begin; k < end; ++k) {
+        std::vector<double> xs(kBodies * S), ys(kBodies * S), dist(kBodies * S);
+        Eigen::Index hints[kBodies];
+        Vec2 tips[kBodies];
+        // Shape of candidate k at the body samples, into (bx, by); returns its tip.
+        auto body = [&](Eigen::Index k, double* bx, double* by) {
             for (int i = 0; i < n; ++i) moments[static_cast<std::size_t>(i)] = state.moments[i] + actions(k, i);
             const Pose base = advance_base(path, state, actions(k, n), target_arc, motion_);
             chain_.section_poses(moments.data(), base, poses.data());
@@ -159,26 +165,42 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
                         ux = std::cos(mid);
                         uy = std::sin(mid);
                     }
-                    xs[j] = p.x();
-                    ys[j] = p.y();
+                    bx[j] = p.x();
+                    by[j] = p.y();
                     ++j;
                 }
             }
-            // A body lying along the path has its first sample near arc length
-            // depth + sigma: start the search there (a hint: values unchanged).
-            hint = path.segment_of(state.depth + actions(k, n) + layout.sigma.front());
-            path.distances(reference, xs.data(), ys.data(), static_cast<Eigen::Index>(S), dist.data(), &hint);
-            double sum = 0.0, worst = 0.0;
-            for (std::size_t q = 0; q < S; ++q) {
-                sum += dist[q];
-                worst = std::max(worst, dist[q]);
+            return poses.back().point;
+        };
+        for (Eigen::Index k0 = begin; k0 < end; k0 += kBodies) {
+            const int count = static_cast<int>(std::min<Eigen::Index>(kBodies, end - k0));
+            Polyline::Run runs[kBodies];
+            for (int r = 0; r < count; ++r) {
+                const Eigen::Index k = k0 + r;
+                double* bx = xs.data() + r * S;
+                double* by = ys.data() + r * S;
+                tips[r] = body(k, bx, by);
+                // A body lying along the path has its first sample near arc length
+                // depth + sigma: start the search there (a hint: values unchanged).
+                hints[r] = path.segment_of(state.depth + actions(k, n) + layout.sigma.front());
+                runs[r] = {bx, by, static_cast<Eigen::Index>(S), dist.data() + r * S, &hints[r]};
             }
-            const double tip = (poses.back().point - target).norm();
-            const double mean = sum * inv_s;
-            out.tip_distance[k] = tip;
-            out.body_mean[k] = mean;
-            out.body_max[k] = worst;
-            out.objective[k] = tip + gamma_ * mean;
+            path.distances(reference, runs, count);
+            for (int r = 0; r < count; ++r) {
+                const Eigen::Index k = k0 + r;
+                const double* d = dist.data() + r * S;
+                double sum = 0.0, worst = 0.0;
+                for (std::size_t q = 0; q < S; ++q) {
+                    sum += d[q];
+                    worst = std::max(worst, d[q]);
+                }
+                const double tip = (tips[r] - target).norm();
+                const double mean = sum * inv_s;
+                out.tip_distance[k] = tip;
+                out.body_mean[k] = mean;
+                out.body_max[k] = worst;
+                out.objective[k] = tip + gamma_ * mean;
+            }
         }
     };
 

@@ -87,6 +87,19 @@ public:
         distances(prepare(s_max), xs, ys, count, out, hint);
     }
 
+    // Several runs at once, for example the bodies of up to kMaxRuns candidate
+    // catheters: the same values as one distances() call per run, but on dense
+    // polylines their searches interleave, which hides each one's latency.
+    struct Run {
+        const double* xs;
+        const double* ys;
+        Eigen::Index count;
+        double* out;
+        Eigen::Index* hint;  // may be null
+    };
+    static constexpr int kMaxRuns = 4;
+    void distances(const Prefix& prefix, const Run* runs, int n_runs) const;
+
     // The certified fast path on its own, for tests and diagnostics: true and
     // the distance in *distance when the clearance certificate holds for p
     // (searching from segment *hint, which is updated), false when the caller
@@ -149,8 +162,7 @@ private:
     bool certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const;
     bool certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const;
     double window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const;
-    void dense_distances(const Prefix& pre, const double* xs, const double* ys, Eigen::Index count,
-                         double* out, Eigen::Index* hint) const;
+    void dense_distances(const Prefix& pre, const Run* runs, int n_runs) const;
     // Squared distance from p to segment i limited to length `usable`; t = position along it.
     double segment_distance2(const Vec2& p, Eigen::Index i, double usable, double* t) const;
 
