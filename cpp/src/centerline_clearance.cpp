@@ -33,6 +33,10 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "catsim/centerline.hpp"
 
 namespace catsim {
@@ -596,9 +600,89 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
         chains[r] = {runs[r].hint ? *runs[r].hint : -1, 0, -1};
         longest = std::max(longest, runs[r].count);
     }
-    for (Eigen::Index j = 0; j < longest; ++j)
+#if defined(__SSE2__)
+    // Two runs of equal length (the evaluator's pairs of bodies): the common
+    // case, a point that projects onto its guess or a neighbour and lies within
+    // that segment's clearance, is done for both runs at once, one run per SIMD
+    // lane: the window of one neighbour each side (only the segment itself when
+    // both points are well inside on a side their neighbours turn away from).
+    // The arithmetic is the scalar path's, operation for operation, so the
+    // values are the same bits. Anything else takes the scalar path, for both.
+    const bool pair = certify && n_runs == 2 && runs[0].count == runs[1].count && m >= 2;
+#else
+    const bool pair = false;
+#endif
+    for (Eigen::Index j = 0; j < longest; ++j) {
+#if defined(__SSE2__)
+        if (pair && j > 0) {
+            Chain& c0 = chains[0];
+            Chain& c1 = chains[1];
+            const Eigen::Index g0 = c0.h + c0.step, g1 = c1.h + c1.step;
+            if (c0.h >= 0 && c1.h >= 0 && g0 >= 2 && g0 < m - 2 && g1 >= 2 && g1 < m - 2) {
+                const Segment& a0 = seg[g0];
+                const Segment& a1 = seg[g1];
+                const __m128d px = _mm_set_pd(runs[1].xs[j], runs[0].xs[j]);
+                const __m128d py = _mm_set_pd(runs[1].ys[j], runs[0].ys[j]);
+                const __m128d tc = _mm_add_pd(_mm_mul_pd(_mm_sub_pd(px, _mm_set_pd(a1.x, a0.x)), _mm_set_pd(a1.dx, a0.dx)),
+                                              _mm_mul_pd(_mm_sub_pd(py, _mm_set_pd(a1.y, a0.y)), _mm_set_pd(a1.dy, a0.dy)));
+                const int past = _mm_movemask_pd(_mm_cmpgt_pd(tc, _mm_set_pd(a1.length, a0.length)));
+                const int before = _mm_movemask_pd(_mm_cmplt_pd(tc, _mm_setzero_pd()));
+                const Eigen::Index k0 = g0 + (past & 1) - (before & 1);
+                const Eigen::Index k1 = g1 + ((past >> 1) & 1) - ((before >> 1) & 1);
+                const Segment& b0 = seg[k0];
+                const Segment& b1 = seg[k1];
+                const __m128d dx = _mm_set_pd(b1.dx, b0.dx), dy = _mm_set_pd(b1.dy, b0.dy);
+                const __m128d qx = _mm_sub_pd(px, _mm_set_pd(b1.x, b0.x));
+                const __m128d qy = _mm_sub_pd(py, _mm_set_pd(b1.y, b0.y));
+                const __m128d t = _mm_add_pd(_mm_mul_pd(qx, dx), _mm_mul_pd(qy, dy));
+                const __m128d n = _mm_sub_pd(_mm_mul_pd(qy, dx), _mm_mul_pd(qx, dy));
+                const __m128d len = _mm_set_pd(b1.length, b0.length);
+                const __m128d abs_n = _mm_andnot_pd(_mm_set1_pd(-0.0), n);
+                const int left = _mm_movemask_pd(_mm_cmpgt_pd(n, _mm_setzero_pd()));
+                const double cl0 = (left & 1) ? b0.clear_left : b0.clear_right;
+                const double cl1 = (left & 2) ? b1.clear_left : b1.clear_right;
+                // In the slab of k and within its clearance: the window k - 1..k + 1 decides.
+                const __m128d in = _mm_and_pd(_mm_and_pd(_mm_cmpge_pd(t, _mm_setzero_pd()), _mm_cmple_pd(t, len)),
+                                              _mm_cmple_pd(abs_n, _mm_set_pd(cl1, cl0)));
+                if (_mm_movemask_pd(in) == 3) {
+                    const __m128d inset = _mm_mul_pd(_mm_set1_pd(1e-6), _mm_add_pd(len, abs_n));
+                    const __m128d inside = _mm_and_pd(_mm_cmpge_pd(t, inset), _mm_cmple_pd(t, _mm_sub_pd(len, inset)));
+                    const bool convex0 = b0.flags & ((left & 1) ? kConvexLeft : kConvexRight);
+                    const bool convex1 = b1.flags & ((left & 2) ? kConvexLeft : kConvexRight);
+                    // segment_d2 of k with along = t (inside the segment the clamp keeps it).
+                    const __m128d ex = _mm_sub_pd(qx, _mm_mul_pd(t, dx));
+                    const __m128d ey = _mm_sub_pd(qy, _mm_mul_pd(t, dy));
+                    __m128d d2 = _mm_add_pd(_mm_mul_pd(ex, ex), _mm_mul_pd(ey, ey));
+                    if (!(convex0 && convex1 && _mm_movemask_pd(inside) == 3)) {
+                        // Not both on a convex side well inside: the neighbours too
+                        // (k - 1 and k + 1 are whole segments of the prefix here).
+                        auto neighbour = [&](const Segment& s0, const Segment& s1) {
+                            const __m128d ndx = _mm_set_pd(s1.dx, s0.dx), ndy = _mm_set_pd(s1.dy, s0.dy);
+                            const __m128d rx = _mm_sub_pd(px, _mm_set_pd(s1.x, s0.x));
+                            const __m128d ry = _mm_sub_pd(py, _mm_set_pd(s1.y, s0.y));
+                            __m128d along = _mm_add_pd(_mm_mul_pd(rx, ndx), _mm_mul_pd(ry, ndy));
+                            along = _mm_min_pd(_mm_max_pd(along, _mm_setzero_pd()), _mm_set_pd(s1.length, s0.length));
+                            const __m128d fx = _mm_sub_pd(rx, _mm_mul_pd(along, ndx));
+                            const __m128d fy = _mm_sub_pd(ry, _mm_mul_pd(along, ndy));
+                            return _mm_add_pd(_mm_mul_pd(fx, fx), _mm_mul_pd(fy, fy));
+                        };
+                        d2 = _mm_min_pd(d2, neighbour(seg[k0 - 1], seg[k1 - 1]));
+                        d2 = _mm_min_pd(d2, neighbour(seg[k0 + 1], seg[k1 + 1]));
+                    }
+                    _mm_storel_pd(runs[0].out + j, d2);
+                    _mm_storeh_pd(runs[1].out + j, d2);
+                    c0.step = k0 - c0.h;
+                    c0.h = k0;
+                    c1.step = k1 - c1.h;
+                    c1.h = k1;
+                    continue;
+                }
+            }
+        }
+#endif
         for (int r = 0; r < n_runs; ++r)
             if (j < runs[r].count) advance(runs[r], chains[r], j, j == 0);
+    }
     for (int r = 0; r < n_runs; ++r) {
         // Square roots last, in a loop that vectorises, off the chains of searches.
         for (Eigen::Index j = 0; j < runs[r].count; ++j) runs[r].out[j] = std::sqrt(runs[r].out[j]);

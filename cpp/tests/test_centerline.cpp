@@ -279,6 +279,49 @@ TEST(certificates_never_hold_where_they_must_not) {
     }
 }
 
+TEST(runs_searched_together_equal_runs_searched_alone) {
+    // The evaluator hands bodies over in pairs, whose searches share SIMD
+    // lanes: the values must be those of one run at a time, to the bit, and
+    // brute force's. Paths: smooth arcs, a resampled straight zigzag (whole
+    // straight stretches, both sides convex), a hairpin.
+    std::mt19937_64 rng(37);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    Points2d zig(4001, 2);
+    for (int i = 0; i <= 4000; ++i) {
+        const int leg = i / 1000, along = i % 1000;
+        const double x = 0.004 * along, base = 4.0 * leg;
+        zig.row(i) << (leg % 2 == 0 ? x : 4.0 - x), base + (leg % 2 == 0 ? 0.3 * x : 1.2 - 0.3 * x);
+    }
+    Points2d pin(2001, 2);
+    for (int i = 0; i <= 1000; ++i) pin.row(i) << 0.0, 0.005 * i;
+    for (int i = 1; i <= 1000; ++i) pin.row(1000 + i) << 0.1, 5.0 - 0.005 * i;
+    const Points2d paths[] = {dense_arcs(6000), zig, pin};
+    for (const Points2d& v : paths) {
+        Polyline path(v);
+        for (int pair = 0; pair < 40; ++pair) {
+            std::vector<double> xa, ya, xb, yb;
+            const double s0 = u01(rng) * (path.length() - 2.5);
+            body_near(rng, path, s0, pair % 3 == 0 ? 0.3 : 0.05, 100, xa, ya);
+            body_near(rng, path, s0 + 0.05 * u01(rng), 0.05, 100, xb, yb);
+            const double s_max = pair % 5 == 0 ? s0 + 1.0 : std::min(path.length(), s0 + 2.1);
+            const Polyline::Prefix pre = path.prepare(s_max);
+            std::vector<double> oa(100), ob(100), sa(100), sb(100);
+            Eigen::Index ha = path.segment_of(s0), hb = ha, h1 = ha, h2 = ha;
+            const Polyline::Run runs[2] = {{xa.data(), ya.data(), 100, oa.data(), &ha},
+                                           {xb.data(), yb.data(), 100, ob.data(), &hb}};
+            path.distances(pre, runs, 2);
+            path.distances(pre, xa.data(), ya.data(), 100, sa.data(), &h1);
+            path.distances(pre, xb.data(), yb.data(), 100, sb.data(), &h2);
+            for (int j = 0; j < 100; ++j) {
+                CHECK(oa[j] == sa[j]);
+                CHECK(ob[j] == sb[j]);
+                CHECK_NEAR(oa[j], brute_distance(v, Vec2(xa[j], ya[j]), s_max), 1e-12);
+                CHECK_NEAR(ob[j], brute_distance(v, Vec2(xb[j], yb[j]), s_max), 1e-12);
+            }
+        }
+    }
+}
+
 TEST(segment_lookup_by_buckets_equals_binary_search) {
     // Dense polylines look segments up through arc-length buckets; the answer
     // must be the binary search's: arc[k] < s <= arc[k + 1], clamped.
