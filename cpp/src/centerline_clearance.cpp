@@ -436,10 +436,11 @@ inline bool Polyline::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Inde
     return true;
 }
 
+// Out of line: the rare, branchy search stays out of the hot loop's code.
 #if defined(__GNUC__)
-__attribute__((always_inline))
+__attribute__((noinline))
 #endif
-inline bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const {
+bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const {
     const Eigen::Index m = pre.last_segment;
     const Segment* seg = segments_.data();
     // Arc length from the start of segment g to the foot of a point projecting
@@ -588,9 +589,21 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
             run.out[j] = np.distance2;
             guess = np.segment;
         }
-        chain.step = (h < 0 || first) ? 0 : guess - h;
+        if (first) {
+            // No step seen yet: expect the foot to move as far along the path as
+            // the point moves to the next one (a guess; the search checks it).
+            chain.step = 0;
+            if (j + 1 < run.count && guess >= 0) {
+                const Segment& g = seg[guess];
+                const double ahead = ((run.xs[j + 1] - p.x()) * g.dx + (run.ys[j + 1] - p.y()) * g.dy) *
+                                     static_cast<double>(g.inv_length);
+                chain.step = static_cast<Eigen::Index>(std::lround(std::clamp(ahead, -1e4, 1e4)));
+            }
+            chain.first = guess;
+        } else {
+            chain.step = h < 0 ? 0 : guess - h;
+        }
         chain.h = guess;
-        if (first) chain.first = guess;
     };
     // Several runs are searched in lockstep: their chains are independent, so
     // the processor overlaps them instead of waiting on one.
