@@ -13,7 +13,9 @@
 // that holds segment j) is the minimum over the window alone. For a smooth curve
 // of radius R sampled densely, rho_j is about R w / (w + 1) on the inner side and
 // limited only by far parts of the path on the outer side, so almost every
-// point of a catheter body near a vessel centerline is certified.
+// point of a catheter body near a vessel centerline is certified. Each segment
+// keeps rho for w = kWindow (1) and for w = kWideWindow (5, for points farther
+// out on the inner side of a bend), on both sides.
 //
 // A point that projects onto no segment lies in the outer wedge of a corner v,
 // between the outer normals of its two segments. There d = |p - v| and, writing
@@ -22,12 +24,24 @@
 // either at one of the wedge's two edges, which is the tangent-disk ratio of the
 // adjacent segments at their common end (bounded by their clearances), or, when
 // y itself points into the wedge, it is |y| / 2. The corner's clearance is the
-// least of the three.
+// least of the three. The end point of a prefix is a corner whose wedge is the
+// half-plane ahead of it; its clearance depends on s_max and is found once per
+// prefix (prepare()).
 //
 // The infima are computed in closed form per segment pair (G is convex along a
-// segment wherever e and n are affine), over a pruned hierarchy search, and then
-// shrunk by a relative margin so that rounding can never let an excluded segment
-// come out nearer than the window's minimum.
+// segment wherever e and n are affine), over a hierarchy search that prunes a
+// subtree by an exact bound over its capsule, and then shrunk by a relative
+// margin so that rounding can never let an excluded segment come out nearer
+// than the window's minimum. The window's minimum uses the very arithmetic of
+// the hierarchy's segment distance, so both give the same bits.
+//
+// Queries (dense_distances()) follow the points of a run, such as a catheter
+// body, along the path: each point's segment is guessed from the previous
+// point's and the step between them, corrected by one segment either way
+// without a branch, and certified there; two runs (two candidate bodies) share
+// SIMD lanes for the common case. Points the certificate does not cover take a
+// stepwise search, then the segment that limits the clearance (the other arm of
+// a corner), then the hierarchy.
 #include <algorithm>
 #include <array>
 #include <cmath>
