@@ -558,14 +558,6 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
             if (t >= 0.0 && t <= len) {
                 guess = k;
                 done = certify_slab(p, pre, k, t, &d2);
-                if (!done) {
-                    // Too far out for this segment's clearances: perhaps near enough to
-                    // the part of the path that limits them (the other arm of a
-                    // corner) to be certified there. The chain stays on k.
-                    const double side = (p.y() - g.y) * g.dx - (p.x() - g.x) * g.dy;
-                    Eigen::Index r = rival_[2 * static_cast<std::size_t>(k) + (side > 0.0 ? 0 : 1)];
-                    if (r >= 0 && r <= m) done = certified(p, pre, &r, &d2);
-                }
             } else if ((k > guess && t < 0.0) || (k < guess && t > len)) {
                 // Past the end of one segment and before the start of the next:
                 // the wedge of the corner between them.
@@ -595,6 +587,15 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
             }
         } else if (certify && guess >= 0) {
             done = certified(p, pre, &guess, &d2);
+        }
+        if (!done && certify && guess >= 0 && guess <= m) {
+            // Too far out for the clearances here: perhaps near enough to the part
+            // of the path that limits them (the other arm of a corner) to be
+            // certified there. The chain stays where it was.
+            const Segment& g = seg[guess];
+            const double side = (p.y() - g.y) * g.dx - (p.x() - g.x) * g.dy;
+            Eigen::Index r = rival_[2 * static_cast<std::size_t>(guess) + (side > 0.0 ? 0 : 1)];
+            if (r >= 0 && r <= m) done = certified(p, pre, &r, &d2);
         }
         if (done) {
             run.out[j] = d2;

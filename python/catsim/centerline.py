@@ -1,7 +1,8 @@
 """Vessel centerlines: planar polylines with arc-length queries (method.md 2-3).
 
 Public API in cm; the C++ core holds the polyline in metres with a bounding
-volume hierarchy for exact, fast distances to a prefix of the path.
+volume hierarchy and, for dense polylines, per-segment clearance certificates:
+exact, fast distances to a prefix of the path.
 """
 
 from __future__ import annotations
