@@ -539,6 +539,20 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
     struct Chain {
         Eigen::Index h, step, first;
     };
+    // After a run's first point, found on segment k: no step seen yet, so expect
+    // the foot to move as far along the path as the point moves to the next one
+    // (a guess; the search checks it).
+    auto start = [&](const Run& run, Chain& chain, Eigen::Index j, Eigen::Index k) {
+        chain.step = 0;
+        if (j + 1 < run.count && k >= 0) {
+            const Segment& g = seg[k];
+            const double ahead = ((run.xs[j + 1] - run.xs[j]) * g.dx + (run.ys[j + 1] - run.ys[j]) * g.dy) *
+                                 static_cast<double>(g.inv_length);
+            chain.step = static_cast<Eigen::Index>(std::lround(std::clamp(ahead, -1e4, 1e4)));
+        }
+        chain.first = k;
+        chain.h = k;
+    };
     auto advance = [&](const Run& run, Chain& chain, Eigen::Index j, bool first) {
         const Vec2 p(run.xs[j], run.ys[j]);
         double d2;
@@ -605,20 +619,11 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
             guess = np.segment;
         }
         if (first) {
-            // No step seen yet: expect the foot to move as far along the path as
-            // the point moves to the next one (a guess; the search checks it).
-            chain.step = 0;
-            if (j + 1 < run.count && guess >= 0) {
-                const Segment& g = seg[guess];
-                const double ahead = ((run.xs[j + 1] - p.x()) * g.dx + (run.ys[j + 1] - p.y()) * g.dy) *
-                                     static_cast<double>(g.inv_length);
-                chain.step = static_cast<Eigen::Index>(std::lround(std::clamp(ahead, -1e4, 1e4)));
-            }
-            chain.first = guess;
+            start(run, chain, j, guess);
         } else {
             chain.step = h < 0 ? 0 : guess - h;
+            chain.h = guess;
         }
-        chain.h = guess;
     };
     // Several runs are searched in lockstep: their chains are independent, so
     // the processor overlaps them instead of waiting on one.
@@ -642,7 +647,7 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
 #endif
     for (Eigen::Index j = 0; j < longest; ++j) {
 #if defined(__SSE2__)
-        if (pair && j > 0) {
+        if (pair) {
             Chain& c0 = chains[0];
             Chain& c1 = chains[1];
             const Eigen::Index g0 = c0.h + c0.step, g1 = c1.h + c1.step;
@@ -699,10 +704,15 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
                     }
                     _mm_storel_pd(runs[0].out + j, d2);
                     _mm_storeh_pd(runs[1].out + j, d2);
-                    c0.step = k0 - c0.h;
-                    c0.h = k0;
-                    c1.step = k1 - c1.h;
-                    c1.h = k1;
+                    if (j == 0) {
+                        start(runs[0], c0, j, k0);
+                        start(runs[1], c1, j, k1);
+                    } else {
+                        c0.step = k0 - c0.h;
+                        c0.h = k0;
+                        c1.step = k1 - c1.h;
+                        c1.h = k1;
+                    }
                     continue;
                 }
             }
