@@ -196,6 +196,18 @@ TEST(clearances_are_about_the_radius_on_a_dense_arc) {
         CHECK(inside >= 0.75 * expect_inside);
         CHECK(path.segment_clearance(j, -1) > 0.75 * 0.5 * R);  // the far side of the 3/4 circle
         CHECK(path.vertex_clearance(j) > 0.0);
+        // The wide window (5 neighbours): the first excluded vertex is 5 chords
+        // past the segment's end, at e = c sum cos(i a), n = c sum sin(i a), i = 1..5.
+        double e = 0, nn = 0;
+        for (int i = 1; i <= static_cast<int>(Polyline::kWideWindow); ++i) {
+            e += c * std::cos(i * a);
+            nn += c * std::sin(i * a);
+        }
+        const double expect_wide = (e * e + nn * nn) / (2 * nn);  // about 5 R / 6
+        const double wide = path.wide_segment_clearance(j, +1);
+        CHECK(wide <= expect_wide * (1 + 1e-9));
+        CHECK(wide >= 0.8 * expect_wide);
+        CHECK(wide >= inside);
     }
 }
 
