@@ -280,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
         r6, r4 = c6.rate("cpp", K), c4.rate("cpp", K)
         b6, b4 = c6.rate("batched", c6.k_batched), c4.rate("batched", c4.k_batched)
         slow.append(r6 / r4)
-        print(f"| {n} | {r6:,.0f} | {r4:,.0f} | {r6 / r4:.1f}x | {b6 / b4:.0f}x |")
+        print(f"| {n} | {r6:,.0f} | {r4:,.0f} | {r6 / r4:.2f}x | {b6 / b4:.0f}x |")
     print()
 
     print("| n | C++ curved 10^4-vertex evals/s | vs 6-segment |")
@@ -288,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     for case in curved_cases:
         c6 = next(c for c in cases if c.n == case.n and c.label == "6-segment")
         rc = case.rate("cpp", K)
-        print(f"| {case.n} | {rc:,.0f} | {c6.rate('cpp', K) / rc:.1f}x slower |")
+        print(f"| {case.n} | {rc:,.0f} | {c6.rate('cpp', K) / rc:.2f}x slower |")
     print()
 
     coarse_cases = [c for c in cases if c.label == "6-segment"]
@@ -301,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print("targets (6-segment centerline for the ratios; worst n):")
     for text, value, met in lines:
-        print(f"  {text + ':':<44} {value:.1f}x, {'met' if met else 'NOT met'}")
+        print(f"  {text + ':':<44} {value:.2f}x, {'met' if met else 'NOT met'}")
     return 0
 
 
