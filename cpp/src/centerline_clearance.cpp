@@ -645,6 +645,16 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
 #else
     const bool pair = false;
 #endif
+#if defined(__SSE2__)
+    // Local copies: stores through the output pointers could otherwise make the
+    // compiler reload the run descriptors at every point.
+    const double* const xs0 = pair ? runs[0].xs : nullptr;
+    const double* const ys0 = pair ? runs[0].ys : nullptr;
+    const double* const xs1 = pair ? runs[1].xs : nullptr;
+    const double* const ys1 = pair ? runs[1].ys : nullptr;
+    double* const out0 = pair ? runs[0].out : nullptr;
+    double* const out1 = pair ? runs[1].out : nullptr;
+#endif
     for (Eigen::Index j = 0; j < longest; ++j) {
 #if defined(__SSE2__)
         if (pair) {
@@ -654,8 +664,8 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
             if (c0.h >= 0 && c1.h >= 0 && g0 >= 2 && g0 < m - 2 && g1 >= 2 && g1 < m - 2) {
                 const Segment& a0 = seg[g0];
                 const Segment& a1 = seg[g1];
-                const __m128d px = _mm_set_pd(runs[1].xs[j], runs[0].xs[j]);
-                const __m128d py = _mm_set_pd(runs[1].ys[j], runs[0].ys[j]);
+                const __m128d px = _mm_set_pd(xs1[j], xs0[j]);
+                const __m128d py = _mm_set_pd(ys1[j], ys0[j]);
                 const __m128d tc = _mm_add_pd(_mm_mul_pd(_mm_sub_pd(px, _mm_set_pd(a1.x, a0.x)), _mm_set_pd(a1.dx, a0.dx)),
                                               _mm_mul_pd(_mm_sub_pd(py, _mm_set_pd(a1.y, a0.y)), _mm_set_pd(a1.dy, a0.dy)));
                 const int past = _mm_movemask_pd(_mm_cmpgt_pd(tc, _mm_set_pd(a1.length, a0.length)));
@@ -702,8 +712,8 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
                         d2 = _mm_min_pd(d2, neighbour(seg[k0 - 1], seg[k1 - 1]));
                         d2 = _mm_min_pd(d2, neighbour(seg[k0 + 1], seg[k1 + 1]));
                     }
-                    _mm_storel_pd(runs[0].out + j, d2);
-                    _mm_storeh_pd(runs[1].out + j, d2);
+                    _mm_storel_pd(out0 + j, d2);
+                    _mm_storeh_pd(out1 + j, d2);
                     if (j == 0) {
                         start(runs[0], c0, j, k0);
                         start(runs[1], c1, j, k1);

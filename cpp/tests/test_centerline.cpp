@@ -324,7 +324,18 @@ TEST(runs_searched_together_equal_runs_searched_alone) {
             path.distances(pre, runs, 2);
             path.distances(pre, xa.data(), ya.data(), 100, sa.data(), &h1);
             path.distances(pre, xb.data(), yb.data(), 100, sb.data(), &h2);
+            // Three runs of unequal lengths (no SIMD pairing), and none at all.
+            std::vector<double> o3a(100), o3b(60), o3c(100);
+            Eigen::Index h3[3] = {path.segment_of(s0), path.segment_of(s0), path.segment_of(s0)};
+            const Polyline::Run three[3] = {{xa.data(), ya.data(), 100, o3a.data(), &h3[0]},
+                                            {xb.data(), yb.data(), 60, o3b.data(), &h3[1]},
+                                            {xa.data(), ya.data(), 100, o3c.data(), nullptr}};
+            path.distances(pre, three, 3);
+            path.distances(pre, three, 0);
             for (int j = 0; j < 100; ++j) {
+                CHECK(o3a[j] == sa[j]);
+                CHECK(o3c[j] == sa[j]);
+                if (j < 60) CHECK(o3b[j] == sb[j]);
                 CHECK(oa[j] == sa[j]);
                 CHECK(ob[j] == sb[j]);
                 CHECK_NEAR(oa[j], brute_distance(v, Vec2(xa[j], ya[j]), s_max), 1e-12);
