@@ -70,11 +70,10 @@ Polyline::Polyline(Points2d vertices) : vertices_(std::move(vertices)) {
         g.bend = 0.0f;
         // Turn at each end (sin > 0: to the left) and whether it stays below 60 degrees.
         auto turn = [&](Eigen::Index a, double* sin_turn) {  // from segment a to a + 1
-            const Vec2 u = (vertices_.row(a + 1) - vertices_.row(a)).transpose().normalized();
-            const Vec2 w = (vertices_.row(a + 2) - vertices_.row(a + 1)).transpose().normalized();
+            const Vec2 u = directions_.row(a).transpose(), w = directions_.row(a + 1).transpose();
             *sin_turn = u.x() * w.y() - u.y() * w.x();
             // Turns below 1e-9 rad count as straight: a point well inside the
-            // segment (see certified()) is still nearer to it than to either neighbour.
+            // segment (see certify_slab()) is still nearer to it than to either neighbour.
             if (std::abs(*sin_turn) < 1e-9) *sin_turn = 0.0;
             return u.dot(w) > 0.5;  // below 60 degrees
         };
@@ -89,8 +88,7 @@ Polyline::Polyline(Points2d vertices) : vertices_(std::move(vertices)) {
             const bool acute = turn(i, &sin_turn);
             left = left && acute && sin_turn <= 0.0;
             right = right && acute && sin_turn >= 0.0;
-            const double next = (vertices_.row(i + 2) - vertices_.row(i + 1)).norm();
-            g.bend = static_cast<float>(sin_turn / (0.5 * (g.length + next)));
+            g.bend = static_cast<float>(sin_turn / (0.5 * (g.length + segment_lengths_[i + 1])));
         }
         g.flags = (left ? kConvexLeft : 0u) | (right ? kConvexRight : 0u);
     }
@@ -169,6 +167,13 @@ Vec2 Polyline::tangent(double s) const { return directions_.row(segment_of(s)).t
 double Polyline::heading(double s) const {
     const Eigen::Index k = segment_of(s);
     return std::atan2(directions_(k, 1), directions_(k, 0));
+}
+
+Pose Polyline::pose(double s) const {
+    const Eigen::Index k = segment_of(s);
+    const double along = s - arc_lengths_[k];
+    return {vertices_.row(k).transpose() + along * directions_.row(k).transpose(),
+            std::atan2(directions_(k, 1), directions_(k, 0))};
 }
 
 Polyline::Prefix Polyline::prefix(double s_max) const {

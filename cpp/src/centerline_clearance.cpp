@@ -450,6 +450,17 @@ inline bool Polyline::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Inde
     return true;
 }
 
+// The wedge of corner v (past the end of segment v - 1, before the start of v):
+// certified when p is within the corner's clearance of the vertex.
+inline bool Polyline::certify_corner(const Vec2& p, const Prefix& pre, Eigen::Index v, double* d2) const {
+    const Segment& corner = segments_[static_cast<std::size_t>(v)];
+    const double qx = p.x() - corner.x, qy = p.y() - corner.y;
+    const double r = corner.clear_corner;
+    if (!(qx * qx + qy * qy <= r * r)) return false;
+    *d2 = window_d2(p, pre, v - 1 - kWindow, v + kWindow);
+    return true;
+}
+
 // Out of line: the rare, branchy search stays out of the hot loop's code.
 #if defined(__GNUC__)
 __attribute__((noinline))
@@ -469,62 +480,44 @@ bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, d
     Eigen::Index k = std::clamp<Eigen::Index>(*hint, 0, m);
     Eigen::Index from = -1;
     int came = 0;  // +1: left `from` past its end, -1: before its start
-    Eigen::Index first = 0, last = -1;  // the window to scan
-    bool ok = false;
     for (int step = 0; step < kMaxSteps; ++step) {
         const Segment& g = seg[k];
         const double px = p.x() - g.x, py = p.y() - g.y;
         const double t = px * g.dx + py * g.dy;
         const double len = k == m ? pre.last_length : g.length;
+        bool ok;
         if (t < 0.0) {
             if (k == 0) return false;  // behind the start
-            if (from == k - 1 && came > 0) {
-                // Past the end of k - 1 and before the start of k: the wedge of corner k.
-                const double c = g.clear_corner;
-                if (!(px * px + py * py <= c * c)) return false;
-                first = k - 1 - kWindow;
-                last = k + kWindow;
-                ok = true;
-                break;
+            if (!(from == k - 1 && came > 0)) {
+                from = k;
+                came = -1;
+                k = step < 4 ? std::max<Eigen::Index>(0, k - 1 + static_cast<Eigen::Index>(ahead(g, t, px, py)))
+                              : std::min(k - 1, segment_near(arc_lengths_[k] + t, 0, m));
+                continue;
             }
-            from = k;
-            came = -1;
-            k = step < 4 ? std::max<Eigen::Index>(0, k - 1 + static_cast<Eigen::Index>(ahead(g, t, px, py)))
-                          : std::min(k - 1, segment_near(arc_lengths_[k] + t, 0, m));
+            ok = certify_corner(p, pre, k, d2);  // past the end of k - 1 and before the start of k
         } else if (t > len) {
             if (k == m) {
                 // Past the end of the prefix.
                 const double ex = px - len * g.dx, ey = py - len * g.dy;
-                if (!(ex * ex + ey * ey <= pre.end_clearance * pre.end_clearance)) return false;
-                first = m - kWindow;
-                last = m;
-                ok = true;
-                break;
+                ok = ex * ex + ey * ey <= pre.end_clearance * pre.end_clearance;
+                if (ok) *d2 = window_d2(p, pre, m - kWindow, m);
+            } else if (from == k + 1 && came < 0) {
+                ok = certify_corner(p, pre, k + 1, d2);
+            } else {
+                from = k;
+                came = +1;
+                k = step < 4 ? std::min(m, k + static_cast<Eigen::Index>(ahead(g, t, px, py)))
+                              : std::max(k + 1, segment_near(arc_lengths_[k] + t, 0, m));
+                continue;
             }
-            if (from == k + 1 && came < 0) {
-                const Segment& h = seg[k + 1];
-                const double qx = p.x() - h.x, qy = p.y() - h.y;
-                const double c = h.clear_corner;
-                if (!(qx * qx + qy * qy <= c * c)) return false;
-                first = k - kWindow;
-                last = k + 1 + kWindow;
-                ok = true;
-                break;
-            }
-            from = k;
-            came = +1;
-            k = step < 4 ? std::min(m, k + static_cast<Eigen::Index>(ahead(g, t, px, py)))
-                          : std::max(k + 1, segment_near(arc_lengths_[k] + t, 0, m));
         } else {
-            if (!certify_slab(p, pre, k, t, d2)) return false;
-            *hint = k;
-            return true;
+            ok = certify_slab(p, pre, k, t, d2);
         }
+        if (ok) *hint = k;
+        return ok;
     }
-    if (!ok) return false;
-    *d2 = window_d2(p, pre, first, last);
-    *hint = k;
-    return true;
+    return false;
 }
 
 void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) const {
@@ -575,31 +568,12 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
             } else if ((k > guess && t < 0.0) || (k < guess && t > len)) {
                 // Past the end of one segment and before the start of the next:
                 // the wedge of the corner between them.
-                const Eigen::Index v = std::max(k, guess);
-                const Segment& corner = seg[v];
-                const double qx = p.x() - corner.x, qy = p.y() - corner.y;
-                const double r = corner.clear_corner;
-                guess = v;
-                done = qx * qx + qy * qy <= r * r;
-                if (done) d2 = window_d2(p, pre, v - 1 - kWindow, v + kWindow);
+                guess = std::max(k, guess);
+                done = certify_corner(p, pre, guess, &d2);
             } else {
                 done = certified(p, pre, &guess, &d2);  // farther off
             }
-        } else if (certify && guess == m && m >= 1) {
-            // At the end of the prefix (the body's tip runs ahead of its target).
-            const Segment& g = seg[m];
-            const double px = p.x() - g.x, py = p.y() - g.y;
-            const double t = px * g.dx + py * g.dy;
-            if (t >= 0.0 && t <= pre.last_length) {
-                done = certify_slab(p, pre, m, t, &d2);
-            } else if (t > pre.last_length) {
-                const double ex = px - pre.last_length * g.dx, ey = py - pre.last_length * g.dy;
-                done = ex * ex + ey * ey <= pre.end_clearance * pre.end_clearance;
-                if (done) d2 = window_d2(p, pre, m - kWindow, m);
-            } else {
-                done = certified(p, pre, &guess, &d2);
-            }
-        } else if (certify && guess >= 0) {
+        } else if (certify && guess >= 0) {  // at either end of the prefix
             done = certified(p, pre, &guess, &d2);
         }
         if (!done && certify && guess >= 0 && guess <= m) {

@@ -62,10 +62,7 @@ SampleLayout layout_samples(const ArcChain& chain, const Eigen::Ref<const Eigen:
 
 Pose advance_base(const Polyline& path, const StepState& state, double dd, double target_arc,
                   BaseMotion motion) {
-    if (motion == BaseMotion::Rail) {
-        const double d = state.depth + dd;
-        return {path.point(d), path.heading(d)};
-    }
+    if (motion == BaseMotion::Rail) return path.pose(state.depth + dd);
     const Vec2 p = state.base.point + dd * Vec2(std::cos(state.base.heading), std::sin(state.base.heading));
     const NearestPoint np = path.nearest(p, target_arc);
     return {p, path.heading(np.arc_length)};

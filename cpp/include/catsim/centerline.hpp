@@ -53,6 +53,7 @@ public:
     Vec2 point(double s) const;
     Vec2 tangent(double s) const;
     double heading(double s) const;
+    Pose pose(double s) const;  // point(s) and heading(s), with one segment lookup
 
     // Distance from p to the prefix [0, s_max] (s_max clamped to [0, length]).
     // `hint` is a segment index near the answer (for example the answer of the
@@ -162,6 +163,7 @@ private:
     Eigen::Index segment_near(double s, Eigen::Index lo, Eigen::Index hi) const;
     bool certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const;
     bool certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const;
+    bool certify_corner(const Vec2& p, const Prefix& pre, Eigen::Index v, double* d2) const;
     double window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const;
     void dense_distances(const Prefix& pre, const Run* runs, int n_runs) const;
     // Squared distance from p to segment i limited to length `usable`; t = position along it.
