@@ -286,16 +286,7 @@ def track_from_dict(data: Mapping[str, Any]) -> TrackResult:
 
 
 def _summary_to_dict(row: ActuatorSummary) -> dict[str, Any]:
-    return {
-        "n": row.n,
-        "success_rate": row.success_rate,
-        "mean_time_s": row.mean_time_s,
-        "mean_full_time_s": row.mean_full_time_s,
-        "mean_discrepancy_cm": row.mean_discrepancy_cm,
-        "branches_passed": row.branches_passed,
-        "branches_total": row.branches_total,
-        "steps_solved": row.steps_solved,
-    }
+    return {key: getattr(row, key) for key in SUMMARY_KEYS}
 
 
 def track_summary(track: TrackResult) -> ActuatorSummary:
