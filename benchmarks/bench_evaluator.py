@@ -41,7 +41,7 @@ import numpy as np
 
 try:
     from catsim import _core
-    from catsim import reference as ref
+    from catsim.testing import reference as ref
 except ImportError as exc:  # pragma: no cover - depends on the installation
     sys.exit(f"bench_evaluator: cannot import catsim ({exc}); install the package first")
 
@@ -97,7 +97,7 @@ def curved_vessel(n_vertices: int) -> np.ndarray:
     """Vertices (m) of a smooth, tortuous vessel of about 16 cm made of arcs, with
     ``n_vertices`` vertices spread evenly along it: a dense centerline as imaging
     gives one, where no two consecutive segments are collinear."""
-    from catsim.vessels import pieces_to_polyline
+    from catsim.vessels.pieces import pieces_to_polyline
 
     fine = pieces_to_polyline(
         ["line 3", "arc 3 +70", "arc 2 -110", "arc 4 +60", "line 1", "arc 2.5 -80", "arc 3 +90"],

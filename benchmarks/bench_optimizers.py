@@ -16,9 +16,9 @@ import argparse
 import dataclasses
 import time
 
+from catsim.planning.selection import select
 from catsim.scenario import load_scenario
-from catsim.selection import select
-from catsim.trees import Vessel
+from catsim.vessels.tree import Vessel
 
 
 def main() -> None:

@@ -17,8 +17,8 @@ import argparse
 import os
 import time
 
+from catsim.planning.selection import SelectionResult, select
 from catsim.scenario import load_scenario
-from catsim.selection import SelectionResult, select
 
 
 def independent_steps(result: SelectionResult) -> int:

@@ -9,7 +9,7 @@ import warnings
 import numpy as np
 import pytest
 
-from catsim.centerline_files import (
+from catsim.vessels.files import (
     CenterlineFileError,
     PlanarApproximationWarning,
     centerline_from_points,

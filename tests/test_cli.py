@@ -236,7 +236,7 @@ def test_select_actuator_list_and_independent(files: dict[str, Path], tmp_path: 
 def test_select_interrupted_saves_partial_results(
     files: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from catsim import selection
+    from catsim.planning import selection
 
     real = selection.select
 
@@ -635,7 +635,7 @@ def test_cli_import_is_light() -> None:
     # `catsim --help` must not pay for matplotlib, the selection runner or the core.
     code = (
         "import sys, catsim.cli; "
-        "print(sorted(m for m in ('matplotlib', 'catsim.selection', 'catsim._core', "
+        "print(sorted(m for m in ('matplotlib', 'catsim.planning.selection', 'catsim._core', "
         "'catsim.plotting', 'rich') if m in sys.modules))"
     )
     proc = subprocess.run(

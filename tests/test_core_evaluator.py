@@ -1,6 +1,6 @@
 """The C++ batch step evaluator against the NumPy reference and hand calculations.
 
-``catsim.reference`` recomputes every candidate from the paper's (P 4-5) form and
+``catsim.testing.reference`` recomputes every candidate from the paper's (P 4-5) form and
 brute-force distances to every segment of the path prefix; the core uses the sinc
 form, chord recurrences along the body and a bounding-volume hierarchy. The
 reference itself is checked against closed forms below and in test_core_geometry.
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from catsim import _core
-from catsim import reference as ref
+from catsim.testing import reference as ref
 
 EI = 1e8 * math.pi * 0.004**4 / 4.0  # r = 0.4 cm, E = 1e8 Pa, in N m^2
 L_CAT = 0.02  # catheter length, m

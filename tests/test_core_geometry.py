@@ -3,7 +3,7 @@
 Expected values come from formulas written out in this file (the paper's
 (P 3)-(P 5) radius-of-curvature form, rotated and moved by (P 10)-(P 11), hand
 computed polyline values) or from the brute-force NumPy reference
-``catsim.reference``, which is itself checked here against hand values. The core
+``catsim.testing.reference``, which is itself checked here against hand values. The core
 uses the sinc form and a bounding-volume hierarchy, so agreement is not a
 tautology.
 """
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from catsim import Catheter, Centerline, _core
-from catsim import reference as ref
+from catsim.testing import reference as ref
 
 R_CM, E_PA = 0.4, 1e8
 #: EI of the method.md section 0 catheter, written out: E pi r^4 / 4 with r in metres.

@@ -12,13 +12,13 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from catsim import plotting
-from catsim.catheter import Catheter
-from catsim.centerline import Centerline
+from catsim.io.results import load_results, save_selection, save_track
+from catsim.model.catheter import Catheter
+from catsim.model.centerline import Centerline
 from catsim.optimizers.base import create_optimizer
-from catsim.results import load_results, save_selection, save_track
+from catsim.planning.selection import select
+from catsim.planning.tracking import StepRecord, TrackResult, track
 from catsim.scenario import load_scenario
-from catsim.selection import select
-from catsim.tracking import StepRecord, TrackResult, track
 from conftest import small_tree_toml
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from catsim.results import (
+from catsim.io.results import (
     ResultsError,
     load_results,
     save_selection,
@@ -23,9 +23,9 @@ from catsim.results import (
     track_to_dict,
     tracks_from_results,
 )
+from catsim.planning.selection import SelectionResult, select
+from catsim.planning.tracking import StepFailure, StepRecord, TrackResult
 from catsim.scenario import load_scenario
-from catsim.selection import SelectionResult, select
-from catsim.tracking import StepFailure, StepRecord, TrackResult
 from conftest import small_tree_toml
 
 # A 4-branch tree (n_br = 3) with a sharp first fork: one actuator tracks only

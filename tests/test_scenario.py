@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from catsim.centerline_files import PlanarApproximationWarning
 from catsim.scenario import (
     CatheterSpec,
     OptimizerSpec,
@@ -26,7 +25,8 @@ from catsim.scenario import (
     load_scenario,
     scenario_from_dict,
 )
-from catsim.trees import Vessel
+from catsim.vessels.files import PlanarApproximationWarning
+from catsim.vessels.tree import Vessel
 
 DATA = Path(__file__).parent / "data"
 BAD = sorted((DATA / "bad_scenarios").glob("*.toml"))
@@ -361,7 +361,7 @@ def test_from_dict_errors_name_the_field():
 
 def test_modules_do_not_need_the_compiled_core():
     code = (
-        "import sys, catsim.scenario, catsim.trees, catsim.vessels, catsim.centerline_files;"
+        "import sys, catsim.scenario, catsim.vessels.tree, catsim.vessels.pieces, catsim.vessels.files;"
         "catsim.scenario.load_scenario('tree_b');"
         "assert 'catsim._core' not in sys.modules, 'core imported'"
     )

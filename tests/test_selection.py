@@ -6,9 +6,9 @@ import dataclasses
 
 import pytest
 
+from catsim.planning.selection import SelectionResult, select
 from catsim.scenario import load_scenario
-from catsim.selection import SelectionResult, select
-from catsim.trees import Vessel
+from catsim.vessels.tree import Vessel
 from conftest import small_tree_toml
 
 

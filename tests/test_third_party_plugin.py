@@ -109,8 +109,8 @@ def test_plugin_options_are_validated(plugin_on_path):
 def test_installed_plugin_tracks_a_trajectory_by_name(plugin_on_path):
     """A whole trajectory with the third-party optimiser, chosen by name only."""
     from catsim import Catheter, Centerline
+    from catsim.planning.tracking import track
     from catsim.scenario import TrackingSettings
-    from catsim.tracking import track
 
     settings = TrackingSettings(
         tip_threshold_cm=0.1, body_threshold_cm=0.2, moment_step_max_nm=5.0, spacing_cm=0.2

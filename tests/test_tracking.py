@@ -10,10 +10,10 @@ import pytest
 
 from catsim import Catheter, Centerline
 from catsim.optimizers.base import create_optimizer
+from catsim.planning.tracking import StepFailure, Tracker, body_samples, step_seed, track
 from catsim.scenario import TrackingSettings
-from catsim.tracking import StepFailure, Tracker, body_samples, step_seed, track
 from catsim.units import bending_stiffness
-from catsim.vessels import pieces_to_polyline
+from catsim.vessels.pieces import pieces_to_polyline
 
 BUILTIN = ("ga", "cmaes", "cobyla")
 

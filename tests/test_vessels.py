@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from catsim.scenario import load_scenario
-from catsim.vessels import (
+from catsim.vessels.pieces import (
     ArcPiece,
     LinePiece,
     PieceError,

@@ -13,14 +13,14 @@ from typing import Any
 __version__ = "0.1.0"
 
 _LAZY = {
-    "Catheter": "catsim.catheter",
-    "Centerline": "catsim.centerline",
+    "Catheter": "catsim.model.catheter",
+    "Centerline": "catsim.model.centerline",
     "load_scenario": "catsim.scenario",
     "Scenario": "catsim.scenario",
     "ScenarioError": "catsim.scenario",
-    "track": "catsim.tracking",
-    "TrackResult": "catsim.tracking",
-    "select": "catsim.selection",
+    "track": "catsim.planning.tracking",
+    "TrackResult": "catsim.planning.tracking",
+    "select": "catsim.planning.selection",
 }
 
 __all__ = ["__version__", *_LAZY]

@@ -36,8 +36,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from numpy.typing import NDArray
 
-from catsim.results import track_from_results, tracks_from_results
-from catsim.tracking import TrackResult
+from catsim.io.results import track_from_results, tracks_from_results
+from catsim.planning.tracking import TrackResult
 
 __all__ = [
     "TrajectoryGeometry",
@@ -272,8 +272,8 @@ def trajectory_geometry(
     samples : int
         Points per catheter shape.
     """
-    from catsim.catheter import Catheter
-    from catsim.centerline import Centerline
+    from catsim.model.catheter import Catheter
+    from catsim.model.centerline import Centerline
 
     track = track_from_results(data, n, branch)
     scenario = _scenario(data)

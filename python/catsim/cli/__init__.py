@@ -3,8 +3,8 @@
 Subcommands: ``select`` (actuator selection over a vessel tree), ``track`` (one
 trajectory), ``report`` (print a results folder again), ``plot`` (figures from a
 results folder), ``list`` (built-in scenarios and optimisers) and ``validate``
-(check a scenario file). The work is done by :mod:`catsim.selection`,
-:mod:`catsim.tracking`, :mod:`catsim.results` and :mod:`catsim.plotting`, which are
+(check a scenario file). The work is done by :mod:`catsim.planning.selection`,
+:mod:`catsim.planning.tracking`, :mod:`catsim.io.results` and :mod:`catsim.plotting`, which are
 imported inside the subcommands so that ``catsim --help`` stays fast.
 
 Output streams: stdout gets only the results (tables, the selected design, the
@@ -33,8 +33,8 @@ from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 from catsim import __version__
 
 if TYPE_CHECKING:
-    from catsim.selection import ActuatorSummary
-    from catsim.tracking import TrackResult
+    from catsim.planning.selection import ActuatorSummary
+    from catsim.planning.tracking import TrackResult
 
 __all__ = [
     "EXIT_INTERRUPTED",
@@ -401,7 +401,7 @@ def _check_optimizer(name: str, options: Mapping[str, Any]) -> Any:
 
 
 def _out_dir(args: argparse.Namespace, scenario_name: str) -> Path:
-    from catsim.results import default_out_dir
+    from catsim.io.results import default_out_dir
 
     out = Path(args.out) if args.out else default_out_dir(scenario_name)
     if out.exists() and not out.is_dir():
@@ -417,8 +417,8 @@ def _cmd_select(args: argparse.Namespace, argv: Sequence[str]) -> int:
     _check_optimizer(opt_name, {**dict(scenario.optimizer.options), **cli_options})
     out = _out_dir(args, scenario.name)
 
-    from catsim import selection
-    from catsim.results import save_selection
+    from catsim.io.results import save_selection
+    from catsim.planning import selection
 
     counts = counts or tuple(scenario.catheter.actuator_counts)
     n_branches = len(scenario.vessel.branches)
@@ -475,10 +475,10 @@ def _cmd_track(args: argparse.Namespace, argv: Sequence[str]) -> int:
     out = _out_dir(args, f"{scenario.name}-n{n}-{branch.id}")
     seed = scenario.seed if args.seed is None else args.seed
 
-    from catsim.catheter import Catheter
-    from catsim.centerline import Centerline
-    from catsim.results import save_track
-    from catsim.tracking import StepFailure, Tracker, TrackResult
+    from catsim.io.results import save_track
+    from catsim.model.catheter import Catheter
+    from catsim.model.centerline import Centerline
+    from catsim.planning.tracking import StepFailure, Tracker, TrackResult
 
     spec = scenario.catheter
     catheter = Catheter(
@@ -533,7 +533,7 @@ def _cmd_track(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def _load_results(folder: str) -> dict[str, Any]:
-    from catsim.results import ResultsError, load_results
+    from catsim.io.results import ResultsError, load_results
 
     try:
         return load_results(folder)
@@ -550,7 +550,7 @@ def _default_count(data: Mapping[str, Any]) -> int:
 
 
 def _pick_track(data: Mapping[str, Any], n: int | None, branch: str | None) -> TrackResult:
-    from catsim.results import ResultsError, track_from_results
+    from catsim.io.results import ResultsError, track_from_results
 
     n = _default_count(data) if n is None else n
     branch = data["branch_ids"][0] if branch is None else branch
@@ -561,7 +561,7 @@ def _pick_track(data: Mapping[str, Any], n: int | None, branch: str | None) -> T
 
 
 def _cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from catsim.results import summary_from_results
+    from catsim.io.results import summary_from_results
 
     data = _load_results(args.folder)
     name = data["scenario"].get("name", "scenario")

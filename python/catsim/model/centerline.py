@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from catsim import _core
-from catsim._validate import finite_array, finite_scalar, positive
+from catsim._checks import finite_array, finite_scalar, positive
 from catsim.units import cm_to_m, m_to_cm
 
 

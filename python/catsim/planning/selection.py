@@ -31,10 +31,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from catsim.catheter import Catheter
-from catsim.centerline import Centerline
+from catsim.model.catheter import Catheter
+from catsim.model.centerline import Centerline
 from catsim.optimizers.base import create_optimizer
-from catsim.tracking import StepFailure, StepRecord, Tracker, TrackResult, TrackState
+from catsim.planning.tracking import StepFailure, StepRecord, Tracker, TrackResult, TrackState
 from catsim.units import cm_to_m
 
 if TYPE_CHECKING:

@@ -36,11 +36,11 @@ from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from catsim.tracking import StepFailure, StepRecord, TrackResult
+from catsim.planning.tracking import StepFailure, StepRecord, TrackResult
 
 if TYPE_CHECKING:
+    from catsim.planning.selection import ActuatorSummary, SelectionResult
     from catsim.scenario import Scenario
-    from catsim.selection import ActuatorSummary, SelectionResult
 
 __all__ = [
     "FORMAT",
@@ -291,7 +291,7 @@ def _summary_to_dict(row: ActuatorSummary) -> dict[str, Any]:
 
 def track_summary(track: TrackResult) -> ActuatorSummary:
     """The one-row summary of a single trajectory (``catsim track``)."""
-    from catsim.selection import ActuatorSummary
+    from catsim.planning.selection import ActuatorSummary
 
     return ActuatorSummary(
         n=track.n_actuators,
@@ -685,7 +685,7 @@ def _reject_constant(name: str) -> Any:
 
 def summary_from_results(data: Mapping[str, Any]) -> list[ActuatorSummary]:
     """The summary table (one :class:`ActuatorSummary` per actuator count) from a results dict."""
-    from catsim.selection import ActuatorSummary
+    from catsim.planning.selection import ActuatorSummary
 
     return [
         ActuatorSummary(
@@ -744,8 +744,8 @@ def selection_from_results(data: Mapping[str, Any]) -> SelectionResult:
     Its :meth:`~SelectionResult.summary` recomputes the table from the
     trajectories, independently of the stored ``by_actuators``.
     """
+    from catsim.planning.selection import SelectionResult
     from catsim.scenario import scenario_from_dict
-    from catsim.selection import SelectionResult
 
     scenario = scenario_from_dict(data["scenario"])
     tracks = tracks_from_results(data)

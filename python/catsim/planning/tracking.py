@@ -24,11 +24,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from catsim import _core
-from catsim.catheter import Catheter
-from catsim.centerline import Centerline
+from catsim.model.catheter import Catheter
+from catsim.model.centerline import Centerline
 from catsim.optimizers.base import BatchEvaluation, Optimizer, OptimizerResult, StepProblem
 from catsim.units import CM_PER_METRE, cm_to_m, m_to_cm
-from catsim.vessels import nominal_arc_lengths
+from catsim.vessels.pieces import nominal_arc_lengths
 
 if TYPE_CHECKING:
     from catsim.scenario import TrackingSettings

@@ -61,7 +61,8 @@ from typing import Any
 
 import numpy as np
 
-from catsim.centerline_files import (
+from catsim.units import bending_stiffness
+from catsim.vessels.files import (
     LENGTH_UNITS_TO_CM,
     CenterlineData,
     CenterlineFileError,
@@ -69,9 +70,8 @@ from catsim.centerline_files import (
     centerline_from_points,
     load_centerline,
 )
-from catsim.trees import FractalTreeParams, Vessel, fractal_tree, max_tree_depth
-from catsim.units import bending_stiffness
-from catsim.vessels import PieceError, nominal_arc_lengths, parse_pieces, pieces_to_polyline
+from catsim.vessels.pieces import PieceError, nominal_arc_lengths, parse_pieces, pieces_to_polyline
+from catsim.vessels.tree import FractalTreeParams, Vessel, fractal_tree, max_tree_depth
 
 try:
     import tomllib
@@ -1074,9 +1074,9 @@ def _build(ctx: _Ctx, data: Mapping[str, Any], name: str, source: Path | None) -
 
 
 def _scenario_dirs() -> list[Path]:
-    here = Path(__file__).resolve().parent
+    package = Path(__file__).resolve().parents[1]  # .../catsim
     # Installed package first (CMake copies the files there), then the repo checkout.
-    candidates = [here / "scenarios", here.parents[1] / "scenarios"]
+    candidates = [package / "scenarios", package.parents[1] / "scenarios"]
     return [d for d in candidates if d.is_dir()]
 
 

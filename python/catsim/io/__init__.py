@@ -1,0 +1,1 @@
+"""Results files: runs to and from results.json and CSV."""

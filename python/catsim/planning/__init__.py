@@ -1,0 +1,1 @@
+"""Planning: the step loop (tracking) and the actuator selection over a vessel tree."""

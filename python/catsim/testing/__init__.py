@@ -1,0 +1,1 @@
+"""Test support shipped for tests and benchmarks only: the NumPy reference (oracle)."""

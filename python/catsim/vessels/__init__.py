@@ -1,0 +1,1 @@
+"""Vessels: the vessel tree (branches, segments), fractal trees, pieces and centerline files."""
