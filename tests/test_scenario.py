@@ -361,7 +361,8 @@ def test_from_dict_errors_name_the_field():
 
 def test_modules_do_not_need_the_compiled_core():
     code = (
-        "import sys, catsim.scenario, catsim.vessels.tree, catsim.vessels.pieces, catsim.vessels.files;"
+        "import sys, catsim.scenario, catsim.vessels.tree, catsim.vessels.pieces;"
+        "import catsim.vessels.files;"
         "catsim.scenario.load_scenario('tree_b');"
         "assert 'catsim._core' not in sys.modules, 'core imported'"
     )

@@ -1,8 +1,15 @@
-"""Small argument checks shared by the public geometry API."""
+"""Argument checks: numbers, arrays, choices and the did-you-mean hint, the only copy.
+
+Every public function that takes numbers from a user checks them with these, so
+that the rules (real numbers only, finite, positive where required) and the
+wording of the messages are the same everywhere.
+"""
 
 from __future__ import annotations
 
+import difflib
 import math
+from collections.abc import Iterable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -48,3 +55,9 @@ def finite_scalar(value: object, name: str) -> float:
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return v
+
+
+def did_you_mean(word: object, choices: Iterable[str], cutoff: float = 0.6) -> str | None:
+    """The choice closest to ``word`` (difflib ratio >= ``cutoff``), or None."""
+    close = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=cutoff)
+    return close[0] if close else None
