@@ -43,7 +43,8 @@ RENAMED_KEYS = {"moment_step_max_nm": "moment_step_max_Nm", "moment_limit_nm": "
 
 
 def ignored(key: str) -> bool:
-    return key in IGNORED_KEYS or key.endswith("time_s") or key == "time (s)"
+    # Every time field (time_s, total_time_s, time_share_s, mean_time_s, ...).
+    return key in IGNORED_KEYS or "time" in key
 
 
 def normalise_key(key: str) -> str:
@@ -144,6 +145,7 @@ def main() -> int:
     group.add_argument("--baseline-rev", help="git revision to build and run as the baseline")
     group.add_argument("--baseline-dir", type=Path, help="folder with tree_a/, tree_b/, s1/")
     parser.add_argument("--work", type=Path, help="working folder (default: a temporary one)")
+    parser.add_argument("--new-dir", type=Path, help="compare these folders instead of running")
     args = parser.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="catsim-same-numbers-"))
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
@@ -153,11 +155,14 @@ def main() -> int:
         print(f"baseline: building {args.baseline_rev} in {work}", flush=True)
         base = work / "base"
         run_all(build_baseline(args.baseline_rev, work), base, env)
-    print("new: the installed catsim", flush=True)
-    run_all([sys.executable, "-m", "catsim"], work / "new")
+    new = args.new_dir
+    if new is None:
+        print("new: the installed catsim", flush=True)
+        new = work / "new"
+        run_all([sys.executable, "-m", "catsim"], new)
     failed = False
     for name in RUNS:
-        diffs, added = compare_folders(base / name, work / "new" / name)
+        diffs, added = compare_folders(base / name, new / name)
         status = "identical" if not diffs else f"{len(diffs)} differences"
         print(f"{name}: {status} (times, versions, dates, paths ignored)")
         for message in diffs[:20]:
