@@ -32,7 +32,7 @@ from catsim.optimizers import (
     reflect_into_unit_box,
     total_violation,
 )
-from catsim.optimizers import base as opt_base
+from catsim.optimizers import registry as opt_registry
 from catsim.optimizers.cmaes import CMAES
 from catsim.optimizers.cobyla import Cobyla
 from catsim.optimizers.ga import GAOptions, GeneticAlgorithm
@@ -667,7 +667,11 @@ def test_package_does_not_import_plugins_directly():
         "print(sorted(m for m in sys.modules if m.startswith('catsim.optimizers.')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "['catsim.optimizers.base']"
+    # The interface modules only; no built-in plugin, and not the compatibility module.
+    assert out.stdout.strip() == (
+        "['catsim.optimizers.options', 'catsim.optimizers.problem', "
+        "'catsim.optimizers.ranking', 'catsim.optimizers.registry']"
+    )
 
 
 def test_unknown_optimizer_lists_available_ones():
@@ -679,7 +683,7 @@ def test_unknown_optimizer_lists_available_ones():
 @pytest.fixture
 def extra_plugins(monkeypatch):
     """Add entry points to the real ones: two broken plugins and a bad factory."""
-    real = opt_base.entry_points
+    real = opt_registry.entry_points
     extra = [
         EntryPoint("broken", "catsim_no_such_module:Optimizer", ENTRY_POINT_GROUP),
         EntryPoint("typo", "catsim.optimizers.ga:NoSuchClass", ENTRY_POINT_GROUP),
@@ -689,7 +693,7 @@ def extra_plugins(monkeypatch):
     def fake(**kwargs):
         return [*real(**kwargs), *extra]
 
-    monkeypatch.setattr(opt_base, "entry_points", fake)
+    monkeypatch.setattr(opt_registry, "entry_points", fake)
 
 
 def test_broken_plugin_warns_and_others_still_work(extra_plugins):
@@ -709,12 +713,12 @@ def test_broken_plugin_warns_and_others_still_work(extra_plugins):
 
 
 def test_duplicate_plugin_name_warns(monkeypatch):
-    real = opt_base.entry_points
+    real = opt_registry.entry_points
 
     def fake(**kwargs):
         return [*real(**kwargs), EntryPoint("ga", "other_pkg:GA", ENTRY_POINT_GROUP)]
 
-    monkeypatch.setattr(opt_base, "entry_points", fake)
+    monkeypatch.setattr(opt_registry, "entry_points", fake)
     with pytest.warns(OptimizerPluginWarning, match="registered twice"):
         obj = create_optimizer("ga")
     assert isinstance(obj, GeneticAlgorithm)  # the first registration wins

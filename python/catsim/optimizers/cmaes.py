@@ -9,7 +9,7 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
   (by Deb's rules) is the first mean, with step size ``sigma0`` (in units of the
   range).
 * Bounds: CMA-ES samples without bounds and each sample is mirrored into the box
-  (:func:`~catsim.optimizers.base.reflect_into_unit_box`) before evaluation. This
+  (:func:`~catsim.optimizers.reflect_into_unit_box`) before evaluation. This
   is vectorised and much cheaper than ``cma``'s per-solution boundary handlers.
 * Constraints: ``tell`` receives the rank of each sample under Deb's feasible-first
   rules (feasible before infeasible, infeasible by total violation, feasible by
@@ -47,7 +47,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from catsim.optimizers.base import (
+from catsim.optimizers import (
     Incumbent,
     OptimizerOptions,
     OptimizerResult,

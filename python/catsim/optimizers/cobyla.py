@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from catsim.optimizers.base import (
+from catsim.optimizers import (
     Incumbent,
     OptimizerOptions,
     OptimizerResult,

@@ -10,7 +10,7 @@ Algorithm (all in the unit box ``[0, 1]^nvars``, mapped to the bounds for evalua
   MATLAB). The first generation holds the warm start, the hints, a share
   ``local_fraction`` of Gaussian perturbations of the warm start (standard deviation
   ``initial_spread`` of the range) and uniform random points for the rest.
-* Ranking: Deb's feasible-first rules (:func:`~catsim.optimizers.base.feasible_first_order`):
+* Ranking: Deb's feasible-first rules (:func:`~catsim.optimizers.feasible_first_order`):
   feasible before infeasible, infeasible by total violation, feasible by objective.
   Fitness is MATLAB's rank scaling (``1/sqrt(rank)``) and parents are drawn by
   stochastic uniform sampling.
@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from catsim.optimizers.base import (
+from catsim.optimizers import (
     Incumbent,
     OptimizerOptions,
     OptimizerResult,
