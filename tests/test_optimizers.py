@@ -1,48 +1,34 @@
-"""Optimiser plugin interface, registry and the built-in optimisers (ga, cmaes, cobyla).
+"""The built-in optimisers (ga, cmaes, cobyla).
 
 The optimisers are checked on constrained problems whose solutions are known in
 closed form (written out in each test), for bound activity, infeasibility (least
-violation), bit-identical reproducibility, budget and batch discipline; the registry
-for entry-point loading, option coercion and error messages.
+violation), bit-identical reproducibility, budget and batch discipline; one fixed
+problem against results recorded from the code before the interface was split.
+The step-problem view and ranking are tested in ``test_optimizer_interface.py``,
+options and the registry in ``test_optimizer_registry.py``.
+
+Longer than ~400 lines because every test here runs all three built-ins on the
+same problem fixtures (``make_problem``, ``Recorder``, ``check_consistent``).
 """
 
 from __future__ import annotations
 
-import inspect
-import subprocess
-import sys
+import hashlib
 from collections.abc import Callable
-from importlib.metadata import EntryPoint, entry_points
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from catsim.optimizers import (
-    ENTRY_POINT_GROUP,
     BatchEvaluation,
-    Incumbent,
-    OptimizerOptions,
-    OptimizerPluginWarning,
     OptimizerResult,
     StepProblem,
-    available_optimizers,
     create_optimizer,
-    feasible_first_order,
-    reflect_into_unit_box,
-    total_violation,
 )
-from catsim.optimizers import registry as opt_registry
 from catsim.optimizers.cmaes import CMAES
 from catsim.optimizers.cobyla import Cobyla
-from catsim.optimizers.ga import GAOptions, GeneticAlgorithm
+from catsim.optimizers.ga import GeneticAlgorithm
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
-
-ROOT = Path(__file__).resolve().parents[1]
 BUILTINS = {"ga": GeneticAlgorithm, "cmaes": CMAES, "cobyla": Cobyla}
 ALL = pytest.mark.parametrize("name", sorted(BUILTINS))
 
@@ -442,283 +428,67 @@ def test_bit_identical_reproducibility(name):
     )
 
 
-# ---------------------------------------------------------------- step problem view
+# Recorded with the ORIGINAL code at commit c706fec (before optimizers/base.py was
+# split into problem / ranking / options / registry), by running exactly the problem
+# of _golden_problem below with default options; not computed by the code under
+# test. Results: best x, objective, constraints (all compared bit for bit),
+# evaluations, iterations, and the SHA-256 of every evaluated batch in order.
+GOLDEN = {
+    "ga": (
+        [0.5216091624516563, -0.021642176589037554, -0.25904105769407515],
+        0.7078489207246007,
+        [-0.3796731373873131, -3.301413738121539e-05],
+        2494,
+        53,
+        "ce87ef799cd717ef9d99e46ca52ed43ea2dc28decb2054e1468a08b663f18289",
+    ),
+    "cmaes": (
+        [0.49898966850599624, 0.0010072475348570364, -0.24952076478738583],
+        0.7071105634502005,
+        [-0.39768433042202384, -3.0839591467213268e-06],
+        818,
+        51,
+        "5a366f0cc083fd7bc60085b6faebc6f25ce5d1cd025d0f24e10a041c795ef50d",
+    ),
+    "cobyla": (
+        [0.5000095293803346, -9.530380333355737e-06, -0.2499932964207091],
+        0.7071067820538662,
+        [-0.3968865420392618, -9.999987504727414e-10],
+        85,
+        1,
+        "01de96ba124a2f1ba0fc227198abeb3e15f474c5cdd93d4b1ef9460eb718666c",
+    ),
+}
 
 
-def _dummy(X):
-    return BatchEvaluation(np.zeros(len(X)), np.zeros((len(X), 2)))
-
-
-@pytest.mark.parametrize(
-    ("kwargs", "error", "match"),
-    [
-        ({"lower": [0.0, 1.0]}, ValueError, "lower must be < upper.*variable 1"),
-        ({"upper": [1.0]}, ValueError, "same shape"),
-        ({"warm_start": [2.0, 0.5]}, ValueError, "warm_start .* outside the bounds"),
-        ({"warm_start": [0.5]}, ValueError, "warm_start must have shape"),
-        ({"lower": [0.0, np.nan]}, ValueError, "lower must be finite"),
-        ({"hints": np.zeros((2, 3))}, ValueError, r"hints must have shape \(h, 2\)"),
-        ({"max_evaluations": 0}, ValueError, "max_evaluations must be an integer >= 1"),
-        ({"max_evaluations": 10.5}, ValueError, "max_evaluations"),
-        ({"rng": np.random.RandomState(0)}, TypeError, "numpy.random.Generator"),
-        ({"evaluate": None}, TypeError, "evaluate must be callable"),
-    ],
-)
-def test_step_problem_rejects_bad_input(kwargs, error, match):
-    args = {
-        "lower": [0.0, 0.0],
-        "upper": [1.0, 1.0],
-        "warm_start": [0.5, 0.5],
-        "evaluate": _dummy,
-        "rng": np.random.default_rng(0),
-        "max_evaluations": 10,
-    }
-    args.update(kwargs)
-    with pytest.raises(error, match=match):
-        StepProblem(**args)
-
-
-def test_step_problem_view():
-    p = StepProblem(
-        lower=[-5.0, 0.1],
-        upper=[5.0, 0.4],
-        warm_start=[0.0, 0.4 + 1e-12],  # rounding-level excursion is clipped
-        evaluate=_dummy,
-        rng=np.random.default_rng(0),
-        max_evaluations=10,
-        hints=[[7.0, 0.2]],  # hints are clipped into the box
-    )
-    assert p.nvars == 2
-    assert p.warm_start.tolist() == [0.0, 0.4]
-    assert p.hints.tolist() == [[5.0, 0.2]]
-    np.testing.assert_array_equal(
-        p.clip(np.array([[-9.0, 0.3], [1.0, 9.0]])), [[-5, 0.3], [1, 0.4]]
-    )
-    # unit box: (x - lower) / (upper - lower), and back
-    np.testing.assert_allclose(p.to_unit(np.array([0.0, 0.25])), [0.5, 0.5])
-    np.testing.assert_allclose(
-        p.from_unit(np.array([[0.5, 0.5], [1.0, 0.0]])), [[0, 0.25], [5, 0.1]]
-    )
-    assert p.from_unit(np.array([1.0, 1.0]))[1] <= 0.4
-    assert StepProblem(p.lower, p.upper, p.warm_start, _dummy, p.rng, 5).hints.shape == (0, 2)
-    with pytest.raises(ValueError):  # read-only views
-        p.lower[0] = 1.0
-
-
-def test_wrong_evaluation_shape_is_reported():
-    def bad(X):
-        return BatchEvaluation(np.zeros(len(X)), np.zeros((len(X), 3)))
-
-    p = StepProblem([0.0], [1.0], [0.5], bad, np.random.default_rng(0), 10)
-    with pytest.raises(RuntimeError, match=r"StepProblem.evaluate returned .*\(1, 2\)"):
-        Incumbent(p).evaluate(np.array([[0.5]]))
-
-
-# ------------------------------------------------------------------- ranking helpers
-
-
-def test_total_violation_and_feasible_first_order():
-    cons = np.array([[-1.0, 2.0], [0.5, 0.25], [np.nan, -1.0], [-0.0, 0.0]])
-    # sum of positive parts by hand: 2, 0.75, NaN -> inf, 0
-    np.testing.assert_array_equal(total_violation(cons), [2.0, 0.75, np.inf, 0.0])
-    objective = np.array([5.0, 1.0, 3.0, 0.0, 2.0, np.nan])
-    violation = np.array([0.0, 0.5, 0.0, 0.1, 0.0, 0.0])
-    # feasible by objective (2 -> idx 4, 3 -> idx 2, 5 -> idx 0, NaN last), then
-    # infeasible by violation (0.1 -> idx 3, 0.5 -> idx 1)
-    assert feasible_first_order(objective, violation).tolist() == [4, 2, 0, 5, 3, 1]
-
-
-def test_incumbent_keeps_best_by_deb_rules():
-    table = {0.0: (5.0, [0.1, -1.0]), 1.0: (1.0, [0.3, 0.2]), 2.0: (9.0, [-1.0, 0.0])}
+def _golden_problem() -> tuple[StepProblem, Recorder]:
+    """Minimise |x - a| subject to |x - c| <= 0.8 and x0 + x1 <= 0.5 (3 variables)."""
+    a = np.array([1.0, 0.5, -0.25])
+    c = np.array([0.2, -0.1, 0.0])
 
     def fun(X):
-        rows = [table[float(x)] for x in X[:, 0]]
-        return BatchEvaluation(
-            np.array([r[0] for r in rows]), np.array([r[1] for r in rows], dtype=float)
-        )
+        c1 = np.linalg.norm(X - c, axis=1) - 0.8
+        c2 = X[:, 0] + X[:, 1] - 0.5
+        return np.linalg.norm(X - a, axis=1), np.stack((c1, c2), axis=1)
 
-    p = StepProblem([0.0], [3.0], [1.0], fun, np.random.default_rng(0), 10)
-    best = Incumbent(p)
-    best.evaluate(np.array([[1.0]]))  # violation 0.5
-    assert best.x.tolist() == [1.0] and not best.feasible
-    best.evaluate(np.array([[0.0]]))  # violation 0.1 < 0.5 wins despite the larger J
-    assert best.x.tolist() == [0.0]
-    best.evaluate(np.array([[1.0], [2.0]]))  # feasible (c = 0 counts) beats everything
-    assert best.x.tolist() == [2.0] and best.feasible and best.remaining == 6
-    res = best.result(iterations=3)
-    assert res.feasible and res.objective == 9.0 and res.evaluations == 4
-    with pytest.raises(RuntimeError, match="exceeds the remaining budget"):
-        best.evaluate(np.zeros((7, 1)))
-
-
-def test_reflect_into_unit_box():
-    z = np.array([0.25, 1.25, -0.25, 2.5, -1.75, 1.0, 0.0])
-    # mirror at 0 and 1: 1.25 -> 0.75, -0.25 -> 0.25, 2.5 -> 0.5, -1.75 -> 0.25
-    np.testing.assert_allclose(reflect_into_unit_box(z), [0.25, 0.75, 0.25, 0.5, 0.25, 1.0, 0.0])
-
-
-# ------------------------------------------------------------------------- options
-
-
-def test_options_are_coerced_from_strings():
-    ga = GeneticAlgorithm(
-        population_size="80", crossover_fraction="0.7", max_generations="none", blend=1
+    return make_problem(
+        fun,
+        [-2.0, -2.0, -1.0],
+        [2.0, 2.0, 1.0],
+        warm=[0.0, 0.0, 0.0],
+        seed=2024,
+        budget=3000,
+        hints=[[0.1, 0.1, 0.1]],
     )
-    o = ga.options
-    assert o.population_size == 80 and type(o.population_size) is int
-    assert o.crossover_fraction == 0.7 and o.max_generations is None
-    assert o.blend == 1.0 and type(o.blend) is float
-    # dashes as on a command line, integral floats and exponents for ints
-    o = GAOptions.from_mapping({"population-size": 60.0, "stall_generations": "1e2"})
-    assert (o.population_size, o.stall_generations) == (60, 100)
-    cob = create_optimizer("cobyla", {"stop_when_feasible": "false", "random_starts": "3"})
-    assert cob.options.stop_when_feasible is False and cob.options.random_starts == 3
-
-
-def test_custom_options_class_coercion():
-    from dataclasses import dataclass
-
-    @dataclass(frozen=True)
-    class Opts(OptimizerOptions):
-        flag: bool = False
-        label: str = "x"
-        count: int | None = 3
-
-    assert Opts.from_mapping({"flag": "yes"}).flag is True
-    assert Opts.from_mapping({"flag": "OFF"}).flag is False
-    assert Opts.from_mapping({"flag": 1}).flag is True
-    assert Opts.from_mapping({"count": "null"}).count is None
-    assert Opts.from_mapping({"label": "abc"}).as_dict() == {
-        "flag": False,
-        "label": "abc",
-        "count": 3,
-    }
-    for key, value, msg in [
-        ("flag", "maybe", "must be a boolean"),
-        ("count", "8.5", "must be an integer"),
-        ("count", True, "must be an integer"),
-        ("label", 5, "must be a string"),
-    ]:
-        with pytest.raises(ValueError, match=f"my.toml: option '{key}' {msg}"):
-            Opts.from_mapping({key: value}, context="my.toml")
-
-
-def test_malformed_option_tables():
-    with pytest.raises(ValueError, match="option 'population_size' is given twice"):
-        GAOptions.from_mapping({"population_size": 60, "population-size": 70})
-    with pytest.raises(ValueError, match="options must be a table"):
-        create_optimizer("ga", [("population_size", 60)])  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="options must be a table"):
-        GAOptions.from_mapping("population_size=60")  # type: ignore[arg-type]
-
-
-@pytest.mark.parametrize(
-    ("options", "match"),
-    [
-        ({"crossover_fraction": "abc"}, "option 'crossover_fraction' must be a number"),
-        ({"crossover_fraction": "nan"}, "must be finite"),
-        ({"crossover_fraction": 1.5}, r"'crossover_fraction' must lie in \[0, 1\]"),
-        ({"population_size": 1}, "'population_size' must be >= 2"),
-        ({"population_size": 10, "elite_count": 10}, "'elite_count' .* smaller"),
-        ({"stall_generations": 0}, "'stall_generations' must be > 0"),
-    ],
-)
-def test_bad_option_values_name_the_option(options, match):
-    with pytest.raises(ValueError, match=f"optimizer 'ga': .*{match}"):
-        create_optimizer("ga", options)
 
 
 @ALL
-def test_unknown_option_lists_valid_ones(name):
-    cls = BUILTINS[name]
-    with pytest.raises(ValueError) as info:
-        create_optimizer(name, {"max_evals": 10})
-    msg = str(info.value)
-    assert "unknown option 'max_evals'" in msg
-    assert "did you mean 'max_evaluations'" in msg
-    # every declared option is listed
-    opts_cls = type(cls().options)
-    assert all(field in msg for field in opts_cls.field_names())
-
-
-# ------------------------------------------------------------------------ registry
-
-
-def test_builtin_entry_points_match_pyproject():
-    with open(ROOT / "pyproject.toml", "rb") as fh:
-        declared = tomllib.load(fh)["project"]["entry-points"][ENTRY_POINT_GROUP]
-    assert set(declared) == {"ga", "cmaes", "cobyla"}
-    installed = {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP)}
-    assert {k: installed.get(k) for k in declared} == declared
-
-
-def test_available_and_create_through_entry_points():
-    found = available_optimizers()
-    assert {"ga", "cmaes", "cobyla"} <= set(found)
-    for name, cls in BUILTINS.items():
-        assert found[name] == inspect.getdoc(cls).splitlines()[0]
-        obj = create_optimizer(name)
-        assert type(obj) is cls and obj.name == name
-
-
-def test_package_does_not_import_plugins_directly():
-    code = (
-        "import sys, catsim.optimizers as o; "
-        "print(sorted(m for m in sys.modules if m.startswith('catsim.optimizers.')))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    # The interface modules only; no built-in plugin, and not the compatibility module.
-    assert out.stdout.strip() == (
-        "['catsim.optimizers.options', 'catsim.optimizers.problem', "
-        "'catsim.optimizers.ranking', 'catsim.optimizers.registry']"
-    )
-
-
-def test_unknown_optimizer_lists_available_ones():
-    with pytest.raises(ValueError, match=r"unknown optimizer 'gaa' \(did you mean 'ga'\?\)") as e:
-        create_optimizer("gaa")
-    assert "available optimizers: cmaes, cobyla, ga" in str(e.value)
-
-
-@pytest.fixture
-def extra_plugins(monkeypatch):
-    """Add entry points to the real ones: two broken plugins and a bad factory."""
-    real = opt_registry.entry_points
-    extra = [
-        EntryPoint("broken", "catsim_no_such_module:Optimizer", ENTRY_POINT_GROUP),
-        EntryPoint("typo", "catsim.optimizers.ga:NoSuchClass", ENTRY_POINT_GROUP),
-        EntryPoint("notanoptimizer", "builtins:dict", ENTRY_POINT_GROUP),
-    ]
-
-    def fake(**kwargs):
-        return [*real(**kwargs), *extra]
-
-    monkeypatch.setattr(opt_registry, "entry_points", fake)
-
-
-def test_broken_plugin_warns_and_others_still_work(extra_plugins):
-    with pytest.warns(OptimizerPluginWarning) as record:
-        found = available_optimizers()
-    messages = " ".join(str(w.message) for w in record)
-    assert "'broken'" in messages and "ModuleNotFoundError" in messages
-    assert "'typo'" in messages and "AttributeError" in messages
-    assert {"ga", "cmaes", "cobyla"} <= set(found)
-    assert "broken" not in found and "typo" not in found
-    # Creating a working plugin loads only that one: no warning at all.
-    assert isinstance(create_optimizer("ga"), GeneticAlgorithm)
-    with pytest.warns(OptimizerPluginWarning), pytest.raises(ValueError, match="failed to load"):
-        create_optimizer("broken")
-    with pytest.raises(TypeError, match="no minimize"):
-        create_optimizer("notanoptimizer")
-
-
-def test_duplicate_plugin_name_warns(monkeypatch):
-    real = opt_registry.entry_points
-
-    def fake(**kwargs):
-        return [*real(**kwargs), EntryPoint("ga", "other_pkg:GA", ENTRY_POINT_GROUP)]
-
-    monkeypatch.setattr(opt_registry, "entry_points", fake)
-    with pytest.warns(OptimizerPluginWarning, match="registered twice"):
-        obj = create_optimizer("ga")
-    assert isinstance(obj, GeneticAlgorithm)  # the first registration wins
+def test_same_numbers_as_before_the_split(name):
+    x, objective, constraints, evaluations, iterations, digest = GOLDEN[name]
+    problem, rec = _golden_problem()
+    res = create_optimizer(name).minimize(problem)
+    assert res.x.tolist() == x
+    assert res.objective == objective
+    assert res.constraints.tolist() == constraints
+    assert (res.evaluations, res.iterations) == (evaluations, iterations)
+    assert hashlib.sha256(b"".join(b.tobytes() for b in rec.batches)).hexdigest() == digest
