@@ -113,6 +113,37 @@ def test_bad_option_values_name_the_option(options, match):
         create_optimizer("ga", options)
 
 
+# The messages of the lower-bound checks, as the code before check_at_least wrote them
+# (recorded from commit c706fec); option -1 is below every bound.
+LOWER_BOUNDS = [
+    ("ga", "population_size", "must be >= 2, got -1"),
+    ("ga", "elite_count", "must be >= 0, got -1"),
+    ("ga", "function_tolerance", "must be >= 0, got -1.0"),
+    ("ga", "restart_tolerance", "must be >= 0, got -1.0"),
+    ("ga", "blend", "must be >= 0, got -1.0"),
+    ("cmaes", "population_size", "must be >= 4, got -1"),
+    ("cmaes", "max_restarts", "must be >= 0, got -1"),
+    ("cmaes", "population_growth", "must be >= 1, got -1.0"),
+    ("cobyla", "random_starts", "must be >= 0, got -1"),
+    ("cobyla", "function_tolerance", "must be >= 0, got -1.0"),
+    ("cobyla", "constraint_margin", "must be >= 0, got -1.0"),
+    ("cobyla", "restart_samples", "must be >= 1, got -1"),
+]
+
+
+@pytest.mark.parametrize(("name", "option", "message"), LOWER_BOUNDS)
+def test_lower_bound_messages(name, option, message):
+    with pytest.raises(ValueError) as info:
+        create_optimizer(name, {option: -1})
+    assert str(info.value) == f"optimizer {name!r}: option {option!r} {message}"
+
+
+def test_lower_bound_checks_skip_none_and_accept_the_bound():
+    assert create_optimizer("ga", {"population_size": 2, "elite_count": 0}).options.elite_count == 0
+    assert create_optimizer("cmaes", {"population_size": None}).options.population_size is None
+    assert create_optimizer("cobyla", {"restart_samples": 1}).options.restart_samples == 1
+
+
 @ALL
 def test_unknown_option_lists_valid_ones(name):
     cls = BUILTINS[name]
@@ -311,6 +342,5 @@ def test_base_module_reexports_for_compatibility():
         "check_fraction", "check_positive", "create_optimizer", "feasible_first_order",
         "reflect_into_unit_box", "total_violation",
     }  # fmt: skip
-    assert set(base.__all__) == old
+    assert set(base.__all__) == set(catsim.optimizers.__all__) >= old
     assert all(getattr(base, n) is getattr(catsim.optimizers, n) for n in old)
-    assert set(catsim.optimizers.__all__) >= old

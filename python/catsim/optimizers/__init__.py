@@ -16,7 +16,12 @@ every name from here:
 
 from __future__ import annotations
 
-from catsim.optimizers.options import OptimizerOptions, check_fraction, check_positive
+from catsim.optimizers.options import (
+    OptimizerOptions,
+    check_at_least,
+    check_fraction,
+    check_positive,
+)
 from catsim.optimizers.problem import (
     CONSTRAINT_NAMES,
     BatchEvaluation,
@@ -51,6 +56,7 @@ __all__ = [
     "OptimizerResult",
     "StepProblem",
     "available_optimizers",
+    "check_at_least",
     "check_fraction",
     "check_positive",
     "create_optimizer",

@@ -52,6 +52,7 @@ from catsim.optimizers import (
     OptimizerOptions,
     OptimizerResult,
     StepProblem,
+    check_at_least,
     check_positive,
     reflect_into_unit_box,
 )
@@ -103,18 +104,11 @@ class CMAESOptions(OptimizerOptions):
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
         check_positive(self, "sigma0", "max_evaluations", "stall_iterations", "x_tolerance")
-        if self.population_size is not None and self.population_size < _MIN_POPSIZE:
-            raise ValueError(
-                f"option 'population_size' must be >= {_MIN_POPSIZE}, got {self.population_size}"
-            )
+        check_at_least(self, _MIN_POPSIZE, "population_size")
         if self.function_tolerance < 0 or self.restart_tolerance < 0:
             raise ValueError("options 'function_tolerance' and 'restart_tolerance' must be >= 0")
-        if self.max_restarts < 0:
-            raise ValueError(f"option 'max_restarts' must be >= 0, got {self.max_restarts}")
-        if self.population_growth < 1:
-            raise ValueError(
-                f"option 'population_growth' must be >= 1, got {self.population_growth}"
-            )
+        check_at_least(self, 0, "max_restarts")
+        check_at_least(self, 1, "population_growth")
 
 
 def _quiet(call: Callable[..., _T], *args: Any) -> _T:

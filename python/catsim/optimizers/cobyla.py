@@ -46,6 +46,7 @@ from catsim.optimizers import (
     OptimizerOptions,
     OptimizerResult,
     StepProblem,
+    check_at_least,
     check_positive,
 )
 
@@ -99,20 +100,11 @@ class CobylaOptions(OptimizerOptions):
         check_positive(
             self, "initial_step", "x_tolerance", "max_evaluations", "max_evaluations_per_start"
         )
-        if self.restart_samples < 1:
-            raise ValueError(f"option 'restart_samples' must be >= 1, got {self.restart_samples}")
-        if self.random_starts < 0:
-            raise ValueError(f"option 'random_starts' must be >= 0, got {self.random_starts}")
+        check_at_least(self, 1, "restart_samples")
+        check_at_least(self, 0, "random_starts")
         if self.initial_step > 1:
             raise ValueError(f"option 'initial_step' must be <= 1, got {self.initial_step}")
-        if self.function_tolerance < 0:
-            raise ValueError(
-                f"option 'function_tolerance' must be >= 0, got {self.function_tolerance}"
-            )
-        if self.constraint_margin < 0:
-            raise ValueError(
-                f"option 'constraint_margin' must be >= 0, got {self.constraint_margin}"
-            )
+        check_at_least(self, 0, "function_tolerance", "constraint_margin")
 
 
 class Cobyla:

@@ -52,6 +52,7 @@ from catsim.optimizers import (
     OptimizerOptions,
     OptimizerResult,
     StepProblem,
+    check_at_least,
     check_fraction,
     check_positive,
     reflect_into_unit_box,
@@ -123,10 +124,8 @@ class GAOptions(OptimizerOptions):
             "initial_spread",
         )
         check_fraction(self, "crossover_fraction", "local_fraction", "immigrant_fraction")
-        if self.population_size is not None and self.population_size < 2:
-            raise ValueError(f"option 'population_size' must be >= 2, got {self.population_size}")
-        if self.elite_count is not None and self.elite_count < 0:
-            raise ValueError(f"option 'elite_count' must be >= 0, got {self.elite_count}")
+        check_at_least(self, 2, "population_size")
+        check_at_least(self, 0, "elite_count")
         if (
             self.elite_count is not None
             and self.population_size is not None
@@ -136,16 +135,7 @@ class GAOptions(OptimizerOptions):
                 f"option 'elite_count' ({self.elite_count}) must be smaller than "
                 f"'population_size' ({self.population_size})"
             )
-        if self.function_tolerance < 0:
-            raise ValueError(
-                f"option 'function_tolerance' must be >= 0, got {self.function_tolerance}"
-            )
-        if self.restart_tolerance < 0:
-            raise ValueError(
-                f"option 'restart_tolerance' must be >= 0, got {self.restart_tolerance}"
-            )
-        if self.blend < 0:
-            raise ValueError(f"option 'blend' must be >= 0, got {self.blend}")
+        check_at_least(self, 0, "function_tolerance", "restart_tolerance", "blend")
 
 
 class GeneticAlgorithm:

@@ -5,7 +5,8 @@ the command line (``--opt population_size=80``), so values may be strings.
 :meth:`OptimizerOptions.from_mapping` coerces each value to its declared type
 (``"80"`` for an int, ``"true"`` for a bool, ``"none"`` for an optional), rejects
 unknown names with the valid ones and a did-you-mean hint, and runs the subclass's
-range checks (:func:`check_positive`, :func:`check_fraction` or its own).
+range checks (:func:`check_positive`, :func:`check_at_least`, :func:`check_fraction`
+or its own).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 
 from catsim._checks import did_you_mean
 
-__all__ = ["OptimizerOptions", "check_fraction", "check_positive"]
+__all__ = ["OptimizerOptions", "check_at_least", "check_fraction", "check_positive"]
 
 _TRUE = {"true", "yes", "on", "1"}
 _FALSE = {"false", "no", "off", "0"}
@@ -217,3 +218,11 @@ def check_fraction(options: OptimizerOptions, *names: str) -> None:
         value = getattr(options, name)
         if not 0.0 <= value <= 1.0:
             raise ValueError(f"option {name!r} must lie in [0, 1], got {value!r}")
+
+
+def check_at_least(options: OptimizerOptions, minimum: float, *names: str) -> None:
+    """Raise ``ValueError`` unless each named option is >= ``minimum``; None is skipped."""
+    for name in names:
+        value = getattr(options, name)
+        if value is not None and value < minimum:
+            raise ValueError(f"option {name!r} must be >= {minimum}, got {value}")
