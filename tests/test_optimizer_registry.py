@@ -9,9 +9,12 @@ The optimisers themselves are tested in ``test_optimizers.py``.
 from __future__ import annotations
 
 import inspect
+import multiprocessing
+import operator
 import pickle
 import subprocess
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 
@@ -319,9 +322,16 @@ def test_resolve_raises_what_create_raises(name, options):
     assert str(resolved.value) == str(created.value)
 
 
-def test_choice_pickles_by_name():
+def test_choice_pickles_by_name(monkeypatch):
     choice = resolve_optimizer("cobyla", {"random_starts": "3"})
+    real = opt_registry.entry_points
+
+    def no_lookup(**kwargs):
+        raise AssertionError("unpickling a resolved choice must not scan the entry points")
+
+    monkeypatch.setattr(opt_registry, "entry_points", no_lookup)
     back = pickle.loads(pickle.dumps(choice))
+    monkeypatch.setattr(opt_registry, "entry_points", real)
     assert back == choice  # name, options and resolved options
     assert back.factory is Cobyla and back.plugin == choice.plugin
     assert back.create().options.random_starts == 3
@@ -329,6 +339,15 @@ def test_choice_pickles_by_name():
     # process looks the plugin up by name.
     odd = OptimizerChoice("ga", {}, None, lambda **o: GeneticAlgorithm(**o), "x")
     assert pickle.loads(pickle.dumps(odd)).factory is GeneticAlgorithm
+
+
+def test_choice_builds_optimizers_in_a_fresh_worker_process():
+    # What selection does: send the choice to a worker (spawned, so nothing is
+    # inherited) and build the optimiser there.
+    choice = resolve_optimizer("ga", {"population_size": "30"})
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        built = pool.submit(operator.methodcaller("create"), choice).result(timeout=120)
+    assert type(built) is GeneticAlgorithm and built.options.population_size == 30
 
 
 def test_base_module_reexports_for_compatibility():

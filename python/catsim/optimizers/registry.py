@@ -220,15 +220,24 @@ class OptimizerChoice:
         return _instantiate(self.name, self.plugin, self.factory, self.options)
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (_choice_here, (self.name, self.options, self.resolved_options))
+        return (_choice_here, (self.name, self.options, self.resolved_options, self.plugin))
 
 
 def _choice_here(
-    name: str, options: dict[str, Any], resolved_options: dict[str, Any] | None
+    name: str, options: dict[str, Any], resolved_options: dict[str, Any] | None, plugin: str
 ) -> OptimizerChoice:
-    """Rebuild an unpickled choice with this process's factory for ``name``."""
-    ep, factory = _factory(name)
-    return OptimizerChoice(name, options, resolved_options, factory, ep.value)
+    """Rebuild an unpickled choice with this process's factory for ``name``.
+
+    The entry point's target is imported directly (scanning every installed
+    distribution for entry points costs ~10 ms); if that fails the plugin is looked
+    up by name, with the registry's usual errors.
+    """
+    try:
+        factory = EntryPoint(name, plugin, ENTRY_POINT_GROUP).load()
+    except Exception:  # no target recorded, or it moved: look the name up
+        ep, factory = _factory(name)
+        plugin = ep.value
+    return OptimizerChoice(name, options, resolved_options, factory, plugin)
 
 
 def resolve_optimizer(name: str, options: Mapping[str, Any] | None = None) -> OptimizerChoice:
