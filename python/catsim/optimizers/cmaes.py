@@ -9,7 +9,7 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
   (by Deb's rules) is the first mean, with step size ``sigma0`` (in units of the
   range).
 * Bounds: CMA-ES samples without bounds and each sample is mirrored into the box
-  (:func:`~catsim.optimizers.base.reflect_into_unit_box`) before evaluation. This
+  (:func:`~catsim.optimizers.reflect_into_unit_box`) before evaluation. This
   is vectorised and much cheaper than ``cma``'s per-solution boundary handlers.
 * Constraints: ``tell`` receives the rank of each sample under Deb's feasible-first
   rules (feasible before infeasible, infeasible by total violation, feasible by
@@ -47,11 +47,12 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from catsim.optimizers.base import (
+from catsim.optimizers import (
     Incumbent,
     OptimizerOptions,
     OptimizerResult,
     StepProblem,
+    check_at_least,
     check_positive,
     reflect_into_unit_box,
 )
@@ -103,18 +104,11 @@ class CMAESOptions(OptimizerOptions):
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
         check_positive(self, "sigma0", "max_evaluations", "stall_iterations", "x_tolerance")
-        if self.population_size is not None and self.population_size < _MIN_POPSIZE:
-            raise ValueError(
-                f"option 'population_size' must be >= {_MIN_POPSIZE}, got {self.population_size}"
-            )
+        check_at_least(self, _MIN_POPSIZE, "population_size")
         if self.function_tolerance < 0 or self.restart_tolerance < 0:
             raise ValueError("options 'function_tolerance' and 'restart_tolerance' must be >= 0")
-        if self.max_restarts < 0:
-            raise ValueError(f"option 'max_restarts' must be >= 0, got {self.max_restarts}")
-        if self.population_growth < 1:
-            raise ValueError(
-                f"option 'population_growth' must be >= 1, got {self.population_growth}"
-            )
+        check_at_least(self, 0, "max_restarts")
+        check_at_least(self, 1, "population_growth")
 
 
 def _quiet(call: Callable[..., _T], *args: Any) -> _T:

@@ -10,7 +10,7 @@ Algorithm (all in the unit box ``[0, 1]^nvars``, mapped to the bounds for evalua
   MATLAB). The first generation holds the warm start, the hints, a share
   ``local_fraction`` of Gaussian perturbations of the warm start (standard deviation
   ``initial_spread`` of the range) and uniform random points for the rest.
-* Ranking: Deb's feasible-first rules (:func:`~catsim.optimizers.base.feasible_first_order`):
+* Ranking: Deb's feasible-first rules (:func:`~catsim.optimizers.feasible_first_order`):
   feasible before infeasible, infeasible by total violation, feasible by objective.
   Fitness is MATLAB's rank scaling (``1/sqrt(rank)``) and parents are drawn by
   stochastic uniform sampling.
@@ -47,11 +47,12 @@ from typing import Any
 
 import numpy as np
 
-from catsim.optimizers.base import (
+from catsim.optimizers import (
     Incumbent,
     OptimizerOptions,
     OptimizerResult,
     StepProblem,
+    check_at_least,
     check_fraction,
     check_positive,
     reflect_into_unit_box,
@@ -123,10 +124,8 @@ class GAOptions(OptimizerOptions):
             "initial_spread",
         )
         check_fraction(self, "crossover_fraction", "local_fraction", "immigrant_fraction")
-        if self.population_size is not None and self.population_size < 2:
-            raise ValueError(f"option 'population_size' must be >= 2, got {self.population_size}")
-        if self.elite_count is not None and self.elite_count < 0:
-            raise ValueError(f"option 'elite_count' must be >= 0, got {self.elite_count}")
+        check_at_least(self, 2, "population_size")
+        check_at_least(self, 0, "elite_count")
         if (
             self.elite_count is not None
             and self.population_size is not None
@@ -136,16 +135,7 @@ class GAOptions(OptimizerOptions):
                 f"option 'elite_count' ({self.elite_count}) must be smaller than "
                 f"'population_size' ({self.population_size})"
             )
-        if self.function_tolerance < 0:
-            raise ValueError(
-                f"option 'function_tolerance' must be >= 0, got {self.function_tolerance}"
-            )
-        if self.restart_tolerance < 0:
-            raise ValueError(
-                f"option 'restart_tolerance' must be >= 0, got {self.restart_tolerance}"
-            )
-        if self.blend < 0:
-            raise ValueError(f"option 'blend' must be >= 0, got {self.blend}")
+        check_at_least(self, 0, "function_tolerance", "restart_tolerance", "blend")
 
 
 class GeneticAlgorithm:
