@@ -20,7 +20,6 @@ Results do not depend on the number of workers or on completion order.
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import time
@@ -34,89 +33,28 @@ import numpy as np
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.optimizers.base import create_optimizer
-from catsim.planning.tracking import StepFailure, StepRecord, Tracker, TrackResult, TrackState
+from catsim.planning.records import (
+    ActuatorSummary,
+    SelectionResult,
+    StepFailure,
+    StepRecord,
+    TrackResult,
+    TrackState,
+)
+from catsim.planning.tracking import Tracker
 from catsim.units import cm_to_m
 
 if TYPE_CHECKING:
     from catsim.scenario import Scenario
 
+__all__ = [
+    "ActuatorSummary",
+    "ProgressCallback",
+    "SelectionResult",
+    "select",
+]
+
 ProgressCallback = Callable[[int, int], Any]  # (n_actuators, branches finished)
-
-
-@dataclass(frozen=True)
-class ActuatorSummary:
-    """One row of the selection table."""
-
-    n: int
-    branches_passed: int
-    branches_total: int
-    mean_time_s: (
-        float  # per branch: shared steps' time split equally among the branches sharing them
-    )
-    mean_full_time_s: float  # per branch: full time of every step the branch needed
-    mean_discrepancy_cm: float  # mean over branches of the per-branch discrepancy
-    steps_solved: int  # distinct steps actually computed for this n
-
-    @property
-    def success_rate(self) -> float:
-        """Percentage of branches completed."""
-        return 100.0 * self.branches_passed / self.branches_total if self.branches_total else 0.0
-
-
-@dataclass
-class SelectionResult:
-    """Outcome of :func:`select`: per (n, branch) trajectories and the summary table."""
-
-    scenario: Scenario
-    optimizer: str
-    optimizer_options: dict[str, Any]
-    seed: int
-    actuator_counts: tuple[int, ...]
-    shared_prefixes: bool
-    workers: int
-    tracks: dict[int, dict[str, TrackResult]] = field(default_factory=dict)
-    time_share_s: dict[int, dict[str, float]] = field(default_factory=dict)
-    steps_solved: dict[int, int] = field(default_factory=dict)
-    wall_time_s: float = 0.0
-    complete: bool = True
-
-    @property
-    def branch_ids(self) -> tuple[str, ...]:
-        return tuple(b.id for b in self.scenario.vessel.branches)
-
-    def summary(self) -> list[ActuatorSummary]:
-        rows = []
-        for n in self.actuator_counts:
-            tracks = self.tracks.get(n, {})
-            done = [tracks[b] for b in self.branch_ids if b in tracks]
-            disc = [t.discrepancy for t in done if t.steps]
-            shares = self.time_share_s.get(n, {})
-            rows.append(
-                ActuatorSummary(
-                    n=n,
-                    branches_passed=sum(t.success for t in done),
-                    branches_total=len(self.branch_ids),
-                    mean_time_s=float(np.mean([shares.get(t.branch, 0.0) for t in done]))
-                    if done
-                    else math.nan,
-                    mean_full_time_s=float(np.mean([t.total_time_s for t in done]))
-                    if done
-                    else math.nan,
-                    mean_discrepancy_cm=float(np.mean(disc)) if disc else math.nan,
-                    steps_solved=self.steps_solved.get(n, 0),
-                )
-            )
-        return rows
-
-    @property
-    def selected_actuators(self) -> int | None:
-        """Smallest n with 100 % success, or None (also None for an incomplete run)."""
-        if not self.complete:
-            return None
-        for row in self.summary():
-            if row.branches_passed == row.branches_total and row.branches_total > 0:
-                return row.n
-        return None
 
 
 # --------------------------------------------------------------------------- the walk

@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -27,6 +26,7 @@ from catsim import _core
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.optimizers.base import BatchEvaluation, Optimizer, OptimizerResult, StepProblem
+from catsim.planning.records import StepFailure, StepRecord, TrackResult, TrackState
 from catsim.units import CM_PER_METRE, cm_to_m, m_to_cm
 from catsim.vessels.pieces import nominal_arc_lengths
 
@@ -34,6 +34,18 @@ if TYPE_CHECKING:
     from catsim.scenario import TrackingSettings
 
 CONSTRAINTS = ("d_tip", "d_body")
+
+__all__ = [
+    "CONSTRAINTS",
+    "StepFailure",
+    "StepRecord",
+    "TrackResult",
+    "TrackState",
+    "Tracker",
+    "body_samples",
+    "step_seed",
+    "track",
+]
 
 
 def body_samples(
@@ -53,93 +65,6 @@ def body_samples(
 def step_seed(seed: int, n_actuators: int, step: int) -> np.random.SeedSequence:
     """The seed of one step: a function of (run seed, n, step index) only."""
     return np.random.SeedSequence(entropy=int(seed), spawn_key=(int(n_actuators), int(step)))
-
-
-@dataclass(frozen=True)
-class TrackState:
-    """The catheter state s_t between steps (scenario units)."""
-
-    moments: NDArray[np.float64]  # (n,) N·m
-    depth: float  # insertion depth d_t, cm, arc length of the base on the extended path
-    base: NDArray[np.float64]  # (2,) cm
-    heading: float  # rad
-    steps_done: int = 0
-    last_action: NDArray[np.float64] | None = None  # previous action, a hint for the next step
-
-
-@dataclass(frozen=True)
-class StepRecord:
-    """One executed step: the plan entry and the distances it achieved."""
-
-    step: int  # 1-based: step t moves the tip to q_t
-    target_arc: float  # cm along the centerline (0 = vessel start)
-    target: tuple[float, float]
-    moments: tuple[float, ...]  # M_{t+1}, N·m
-    moment_change: tuple[float, ...]  # dM_t, N·m
-    insertion_step: float  # dd_t, cm
-    depth: float  # d_{t+1}, cm
-    tip: tuple[float, float]
-    tip_heading: float
-    d_tip: float
-    d_body_mean: float
-    d_body_max: float
-    objective: float
-    evaluations: int
-    time_s: float
-
-
-@dataclass(frozen=True)
-class StepFailure:
-    """Why a trajectory stopped: the best the optimiser found at the failing step."""
-
-    step: int
-    target_arc: float
-    d_tip: float
-    d_body_mean: float
-    d_body_max: float
-    broken: tuple[str, ...]  # subset of ("d_tip", "d_body")
-    action: tuple[float, ...]
-    evaluations: int
-    time_s: float
-
-
-@dataclass
-class TrackResult:
-    """Per-step plan and per-trajectory outcome (method.md section 4)."""
-
-    branch: str
-    n_actuators: int
-    n_targets: int
-    steps: list[StepRecord] = field(default_factory=list)
-    failure: StepFailure | None = None
-
-    @property
-    def success(self) -> bool:
-        return self.failure is None and len(self.steps) == self.n_targets
-
-    @property
-    def steps_completed(self) -> int:
-        return len(self.steps)
-
-    @property
-    def total_time_s(self) -> float:
-        return float(
-            sum(s.time_s for s in self.steps) + (self.failure.time_s if self.failure else 0.0)
-        )
-
-    @property
-    def evaluations(self) -> int:
-        return int(
-            sum(s.evaluations for s in self.steps)
-            + (self.failure.evaluations if self.failure else 0)
-        )
-
-    @property
-    def discrepancy(self) -> float:
-        """Mean over completed steps of d_body_mean (cm); NaN when no step completed."""
-        if not self.steps:
-            return float("nan")
-        return float(np.mean([s.d_body_mean for s in self.steps]))
 
 
 class Tracker:
@@ -337,6 +262,8 @@ class Tracker:
             moment_change=tuple(float(v) for v in x[:n]),
             insertion_step=float(x[n]),
             depth=new_state.depth,
+            base=(float(base[0]), float(base[1])),
+            base_heading=new_state.heading,
             tip=(float(tip[0]), float(tip[1])),
             tip_heading=float(tip_heading),
             d_tip=d_tip,
