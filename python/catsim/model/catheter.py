@@ -7,6 +7,7 @@ N·m. The model itself runs in the C++ core in SI units.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -14,6 +15,9 @@ from numpy.typing import ArrayLike, NDArray
 from catsim import _core
 from catsim._checks import finite_array, finite_scalar, positive
 from catsim.units import bending_stiffness, cm_to_m, m_to_cm
+
+if TYPE_CHECKING:
+    from catsim.scenario import CatheterSpec
 
 
 class Catheter:
@@ -36,6 +40,9 @@ class Catheter:
     --------
     >>> cat = Catheter(length=2.0, radius=0.4, youngs_modulus=1e8, n_actuators=3)
     >>> tip, heading = cat.tip([1.0, -0.5, 0.2], base=(0.0, 0.0), heading=np.pi / 2)
+
+    A scenario's design with a given number of actuators:
+    :meth:`Catheter.from_spec`.
     """
 
     def __init__(
@@ -75,6 +82,37 @@ class Catheter:
         #: EI in N·m².
         self.bending_stiffness = bending_stiffness(self.radius, self.youngs_modulus)
         self._chain = _core.ArcChain(np.asarray(cm_to_m(sections)), self.bending_stiffness)
+
+    @classmethod
+    def from_spec(cls, spec: CatheterSpec, n_actuators: int) -> Catheter:
+        """The catheter of a scenario's design ``spec`` with ``n_actuators`` sections.
+
+        Parameters
+        ----------
+        spec : catsim.scenario.CatheterSpec
+            Length, radius, Young's modulus and section rule (``spec.sections_for``).
+        n_actuators : int
+            Number of actuator sections.
+
+        Examples
+        --------
+        >>> from catsim.scenario import load_scenario
+        >>> cat = Catheter.from_spec(load_scenario("tree_a").catheter, 2)
+        >>> cat.n_actuators
+        2
+        """
+        return cls(
+            spec.length_cm,
+            spec.radius_cm,
+            spec.youngs_modulus_pa,
+            section_lengths=spec.sections_for(n_actuators),
+        )
+
+    @property
+    def core_chain(self) -> _core.ArcChain:
+        """The core's arc chain of this catheter (SI units: section lengths in m,
+        EI in N·m²), for building core objects such as ``_core.StepEvaluator``."""
+        return self._chain
 
     @property
     def n_actuators(self) -> int:

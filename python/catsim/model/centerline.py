@@ -3,6 +3,11 @@
 Public API in cm; the C++ core holds the polyline in metres with a bounding
 volume hierarchy and, for dense polylines, per-segment clearance certificates:
 exact, fast distances to a prefix of the path.
+
+The extended path (the centerline after a straight access vessel) is built
+once per centerline and access length: :meth:`Centerline.with_access` returns
+the same object on every call, so trackers for several catheter designs of
+one length share one core polyline.
 """
 
 from __future__ import annotations
@@ -38,6 +43,25 @@ class Centerline:
         self._path = _core.Polyline(np.asarray(cm_to_m(pts)))
         self.arc_lengths: NDArray[np.float64] = np.asarray(m_to_cm(self._path.arc_lengths))
         self.arc_lengths.flags.writeable = False
+        self._extended: dict[float, Centerline] = {}
+
+    @property
+    def core_polyline(self) -> _core.Polyline:
+        """The core's polyline of this centerline (metres), for building core
+        objects such as ``_core.StepEvaluator``."""
+        return self._path
+
+    @property
+    def arc_lengths_m(self) -> NDArray[np.float64]:
+        """Arc length of each vertex in metres, as the core computed it.
+
+        These are the very numbers the core compares arc lengths against, for
+        decisions that must agree exactly with the core's (``arc_lengths`` is
+        this array converted to cm).
+        """
+        out = np.asarray(self._path.arc_lengths)
+        out.flags.writeable = False
+        return out
 
     @property
     def length(self) -> float:
@@ -78,11 +102,18 @@ class Centerline:
 
     def with_access(self, access_length: float) -> Centerline:
         """The extended path of method.md section 2: a straight access vessel of
-        ``access_length`` cm laid before the start along the initial tangent."""
+        ``access_length`` cm laid before the start along the initial tangent.
+
+        Built once per access length: later calls return the same object.
+        """
         access = positive(access_length, "access_length", "(cm)")
-        t0 = self.points[1] - self.points[0]
-        t0 = t0 / np.linalg.norm(t0)
-        return Centerline(np.vstack([self.points[0] - access * t0, self.points]))
+        if access not in self._extended:
+            t0 = self.points[1] - self.points[0]
+            t0 = t0 / np.linalg.norm(t0)
+            self._extended[access] = Centerline(
+                np.vstack([self.points[0] - access * t0, self.points])
+            )
+        return self._extended[access]
 
     @staticmethod
     def _arc(s: ArrayLike) -> tuple[NDArray[np.float64], bool]:

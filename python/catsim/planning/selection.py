@@ -30,7 +30,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.optimizers.base import create_optimizer
 from catsim.planning.records import (
@@ -42,7 +41,6 @@ from catsim.planning.records import (
     TrackState,
 )
 from catsim.planning.tracking import Tracker
-from catsim.units import cm_to_m
 
 if TYPE_CHECKING:
     from catsim.scenario import Scenario
@@ -79,25 +77,23 @@ class _Context:
         return state
 
     def tracker(self, n: int, branch: int) -> Tracker:
+        """The tracker of branch index ``branch`` with ``n`` actuators, built once.
+
+        Every count shares the branch's :class:`Centerline`, hence its extended path.
+        """
         key = (n, branch)
         if key not in self.trackers:
+            branches = self.scenario.vessel.branches
             if not self.centerlines:
-                self.centerlines = [Centerline(b.points) for b in self.scenario.vessel.branches]
-            spec = self.scenario.catheter
-            catheter = Catheter(
-                spec.length_cm,
-                spec.radius_cm,
-                spec.youngs_modulus_pa,
-                section_lengths=spec.sections_for(n),
-            )
-            optimizer = create_optimizer(self.optimizer, self.optimizer_options)
-            self.trackers[key] = Tracker(
-                self.centerlines[branch],
-                catheter,
-                self.scenario.tracking,
-                optimizer,
-                self.seed,
-                self.max_evaluations,
+                self.centerlines = [Centerline(b.points) for b in branches]
+            self.trackers[key] = Tracker.from_scenario(
+                self.scenario,
+                n,
+                branches[branch],
+                create_optimizer(self.optimizer, self.optimizer_options),
+                seed=self.seed,
+                max_evaluations=self.max_evaluations,
+                centerline=self.centerlines[branch],
             )
         return self.trackers[key]
 
@@ -147,25 +143,20 @@ def _run_group(
     failure: StepFailure | None = None
     points = [b.points for b in ctx.scenario.vessel.branches]
     if len(group) == 1:
-        recs, failure, state = rep.run(state)
-        return _GroupOutcome(n, group, recs, failure, state, [])
+        alone, state = rep.run(state)
+        return _GroupOutcome(n, group, alone.steps, alone.failure, state, [])
     common = _common_vertices([points[b] for b in group])
     # Extended path vertex `common` is centerline vertex `common - 1`, the fork.
-    # Compare in metres, with the core's own arc lengths and the tracker's own
-    # target values, so that "on the prefix" means what the core will compute.
-    fork_m = float(rep.path._path.arc_lengths[common]) if common >= 1 else 0.0
+    # Compared in the core's own numbers (the path's arc lengths in metres and
+    # the trackers' target values), so that "on the prefix" means what the core
+    # will compute.
+    fork_m = float(rep.path.arc_lengths_m[common]) if common >= 1 else 0.0
     others = [ctx.tracker(n, b) for b in group[1:]]
     while state.steps_done < rep.n_targets:
         t = state.steps_done
-        if rep.target_arc_m(t) > fork_m or any(
-            o.n_targets <= t or o.target_arc_m(t) != rep.target_arc_m(t) for o in others
-        ):
+        if not all(rep.same_target(o, t) for o in others):
             break
-        tip, _ = rep.tip(state)
-        reach = float(np.linalg.norm(rep.target_points[t] - tip))
-        # A candidate base (d + at most 2 d_TN) must not pass the fork; the
-        # margin only makes the test conservative.
-        if float(cm_to_m(state.depth + 2.0 * reach)) * (1 + 1e-9) + 1e-12 >= fork_m:
+        if not rep.step_stays_before(state, fork_m):
             break
         outcome, state = rep.step(state)
         if isinstance(outcome, StepFailure):

@@ -3,40 +3,56 @@
 Per step t the tracker computes the action bounds, hands a
 :class:`~catsim.optimizers.base.StepProblem` to the optimiser, checks the
 returned action against the thresholds and applies it. Everything here is in
-scenario units (cm, N·m); the batch function converts the insertion column to
-metres and the distances back to cm at the core boundary, nowhere else.
+scenario units (cm, N·m); :class:`~catsim.model.step_model.StepModel` crosses
+into the core's metres. The one exception is :meth:`Tracker.target_arc_m`, the
+number the step model hands to the core, for exact comparisons.
 
 Randomness enters only through per-step generators seeded from
 (run seed, actuator count, step index), so a step's outcome depends on its
 state and path prefix alone, never on the order in which steps are computed.
 That is what lets branches of a tree share the steps of a common prefix.
+
+Build a tracker for a scenario's branch with :meth:`Tracker.from_scenario`;
+:meth:`Tracker.iter_steps` yields each step as it finishes and
+:meth:`Tracker.track` collects them into a :class:`TrackResult`, keeping the
+finished steps when interrupted.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from catsim import _core
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
-from catsim.optimizers.base import BatchEvaluation, Optimizer, OptimizerResult, StepProblem
+from catsim.model.step_model import StepModel
+from catsim.optimizers.base import Optimizer, OptimizerResult, StepProblem
 from catsim.planning.records import StepFailure, StepRecord, TrackResult, TrackState
-from catsim.units import CM_PER_METRE, cm_to_m, m_to_cm
-from catsim.vessels.pieces import nominal_arc_lengths
+from catsim.planning.step_problem import (
+    CONSTRAINTS,
+    Measure,
+    body_samples,
+    constraint_distances,
+    step_problem,
+    step_seed,
+    thresholds,
+)
+from catsim.units import cm_to_m
 
 if TYPE_CHECKING:
-    from catsim.scenario import TrackingSettings
+    from catsim.scenario import Scenario, TrackingSettings
+    from catsim.vessels.tree import Branch
 
-CONSTRAINTS = ("d_tip", "d_body")
+ProgressCallback = Callable[[int], Any]  # called with the number of steps just finished
 
 __all__ = [
     "CONSTRAINTS",
+    "ProgressCallback",
     "StepFailure",
     "StepRecord",
     "TrackResult",
@@ -48,32 +64,15 @@ __all__ = [
 ]
 
 
-def body_samples(
-    scheme: str, count: int, length: float, rng: np.random.Generator
-) -> NDArray[np.float64]:
-    """Body sample arc lengths sigma_j (cm from the base), method.md section 3.
-
-    ``grid``: midpoints (j - 1/2) l / S; ``mc``: uniform in (0, l], drawn from ``rng``.
-    """
-    if scheme == "grid":
-        return (np.arange(count, dtype=np.float64) + 0.5) * (length / count)
-    if scheme == "mc":
-        return length * (1.0 - rng.random(count))  # (0, l]: 1 - U with U in [0, 1)
-    raise ValueError(f"sample scheme must be 'grid' or 'mc', got {scheme!r}")
-
-
-def step_seed(seed: int, n_actuators: int, step: int) -> np.random.SeedSequence:
-    """The seed of one step: a function of (run seed, n, step index) only."""
-    return np.random.SeedSequence(entropy=int(seed), spawn_key=(int(n_actuators), int(step)))
-
-
 class Tracker:
     """Tracks one centerline with one catheter design.
 
     Parameters
     ----------
     centerline : Centerline
-        The vessel centerline (cm), starting where the access vessel ends.
+        The vessel centerline (cm), starting where the access vessel ends. Its
+        extended path (``centerline.with_access(catheter.length)``) is built on
+        first use and shared by every tracker given the same centerline.
     catheter : Catheter
         The catheter design.
     settings : TrackingSettings
@@ -85,6 +84,18 @@ class Tracker:
     max_evaluations : int, optional
         Evaluation budget per step, default 5000 x (n + 1) (MATLAB ga's
         population 50 x 100 generations per variable).
+    branch : str
+        Branch id written into the :class:`TrackResult`.
+
+    Examples
+    --------
+    >>> from catsim.optimizers.base import create_optimizer
+    >>> from catsim.scenario import load_scenario
+    >>> scenario = load_scenario("scenario_1")
+    >>> tracker = Tracker.from_scenario(scenario, 2, "main", create_optimizer("cobyla"))
+    >>> result = tracker.track(progress=lambda k: None)  # doctest: +SKIP
+    >>> result.success, result.interrupted  # doctest: +SKIP
+    (True, False)
     """
 
     def __init__(
@@ -95,25 +106,74 @@ class Tracker:
         optimizer: Optimizer,
         seed: int = 0,
         max_evaluations: int | None = None,
+        branch: str = "main",
     ) -> None:
         self.centerline = centerline
         self.catheter = catheter
         self.settings = settings
         self.optimizer = optimizer
         self.seed = int(seed)
+        self.branch = branch
         n = catheter.n_actuators
         self.max_evaluations = int(max_evaluations or 5000 * (n + 1))
         self.path = centerline.with_access(catheter.length)
         self.access = catheter.length
-        self.targets = nominal_arc_lengths(
-            centerline.length, spacing_cm=settings.spacing_cm, n_points=settings.n_points
-        )
+        self.targets = settings.nominal_arc_lengths(centerline.length)
         self.target_points = self.path.point(self.access + self.targets)
-        self._evaluator = _core.StepEvaluator(
-            catheter._chain, self.path._path, float(settings.gamma), settings.base_motion
-        )
+        self.model = StepModel(catheter, self.path, settings.gamma, settings.base_motion)
         limit = settings.moment_limit_nm
         self._moment_limit = math.inf if limit is None else float(limit)
+
+    @classmethod
+    def from_scenario(
+        cls,
+        scenario: Scenario,
+        n_actuators: int,
+        branch: Branch | str,
+        optimizer: Optimizer,
+        seed: int | None = None,
+        max_evaluations: int | None = None,
+        centerline: Centerline | None = None,
+    ) -> Tracker:
+        """The tracker of one branch of ``scenario`` with ``n_actuators`` actuators.
+
+        Parameters
+        ----------
+        scenario : Scenario
+            Its catheter design, vessel and tracking settings are used.
+        n_actuators : int
+            Number of actuator sections.
+        branch : Branch or str
+            A branch of ``scenario.vessel`` or its id.
+        optimizer : Optimizer
+            The per-step solver (``create_optimizer(name, options)``).
+        seed : int, optional
+            Run seed, default the scenario's.
+        max_evaluations : int, optional
+            Evaluation budget per step (see :class:`Tracker`).
+        centerline : Centerline, optional
+            The branch's centerline, if already built: pass the same object for
+            every actuator count so that the extended path is built once.
+
+        Examples
+        --------
+        >>> from catsim.optimizers.base import create_optimizer
+        >>> from catsim.scenario import load_scenario
+        >>> scenario = load_scenario("tree_a")
+        >>> tracker = Tracker.from_scenario(scenario, 2, "01", create_optimizer("ga"), seed=3)
+        >>> tracker.branch, tracker.catheter.n_actuators
+        ('01', 2)
+        """
+        found = scenario.vessel.branch(branch) if isinstance(branch, str) else branch
+        return cls(
+            Centerline(found.points) if centerline is None else centerline,
+            Catheter.from_spec(scenario.catheter, n_actuators),
+            scenario.tracking,
+            optimizer,
+            scenario.seed if seed is None else seed,
+            max_evaluations,
+            branch=found.id,
+        )
 
     @property
     def n_targets(self) -> int:
@@ -125,83 +185,54 @@ class Tracker:
         heading = float(np.arctan2(*self.path.tangent(0.0)[::-1]))
         return TrackState(np.zeros(n), 0.0, self.path.point(0.0), heading)
 
+    def path_arc(self, step: int) -> float:
+        """Target arc length of step ``step`` (0-based) on the extended path (cm)."""
+        return float(self.access + self.targets[step])
+
     def target_arc_m(self, step: int) -> float:
         """Target arc length of step ``step`` (0-based) on the extended path, in
-        metres: the very number handed to the core, for exact comparisons."""
-        return float(cm_to_m(self.access + self.targets[step]))
+        metres: the very number the step model hands to the core, for exact comparisons."""
+        return float(cm_to_m(self.path_arc(step)))
 
     def tip(self, state: TrackState) -> tuple[NDArray[np.float64], float]:
+        """Tip point (cm) and heading (rad) of the catheter in ``state``."""
         return self.catheter.tip(state.moments, state.base, state.heading)
 
-    def problem(
-        self, state: TrackState
-    ) -> tuple[StepProblem, Callable[[NDArray[np.float64]], dict[str, NDArray[np.float64]]]]:
+    def tip_to_target(self, state: TrackState) -> float:
+        """Distance d_TN (cm) from the tip in ``state`` to the next step's target."""
+        tip, _ = self.tip(state)
+        return float(np.linalg.norm(self.target_points[state.steps_done] - tip))
+
+    def step_stays_before(self, state: TrackState, arc_m: float) -> bool:
+        """Whether the step after ``state`` works on the path before ``arc_m`` only.
+
+        ``arc_m`` is an arc length of the extended path in the core's own numbers
+        (metres, e.g. ``self.path.arc_lengths_m[k]``). True when the step's target
+        lies at or before it and no candidate base (d + at most 2 d_TN) can reach
+        it; a relative margin of 1e-9 and 1e-12 m make the test conservative.
+        """
+        if self.target_arc_m(state.steps_done) > arc_m:
+            return False
+        reach = self.tip_to_target(state)
+        return float(cm_to_m(state.depth + 2.0 * reach)) * (1 + 1e-9) + 1e-12 < arc_m
+
+    def same_target(self, other: Tracker, step: int) -> bool:
+        """Whether ``other`` has a step ``step`` (0-based) with exactly this target arc length."""
+        return other.n_targets > step and other.target_arc_m(step) == self.target_arc_m(step)
+
+    def problem(self, state: TrackState) -> tuple[StepProblem, Measure]:
         """The step problem for the step after ``state``, and a function that
         measures candidates in full (objective, d_tip, d_body_mean, d_body_max, cm)."""
-        t = state.steps_done
-        n = self.catheter.n_actuators
-        target_arc_m = self.target_arc_m(t)
-        tip, _ = self.tip(state)
-        tip_to_target = float(np.linalg.norm(self.target_points[t] - tip))
-        lower, upper = _core.action_bounds(
-            state.moments,
-            tip_to_target,
-            float(self.settings.moment_step_max_nm),
-            self._moment_limit,
-        )
-        upper[n] = max(upper[n], lower[n] + 1e-12)  # degenerate only if the tip already sits on q_t
-        optimizer_seed, sample_seed = step_seed(self.seed, n, t).spawn(2)
-        sigma_m = np.asarray(
-            cm_to_m(
-                body_samples(
-                    self.settings.sample_scheme,
-                    int(self.settings.body_samples),
-                    self.catheter.length,
-                    np.random.default_rng(sample_seed),
-                )
-            )
-        )
-        base_m = np.asarray(cm_to_m(state.base))
-        depth_m = float(cm_to_m(state.depth))
-        thresholds = np.array([self.settings.tip_threshold_cm, self.settings.body_threshold_cm])
-        body_key = "d_body_max" if self.settings.body_metric == "max" else "d_body_mean"
-        evaluator = self._evaluator
-
-        def measure(actions: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
-            # The one crossing into the core: insertion column cm -> m, distances m -> cm.
-            u = np.array(actions, dtype=np.float64, order="C", copy=True)
-            if u.ndim != 2 or u.shape[1] != n + 1:
-                raise ValueError(f"actions must have shape (K, {n + 1}), got {u.shape}")
-            u[:, n] *= 1.0 / CM_PER_METRE
-            r = evaluator.evaluate(
-                state.moments, depth_m, base_m, state.heading, target_arc_m, sigma_m, u
-            )
-            return {k: v * CM_PER_METRE for k, v in r.items()}
-
-        def evaluate(actions: NDArray[np.float64]) -> BatchEvaluation:
-            r = measure(actions)
-            constraints = np.column_stack([r["d_tip"], r[body_key]]) - thresholds
-            return BatchEvaluation(objective=r["objective"], constraints=constraints)
-
-        warm = np.concatenate([np.zeros(n), [tip_to_target]])
-        warm = np.clip(warm, lower, upper)
-        hints = []
-        if state.last_action is not None:
-            hints.append(np.clip(state.last_action, lower, upper))
-            hints.append(
-                np.clip(np.concatenate([state.last_action[:n], [tip_to_target]]), lower, upper)
-            )
-        problem = StepProblem(
-            lower=lower,
-            upper=upper,
-            warm_start=warm,
-            evaluate=evaluate,
-            rng=np.random.default_rng(optimizer_seed),
+        return step_problem(
+            self.model,
+            self.settings,
+            state,
+            target_arc=self.path_arc(state.steps_done),
+            tip_to_target=self.tip_to_target(state),
+            catheter_length=self.catheter.length,
+            seed=self.seed,
             max_evaluations=self.max_evaluations,
-            hints=np.array(hints, dtype=np.float64).reshape(-1, n + 1),
-            constraint_names=CONSTRAINTS,
         )
-        return problem, measure
 
     def step(self, state: TrackState) -> tuple[StepRecord | StepFailure, TrackState]:
         """Solve and apply one step. On failure the returned state is unchanged."""
@@ -219,13 +250,11 @@ class Tracker:
         d_tip = float(full["d_tip"][0])
         d_mean = float(full["d_body_mean"][0])
         d_max = float(full["d_body_max"][0])
-        d_body = d_max if self.settings.body_metric == "max" else d_mean
+        distances = constraint_distances(full, self.settings)[0]
+        limits = thresholds(self.settings)
         broken = tuple(
             name
-            for name, value, limit in (
-                ("d_tip", d_tip, self.settings.tip_threshold_cm),
-                ("d_body", d_body, self.settings.body_threshold_cm),
-            )
+            for name, value, limit in zip(CONSTRAINTS, distances, limits, strict=True)
             if value > limit
         )
         if broken:
@@ -242,18 +271,16 @@ class Tracker:
             )
             return failure, state
         moments = state.moments + x[:n]
-        depth_m = float(cm_to_m(state.depth))
-        base_m, heading = self._evaluator.base_after(
+        base, heading = self.model.base_after(
             state.moments,
-            depth_m,
-            np.asarray(cm_to_m(state.base)),
+            state.depth,
+            state.base,
             state.heading,
-            float(cm_to_m(x[n])),
-            self.target_arc_m(t),
+            x[n],
+            self.access + self.targets[t],
         )
-        base = np.asarray(m_to_cm(base_m))
         tip, tip_heading = self.catheter.tip(moments, base, heading)
-        new_state = TrackState(moments, state.depth + float(x[n]), base, float(heading), t + 1, x)
+        new_state = TrackState(moments, state.depth + float(x[n]), base, heading, t + 1, x)
         record = StepRecord(
             step=t + 1,
             target_arc=float(self.targets[t]),
@@ -275,25 +302,71 @@ class Tracker:
         )
         return record, new_state
 
-    def run(
-        self,
-        state: TrackState | None = None,
-        stop_before: int | None = None,
-        progress: Callable[[int], Any] | None = None,
-    ) -> tuple[list[StepRecord], StepFailure | None, TrackState]:
-        """Run steps from ``state`` (default: the initial state) until the end,
-        a failure, or until ``stop_before`` steps are done in total."""
+    def iter_steps(
+        self, state: TrackState | None = None
+    ) -> Iterator[tuple[StepRecord | StepFailure, TrackState]]:
+        """Solve and apply steps from ``state`` (default: the initial state) to
+        the end or a failing step, yielding each one as it finishes.
+
+        Yields
+        ------
+        (StepRecord or StepFailure, TrackState)
+            The step's outcome and the state after it. A :class:`StepFailure`
+            is the last item (its state is the one before the failing step).
+        """
         state = self.initial_state() if state is None else state
-        end = self.n_targets if stop_before is None else min(stop_before, self.n_targets)
-        records: list[StepRecord] = []
-        while state.steps_done < end:
+        while state.steps_done < self.n_targets:
             outcome, state = self.step(state)
+            yield outcome, state
+            if isinstance(outcome, StepFailure):
+                return
+
+    def run(
+        self, state: TrackState | None = None, progress: ProgressCallback | None = None
+    ) -> tuple[TrackResult, TrackState]:
+        """Track from ``state`` (default: the initial state) to the end or a
+        failing step: the result (the steps taken from ``state``) and the final
+        state. An interrupt propagates; :meth:`track` keeps the steps instead.
+        """
+        result = TrackResult(self.branch, self.catheter.n_actuators, self.n_targets)
+        return result, self._extend(result, state, progress)
+
+    def track(
+        self, state: TrackState | None = None, progress: ProgressCallback | None = None
+    ) -> TrackResult:
+        """Track from ``state`` (default: the initial state) to the end or a failing step.
+
+        Ctrl-C (KeyboardInterrupt) stops the run and returns the steps finished
+        so far in a result marked ``interrupted=True``.
+
+        Parameters
+        ----------
+        state : TrackState, optional
+            Where to start; the result holds the steps taken from there.
+        progress : callable, optional
+            Called as ``progress(1)`` after each step (a failing one included).
+        """
+        result = TrackResult(self.branch, self.catheter.n_actuators, self.n_targets)
+        try:
+            self._extend(result, state, progress)
+        except KeyboardInterrupt:
+            result.interrupted = True
+        return result
+
+    def _extend(
+        self, result: TrackResult, state: TrackState | None, progress: ProgressCallback | None
+    ) -> TrackState:
+        """Append the steps from ``state`` on to ``result``; return the final state."""
+        state = self.initial_state() if state is None else state
+        for outcome, after in self.iter_steps(state):
             if progress is not None:
                 progress(1)
             if isinstance(outcome, StepFailure):
-                return records, outcome, state
-            records.append(outcome)
-        return records, None, state
+                result.failure = outcome
+            else:
+                result.steps.append(outcome)
+            state = after
+        return state
 
 
 def track(
@@ -304,7 +377,7 @@ def track(
     seed: int = 0,
     branch: str = "main",
     max_evaluations: int | None = None,
-    progress: Callable[[int], Any] | None = None,
+    progress: ProgressCallback | None = None,
 ) -> TrackResult:
     """Track ``centerline`` from the initial state to its end (or a failing step).
 
@@ -312,8 +385,8 @@ def track(
     -------
     TrackResult
         The plan (one :class:`StepRecord` per completed step) and, on failure,
-        the :class:`StepFailure` with the best distances found and the broken limit.
+        the :class:`StepFailure` with the best distances found and the broken
+        limit; on Ctrl-C the steps finished so far, marked ``interrupted``.
     """
-    tracker = Tracker(centerline, catheter, settings, optimizer, seed, max_evaluations)
-    records, failure, _ = tracker.run(progress=progress)
-    return TrackResult(branch, catheter.n_actuators, tracker.n_targets, records, failure)
+    tracker = Tracker(centerline, catheter, settings, optimizer, seed, max_evaluations, branch)
+    return tracker.track(progress=progress)
