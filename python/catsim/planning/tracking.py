@@ -20,7 +20,6 @@ finished steps when interrupted.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING, Any
@@ -48,12 +47,12 @@ if TYPE_CHECKING:
     from catsim.scenario import Scenario, TrackingSettings
     from catsim.vessels.tree import Branch
 
-ProgressCallback = Callable[[int], Any]  # called with the number of steps just finished
+StepProgress = Callable[[int], Any]  # called with the number of steps just finished
 
 __all__ = [
     "CONSTRAINTS",
-    "ProgressCallback",
     "StepFailure",
+    "StepProgress",
     "StepRecord",
     "TrackResult",
     "TrackState",
@@ -121,8 +120,6 @@ class Tracker:
         self.targets = settings.nominal_arc_lengths(centerline.length)
         self.target_points = self.path.point(self.access + self.targets)
         self.model = StepModel(catheter, self.path, settings.gamma, settings.base_motion)
-        limit = settings.moment_limit_nm
-        self._moment_limit = math.inf if limit is None else float(limit)
 
     @classmethod
     def from_scenario(
@@ -160,9 +157,9 @@ class Tracker:
         >>> from catsim.optimizers.base import create_optimizer
         >>> from catsim.scenario import load_scenario
         >>> scenario = load_scenario("tree_a")
-        >>> tracker = Tracker.from_scenario(scenario, 2, "01", create_optimizer("ga"), seed=3)
+        >>> tracker = Tracker.from_scenario(scenario, 2, "01101", create_optimizer("ga"), seed=3)
         >>> tracker.branch, tracker.catheter.n_actuators
-        ('01', 2)
+        ('01101', 2)
         """
         found = scenario.vessel.branch(branch) if isinstance(branch, str) else branch
         return cls(
@@ -322,7 +319,7 @@ class Tracker:
                 return
 
     def run(
-        self, state: TrackState | None = None, progress: ProgressCallback | None = None
+        self, state: TrackState | None = None, progress: StepProgress | None = None
     ) -> tuple[TrackResult, TrackState]:
         """Track from ``state`` (default: the initial state) to the end or a
         failing step: the result (the steps taken from ``state``) and the final
@@ -332,7 +329,7 @@ class Tracker:
         return result, self._extend(result, state, progress)
 
     def track(
-        self, state: TrackState | None = None, progress: ProgressCallback | None = None
+        self, state: TrackState | None = None, progress: StepProgress | None = None
     ) -> TrackResult:
         """Track from ``state`` (default: the initial state) to the end or a failing step.
 
@@ -354,7 +351,7 @@ class Tracker:
         return result
 
     def _extend(
-        self, result: TrackResult, state: TrackState | None, progress: ProgressCallback | None
+        self, result: TrackResult, state: TrackState | None, progress: StepProgress | None
     ) -> TrackState:
         """Append the steps from ``state`` on to ``result``; return the final state."""
         state = self.initial_state() if state is None else state
@@ -377,7 +374,7 @@ def track(
     seed: int = 0,
     branch: str = "main",
     max_evaluations: int | None = None,
-    progress: ProgressCallback | None = None,
+    progress: StepProgress | None = None,
 ) -> TrackResult:
     """Track ``centerline`` from the initial state to its end (or a failing step).
 
