@@ -267,6 +267,10 @@ def test_from_scenario_matches_a_tracker_built_by_hand() -> None:
     assert untimed(first) == untimed(second)
     by_object = Tracker.from_scenario(scenario, 2, branch, create_optimizer("cobyla"), seed=7)
     assert by_object.branch == "01101" and by_object.seed == 7
+    geometry = Tracker.from_scenario(scenario, 2, "01101", None)
+    assert geometry.targets.tolist() == built.targets.tolist()
+    with pytest.raises(ValueError, match="has no optimizer"):
+        geometry.step(geometry.initial_state())
     with pytest.raises(ValueError, match="has no branch '9'"):
         Tracker.from_scenario(scenario, 2, "9", create_optimizer("cobyla"))
 

@@ -76,8 +76,9 @@ class Tracker:
         The catheter design.
     settings : TrackingSettings
         Thresholds, bounds, spacing, sampling and model options (scenario units).
-    optimizer : Optimizer
-        The per-step solver.
+    optimizer : Optimizer or None
+        The per-step solver; None for a tracker used only for its geometry
+        (extended path, targets, step model), which cannot solve steps.
     seed : int
         Run seed; each step draws from (seed, n, step index).
     max_evaluations : int, optional
@@ -102,7 +103,7 @@ class Tracker:
         centerline: Centerline,
         catheter: Catheter,
         settings: TrackingSettings,
-        optimizer: Optimizer,
+        optimizer: Optimizer | None,
         seed: int = 0,
         max_evaluations: int | None = None,
         branch: str = "main",
@@ -127,7 +128,7 @@ class Tracker:
         scenario: Scenario,
         n_actuators: int,
         branch: Branch | str,
-        optimizer: Optimizer,
+        optimizer: Optimizer | None,
         seed: int | None = None,
         max_evaluations: int | None = None,
         centerline: Centerline | None = None,
@@ -142,8 +143,9 @@ class Tracker:
             Number of actuator sections.
         branch : Branch or str
             A branch of ``scenario.vessel`` or its id.
-        optimizer : Optimizer
-            The per-step solver (``create_optimizer(name, options)``).
+        optimizer : Optimizer or None
+            The per-step solver (``create_optimizer(name, options)``), or None
+            for geometry only (see :class:`Tracker`).
         seed : int, optional
             Run seed, default the scenario's.
         max_evaluations : int, optional
@@ -236,6 +238,8 @@ class Tracker:
         t = state.steps_done
         if t >= self.n_targets:
             raise ValueError("the trajectory is already complete")
+        if self.optimizer is None:
+            raise ValueError("this tracker has no optimizer: it gives geometry but solves no step")
         n = self.catheter.n_actuators
         started = time.perf_counter()
         problem, measure = self.problem(state)
