@@ -50,6 +50,10 @@ DEFAULT_JOIN_TOLERANCE_CM = 1e-3
 #: Default merge tolerance as a fraction of the smaller local lumen radius.
 MERGE_RADIUS_FRACTION = 0.5
 
+#: A projection this close to a segment's end (parameter t) is at its end vertex:
+#: a shared vertex projects to t = 1 only up to rounding.
+_AT_VERTEX = 1.0 - 1e-9
+
 
 def _readonly(arr: NDArray[np.float64]) -> NDArray[np.float64]:
     arr = np.array(arr, dtype=np.float64)
@@ -182,9 +186,10 @@ def network_tree(
     lines : CenterlineLines
         From :func:`catsim.vessels.readers.read_centerline_lines` (cm).
     inlet : "auto", int, (str, "start" | "end") or (x, y, z)
-        ``"auto"``: the point where most lines start (ties: one where no line ends;
-        still tied: an error listing the candidates). An int ``k``: end point ``k``
-        (``2*i`` = start of line ``i``, ``2*i+1`` its end; see :func:`end_points`).
+        ``"auto"``: the point where most lines start (ties: an open end, which only
+        one piece touches; still tied: an error listing the candidates). An int
+        ``k``: end point ``k`` (``2*i`` = start of line ``i``, ``2*i+1`` its end; see
+        :func:`end_points`).
         A line name and end. Or coordinates in cm: the line end nearest to them.
     outlets : sequence of str, optional
         Line names to stop at: the tree is the union of the paths from the inlet to
@@ -324,9 +329,9 @@ def _fork(
         if dist > tol:
             if i == 0:
                 return 0, 1  # paths always share the inlet
-            return seg + (1 if t >= 1.0 else 0), i  # from vertex i-1's projection
+            return seg + (1 if t >= _AT_VERTEX else 0), i  # from vertex i-1's projection
         seg, t = s, ti
-    return seg + (1 if t >= 1.0 else 0), points.shape[0]
+    return seg + (1 if t >= _AT_VERTEX else 0), points.shape[0]
 
 
 def _merge(

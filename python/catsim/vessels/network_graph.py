@@ -210,12 +210,11 @@ class PieceGraph:
 
     def _auto_inlet(self, where: dict[str, object]) -> int:
         starts = np.zeros(len(self.node_xyz), dtype=np.int64)
-        ends = np.zeros(len(self.node_xyz), dtype=np.int64)
-        for a, b in self.line_ends:
+        for a, _ in self.line_ends:
             starts[a] += 1
-            ends[b] += 1
-        # Most line starts; among equals, a node where no line ends.
-        score = starts * 2 + (ends == 0)
+        open_end = np.array([len(pieces) == 1 for pieces in self.at_node])
+        # Most line starts; among equals, an open end (a node only one piece touches).
+        score = starts * 2 + open_end
         best = np.flatnonzero(score == score.max())
         if best.size > 1:
             shown = "; ".join(
