@@ -276,3 +276,16 @@ def test_the_collection_is_complete():
     }  # tested in test_network.py
     assert files == set(MALFORMED_FIELDS) | graph_files
     assert len(files) >= 20
+
+
+@pytest.mark.parametrize("name", ["gone.vtp", "gone.mrk.json", "gone.csv"])
+def test_a_missing_file_is_named(tmp_path, name):
+    with pytest.raises(NetworkFileError, match="no such file") as info:
+        read_centerline_lines(tmp_path / name, units="mm")
+    assert info.value.file == tmp_path / name
+
+
+def test_an_unknown_suffix_lists_the_known_ones(tmp_path):
+    (tmp_path / "c.stl").write_text("solid")
+    with pytest.raises(NetworkFileError, match=r"known: \.vtp, \.vtk, \.mrk\.json"):
+        read_centerline_lines(tmp_path / "c.stl", units="mm")

@@ -31,6 +31,7 @@ __all__ = [
     "NetworkFileError",
     "combine_lines",
     "make_lines",
+    "read_text",
     "unit_scale",
 ]
 
@@ -50,6 +51,16 @@ class NetworkFileError(CatsimError):
 
 class ImplausibleSizeWarning(UserWarning):
     """A line or radius is implausibly large for a vessel in the stated unit."""
+
+
+def read_text(path: Path) -> str:
+    """The text of a UTF-8 file (a byte-order mark is dropped), or a :class:`NetworkFileError`."""
+    try:
+        return path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise NetworkFileError("no such file", file=path) from None
+    except UnicodeDecodeError as exc:
+        raise NetworkFileError(f"not a UTF-8 text file ({exc.reason})", file=path) from None
 
 
 def unit_scale(units: object, file: Path) -> float:

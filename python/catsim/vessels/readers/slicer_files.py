@@ -23,7 +23,7 @@ import numpy as np
 
 from catsim._checks import did_you_mean
 
-from .lines import CenterlineLines, NetworkFileError, make_lines, unit_scale
+from .lines import CenterlineLines, NetworkFileError, make_lines, read_text, unit_scale
 
 __all__ = ["SLICER_SUFFIXES", "read_slicer_lines"]
 
@@ -162,12 +162,7 @@ def read_slicer_lines(path: str | Path, *, units: str | None = None) -> Centerli
     path = Path(path)
     scale = unit_scale(units, path)
     assert units is not None
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise NetworkFileError("no such file", file=path) from None
-    except UnicodeDecodeError as exc:
-        raise NetworkFileError(f"not a UTF-8 text file ({exc.reason})", file=path) from None
+    text = read_text(path)
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:

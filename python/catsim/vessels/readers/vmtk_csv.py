@@ -24,7 +24,7 @@ import numpy as np
 
 from catsim._checks import did_you_mean
 
-from .lines import CenterlineLines, NetworkFileError, make_lines, unit_scale
+from .lines import CenterlineLines, NetworkFileError, make_lines, read_text, unit_scale
 
 __all__ = ["CSV_COLUMNS", "TEXT_SUFFIXES", "read_csv_lines"]
 
@@ -75,12 +75,7 @@ def _delimiter(path: Path, header: str) -> str | None:
 
 
 def _rows(path: Path) -> list[tuple[int, list[str]]]:
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise NetworkFileError("no such file", file=path) from None
-    except UnicodeDecodeError as exc:
-        raise NetworkFileError(f"not a UTF-8 text file ({exc.reason})", file=path) from None
+    text = read_text(path)
     numbered = [
         (n + 1, raw)
         for n, raw in enumerate(text.splitlines())
