@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from catsim.errors import NO_VALUE, CatsimError
+from catsim.vessels.files import LENGTH_UNITS_TO_CM as UNITS_TO_CM  # cm per file unit
 
 __all__ = [
     "MAX_PLAUSIBLE_PATH_CM",
@@ -35,8 +36,6 @@ __all__ = [
     "unit_scale",
 ]
 
-#: cm per file unit (the same table as :data:`catsim.vessels.files.LENGTH_UNITS_TO_CM`).
-UNITS_TO_CM: dict[str, float] = {"mm": 0.1, "cm": 1.0, "m": 100.0}
 
 #: A lumen radius above this (cm) is implausible for a vessel: a unit slip is likely.
 MAX_PLAUSIBLE_RADIUS_CM = 2.0
