@@ -169,6 +169,9 @@ class SelectionResult:
     steps_solved: dict[int, int] = field(default_factory=dict)
     wall_time_s: float = 0.0
     complete: bool = True
+    #: Why the run stopped early: None (it did not), "SIGINT", "SIGTERM", or the
+    #: message of a worker process lost twice.
+    stopped_by: str | None = None
 
     @property
     def branch_ids(self) -> tuple[str, ...]:
