@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 from catsim.planning.process_guard import die_with_parent
 from catsim.planning.records import TrackState
-from catsim.planning.walk import GroupOutcome, Task, WalkContext, run_group, unit_key
+from catsim.planning.walk import GroupOutcome, Task, WalkContext, run_group
 
 if TYPE_CHECKING:
     from catsim.planning.selection import Assembler
@@ -69,59 +69,89 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
         proc.join(timeout=5)
 
 
+def _new_pool(ctx: WalkContext, n_workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(
+        max_workers=n_workers, initializer=_init_worker, initargs=(ctx, os.getpid())
+    )
+
+
+def _run_batch(
+    ctx: WalkContext, ready: list[Task], small: int, n_workers: int, assembler: Assembler
+) -> list[Task]:
+    """Run ``ready`` and every task it opens on one pool; return the tasks lost if a
+    worker dies (the pool is then broken), else []. Tasks not yet submitted stay
+    in ``ready``."""
+    pool = _new_pool(ctx, n_workers)
+    pending: dict[Future[GroupOutcome], Task] = {}
+    try:
+        while ready or pending:
+            while ready:
+                n, group, state = task = ready.pop(0)
+                out = assembler.replay(n, group)
+                if out is not None:
+                    ready.extend(assembler.accept(out, computed=False))
+                else:
+                    pending[pool.submit(_worker_task, n, group, state, len(group) <= small)] = task
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                if fut.exception() is not None and isinstance(fut.exception(), BrokenProcessPool):
+                    raise BrokenProcessPool()
+                task = pending.pop(fut)
+                ready.extend(assembler.accept(fut.result(), computed=True))
+    except BrokenProcessPool:
+        _stop_workers(pool)
+        lost = []
+        for fut, task in pending.items():  # keep what finished before the break
+            if fut.done() and not fut.cancelled() and fut.exception() is None:
+                ready.extend(assembler.accept(fut.result(), computed=True))
+            else:
+                lost.append(task)
+        return lost
+    except BaseException:  # Ctrl-C, SIGTERM or a failing task: stop the workers now
+        _stop_workers(pool)
+        raise
+    pool.shutdown(wait=True)
+    return []
+
+
+def _run_alone(ctx: WalkContext, task: Task, small: int) -> GroupOutcome | None:
+    """Retry one lost task alone in a fresh one-worker pool: None if it kills its
+    worker again (so it, not a task beside it, is what kills workers)."""
+    pool = _new_pool(ctx, 1)
+    try:
+        n, group, state = task
+        return pool.submit(_worker_task, n, group, state, len(group) <= small).result()
+    except BrokenProcessPool:
+        return None
+    finally:
+        _stop_workers(pool)
+
+
 def run_pool(
     ctx: WalkContext, roots: list[Task], small: int, n_workers: int, assembler: Assembler
 ) -> None:
+    """Run the walk on ``n_workers`` processes (see the module docstring)."""
     ready = list(roots)  # tasks whose parent is done, not yet submitted
-    attempts: dict[str, int] = {}  # pool breaks seen by each task
-    while ready:
-        pool = ProcessPoolExecutor(
-            max_workers=n_workers, initializer=_init_worker, initargs=(ctx, os.getpid())
-        )
-        pending: dict[Future[GroupOutcome], Task] = {}
-        try:
-            while ready or pending:
-                while ready:
-                    n, group, state = ready.pop(0)
-                    out = assembler.replay(n, group)
-                    if out is not None:
-                        ready.extend(assembler.accept(out, computed=False))
-                    else:
-                        fut = pool.submit(_worker_task, n, group, state, len(group) <= small)
-                        pending[fut] = (n, group, state)
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    task = pending.pop(fut)
-                    try:
-                        out = fut.result()
-                    except BrokenProcessPool:
-                        pending[fut] = task  # lost with its worker: retried below
-                        raise
-                    ready.extend(assembler.accept(out, computed=True))
-        except BrokenProcessPool:
-            # A worker died (killed, out of memory): keep what finished, retry the
-            # rest once in a new pool; a task lost twice ends the run.
-            _stop_workers(pool)
-            lost: list[Task] = []
-            for fut, task in pending.items():
-                if fut.done() and not fut.cancelled() and fut.exception() is None:
-                    ready.extend(assembler.accept(fut.result(), computed=True))
-                    continue
-                key = unit_key(task[0], task[1])
-                attempts[key] = attempts.get(key, 0) + 1
-                if attempts[key] >= 2:
-                    ids = assembler.result.branch_ids
-                    raise WorkerLostError(
-                        f"a worker process died twice while tracking {len(task[1])} "
-                        f"branch(es) ({', '.join(ids[b] for b in task[1][:4])}"
-                        f"{', ...' if len(task[1]) > 4 else ''}) with {task[0]} actuator(s); "
-                        "everything finished is kept"
-                    ) from None
-                lost.append(task)
-            ready = lost + ready
+    suspects: list[Task] = []  # tasks lost with a worker, to retry once, alone
+    lost_twice: list[Task] = []
+    while ready or suspects:
+        if suspects:
+            task = suspects.pop(0)
+            out = _run_alone(ctx, task, small)
+            if out is None:
+                lost_twice.append(task)
+            else:
+                ready.extend(assembler.accept(out, computed=True))
             continue
-        except BaseException:
-            # Ctrl-C, SIGTERM or a failing task: stop the workers now.
-            _stop_workers(pool)
-            raise
-        pool.shutdown(wait=True)
+        suspects.extend(_run_batch(ctx, ready, small, n_workers, assembler))
+    if lost_twice:
+        ids = assembler.result.branch_ids
+        named = "; ".join(
+            f"{n} actuator(s), branches {', '.join(ids[b] for b in group[:4])}"
+            f"{', ...' if len(group) > 4 else ''}"
+            for n, group, _ in lost_twice
+        )
+        raise WorkerLostError(
+            f"a worker process died twice while tracking ({named}); "
+            "everything else finished and is kept"
+        )
