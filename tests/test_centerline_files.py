@@ -9,8 +9,10 @@ import warnings
 import numpy as np
 import pytest
 
+from catsim.errors import CatsimError
 from catsim.vessels.files import (
     CenterlineFileError,
+    LoadedCenterline,
     PlanarApproximationWarning,
     centerline_from_points,
     load_centerline,
@@ -18,6 +20,7 @@ from catsim.vessels.files import (
     remove_consecutive_duplicates,
     resample_uniform,
 )
+from catsim.vessels.tree import Branch, Vessel
 
 
 def write_csv(path, rows, header=None, delimiter=","):
@@ -42,12 +45,12 @@ def test_circle_csv_length(tmp_path, header):
     radius = 2.5
     path = write_csv(tmp_path / "circle.csv", circle(radius), header)
     data = load_centerline(path)
-    assert data.points_cm.shape == (1000, 2)
+    assert data.points.shape == (1000, 2)
     # 999 chords of a circle: length 2πR to within (π/999)²/6 ≈ 2e-6 relative.
     assert data.length_cm == pytest.approx(2.0 * math.pi * radius, rel=1e-4)
     assert not data.is_3d and data.out_of_plane_cm == 0.0
     assert data.source == path and data.units == "cm"
-    assert not data.points_cm.flags.writeable
+    assert not data.points.flags.writeable
 
 
 def test_circle_npy_in_mm(tmp_path):
@@ -55,7 +58,7 @@ def test_circle_npy_in_mm(tmp_path):
     np.save(path, circle(25.0))  # 25 mm = 2.5 cm
     data = load_centerline(path, units="mm")
     assert data.length_cm == pytest.approx(2.0 * math.pi * 2.5, rel=1e-4)
-    assert np.max(np.linalg.norm(data.points_cm, axis=1)) == pytest.approx(2.5, rel=1e-12)
+    assert np.max(np.linalg.norm(data.points, axis=1)) == pytest.approx(2.5, rel=1e-12)
 
 
 def test_units_in_metres_scale_points_and_radius(tmp_path):
@@ -63,7 +66,7 @@ def test_units_in_metres_scale_points_and_radius(tmp_path):
         tmp_path / "m.csv", [[0.0, 0.0, 0.002], [0.0, 0.1, 0.003]], ("x", "y", "radius")
     )
     data = load_centerline(path, units="m")
-    np.testing.assert_allclose(data.points_cm, [[0.0, 0.0], [0.0, 10.0]], rtol=1e-15)
+    np.testing.assert_allclose(data.points, [[0.0, 0.0], [0.0, 10.0]], rtol=1e-15)
     np.testing.assert_allclose(data.radius_cm, [0.2, 0.3], rtol=1e-15)
 
 
@@ -82,14 +85,14 @@ def test_tilted_planar_curve(tmp_path):
     assert data.is_3d
     assert data.out_of_plane_cm < 1e-9
     # The projection is a rigid motion of the original plane: all distances are kept.
-    np.testing.assert_allclose(pairwise(data.points_cm), pairwise(spiral), atol=1e-9)
+    np.testing.assert_allclose(pairwise(data.points), pairwise(spiral), atol=1e-9)
 
 
 def test_curve_in_a_horizontal_plane_keeps_its_xy(tmp_path):
     t = np.linspace(0.0, 3.0, 50)
     xyz = np.column_stack((t, np.sin(t), np.full_like(t, 4.0)))
     data = load_centerline(write_csv(tmp_path / "flat.csv", xyz, ("x", "y", "z")))
-    np.testing.assert_allclose(data.points_cm, xyz[:, :2], atol=1e-12)
+    np.testing.assert_allclose(data.points, xyz[:, :2], atol=1e-12)
     np.testing.assert_allclose(np.abs(data.plane_normal), [0.0, 0.0, 1.0], atol=1e-12)
 
 
@@ -138,7 +141,7 @@ def test_projection_of_few_points():
 def test_consecutive_duplicates_removed(tmp_path):
     rows = [[0, 0, 1], [0, 0, 1], [1, 0, 2], [1, 0, 2], [1, 0, 2], [2, 0, 3], [0, 0, 4]]
     data = load_centerline(write_csv(tmp_path / "dup.csv", rows, ("x", "y", "r")))
-    np.testing.assert_array_equal(data.points_cm, [[0, 0], [1, 0], [2, 0], [0, 0]])
+    np.testing.assert_array_equal(data.points, [[0, 0], [1, 0], [2, 0], [0, 0]])
     np.testing.assert_array_equal(data.radius_cm, [1, 2, 3, 4])  # first of each run kept
     assert data.duplicates_removed == 3
     _, _, removed = remove_consecutive_duplicates(np.array([[0.0, 0.0], [1e-14, 0.0]]))
@@ -150,7 +153,7 @@ def test_resampling_by_hand(tmp_path):
     rows = [[0.0, 0.0], [0.3, 0.0], [1.0, 0.0], [1.0, 1.0]]
     data = load_centerline(write_csv(tmp_path / "l.csv", rows), resample_spacing_cm=0.5)
     np.testing.assert_allclose(
-        data.points_cm, [[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 1]], atol=1e-15
+        data.points, [[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 1]], atol=1e-15
     )
     assert data.resampled
     # Spacing 0.3 does not divide 2: the largest uniform spacing below it is 2/7.
@@ -164,7 +167,7 @@ def test_delimiters_comments_and_bom(tmp_path):
     semi = tmp_path / "semi.txt"
     semi.write_text(text, encoding="utf-8")
     data = load_centerline(semi)
-    np.testing.assert_array_equal(data.points_cm, [[0, 0], [0, 1]])
+    np.testing.assert_array_equal(data.points, [[0, 0], [0, 1]])
     ws = tmp_path / "ws.tsv"
     ws.write_text("0\t0\n0\t2\n3 2\n")
     assert load_centerline(ws).length_cm == pytest.approx(5.0)
@@ -246,3 +249,28 @@ def test_bad_npy_files(tmp_path, array, match):
 def test_bad_processing_arguments(kwargs, match):
     with pytest.raises(CenterlineFileError, match=match):
         centerline_from_points([[0.0, 0.0], [1.0, 0.0]], **kwargs)
+
+
+def test_loaded_centerline_is_a_branch(tmp_path):
+    path = write_csv(tmp_path / "l.csv", [[0, 0, 1], [0, 2, 1], [1, 2, 2]], ("x", "y", "r"))
+    data = load_centerline(path)
+    assert isinstance(data, Branch) and isinstance(data, LoadedCenterline)
+    assert data.id == "main" and data.length_cm == pytest.approx(3.0)
+    assert data == Branch("main", [[0, 0], [0, 2], [1, 2]], [1, 1, 2])
+    vessel = Vessel.from_centerline("v", data)  # no conversion by hand
+    assert vessel == Vessel.from_centerline("v", [[0, 0], [0, 2], [1, 2]], radius_cm=[1, 1, 2])
+    again = pickle.loads(pickle.dumps(data))
+    assert again == data and again.source == path and again.units == "cm"
+
+
+def test_file_errors_are_catsim_errors(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("x,y\n0,0\n1,oops\n")
+    with pytest.raises(CenterlineFileError) as info:
+        load_centerline(path)
+    err = info.value
+    assert isinstance(err, CatsimError)
+    assert str(err) == f"{path}:3: column 'y': 'oops' is not a number"
+    assert (err.file, err.line, err.reason) == (path, 3, "column 'y': 'oops' is not a number")
+    bare = CenterlineFileError("no file here")
+    assert str(bare) == "no file here" and bare.file is None and bare.line is None

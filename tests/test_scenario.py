@@ -166,7 +166,7 @@ file = "{file}"
 [tracking]
 tip_threshold_cm = 0.1
 body_threshold_cm = {body}
-moment_step_max_nm = 5.0
+moment_step_max_Nm = 5.0
 spacing_cm = 0.2
 """
 
@@ -183,8 +183,9 @@ def test_3d_centerline_warns_above_body_threshold(tmp_path, body, warns):
         with pytest.warns(
             PlanarApproximationWarning,
             match=r"helix\.toml: vessel\.centerline\.file.*best-fit plane",
-        ):
+        ) as record:
             s = load_scenario(path)
+        assert record[0].filename == __file__  # points at the caller, not at catsim
     else:
         s = load_scenario(path)  # warnings are errors in this suite
     assert s.vessel_spec["source_file"]["is_3d"] is True
@@ -232,7 +233,9 @@ def test_to_dict_of_hand_built_scenario():
     d = s.to_dict()
     assert d["catheter"]["actuator_counts"] == [1, 3]
     assert d["vessel"] == {"name": "v", "points_cm": [[0.0, 0.0], [0.0, 3.0]]}
-    assert "moment_limit_nm" not in d["tracking"] and "spacing_cm" not in d["tracking"]
+    assert "moment_limit_Nm" not in d["tracking"] and "spacing_cm" not in d["tracking"]
+    assert "moment_limit_nm" not in d["tracking"]
+    assert d["tracking"]["moment_step_max_Nm"] == 1.0 and "moment_step_max_nm" not in d["tracking"]
     assert scenario_from_dict(d).vessel == vessel
 
 
@@ -384,3 +387,138 @@ def test_errors_survive_pickling():
     again = pickle.loads(pickle.dumps(info.value))
     assert str(again) == str(info.value)
     assert (again.file, again.field, again.value) == (info.value.file, "catheter.radius_cm", -0.4)
+
+
+OLD_KEYS_TRACKING = (
+    "[tracking]\ntip_threshold_cm = 0.1\nbody_threshold_cm = 0.2\n"
+    "moment_step_max_nm = 5.0\nmoment_limit_nm = 7.5\nspacing_cm = 0.2\n"
+)
+NEW_KEYS_TRACKING = OLD_KEYS_TRACKING.replace("_nm =", "_Nm =")
+PIECES_HEAD = (
+    "[catheter]\nlength_cm = 2.0\nradius_cm = 0.4\nyoungs_modulus_pa = 1.0e8\n"
+    '[vessel]\npieces = ["line 5"]\n'
+)
+
+
+def test_old_moment_keys_load_with_a_warning_naming_the_new_key(tmp_path):
+    old, new = tmp_path / "old.toml", tmp_path / "new.toml"
+    old.write_text(PIECES_HEAD + OLD_KEYS_TRACKING)
+    new.write_text(PIECES_HEAD + NEW_KEYS_TRACKING)
+    with pytest.warns(FutureWarning) as record:
+        s_old = load_scenario(old)
+    messages = sorted(str(w.message) for w in record)
+    assert messages == [
+        f"{old}: tracking.moment_limit_nm is deprecated ('nm' reads as nanometres): "
+        "write tracking.moment_limit_Nm (N·m)",
+        f"{old}: tracking.moment_step_max_nm is deprecated ('nm' reads as nanometres): "
+        "write tracking.moment_step_max_Nm (N·m)",
+    ]
+    assert record[0].filename == __file__  # points at the caller, not at catsim
+    s_new = load_scenario(new)  # no warning: warnings are errors in this suite
+    assert s_old.tracking == s_new.tracking
+    assert (s_new.tracking.moment_step_max_nm, s_new.tracking.moment_limit_nm) == (5.0, 7.5)
+    d = s_old.to_dict()["tracking"]
+    assert (d["moment_step_max_Nm"], d["moment_limit_Nm"]) == (5.0, 7.5)
+    assert "moment_step_max_nm" not in d and "moment_limit_nm" not in d
+
+
+def test_old_moment_keys_from_a_dict_load_silently():
+    # An old results.json records the scenario with the old keys.
+    d = load_scenario("tree_a").to_dict()
+    d["tracking"]["moment_step_max_nm"] = d["tracking"].pop("moment_step_max_Nm")
+    d["tracking"]["moment_limit_nm"] = 3.0
+    again = scenario_from_dict(d)  # warnings are errors in this suite
+    assert again.tracking.moment_step_max_nm == 5.0 and again.tracking.moment_limit_nm == 3.0
+
+
+def test_old_moment_key_errors_name_the_key_as_written(tmp_path):
+    d = load_scenario("tree_a").to_dict()
+    d["tracking"]["moment_step_max_nm"] = d["tracking"].pop("moment_step_max_Nm") * -1
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(d)
+    assert str(info.value) == (
+        "<dict>: tracking.moment_step_max_nm = -5.0: must be a positive number (N·m)"
+    )
+    d["tracking"]["moment_step_max_Nm"] = 5.0
+    with pytest.raises(ScenarioError) as both:
+        scenario_from_dict(d)
+    assert str(both.value) == (
+        "<dict>: tracking.moment_step_max_nm = -5.0: give only "
+        "tracking.moment_step_max_Nm; moment_step_max_nm is its old name"
+    )
+    del d["tracking"]["moment_step_max_nm"], d["tracking"]["moment_step_max_Nm"]
+    with pytest.raises(ScenarioError) as missing:
+        scenario_from_dict(d)
+    assert str(missing.value) == (
+        "<dict>: tracking.moment_step_max_Nm: missing required key "
+        "(M_max in N·m, bound on each step's moment change)"
+    )
+    d["tracking"]["moment_step_max_NM"] = 5.0
+    with pytest.raises(ScenarioError, match="did you mean 'moment_step_max_Nm'"):
+        scenario_from_dict(d)
+
+
+def test_choices_are_str_enums():
+    from catsim.scenario import BaseMotion, BodyMetric, SampleScheme
+
+    t = TrackingSettings(0.1, 0.2, 1.0, spacing_cm=0.2, sample_scheme="mc", base_motion="straight")
+    assert t.sample_scheme is SampleScheme.MC and t.base_motion is BaseMotion.STRAIGHT
+    assert t.body_metric is BodyMetric.MAX
+    assert t.base_motion == "straight" and "straight" == t.base_motion
+    assert f"{t.base_motion}|{t.sample_scheme:>4}" == "straight|  mc"
+    assert str(t.body_metric) == "max" and json.dumps(t.base_motion) == '"straight"'
+    d = t.to_dict()
+    assert type(d["base_motion"]) is str and d["base_motion"] == "straight"
+    assert pickle.loads(pickle.dumps(t)) == t
+    assert TrackingSettings(
+        0.1, 0.2, 1.0, spacing_cm=0.2, sample_scheme=SampleScheme.MC
+    ) == t.__class__(0.1, 0.2, 1.0, spacing_cm=0.2, sample_scheme="mc")
+    with pytest.raises(ValueError, match=r"base_motion must be one of \('rail', 'straight'\)"):
+        TrackingSettings(0.1, 0.2, 1.0, spacing_cm=0.2, base_motion="curvy")
+
+
+def test_schema_and_records_list_the_same_keys():
+    from catsim.scenario import fields
+
+    assert [f.key for f in fields.TRACKING] == list(TrackingSettings.file_keys().values())
+    assert set(TrackingSettings(0.1, 0.2, 1.0, n_points=3).to_dict()) <= {
+        f.key for f in fields.TRACKING
+    }
+    assert {f.key for f in fields.CATHETER} >= set(
+        CatheterSpec(1.0, 0.1, 1e8, (1, 3), {3: (0.2, 0.3, 0.5)}).to_dict()
+    )
+
+
+def test_scenario_errors_are_catsim_errors():
+    from catsim.errors import CatsimError
+
+    err = ScenarioError(None, "tracking.gamma", "must be a number >= 0", -1.0)
+    assert isinstance(err, CatsimError)
+    assert str(err) == "<scenario>: tracking.gamma = -1.0: must be a number >= 0"
+    assert (err.file, err.field, err.value, err.reason) == (
+        None,
+        "tracking.gamma",
+        -1.0,
+        "must be a number >= 0",
+    )
+    whole = ScenarioError("a.toml", None, "not valid TOML")
+    assert str(whole) == "a.toml: not valid TOML" and whole.value is None
+    again = pickle.loads(pickle.dumps(whole))
+    assert str(again) == str(whole) and again.file == Path("a.toml")
+
+
+def test_huge_tree_depth_is_refused_at_once():
+    d = load_scenario("tree_a").to_dict()
+    d["vessel"]["tree"]["n_br"] = 10**20  # 2^(n_br - 1) is not spelled out
+    with pytest.raises(ScenarioError, match=r"would create 2\^99999999999999999999 branches"):
+        scenario_from_dict(d)
+    d["vessel"]["tree"]["n_br"] = 18
+    with pytest.raises(ScenarioError, match=r"would create 2\^17 = 131072 branches, more"):
+        scenario_from_dict(d)
+
+
+def test_missing_value_survives_pickling():
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(DATA / "bad_scenarios" / "missing_radius.toml")
+    again = pickle.loads(pickle.dumps(info.value))
+    assert str(again) == str(info.value) and again.value is None

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from catsim.scenario import load_scenario
-from catsim.vessels.tree import Branch, FractalTreeParams, TreeSegment, Vessel, fractal_tree
+from catsim.vessels.fractal import FractalTreeParams, fractal_tree
+from catsim.vessels.tree import Branch, TreeSegment, Vessel
 
 # The paper's trees (method.md section 6), angles in radians as the paper writes them;
 # L0 = 4 cm and theta_root = +90 degrees are catsim's choices (stated in the files).

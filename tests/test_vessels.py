@@ -8,17 +8,17 @@ import pickle
 import numpy as np
 import pytest
 
-from catsim.scenario import load_scenario
+from catsim.errors import CatsimError
+from catsim.scenario import load_scenario, nominal_arc_lengths
 from catsim.vessels.pieces import (
     ArcPiece,
     LinePiece,
     PieceError,
-    nominal_arc_lengths,
     parse_piece,
     parse_pieces,
     pieces_to_polyline,
-    polyline_length,
 )
+from catsim.vessels.polyline import cumulative_lengths, polyline_length
 
 # The piece lists of method.md section 6, written out here independently of the files.
 SCENARIO_1 = [
@@ -257,3 +257,36 @@ def test_nominal_arc_lengths_by_hand():
 def test_nominal_arc_lengths_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
         nominal_arc_lengths(1.0, **kwargs)
+
+
+def test_piece_error_is_a_catsim_error_with_its_own_wording():
+    with pytest.raises(PieceError) as info:
+        parse_pieces(["line 1", "arc 5"])
+    err = info.value
+    assert isinstance(err, CatsimError) and isinstance(err, ValueError)
+    assert str(err) == (
+        "piece 1 ('arc 5'): an arc takes exactly two values: 'arc R THETA' "
+        "(R in cm, THETA in degrees, + = CCW); got 1"
+    )
+    assert (err.index, err.piece, err.file, err.field) == (1, "arc 5", None, None)
+    with pytest.raises(PieceError) as bare:
+        parse_piece("line -1")
+    assert str(bare.value) == "line length must be positive (cm), got -1.0"
+    assert bare.value.index is None
+
+
+def test_cumulative_lengths_by_hand():
+    pts = np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 6.0]])
+    np.testing.assert_array_equal(cumulative_lengths(pts), [0.0, 5.0, 7.0])
+    assert polyline_length(pts) == 7.0
+    with pytest.raises(ValueError, match=r"\(N, d\)"):
+        polyline_length(np.zeros(3))
+
+
+def test_nominal_arc_lengths_still_reachable_from_pieces():
+    # Transitional alias for callers not yet moved to catsim.scenario.
+    from catsim.vessels import pieces
+
+    assert pieces.nominal_arc_lengths is nominal_arc_lengths
+    with pytest.raises(AttributeError):
+        _ = pieces.no_such_name

@@ -14,10 +14,60 @@ from collections.abc import Iterable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+#: What :func:`number_fault` accepts for ``sign``.
+SIGNS = ("positive", "nonnegative", "any")
+
+
+def is_number(value: object, *, numpy_scalars: bool = True) -> bool:
+    """Whether ``value`` is a real number (int or float; bool is not a number).
+
+    ``numpy_scalars=False`` accepts only Python ``int`` and ``float``, as a TOML
+    file can hold.
+    """
+    types: tuple[type, ...] = (
+        (int, float, np.integer, np.floating) if numpy_scalars else (int, float)
+    )
+    return not isinstance(value, bool) and isinstance(value, types)
+
+
+def is_integer(value: object, *, numpy_scalars: bool = True) -> bool:
+    """Whether ``value`` is an integer (bool is not)."""
+    types: tuple[type, ...] = (int, np.integer) if numpy_scalars else (int,)
+    return not isinstance(value, bool) and isinstance(value, types)
+
+
+def number_fault(value: object, sign: str = "any", *, numpy_scalars: bool = True) -> str | None:
+    """What keeps ``value`` from being a finite number of the given sign.
+
+    Parameters
+    ----------
+    value : object
+        The value to check.
+    sign : {"positive", "nonnegative", "any"}
+        Required sign.
+    numpy_scalars : bool
+        Whether numpy scalars count as numbers.
+
+    Returns
+    -------
+    None when ``value`` passes, else ``"type"`` (not a number), ``"finite"`` (NaN or
+    inf) or ``"sign"`` (wrong sign). Callers word the message.
+    """
+    if sign not in SIGNS:
+        raise ValueError(f"sign must be one of {SIGNS}, got {sign!r}")
+    if not is_number(value, numpy_scalars=numpy_scalars):
+        return "type"
+    v = float(value)  # type: ignore[arg-type]
+    if not math.isfinite(v):
+        return "finite"
+    if (sign == "positive" and v <= 0.0) or (sign == "nonnegative" and v < 0.0):
+        return "sign"
+    return None
+
 
 def positive(value: float, name: str, unit: str = "") -> float:
     """Return ``value`` as float, or raise ValueError naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if not is_number(value):
         raise TypeError(f"{name} must be a number, got {type(value).__name__}")
     v = float(value)
     if not math.isfinite(v) or v <= 0.0:
@@ -49,7 +99,7 @@ def finite_array(value: ArrayLike, name: str, shape: tuple[int | None, ...]) -> 
 
 def finite_scalar(value: object, name: str) -> float:
     """Return ``value`` as a finite float, or raise TypeError / ValueError naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if not is_number(value):
         raise TypeError(f"{name} must be a number, got {type(value).__name__}")
     v = float(value)
     if not math.isfinite(v):
@@ -61,3 +111,11 @@ def did_you_mean(word: object, choices: Iterable[str], cutoff: float = 0.6) -> s
     """The choice closest to ``word`` (difflib ratio >= ``cutoff``), or None."""
     close = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=cutoff)
     return close[0] if close else None
+
+
+def choice_fault(value: object, choices: Iterable[str]) -> str | None:
+    """None when ``value`` is one of ``choices``; else ``"type"`` (not a string) or
+    ``"unknown"``. Callers word the message (with :func:`did_you_mean`)."""
+    if not isinstance(value, str):
+        return "type"
+    return None if value in tuple(choices) else "unknown"

@@ -1,7 +1,8 @@
 """Unit conversions between scenario units and the SI core.
 
 Scenario files, the Python API and every output use the paper's units: lengths
-in cm, Young's modulus in Pa, moments in N·m. The C++ core works in SI (metres).
+in cm, Young's modulus in Pa, moments in N·m (keys ending ``_Nm``). The C++ core
+works in SI (metres).
 A unit slip changes curvature by 100x, so every conversion goes through here.
 """
 
@@ -12,6 +13,9 @@ from numpy.typing import ArrayLike, NDArray
 
 METRES_PER_CM = 0.01
 CM_PER_METRE = 100.0
+
+#: cm per length unit of an input file (centerline files name their units).
+LENGTH_UNITS_TO_CM: dict[str, float] = {"mm": 0.1, "cm": 1.0, "m": 100.0}
 
 
 def cm_to_m(value: ArrayLike) -> NDArray[np.float64] | float:

@@ -13,9 +13,6 @@ never deviates from the true arc by more than ``max_sagitta_cm``. Every vertex o
 an arc is computed in closed form from the arc's start, so error does not
 accumulate along the arc.
 
-:func:`nominal_arc_lengths` gives the arc lengths of the nominal tracking points
-of a centerline (method.md, section 3), from a spacing or a point count.
-
 Pure Python + numpy: this module does not need the compiled core.
 """
 
@@ -29,24 +26,28 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from catsim._checks import is_number, number_fault
+from catsim.errors import CatsimError
+
 __all__ = [
     "ArcPiece",
     "LinePiece",
     "Piece",
     "PieceError",
-    "nominal_arc_lengths",
     "parse_piece",
     "parse_pieces",
     "pieces_to_polyline",
-    "polyline_length",
 ]
 
 #: Largest turn of one arc piece, in degrees (a full circle).
 MAX_ARC_TURN_DEG = 360.0
 
 
-class PieceError(ValueError):
+class PieceError(CatsimError):
     """A vessel piece that cannot be parsed or is geometrically invalid.
+
+    ``str()`` reads ``"piece 2 ('arc 5'): REASON"`` (just the reason when the
+    position is unknown).
 
     Attributes
     ----------
@@ -61,16 +62,8 @@ class PieceError(ValueError):
     def __init__(self, reason: str, *, index: int | None = None, piece: object = None) -> None:
         self.index = index
         self.piece = piece
-        self.reason = reason
-        where = "" if index is None else f"piece {index} ({piece!r}): "
-        super().__init__(where + reason)
-
-    def __reduce__(self) -> tuple[object, ...]:
-        return (_rebuild_piece_error, (self.reason, self.index, self.piece))
-
-
-def _rebuild_piece_error(reason: str, index: int | None, piece: object) -> PieceError:
-    return PieceError(reason, index=index, piece=piece)
+        where = None if index is None else f"piece {index} ({piece!r})"
+        super().__init__(reason, display=where)
 
 
 def _exact(value: float) -> str:
@@ -122,8 +115,8 @@ def _to_float(token: object, what: str) -> float:
     """Parse one numeric token of a piece; bool is not a number."""
     if isinstance(token, bool):
         raise PieceError(f"{what} must be a number, got {token!r}")
-    if isinstance(token, (int, float, np.integer, np.floating)):
-        value = float(token)
+    if is_number(token):
+        value = float(token)  # type: ignore[arg-type]
     elif isinstance(token, str):
         # method.md writes minus signs as U+2212; accept them in files too.
         text = token.strip().replace("\u2212", "-")
@@ -267,9 +260,9 @@ def pieces_to_polyline(
     start_arr = np.asarray(start, dtype=np.float64)
     if start_arr.shape != (2,) or not np.all(np.isfinite(start_arr)):
         raise ValueError(f"start must be two finite numbers (cm), got {start!r}")
-    if not math.isfinite(heading_deg):
+    if number_fault(heading_deg) is not None:
         raise ValueError(f"heading_deg must be finite, got {heading_deg!r}")
-    if not (math.isfinite(max_sagitta_cm) and max_sagitta_cm > 0.0):
+    if number_fault(max_sagitta_cm, "positive") is not None:
         raise ValueError(f"max_sagitta_cm must be a positive number (cm), got {max_sagitta_cm!r}")
 
     x, y = float(start_arr[0]), float(start_arr[1])
@@ -300,57 +293,12 @@ def pieces_to_polyline(
     return np.vstack(chunks)
 
 
-def polyline_length(points: NDArray[np.float64]) -> float:
-    """Total length of a polyline ``(N, 2)`` or ``(N, 3)``, in its own units."""
-    pts = np.asarray(points, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[0] < 1:
-        raise ValueError(f"points must be an (N, d) array, got shape {pts.shape}")
-    return float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+def __getattr__(name: str) -> object:
+    # Transitional: nominal_arc_lengths is a tracking rule and lives in
+    # catsim.scenario.spec now; planning/tracking.py still imports it from here.
+    # Remove once that import is updated.
+    if name == "nominal_arc_lengths":
+        from catsim.scenario.spec import nominal_arc_lengths
 
-
-def nominal_arc_lengths(
-    length_cm: float, *, spacing_cm: float | None = None, n_points: int | None = None
-) -> NDArray[np.float64]:
-    """Arc lengths of the nominal tracking points on a centerline (method.md, section 3).
-
-    Parameters
-    ----------
-    length_cm : float
-        Centerline length in cm.
-    spacing_cm : float, optional
-        Uniform spacing Δs: points at Δs, 2Δs, ... and the end (the last gap may be
-        shorter). A remainder below 1e-9 Δs counts as none, so that a length that
-        is a multiple of Δs up to rounding gets no sliver of a step.
-    n_points : int, optional
-        Point count T: the k-th point sits at k·L/T, the last at the end.
-
-    Exactly one of ``spacing_cm`` and ``n_points`` must be given.
-
-    Returns
-    -------
-    ndarray of shape (T,)
-        Increasing arc lengths in cm, the last equal to ``length_cm``.
-    """
-    if not (math.isfinite(length_cm) and length_cm > 0.0):
-        raise ValueError(f"length_cm must be a positive number, got {length_cm!r}")
-    if (spacing_cm is None) == (n_points is None):
-        raise ValueError("give exactly one of spacing_cm and n_points")
-    if n_points is not None:
-        if (
-            isinstance(n_points, bool)
-            or not isinstance(n_points, (int, np.integer))
-            or n_points < 1
-        ):
-            raise ValueError(f"n_points must be an integer >= 1, got {n_points!r}")
-        return length_cm * np.arange(1, int(n_points) + 1) / int(n_points)
-    assert spacing_cm is not None
-    if not (math.isfinite(spacing_cm) and spacing_cm > 0.0):
-        raise ValueError(f"spacing_cm must be a positive number, got {spacing_cm!r}")
-    tol = 1e-9 * spacing_cm
-    n_full = math.floor((length_cm + tol) / spacing_cm)
-    s = spacing_cm * np.arange(1, n_full + 1, dtype=np.float64)
-    if s.size and abs(s[-1] - length_cm) <= tol:
-        s[-1] = length_cm
-    else:
-        s = np.append(s, length_cm)
-    return s
+        return nominal_arc_lengths
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,124 @@
+"""A one-screen human summary of a scenario (``catsim describe``).
+
+Pure Python + numpy: this module does not need the compiled core.
+"""
+
+from __future__ import annotations
+
+import textwrap
+
+import numpy as np
+
+from catsim.errors import show_value
+from catsim.scenario.spec import Scenario
+
+__all__ = ["describe"]
+
+
+def _g(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def describe(scenario: Scenario) -> str:
+    """A one-screen human summary of a scenario.
+
+    Covers the catheter (with EI), the vessel (kind, branch count and lengths),
+    the tracking settings (thresholds, spacing and nominal points, sampling) and
+    the optimiser.
+    """
+    s = scenario
+    c = s.catheter
+    t = s.tracking
+    v = s.vessel
+    from catsim.scenario import builtin_scenarios  # the package imports this module
+
+    # Built-in files live deep inside site-packages: name them, don't print the path.
+    builtin = s.source is not None and builtin_scenarios().get(s.name) == s.source
+    where = "  (built-in)" if builtin else (f"  ({s.source})" if s.source else "")
+    lines = [f"Scenario {s.name}{where}"]
+    if s.description:
+        lines.append(f"  {s.description}")
+
+    counts = c.actuator_counts
+    count_text = (
+        f"{counts[0]}..{counts[-1]}"
+        if list(counts) == list(range(counts[0], counts[-1] + 1))
+        else ", ".join(map(str, counts))
+    )
+    lines.append(
+        f"Catheter   l = {_g(c.length_cm)} cm, r = {_g(c.radius_cm)} cm, "
+        f"E = {c.youngs_modulus_pa:.4g} Pa, EI = {c.bending_stiffness_nm2:.5g} N·m²"
+    )
+    explicit = ", ".join(
+        f"n={n}: [{', '.join(_g(x) for x in ls)}]" for n, ls in c.section_lengths_cm.items()
+    )
+    lines.append(
+        f"           actuators {count_text}; sections equal (l/n)"
+        + (f" except {explicit} cm" if explicit else "")
+    )
+
+    spec = dict(s.vessel_spec or {})
+    lengths = np.array([b.length_cm for b in v.branches])
+    if "tree" in spec:
+        tr = spec["tree"]
+        kind = (
+            f"fractal tree: n_br = {tr['n_br']}, L0 = {_g(tr['root_length_cm'])} cm, "
+            f"λ = {_g(tr['lambda1'])} / {_g(tr['lambda2'])}, "
+            f"φ = {_g(tr['phi1_deg'])}° / {_g(tr['phi2_deg'])}°"
+        )
+    elif "pieces" in spec:
+        kind = f"{len(spec['pieces'])} pieces: " + ", ".join(spec["pieces"])
+    elif "source_file" in spec and "file" in spec["source_file"]:
+        sf = spec["source_file"]
+        kind = f"centerline file {sf['file']} ({sf.get('units', 'cm')})"
+        if sf.get("is_3d"):
+            kind += f", 3-D, out of plane {sf['out_of_plane_cm']:.3g} cm"
+    else:
+        kind = "inline centerline"
+    # Long piece lists and file paths wrap; three lines at most keep it to one screen.
+    wrapped = textwrap.wrap(f"{v.name}: {kind}", width=78, break_long_words=True)
+    if len(wrapped) > 3:
+        wrapped = [*wrapped[:2], wrapped[2][:74] + " ..."]
+    lines.append("Vessel     " + "\n           ".join(wrapped))
+    n_vertices = sum(b.points.shape[0] for b in v.branches)
+    if len(v.branches) == 1:
+        lines.append(
+            f"           1 branch, length {_g(lengths[0])} cm, "
+            f"{v.branches[0].points.shape[0]} vertices"
+        )
+    else:
+        lines.append(
+            f"           {len(v.branches)} branches ({len(v.segments)} segments, "
+            f"{n_vertices} branch vertices)"
+        )
+        lines.append(
+            f"           branch length min {_g(lengths.min())} / mean "
+            f"{_g(lengths.mean())} / max {_g(lengths.max())} cm"
+        )
+
+    n_nominal = [t.nominal_arc_lengths(float(x)).size for x in lengths]
+    nominal = (
+        f"{min(n_nominal)}"
+        if min(n_nominal) == max(n_nominal)
+        else f"{min(n_nominal)}..{max(n_nominal)}"
+    )
+    spacing = (
+        f"spacing {_g(t.spacing_cm)} cm" if t.spacing_cm is not None else f"n_points = {t.n_points}"
+    )
+    limit = "no |M| limit" if t.moment_limit_nm is None else f"|M| <= {_g(t.moment_limit_nm)} N·m"
+    lines.append(
+        f"Tracking   d_tip <= {_g(t.tip_threshold_cm)} cm, d_body ({t.body_metric}) <= "
+        f"{_g(t.body_threshold_cm)} cm"
+    )
+    lines.append(f"           M_max = {_g(t.moment_step_max_nm)} N·m per step, {limit}")
+    lines.append(f"           {spacing} -> {nominal} nominal points per branch")
+    lines.append(
+        f"           S = {t.body_samples} body samples ({t.sample_scheme}), "
+        f"γ = {_g(t.gamma)}, base motion {t.base_motion}"
+    )
+    options = ", ".join(f"{k} = {show_value(val, 30)}" for k, val in s.optimizer.options.items())
+    lines.append(
+        f"Optimiser  {s.optimizer.name}" + (f" ({options})" if options else " (default options)")
+    )
+    lines.append(f"Seed       {s.seed}")
+    return "\n".join(lines)

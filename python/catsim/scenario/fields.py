@@ -1,0 +1,314 @@
+"""The scenario file schema as a table of fields.
+
+Each :class:`Field` says what a key holds (kind, unit, bounds, default) and, in a
+few words, what it is for (shown for missing and unknown keys). The tables below
+(:data:`TOP`, :data:`CATHETER`, ...) are the whole schema; the one checker that
+reads them is :mod:`catsim.scenario.checker`.
+
+Pure Python: this module does not need the compiled core.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from catsim.scenario.spec import (
+    BASE_MOTIONS,
+    BODY_METRICS,
+    MAX_ACTUATORS,
+    MAX_BODY_SAMPLES,
+    MAX_POINTS,
+    SAMPLE_SCHEMES,
+)
+from catsim.units import LENGTH_UNITS_TO_CM
+from catsim.vessels.fractal import max_tree_depth
+
+__all__ = [
+    "CATHETER",
+    "CENTERLINE",
+    "OMIT",
+    "OPTIMIZER",
+    "REQUIRED",
+    "TOP",
+    "TRACKING",
+    "TREE",
+    "VESSEL",
+    "VESSEL_FORMS",
+    "Field",
+    "Schema",
+    "field_of",
+]
+
+
+class _Marker:
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __repr__(self) -> str:
+        return self.name
+
+
+#: Default of a key that must be present.
+REQUIRED: Any = _Marker("REQUIRED")
+#: Default of a key that may be absent: the record's own default applies.
+OMIT: Any = _Marker("OMIT")
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a scenario table.
+
+    Attributes
+    ----------
+    key : str
+        The key as written in the file.
+    kind : str
+        ``"number"``, ``"integer"``, ``"choice"``, ``"string"``, ``"table"`` or
+        ``"value"`` (any TOML value; its parser checks it).
+    help : str
+        What the key holds, shown for missing and unknown keys.
+    unit : str
+        Unit shown in messages of numbers (``"cm"``).
+    sign : str
+        For numbers: ``"positive"``, ``"nonnegative"`` or ``"any"``.
+    minimum, maximum : int or None
+        Bounds of integers (inclusive).
+    what : str
+        Extra words on an integer's bounds (``"at least ..."``).
+    choices : tuple of str
+        Allowed strings of a choice.
+    default : object
+        :data:`REQUIRED`, :data:`OMIT` or the value used when the key is absent.
+    nonempty : bool
+        For strings: whether blank strings are refused.
+    old_key : str or None
+        A deprecated spelling still read (with a FutureWarning from files).
+    """
+
+    key: str
+    kind: str
+    help: str
+    unit: str = ""
+    sign: str = "positive"
+    minimum: int | None = None
+    maximum: int | None = None
+    what: str = ""
+    choices: tuple[str, ...] = ()
+    default: Any = REQUIRED
+    nonempty: bool = False
+    old_key: str | None = None
+
+    def but(self, **changes: Any) -> Field:
+        """A copy with some attributes changed (bounds that depend on other keys)."""
+        return dataclasses.replace(self, **changes)
+
+
+Schema = Sequence[Field]
+
+# ------------------------------------------------------------------------------ tables
+
+TOP: Schema = (
+    Field("description", "string", "free text", default=""),
+    Field("seed", "integer", "run seed, an integer >= 0", minimum=0, default=0),
+    Field("catheter", "table", "table: the catheter"),
+    Field("vessel", "table", "table: the vessel"),
+    Field("tracking", "table", "table: tracking settings"),
+    Field("optimizer", "table", "table: the default optimiser", default=None),
+)
+CATHETER: Schema = (
+    Field("length_cm", "number", "catheter length in cm, a positive number", unit="cm"),
+    Field("radius_cm", "number", "catheter radius in cm, a positive number", unit="cm"),
+    Field("youngs_modulus_pa", "number", "Young's modulus in Pa, a positive number", unit="Pa"),
+    Field(
+        "actuator_count_min",
+        "integer",
+        "smallest actuator count, integer (default 1)",
+        minimum=1,
+        maximum=MAX_ACTUATORS,
+        default=1,
+    ),
+    Field(
+        "actuator_count_max",
+        "integer",
+        "largest actuator count, integer (default 4)",
+        maximum=MAX_ACTUATORS,
+    ),
+    Field("actuator_counts", "value", "explicit list of actuator counts (instead of min/max)"),
+    Field(
+        "section_lengths_cm",
+        "table",
+        "table: actuator count -> section lengths in cm",
+        default=None,
+    ),
+)
+VESSEL: Schema = (
+    Field("name", "string", "display name", nonempty=True),
+    Field("tree", "table", "table: fractal tree parameters"),
+    Field("pieces", "value", 'array of pieces such as "line 8", "arc 10 +40"'),
+    Field("start_cm", "value", "start point [x, y] in cm for pieces (default [0, 0])", unit="cm"),
+    Field(
+        "heading_deg",
+        "number",
+        "initial heading in degrees for pieces (default 90)",
+        unit="degrees",
+        sign="any",
+        default=90.0,
+    ),
+    Field("centerline", "table", "table: a centerline file"),
+    Field("points_cm", "value", "inline centerline [[x, y], ...] in cm"),
+    Field("radius_cm", "value", "vessel radius per inline point in cm"),
+    Field("source_file", "value", "record of the file an inline centerline came from"),
+)
+#: The keys of [vessel] that each make a vessel; exactly one must be given.
+VESSEL_FORMS = ("tree", "pieces", "centerline", "points_cm")
+
+TREE: Schema = (
+    Field("n_br", "integer", f"tree depth, an integer from 1 to {max_tree_depth()}", minimum=1),
+    Field("lambda1", "number", "length ratio of the phi1 child, a positive number"),
+    Field("lambda2", "number", "length ratio of the phi2 child, a positive number"),
+    Field(
+        "phi1_deg",
+        "number",
+        "heading change of the phi1 child in degrees",
+        unit="degrees",
+        sign="any",
+    ),
+    Field(
+        "phi2_deg",
+        "number",
+        "heading change of the phi2 child in degrees",
+        unit="degrees",
+        sign="any",
+    ),
+    Field(
+        "root_length_cm",
+        "number",
+        "root segment length L0 in cm, a positive number",
+        unit="cm",
+    ),
+    Field(
+        "root_heading_deg",
+        "number",
+        "root heading in degrees (default 90)",
+        unit="degrees",
+        sign="any",
+        default=90.0,
+    ),
+)
+CENTERLINE: Schema = (
+    Field(
+        "file",
+        "string",
+        "path of a .csv or .npy file, relative to the scenario file",
+        nonempty=True,
+    ),
+    Field(
+        "units",
+        "choice",
+        'units of the file: "mm", "cm" (default) or "m"',
+        choices=tuple(LENGTH_UNITS_TO_CM),
+        default="cm",
+    ),
+    Field(
+        "resample_spacing_cm",
+        "number",
+        "resample to uniform arc length at most this spacing (cm)",
+        unit="cm",
+        default=None,
+    ),
+)
+TRACKING: Schema = (
+    Field(
+        "tip_threshold_cm",
+        "number",
+        "tip distance threshold in cm, a positive number",
+        unit="cm",
+    ),
+    Field(
+        "body_threshold_cm",
+        "number",
+        "body distance threshold in cm, a positive number",
+        unit="cm",
+    ),
+    Field(
+        "moment_step_max_Nm",
+        "number",
+        "M_max in N·m, bound on each step's moment change",
+        unit="N·m",
+        old_key="moment_step_max_nm",
+    ),
+    Field(
+        "moment_limit_Nm",
+        "number",
+        "optional absolute |M_i| limit in N·m",
+        unit="N·m; leave it out for no limit",
+        default=OMIT,
+        old_key="moment_limit_nm",
+    ),
+    Field(
+        "spacing_cm",
+        "number",
+        "nominal point spacing in cm (or n_points)",
+        unit="cm",
+        default=OMIT,
+    ),
+    Field(
+        "n_points",
+        "integer",
+        "number of nominal points (or spacing_cm)",
+        minimum=1,
+        maximum=MAX_POINTS,
+        default=OMIT,
+    ),
+    Field(
+        "body_samples",
+        "integer",
+        "S, body samples per step (default 100)",
+        minimum=1,
+        maximum=MAX_BODY_SAMPLES,
+        default=OMIT,
+    ),
+    Field(
+        "gamma",
+        "number",
+        "weight of the mean body distance (default 1)",
+        sign="nonnegative",
+        default=OMIT,
+    ),
+    Field(
+        "sample_scheme",
+        "choice",
+        '"grid" (default) or "mc"',
+        choices=SAMPLE_SCHEMES,
+        default=OMIT,
+    ),
+    Field(
+        "body_metric",
+        "choice",
+        '"max" (default) or "mean"',
+        choices=BODY_METRICS,
+        default=OMIT,
+    ),
+    Field(
+        "base_motion",
+        "choice",
+        '"rail" (default) or "straight"',
+        choices=BASE_MOTIONS,
+        default=OMIT,
+    ),
+)
+OPTIMIZER: Schema = (
+    Field("name", "string", 'optimiser plugin name (default "ga")', default="ga", nonempty=True),
+    Field("options", "table", "table of options passed to the optimiser", default=None),
+)
+
+
+def field_of(schema: Schema, key: str) -> Field:
+    """The field of ``schema`` with key ``key``."""
+    for f in schema:
+        if f.key == key:
+            return f
+    raise KeyError(key)

@@ -1,0 +1,425 @@
+"""The records of a scenario (catheter, tracking settings, optimiser, scenario),
+the choices of the tracking settings and the nominal-point rule.
+
+These are plain validated values in scenario units (cm, Pa, N·m, degrees); the
+file schema that fills them is :mod:`catsim.scenario.fields`.
+
+Pure Python + numpy: this module does not need the compiled core.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from enum import Enum
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from catsim._checks import is_integer, number_fault
+from catsim.units import bending_stiffness
+
+if TYPE_CHECKING:
+    from catsim.vessels.tree import Vessel
+
+__all__ = [
+    "BASE_MOTIONS",
+    "BODY_METRICS",
+    "MAX_ACTUATORS",
+    "MAX_BODY_SAMPLES",
+    "MAX_POINTS",
+    "SAMPLE_SCHEMES",
+    "SECTION_SUM_RTOL",
+    "BaseMotion",
+    "BodyMetric",
+    "CatheterSpec",
+    "FrozenMapping",
+    "OptimizerSpec",
+    "SampleScheme",
+    "Scenario",
+    "TrackingSettings",
+    "nominal_arc_lengths",
+]
+
+#: Upper limits that catch typos (an extra zero) before they cost hours of compute.
+MAX_ACTUATORS = 64
+MAX_BODY_SAMPLES = 100_000
+MAX_POINTS = 1_000_000
+#: Relative tolerance for explicit section lengths summing to the catheter length.
+SECTION_SUM_RTOL = 1e-6
+
+
+class _Choice(str, Enum):
+    """A choice that is its string: ``==``, hashing, ``str()``, f-strings, JSON and
+    the C++ binding all see the plain value (``"rail"``)."""
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+    def __format__(self, spec: str) -> str:
+        return format(str(self.value), spec)
+
+    @classmethod
+    def values(cls) -> tuple[str, ...]:
+        """The allowed strings, in declaration order."""
+        return tuple(str(m.value) for m in cls)
+
+
+class SampleScheme(_Choice):
+    """Where the body samples sit (method.md section 3)."""
+
+    GRID = "grid"  #: midpoints (j - 1/2) l / S
+    MC = "mc"  #: uniform random in (0, l]
+
+
+class BodyMetric(_Choice):
+    """Which body distance the d_body constraint bounds."""
+
+    MAX = "max"
+    MEAN = "mean"
+
+
+class BaseMotion(_Choice):
+    """How the catheter base advances between steps."""
+
+    RAIL = "rail"  #: along the vessel centerline (tangent heading)
+    STRAIGHT = "straight"  #: along the access direction
+
+
+SAMPLE_SCHEMES = SampleScheme.values()
+BODY_METRICS = BodyMetric.values()
+BASE_MOTIONS = BaseMotion.values()
+
+
+class FrozenMapping(Mapping[Any, Any]):
+    """A read-only mapping that, unlike ``types.MappingProxyType``, pickles:
+    scenarios travel to worker processes."""
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping[Any, Any] | None = None) -> None:
+        self._data = dict(data or {})
+
+    def __getitem__(self, key: Any) -> Any:
+        return self._data[key]
+
+    def __iter__(self) -> Any:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __repr__(self) -> str:
+        return f"FrozenMapping({self._data!r})"
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (FrozenMapping, (self._data,))
+
+
+def _frozen_sections(sections: Mapping[int, Sequence[float]]) -> Mapping[int, tuple[float, ...]]:
+    return FrozenMapping({int(n): tuple(float(x) for x in v) for n, v in sorted(sections.items())})
+
+
+@dataclass(frozen=True)
+class CatheterSpec:
+    """The catheter of a scenario, in scenario units.
+
+    Attributes
+    ----------
+    length_cm : float
+        Total length l (cm).
+    radius_cm : float
+        Radius r (cm).
+    youngs_modulus_pa : float
+        Young's modulus E (Pa).
+    actuator_counts : tuple of int
+        Actuator counts to consider, increasing, e.g. ``(1, 2, 3, 4)``.
+    section_lengths_cm : Mapping[int, tuple of float]
+        Explicit section lengths (cm) for some counts; other counts get equal sections.
+    """
+
+    length_cm: float
+    radius_cm: float
+    youngs_modulus_pa: float
+    actuator_counts: tuple[int, ...] = (1, 2, 3, 4)
+    section_lengths_cm: Mapping[int, tuple[float, ...]] = field(
+        default_factory=lambda: FrozenMapping({})
+    )
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "actuator_counts", tuple(int(n) for n in self.actuator_counts))
+        object.__setattr__(self, "section_lengths_cm", _frozen_sections(self.section_lengths_cm))
+
+    @property
+    def bending_stiffness_nm2(self) -> float:
+        """EI in N·m² (solid round cross-section)."""
+        return bending_stiffness(self.radius_cm, self.youngs_modulus_pa)
+
+    def sections_for(self, n: int) -> tuple[float, ...]:
+        """Section lengths (cm) of a catheter with ``n`` actuators.
+
+        The explicit lengths of ``section_lengths_cm[n]`` when given, else ``n``
+        equal sections ``l / n``.
+
+        Raises
+        ------
+        ValueError
+            If ``n`` is not a positive integer.
+        """
+        if not is_integer(n) or n < 1:
+            raise ValueError(f"actuator count must be a positive integer, got {n!r}")
+        given = self.section_lengths_cm.get(int(n))
+        if given is not None:
+            return given
+        return (self.length_cm / int(n),) * int(n)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[catheter]`` table of a scenario file (JSON-ready)."""
+        counts = list(self.actuator_counts)
+        out: dict[str, Any] = {
+            "length_cm": self.length_cm,
+            "radius_cm": self.radius_cm,
+            "youngs_modulus_pa": self.youngs_modulus_pa,
+        }
+        if counts == list(range(counts[0], counts[-1] + 1)):
+            out["actuator_count_min"], out["actuator_count_max"] = counts[0], counts[-1]
+        else:
+            out["actuator_counts"] = counts
+        if self.section_lengths_cm:
+            out["section_lengths_cm"] = {
+                str(n): list(v) for n, v in self.section_lengths_cm.items()
+            }
+        return out
+
+
+def nominal_arc_lengths(
+    length_cm: float, *, spacing_cm: float | None = None, n_points: int | None = None
+) -> NDArray[np.float64]:
+    """Arc lengths of the nominal tracking points on a centerline (method.md, section 3).
+
+    Parameters
+    ----------
+    length_cm : float
+        Centerline length in cm.
+    spacing_cm : float, optional
+        Uniform spacing Δs: points at Δs, 2Δs, ... and the end (the last gap may be
+        shorter). A remainder below 1e-9 Δs counts as none, so that a length that
+        is a multiple of Δs up to rounding gets no sliver of a step.
+    n_points : int, optional
+        Point count T: the k-th point sits at k·L/T, the last at the end.
+
+    Exactly one of ``spacing_cm`` and ``n_points`` must be given.
+
+    Returns
+    -------
+    ndarray of shape (T,)
+        Increasing arc lengths in cm, the last equal to ``length_cm``.
+    """
+    if number_fault(length_cm, "positive") is not None:
+        raise ValueError(f"length_cm must be a positive number, got {length_cm!r}")
+    if (spacing_cm is None) == (n_points is None):
+        raise ValueError("give exactly one of spacing_cm and n_points")
+    if n_points is not None:
+        if not is_integer(n_points) or n_points < 1:
+            raise ValueError(f"n_points must be an integer >= 1, got {n_points!r}")
+        return length_cm * np.arange(1, int(n_points) + 1) / int(n_points)
+    assert spacing_cm is not None
+    if number_fault(spacing_cm, "positive") is not None:
+        raise ValueError(f"spacing_cm must be a positive number, got {spacing_cm!r}")
+    tol = 1e-9 * spacing_cm
+    n_full = math.floor((length_cm + tol) / spacing_cm)
+    s = spacing_cm * np.arange(1, n_full + 1, dtype=np.float64)
+    if s.size and abs(s[-1] - length_cm) <= tol:
+        s[-1] = length_cm
+    else:
+        s = np.append(s, length_cm)
+    return s
+
+
+def _file_key(name: str) -> str:
+    """The scenario-file key of a TrackingSettings attribute."""
+    for f in fields(TrackingSettings):
+        if f.name == name:
+            return str(f.metadata.get("file_key", f.name))
+    raise KeyError(name)
+
+
+# The attribute name and the file key differ only for the moments: the file says
+# N·m as "_Nm"; the attributes keep "_nm" until the callers move (metadata below).
+_MOMENT_STEP_KEY = {"file_key": "moment_step_max_Nm"}
+_MOMENT_LIMIT_KEY = {"file_key": "moment_limit_Nm"}
+
+
+@dataclass(frozen=True)
+class TrackingSettings:
+    """How each step is posed (method.md sections 2-3), in scenario units.
+
+    Attributes
+    ----------
+    tip_threshold_cm, body_threshold_cm : float
+        d_tip and d_body thresholds (cm).
+    moment_step_max_nm : float
+        M_max (N·m), the bound on each step's change of a moment (file key
+        ``moment_step_max_Nm``).
+    moment_limit_nm : float or None
+        Optional absolute limit on |M_i| (N·m); None = off, as in the paper (file
+        key ``moment_limit_Nm``).
+    spacing_cm, n_points : float or None, int or None
+        Nominal point spacing Δs (cm) or count T; exactly one is set.
+    body_samples : int
+        S, body samples per step.
+    gamma : float
+        Weight of d_body_mean in the objective.
+    sample_scheme : SampleScheme
+        ``"grid"`` or ``"mc"`` (a plain string is accepted and converted).
+    body_metric : BodyMetric
+        ``"max"`` or ``"mean"``: which body distance is constrained.
+    base_motion : BaseMotion
+        ``"rail"`` or ``"straight"``.
+    """
+
+    tip_threshold_cm: float
+    body_threshold_cm: float
+    moment_step_max_nm: float = field(metadata=_MOMENT_STEP_KEY)
+    moment_limit_nm: float | None = field(default=None, metadata=_MOMENT_LIMIT_KEY)
+    spacing_cm: float | None = None
+    n_points: int | None = None
+    body_samples: int = 100
+    gamma: float = 1.0
+    sample_scheme: SampleScheme = SampleScheme.GRID
+    body_metric: BodyMetric = BodyMetric.MAX
+    base_motion: BaseMotion = BaseMotion.RAIL
+
+    def __post_init__(self) -> None:
+        if (self.spacing_cm is None) == (self.n_points is None):
+            raise ValueError("TrackingSettings: give exactly one of spacing_cm and n_points")
+        # The one place the choices are validated (files check them earlier only
+        # to word a friendlier message).
+        for name, choice in (
+            ("sample_scheme", SampleScheme),
+            ("body_metric", BodyMetric),
+            ("base_motion", BaseMotion),
+        ):
+            value = getattr(self, name)
+            try:
+                object.__setattr__(self, name, choice(value))
+            except ValueError:
+                raise ValueError(
+                    f"TrackingSettings: {name} must be one of {choice.values()}, got {value!r}"
+                ) from None
+
+    @staticmethod
+    def file_keys() -> dict[str, str]:
+        """Attribute name -> scenario-file key, for every field."""
+        return {f.name: _file_key(f.name) for f in fields(TrackingSettings)}
+
+    @classmethod
+    def from_file_values(cls, values: Mapping[str, Any]) -> TrackingSettings:
+        """Build from ``[tracking]`` values keyed by file key (absent = default)."""
+        by_key = {key: name for name, key in cls.file_keys().items()}
+        return cls(**{by_key[k]: v for k, v in values.items()})
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[tracking]`` table of a scenario file (JSON-ready; unset values left out)."""
+        out: dict[str, Any] = {}
+        for name, key in self.file_keys().items():
+            value = getattr(self, name)
+            if value is None:  # TOML has no null
+                continue
+            out[key] = value.value if isinstance(value, Enum) else value
+        return out
+
+    def nominal_arc_lengths(self, length_cm: float) -> NDArray[np.float64]:
+        """Arc lengths (cm) of the nominal points on a centerline of length ``length_cm``."""
+        return nominal_arc_lengths(length_cm, spacing_cm=self.spacing_cm, n_points=self.n_points)
+
+
+@dataclass(frozen=True)
+class OptimizerSpec:
+    """The default optimiser of a scenario.
+
+    Attributes
+    ----------
+    name : str
+        Plugin name (checked against the installed plugins later, not here).
+    options : Mapping[str, Any]
+        Free-form options passed to the plugin.
+    """
+
+    name: str = "ga"
+    options: Mapping[str, Any] = field(default_factory=lambda: FrozenMapping({}))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "options", FrozenMapping(copy.deepcopy(dict(self.options))))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[optimizer]`` table of a scenario file."""
+        return {"name": self.name, "options": copy.deepcopy(dict(self.options))}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes
+    ----------
+    name : str
+        File stem (or the name given to :func:`catsim.scenario.scenario_from_dict`).
+    source : Path or None
+        The scenario file.
+    description : str
+        Free text from the file.
+    catheter : CatheterSpec
+    vessel : Vessel
+    tracking : TrackingSettings
+    optimizer : OptimizerSpec
+    seed : int
+        Run seed (>= 0).
+    vessel_spec : Mapping or None
+        The ``[vessel]`` table as validated, JSON-ready: tree parameters and pieces
+        as written (defaults filled in); a centerline file as inline ``points_cm``
+        (after projection, clean-up and resampling) plus a ``source_file`` record.
+    """
+
+    name: str
+    source: Path | None
+    description: str
+    catheter: CatheterSpec
+    vessel: Vessel
+    tracking: TrackingSettings
+    optimizer: OptimizerSpec
+    seed: int = 0
+    vessel_spec: Mapping[str, Any] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as loaded, JSON-serialisable (no numpy), for results.json.
+
+        Apart from ``name`` and ``source`` the dict follows the scenario file schema,
+        so :func:`catsim.scenario.scenario_from_dict` rebuilds an equal scenario.
+        """
+        if self.vessel_spec is not None:
+            vessel = copy.deepcopy(dict(self.vessel_spec))
+        elif len(self.vessel.branches) == 1:
+            branch = self.vessel.branches[0]
+            vessel = {"name": self.vessel.name, "points_cm": branch.points.tolist()}
+            if branch.radius_cm is not None:
+                vessel["radius_cm"] = branch.radius_cm.tolist()
+        else:  # a hand-built tree: record its geometry (not loadable as a scenario)
+            vessel = {
+                "name": self.vessel.name,
+                "branches_cm": {b.id: b.points.tolist() for b in self.vessel.branches},
+            }
+        return {
+            "name": self.name,
+            "source": None if self.source is None else str(self.source),
+            "description": self.description,
+            "seed": self.seed,
+            "catheter": self.catheter.to_dict(),
+            "vessel": vessel,
+            "tracking": self.tracking.to_dict(),
+            "optimizer": self.optimizer.to_dict(),
+        }
