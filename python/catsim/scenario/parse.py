@@ -40,7 +40,7 @@ from catsim.scenario.spec import (
     Scenario,
     TrackingSettings,
 )
-from catsim.scenario.vessel_forms import parse_vessel
+from catsim.scenario.vessel_forms import parse_vessel, shortest_branch
 
 __all__ = ["build_scenario", "parse_catheter", "parse_optimizer", "parse_tracking"]
 
@@ -181,15 +181,14 @@ def build_scenario(
     vessel, spec = parse_vessel(ctx, data, name, tracking)
     # The catheter starts straight in the access vessel with its tip at the start;
     # a vessel shorter than the catheter is never entered by the whole body.
-    shortest = min(vessel.branches, key=lambda b: b.length_cm)
-    if shortest.length_cm < catheter.length_cm:
-        which = "the centerline" if len(vessel.branches) == 1 else f"branch {shortest.id!r}"
+    shortest, which = shortest_branch(vessel)
+    if shortest < catheter.length_cm:
         raise ctx.error(
             "vessel",
             f"is shorter than the catheter: {which} is "
-            f"{shortest.length_cm:.6g} cm long, catheter.length_cm = "
+            f"{shortest:.6g} cm long, catheter.length_cm = "
             f"{catheter.length_cm:.6g} cm",
-            shortest.length_cm,
+            shortest,
         )
     optimizer = parse_optimizer(ctx, data)
     return Scenario(

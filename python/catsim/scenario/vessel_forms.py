@@ -35,6 +35,7 @@ from catsim.scenario.fields import (
     TREE,
     VESSEL,
     VESSEL_FORMS,
+    Schema,
     field_of,
 )
 from catsim.scenario.spec import TrackingSettings
@@ -49,7 +50,7 @@ from catsim.vessels.fractal import FractalTreeParams, fractal_tree, max_tree_dep
 from catsim.vessels.pieces import PieceError, parse_pieces, pieces_to_polyline
 from catsim.vessels.tree import Vessel
 
-__all__ = ["FORM_PARSERS", "parse_vessel"]
+__all__ = ["FORM_PARSERS", "parse_vessel", "shortest_branch"]
 
 #: The record of a form, as kept in ``Scenario.vessel_spec``.
 VesselSpec = dict[str, Any]
@@ -66,14 +67,28 @@ _FORM_OF_KEY = {
 }
 
 
+def shortest_branch(vessel: Vessel) -> tuple[float, str]:
+    """Length (cm) of the vessel's shortest branch, and how messages name it."""
+    shortest = min(vessel.branches, key=lambda b: b.length_cm)
+    which = "the centerline" if len(vessel.branches) == 1 else f"branch {shortest.id!r}"
+    return shortest.length_cm, which
+
+
+def _form_table(
+    ctx: Context, t: Mapping[str, Any], p: str, key: str, schema: Schema
+) -> tuple[str, dict[str, Any]]:
+    """The dotted name and the checked keys of a form's own table (``[vessel.tree]``)."""
+    table = read_table(ctx, t, p, VESSEL, key)
+    assert table is not None
+    prefix = join(p, key)
+    check_keys(ctx, table, prefix, schema, [f.key for f in schema if f.default is REQUIRED])
+    return prefix, table
+
+
 def _tree(
     ctx: Context, t: Mapping[str, Any], p: str, name: str, tracking: TrackingSettings
 ) -> tuple[Vessel, VesselSpec]:
-    tp = join(p, "tree")
-    tt = read_table(ctx, t, p, VESSEL, "tree")
-    assert tt is not None
-    required = [f.key for f in TREE if f.default is REQUIRED]
-    check_keys(ctx, tt, tp, TREE, required)
+    tp, tt = _form_table(ctx, t, p, "tree", TREE)
     n_br = tt["n_br"]
     depth = max_tree_depth()
     if isinstance(n_br, int) and not isinstance(n_br, bool) and n_br > depth:
@@ -152,10 +167,7 @@ def _points_spec(name: str, loaded: LoadedCenterline) -> VesselSpec:
 def _centerline_file(
     ctx: Context, t: Mapping[str, Any], p: str, name: str, tracking: TrackingSettings
 ) -> tuple[Vessel, VesselSpec]:
-    cp = join(p, "centerline")
-    ct = read_table(ctx, t, p, VESSEL, "centerline")
-    assert ct is not None
-    check_keys(ctx, ct, cp, CENTERLINE, ("file",))
+    cp, ct = _form_table(ctx, t, p, "centerline", CENTERLINE)
     values = read_fields(ctx, ct, cp, CENTERLINE, ("file", "units", "resample_spacing_cm"))
     file_text, units, resample = values["file"], values["units"], values["resample_spacing_cm"]
     path = Path(file_text).expanduser()
@@ -274,13 +286,12 @@ def parse_vessel(
 
     # A nominal spacing longer than a branch would leave a single, oversized step.
     if tracking.spacing_cm is not None:
-        shortest = min(vessel.branches, key=lambda b: b.length_cm)
-        if shortest.length_cm < tracking.spacing_cm:
-            which = "the centerline" if len(vessel.branches) == 1 else f"branch {shortest.id!r}"
+        shortest, which = shortest_branch(vessel)
+        if shortest < tracking.spacing_cm:
             raise ctx.error(
                 "tracking.spacing_cm",
                 f"is longer than the vessel: {which} is "
-                f"only {shortest.length_cm:.6g} cm long; the spacing must be at "
+                f"only {shortest:.6g} cm long; the spacing must be at "
                 f"most the shortest branch length",
                 tracking.spacing_cm,
             )
