@@ -4,6 +4,9 @@ the choices of the tracking settings and the nominal-point rule.
 These are plain validated values in scenario units (cm, Pa, N·m, degrees); the
 file schema that fills them is :mod:`catsim.scenario.fields`.
 
+A little over 400 lines: the four records, their ``to_dict`` (which
+``Scenario.to_dict`` composes) and the nominal-point rule they use belong together.
+
 Pure Python + numpy: this module does not need the compiled core.
 """
 
