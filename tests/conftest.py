@@ -1,6 +1,11 @@
-"""Shared test helpers."""
+"""Shared test fixtures: small scenario files that track in seconds."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
 
 
 def small_tree_toml(
@@ -43,3 +48,23 @@ sample_scheme = "{sample_scheme}"
 name = "cobyla"
 options = {{random_starts = 2}}
 """
+
+
+SmallTreeFile = Callable[..., Path]
+
+
+@pytest.fixture(scope="session")
+def small_tree_file(tmp_path_factory: pytest.TempPathFactory) -> SmallTreeFile:
+    """A factory: ``small_tree_file(name="tree", edit=None, **options)`` writes
+    :func:`small_tree_toml` (``options`` as its keywords, then ``edit`` applied to the
+    text, if given) to a new ``<name>.toml`` and returns its path."""
+
+    def write(
+        name: str = "tree", edit: Callable[[str], str] | None = None, **options: object
+    ) -> Path:
+        text = small_tree_toml(**options)  # type: ignore[arg-type]
+        path = tmp_path_factory.mktemp("scenario") / f"{name}.toml"
+        path.write_text(text if edit is None else edit(text), encoding="utf-8")
+        return path
+
+    return write

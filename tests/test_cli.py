@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 
@@ -19,8 +20,8 @@ import numpy as np
 import pytest
 
 from catsim import cli
+from catsim.cli import render
 from catsim.scenario import describe, load_scenario
-from conftest import small_tree_toml
 
 HEADER = (
     "actuators | success rate (%) | mean time / branch (s) | mean discrepancy (cm) | "
@@ -36,20 +37,25 @@ def run(argv: list[str]) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
+def run_select(tree: Path | str, out: Path, *options: str) -> tuple[int, str, str]:
+    """``catsim select --tree TREE --workers 1 --out OUT [options]``, in-process."""
+    return run(["select", "--tree", str(tree), "--workers", "1", "--out", str(out), *options])
+
+
+def run_track(scenario: Path | str, out: Path, *options: str) -> tuple[int, str, str]:
+    """``catsim track --scenario SCENARIO --out OUT [options]``, in-process."""
+    return run(["track", "--scenario", str(scenario), "--out", str(out), *options])
+
+
 @pytest.fixture(scope="module")
-def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    d = tmp_path_factory.mktemp("scenarios")
-    paths = {
+def files(small_tree_file: Callable[..., Path]) -> dict[str, Path]:
+    return {
         # A sharp fork: 1 actuator fails some branches, 2 track all.
-        "sharp": d / "sharp.toml",
+        "sharp": small_tree_file("sharp"),
         # A body threshold of 0.1 mm: no design tracks anything.
-        "none": d / "none.toml",
-        "typo": d / "typo.toml",
+        "none": small_tree_file("none", body_threshold_cm=0.01),
+        "typo": small_tree_file("typo", edit=lambda text: text.replace("radius_cm", "radius_mm")),
     }
-    paths["sharp"].write_text(small_tree_toml(), encoding="utf-8")
-    paths["none"].write_text(small_tree_toml(body_threshold_cm=0.01), encoding="utf-8")
-    paths["typo"].write_text(small_tree_toml().replace("radius_cm", "radius_mm"), encoding="utf-8")
-    return paths
 
 
 @pytest.fixture(scope="module")
@@ -57,10 +63,16 @@ def selected(
     files: dict[str, Path], tmp_path_factory: pytest.TempPathFactory
 ) -> tuple[int, str, str, Path]:
     out = tmp_path_factory.mktemp("runs") / "sharp"
-    code, stdout, stderr = run(
-        ["select", "--tree", str(files["sharp"]), "--workers", "1", "--out", str(out)]
-    )
-    return code, stdout, stderr, out
+    return (*run_select(files["sharp"], out), out)
+
+
+@pytest.fixture(scope="module")
+def tracked(
+    files: dict[str, Path], tmp_path_factory: pytest.TempPathFactory
+) -> tuple[int, str, str, Path]:
+    """One trajectory, branch 10 with two actuators (``catsim track --quiet``)."""
+    out = tmp_path_factory.mktemp("runs") / "track"
+    return (*run_track(files["sharp"], out, "--actuators", "2", "--branch", "10", "--quiet"), out)
 
 
 def expected_table(results_dir: Path) -> list[str]:
@@ -138,10 +150,13 @@ def test_select_writes_results_files(selected: tuple[int, str, str, Path]) -> No
     assert data["complete"] is True
 
 
-def test_report_reproduces_the_table(selected: tuple[int, str, str, Path]) -> None:
-    code, stdout, _ = run(["report", str(selected[3])])
+@pytest.mark.parametrize("folder", ["selected", "tracked"])
+def test_report_reproduces_the_run(request: pytest.FixtureRequest, folder: str) -> None:
+    # The table of a selection, the plan of a track run: the same stdout again.
+    _, printed, _, out = request.getfixturevalue(folder)
+    code, again, _ = run(["report", str(out)])
     assert code == cli.EXIT_OK
-    assert stdout == selected[1]
+    assert again == printed
 
 
 def test_report_prints_one_plan(selected: tuple[int, str, str, Path]) -> None:
@@ -158,18 +173,7 @@ def test_report_prints_one_plan(selected: tuple[int, str, str, Path]) -> None:
 def test_select_quiet(
     files: dict[str, Path], tmp_path: Path, selected: tuple[int, str, str, Path]
 ) -> None:
-    code, stdout, stderr = run(
-        [
-            "select",
-            "--tree",
-            str(files["sharp"]),
-            "--workers",
-            "1",
-            "--out",
-            str(tmp_path / "q"),
-            "--quiet",
-        ]
-    )
+    code, stdout, stderr = run_select(files["sharp"], tmp_path / "q", "--quiet")
     assert code == cli.EXIT_OK
     assert stderr == ""
     lines = stdout.splitlines()
@@ -184,20 +188,7 @@ def test_select_quiet(
 
 
 def test_select_no_design_exits_3(files: dict[str, Path], tmp_path: Path) -> None:
-    code, stdout, _ = run(
-        [
-            "select",
-            "--tree",
-            str(files["none"]),
-            "--workers",
-            "1",
-            "--actuators",
-            "1-2",
-            "--out",
-            str(tmp_path / "none"),
-            "--quiet",
-        ]
-    )
+    code, stdout, _ = run_select(files["none"], tmp_path / "none", "--actuators", "1-2", "--quiet")
     assert code == cli.EXIT_NONE
     rows = stdout.splitlines()[2:4]
     assert [r.split("|")[-1].strip() for r in rows] == ["0 / 4", "0 / 4"]
@@ -207,24 +198,11 @@ def test_select_no_design_exits_3(files: dict[str, Path], tmp_path: Path) -> Non
 
 
 def test_select_actuator_list_and_independent(files: dict[str, Path], tmp_path: Path) -> None:
-    code, stdout, _ = run(
-        [
-            "select",
-            "--tree",
-            str(files["sharp"]),
-            "--workers",
-            "1",
-            "--actuators",
-            "2",
-            "--independent",
-            "--seed",
-            "1",
-            "--opt",
-            "random_starts=2",
-            "--out",
-            str(tmp_path / "i"),
-            "--quiet",
-        ]
+    code, stdout, _ = run_select(
+        files["sharp"],
+        tmp_path / "i",
+        *("--actuators", "2", "--independent", "--seed", "1"),
+        *("--opt", "random_starts=2", "--quiet"),
     )
     assert code == cli.EXIT_OK
     assert [cells(x).split(" | ")[0] for x in stdout.splitlines()[2:-1]] == ["2"]
@@ -250,9 +228,7 @@ def test_select_interrupted_saves_partial_results(
 
     monkeypatch.setattr(selection, "select", interrupted)
     out = tmp_path / "ctrl-c"
-    code, stdout, stderr = run(
-        ["select", "--tree", str(files["sharp"]), "--workers", "1", "--out", str(out)]
-    )
+    code, stdout, stderr = run_select(files["sharp"], out)
     assert code == cli.EXIT_INTERRUPTED
     assert stdout.splitlines()[0] == HEADER
     assert "run interrupted" in stdout.splitlines()[-1]
@@ -334,18 +310,7 @@ def test_real_ctrl_c_exits_130_with_partial_results(tmp_path: Path) -> None:
 def test_select_bad_input_exits_2(
     files: dict[str, Path], tmp_path: Path, argv: list[str], message: str
 ) -> None:
-    code, stdout, stderr = run(
-        [
-            "select",
-            "--tree",
-            str(files["sharp"]),
-            "--workers",
-            "1",
-            "--out",
-            str(tmp_path / "x"),
-            *argv,
-        ]
-    )
+    code, stdout, stderr = run_select(files["sharp"], tmp_path / "x", *argv)
     assert code == cli.EXIT_USAGE
     assert stdout == ""
     assert message in stderr
@@ -354,25 +319,36 @@ def test_select_bad_input_exits_2(
     assert not (tmp_path / "x").exists()
 
 
-def test_select_bad_scenario_names_file_and_field(files: dict[str, Path]) -> None:
-    code, _, stderr = run(["select", "--tree", str(files["typo"])])
+@pytest.mark.parametrize(
+    ("tree", "messages"),
+    [
+        ("typo", ("typo.toml", "catheter.radius_mm")),  # names the file and the field
+        ("no_such_scenario", ("unknown scenario",)),
+    ],
+)
+def test_select_bad_scenario_exits_2(
+    files: dict[str, Path], tree: str, messages: tuple[str, ...]
+) -> None:
+    code, _, stderr = run(["select", "--tree", str(files.get(tree, tree))])
     assert code == cli.EXIT_USAGE
-    assert "typo.toml" in stderr and "catheter.radius_mm" in stderr
+    for message in messages:
+        assert message in stderr
     assert len(stderr.strip().splitlines()) == 1
-    code, _, stderr = run(["select", "--tree", "no_such_scenario"])
-    assert code == cli.EXIT_USAGE and "unknown scenario" in stderr
 
 
-def test_argparse_errors_are_one_line() -> None:
-    code, _, stderr = run(["select"])
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["select"], "--tree"),
+        (["track", "--scenario", "x", "--actuators", "zero"], "expected an integer"),
+        (["select", "--tree", "x", "--workers", "0"], "must be >= 1"),
+        (["select", "--tree", "x", "--seed", "-3"], "--seed"),
+    ],
+)
+def test_argparse_errors_are_one_line(argv: list[str], message: str) -> None:
+    code, _, stderr = run(argv)
     assert code == cli.EXIT_USAGE
-    assert "--tree" in stderr and len(stderr.strip().splitlines()) == 1
-    code, _, stderr = run(["track", "--scenario", "x", "--actuators", "zero"])
-    assert code == cli.EXIT_USAGE and "expected an integer" in stderr
-    code, _, stderr = run(["select", "--tree", "x", "--workers", "0"])
-    assert code == cli.EXIT_USAGE and "must be >= 1" in stderr
-    code, _, stderr = run(["select", "--tree", "x", "--seed", "-3"])
-    assert code == cli.EXIT_USAGE and "--seed" in stderr
+    assert message in stderr and len(stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize(
@@ -393,7 +369,7 @@ def test_parse_actuators(text: str, counts: tuple[int, ...]) -> None:
 def test_rich_table_when_stdout_is_a_terminal(
     selected: tuple[int, str, str, Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(cli, "_is_tty", lambda stream: True)
+    monkeypatch.setattr(render, "is_tty", lambda stream: True)
     code, stdout, _ = run(["report", str(selected[3])])
     assert code == cli.EXIT_OK
     assert "┃" in stdout or "│" in stdout  # a rich box, not the plain table
@@ -407,19 +383,7 @@ def test_rich_table_when_stdout_is_a_terminal(
 
 def test_track_prints_plan_and_writes_files(files: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "t"
-    code, stdout, stderr = run(
-        [
-            "track",
-            "--scenario",
-            str(files["sharp"]),
-            "--actuators",
-            "2",
-            "--branch",
-            "11",
-            "--out",
-            str(out),
-        ]
-    )
+    code, stdout, stderr = run_track(files["sharp"], out, "--actuators", "2", "--branch", "11")
     assert code == cli.EXIT_OK
     data = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert data["kind"] == "track" and list(data["tracks"]["2"]) == ["11"]
@@ -453,18 +417,7 @@ def test_track_prints_plan_and_writes_files(files: dict[str, Path], tmp_path: Pa
 
 def test_track_failure_reports_step_and_threshold(files: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "f"
-    code, stdout, _ = run(
-        [
-            "track",
-            "--scenario",
-            str(files["sharp"]),
-            "--actuators",
-            "1",
-            "--out",
-            str(out),
-            "--quiet",
-        ]
-    )
+    code, stdout, _ = run_track(files["sharp"], out, "--actuators", "1", "--quiet")
     assert code == cli.EXIT_NONE
     f = json.loads((out / "results.json").read_text(encoding="utf-8"))["tracks"]["1"]["00"]
     f = f["failure"]
@@ -483,26 +436,6 @@ def test_track_bad_branch_lists_valid_ids(files: dict[str, Path]) -> None:
     )
     assert code == cli.EXIT_USAGE and stdout == ""
     assert "no branch '22'" in stderr and "'00'" in stderr
-
-
-def test_report_track_folder(files: dict[str, Path], tmp_path: Path) -> None:
-    out = tmp_path / "r"
-    _, stdout, _ = run(
-        [
-            "track",
-            "--scenario",
-            str(files["sharp"]),
-            "--actuators",
-            "2",
-            "--branch",
-            "10",
-            "--out",
-            str(out),
-            "--quiet",
-        ]
-    )
-    code, again, _ = run(["report", str(out)])
-    assert code == cli.EXIT_OK and again == stdout
 
 
 def test_report_bad_folder(tmp_path: Path) -> None:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -12,34 +14,43 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from catsim import plotting
-from catsim.io.results import load_results, save_selection, save_track
+from catsim.io import RunResults, load_results, save_selection, save_track
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.optimizers.base import create_optimizer
 from catsim.planning.selection import select
 from catsim.planning.tracking import StepRecord, TrackResult, track
 from catsim.scenario import load_scenario
-from conftest import small_tree_toml
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
+def _raw(results: RunResults) -> dict[str, Any]:
+    """The results.json a figure was drawn from, as plain JSON (for expected values)."""
+    return json.loads((results.folder / "results.json").read_text(encoding="utf-8"))
+
+
 @pytest.fixture(scope="module")
-def data(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    d = tmp_path_factory.mktemp("plot")
-    path = d / "tree.toml"
-    path.write_text(small_tree_toml(base_motion="rail"), encoding="utf-8")
-    out = save_selection(select(load_scenario(path), workers=1), d / "run")
+def data(
+    small_tree_file: Callable[..., Path], tmp_path_factory: pytest.TempPathFactory
+) -> RunResults:
+    path = small_tree_file(base_motion="rail")
+    out = save_selection(select(load_scenario(path), workers=1), tmp_path_factory.mktemp("plot"))
     return load_results(out)
 
 
 @pytest.fixture(scope="module")
-def straight(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+def raw(data: RunResults) -> dict[str, Any]:
+    return _raw(data)
+
+
+@pytest.fixture(scope="module")
+def straight(
+    small_tree_file: Callable[..., Path], tmp_path_factory: pytest.TempPathFactory
+) -> RunResults:
     """One trajectory with the paper's straight base motion (P 8)."""
     d = tmp_path_factory.mktemp("straight")
-    path = d / "tree.toml"
-    path.write_text(small_tree_toml(base_motion="straight"), encoding="utf-8")
-    sc = load_scenario(path)
+    sc = load_scenario(small_tree_file(base_motion="straight"))
     branch = sc.vessel.branch("11")
     spec = sc.catheter
     cat = Catheter(
@@ -76,21 +87,21 @@ def _check_files(paths: list[Path]) -> None:
             assert b"<svg" in head
 
 
-def test_first_success_by_hand(data: dict[str, Any]) -> None:
+def test_first_success_by_hand(data: RunResults, raw: dict[str, Any]) -> None:
     expected = {}
-    for b in data["branch_ids"]:
+    for b in raw["branch_ids"]:
         ok = [
             int(n)
-            for n in sorted(data["tracks"], key=int)
-            if data["tracks"][n][b]["failure"] is None
-            and len(data["tracks"][n][b]["steps"]) == data["tracks"][n][b]["n_targets"]
+            for n in sorted(raw["tracks"], key=int)
+            if raw["tracks"][n][b]["failure"] is None
+            and len(raw["tracks"][n][b]["steps"]) == raw["tracks"][n][b]["n_targets"]
         ]
         expected[b] = ok[0] if ok else None
     assert plotting.first_success(data) == expected
     assert set(expected.values()) == {1, 2}  # this tree needs two actuators somewhere
 
 
-def test_tree_figure(data: dict[str, Any], tmp_path: Path) -> None:
+def test_tree_figure(data: RunResults, tmp_path: Path) -> None:
     fig = plotting.plot_tree(data)
     assert isinstance(fig, Figure)
     (ax,) = fig.axes
@@ -104,12 +115,12 @@ def test_tree_figure(data: dict[str, Any], tmp_path: Path) -> None:
     _check_files(plotting.save_figure(fig, tmp_path / "tree"))
 
 
-def test_geometry_reproduces_recorded_tips_rail(data: dict[str, Any]) -> None:
+def test_geometry_reproduces_recorded_tips_rail(data: RunResults, raw: dict[str, Any]) -> None:
     # Rail motion: base = extended path point at the depth, so recomputed tips
     # must equal the tips the tracker recorded.
     for n, branch in ((1, "00"), (2, "01"), (2, "11")):
         geo = plotting.trajectory_geometry(data, n, branch)
-        recorded = np.array([s["tip"] for s in data["tracks"][str(n)][branch]["steps"]])
+        recorded = np.array([s["tip"] for s in raw["tracks"][str(n)][branch]["steps"]])
         np.testing.assert_allclose(geo.tips[1:], recorded, atol=1e-9)
         # Initial state: straight in the access vessel, tip at the vessel start (0, 0).
         np.testing.assert_allclose(geo.tips[0], [0.0, 0.0], atol=1e-12)
@@ -117,12 +128,12 @@ def test_geometry_reproduces_recorded_tips_rail(data: dict[str, Any]) -> None:
         assert len(geo.shapes) == len(recorded) + 1
 
 
-def test_geometry_reproduces_recorded_tips_straight(straight: dict[str, Any]) -> None:
+def test_geometry_reproduces_recorded_tips_straight(straight: RunResults) -> None:
     geo = plotting.trajectory_geometry(straight, 2, "11")
-    recorded = np.array([s["tip"] for s in straight["tracks"]["2"]["11"]["steps"]])
+    steps = _raw(straight)["tracks"]["2"]["11"]["steps"]
+    recorded = np.array([s["tip"] for s in steps])
     np.testing.assert_allclose(geo.tips[1:], recorded, atol=1e-9)
     # Straight motion moves the base along the previous heading by the insertion step.
-    steps = straight["tracks"]["2"]["11"]["steps"]
     for k, s in enumerate(steps):
         h = geo.headings[k]
         step = geo.bases[k] + s["insertion_step"] * np.array([math.cos(h), math.sin(h)])
@@ -130,7 +141,7 @@ def test_geometry_reproduces_recorded_tips_straight(straight: dict[str, Any]) ->
 
 
 @pytest.mark.parametrize(("n", "branch"), [(1, "00"), (2, "11")])
-def test_shapes_and_plan_figures(data: dict[str, Any], tmp_path: Path, n: int, branch: str) -> None:
+def test_shapes_and_plan_figures(data: RunResults, tmp_path: Path, n: int, branch: str) -> None:
     fig = plotting.plot_shapes(data, n, branch, every=2)
     ax = fig.axes[0]
     assert ax.get_xlabel() == "x (cm)" and ax.get_aspect() == 1.0
@@ -154,23 +165,23 @@ def test_shapes_and_plan_figures(data: dict[str, Any], tmp_path: Path, n: int, b
     _check_files(plotting.save_figure(fig, tmp_path / f"plan_{n}_{branch}"))
 
 
-def test_plan_figure_marks_failure(data: dict[str, Any]) -> None:
-    t = data["tracks"]["1"]["00"]
+def test_plan_figure_marks_failure(data: RunResults, raw: dict[str, Any]) -> None:
+    t = raw["tracks"]["1"]["00"]
     assert t["failure"] is not None
     fig = plotting.plot_plan(data, 1, "00")
     labels = [x.get_text() for x in fig.axes[2].get_legend().get_texts()]
     assert f"best found at failing step {t['failure']['step']}" in labels
 
 
-def test_animation_gif(data: dict[str, Any], tmp_path: Path) -> None:
+def test_animation_gif(data: RunResults, raw: dict[str, Any], tmp_path: Path) -> None:
     path = plotting.animate_branch(data, 2, "01", tmp_path / "a.gif", fps=4)
-    steps = len(data["tracks"]["2"]["01"]["steps"])
+    steps = len(raw["tracks"]["2"]["01"]["steps"])
     with Image.open(path) as im:
         assert im.format == "GIF"
         assert im.n_frames == steps + 1  # initial state + one frame per step
 
 
-def test_make_figures(data: dict[str, Any], tmp_path: Path) -> None:
+def test_make_figures(data: RunResults, tmp_path: Path) -> None:
     written = plotting.make_figures(data, tmp_path / "figs", n=2, branch="10", animate="10")
     names = sorted(p.name for p in written)
     assert names == [
@@ -185,7 +196,7 @@ def test_make_figures(data: dict[str, Any], tmp_path: Path) -> None:
     _check_files([p for p in written if p.suffix != ".gif"])
 
 
-def test_tree_figure_of_a_track_run(straight: dict[str, Any]) -> None:
+def test_tree_figure_of_a_track_run(straight: RunResults) -> None:
     # A track run stores one branch of the tree: the others are drawn as not tracked.
     fig = plotting.plot_tree(straight)
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
@@ -248,6 +259,6 @@ def test_single_centerline_figures(tmp_path: Path) -> None:
     assert "none up to n = 1 (1)" in labels
 
 
-def test_bad_every(data: dict[str, Any]) -> None:
+def test_bad_every(data: RunResults) -> None:
     with pytest.raises(ValueError, match="every must be >= 1"):
         plotting.plot_shapes(data, 2, "00", every=0)

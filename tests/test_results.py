@@ -5,28 +5,19 @@ from __future__ import annotations
 import csv
 import json
 import math
+import pickle
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from catsim.io.results import (
-    ResultsError,
-    load_results,
-    save_selection,
-    save_track,
-    selection_from_results,
-    strict_json,
-    summary_from_results,
-    track_from_dict,
-    track_from_results,
-    track_to_dict,
-    tracks_from_results,
-)
+from catsim.errors import CatsimError
+from catsim.io import ResultsError, RunResults, load_results, save_selection, save_track
+from catsim.io.encoding import strict_json, track_from_dict, track_to_dict
 from catsim.planning.selection import SelectionResult, select
 from catsim.planning.tracking import StepFailure, StepRecord, TrackResult
 from catsim.scenario import load_scenario
-from conftest import small_tree_toml
 
 # A 4-branch tree (n_br = 3) with a sharp first fork: one actuator tracks only
 # some branches, two track all of them (fast: a few dozen COBYLA steps).
@@ -43,10 +34,8 @@ SUMMARY_KEYS = {
 
 
 @pytest.fixture(scope="module")
-def scenario_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("scenario") / "tree4.toml"
-    path.write_text(small_tree_toml(), encoding="utf-8")
-    return path
+def scenario_file(small_tree_file: Callable[..., Path]) -> Path:
+    return small_tree_file("tree4")
 
 
 @pytest.fixture(scope="module")
@@ -191,17 +180,19 @@ def test_summary_in_json_matches_hand_computation(live: tuple[SelectionResult, P
 def test_table_rebuilt_from_json_equals_live(live: tuple[SelectionResult, Path]) -> None:
     result, out = live
     data = load_results(out)
-    assert summary_from_results(data) == result.summary()
-    rebuilt = selection_from_results(data)
+    assert isinstance(data, RunResults)
+    assert data.by_actuators == result.summary()
+    rebuilt = data.to_selection()
     # summary() recomputes the table from the stored trajectories.
     assert rebuilt.summary() == result.summary()
     assert rebuilt.selected_actuators == result.selected_actuators
-    assert data["selected_actuators"] == result.selected_actuators
+    assert data.selected_actuators == result.selected_actuators
+    assert data.folder == out
 
 
 def test_tracks_rebuilt_from_json_equal_live(live: tuple[SelectionResult, Path]) -> None:
     result, out = live
-    assert tracks_from_results(load_results(out)) == result.tracks
+    assert load_results(out).tracks == result.tracks
 
 
 def test_track_dict_round_trip_with_failure() -> None:
@@ -227,6 +218,7 @@ def test_plan_csv_rows_equal_step_records(live: tuple[SelectionResult, Path]) ->
                     "depth_cm": rec.depth,
                     "tip_x_cm": rec.tip[0],
                     "tip_y_cm": rec.tip[1],
+                    "tip_heading_rad": rec.tip_heading,
                     "d_tip_cm": rec.d_tip,
                     "d_body_mean_cm": rec.d_body_mean,
                     "d_body_max_cm": rec.d_body_max,
@@ -264,15 +256,15 @@ def test_hand_built_selection_round_trip(scenario_file: Path, tmp_path: Path) ->
         scenario, "cobyla", {}, 1, (1, 2), True, 1, tracks, shares, {1: 2, 2: 6}, 1.25, True
     )
     data = load_results(save_selection(result, tmp_path / "hand"))
-    rows = summary_from_results(data)
+    rows = data.by_actuators
     # By hand: n = 1 passes nothing; n = 2 passes all, discrepancy mean(0.01, 0.02, 0.03).
     assert [(r.n, r.branches_passed, r.branches_total) for r in rows] == [(1, 0, 4), (2, 4, 4)]
     assert rows[1].mean_discrepancy_cm == pytest.approx(0.02)
     assert rows[0].mean_discrepancy_cm == pytest.approx(0.01)
     assert rows[1].mean_time_s == pytest.approx(0.5)
     assert rows[1].mean_full_time_s == pytest.approx(0.75)  # 3 steps x 0.25 s
-    assert data["selected_actuators"] == 2
-    assert track_from_results(data, 1, "10") == tracks[1]["10"]
+    assert data.selected_actuators == 2
+    assert data.track(1, "10") == tracks[1]["10"]
 
 
 def test_partial_results_are_marked_incomplete(scenario_file: Path, tmp_path: Path) -> None:
@@ -292,13 +284,18 @@ def test_partial_results_are_marked_incomplete(scenario_file: Path, tmp_path: Pa
         0.5,
         complete=False,
     )
-    data = load_results(save_selection(result, tmp_path / "partial"))
-    assert data["complete"] is False
-    assert data["selected_actuators"] is None
-    assert data["tracks"]["2"] == {}
-    assert [r["branches_passed"] for r in data["by_actuators"]] == [1, 0]
-    assert data["by_actuators"][1]["mean_discrepancy_cm"] is None  # no branch: NaN -> null
-    assert math.isnan(summary_from_results(data)[1].mean_discrepancy_cm)
+    out = save_selection(result, tmp_path / "partial")
+    raw = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert raw["complete"] is False
+    assert raw["selected_actuators"] is None
+    assert raw["tracks"]["2"] == {}
+    assert [r["branches_passed"] for r in raw["by_actuators"]] == [1, 0]
+    assert raw["by_actuators"][1]["mean_discrepancy_cm"] is None  # no branch: NaN -> null
+    data = load_results(out)
+    assert data.complete is False and data.selected_actuators is None
+    assert data.tracks[2] == {}
+    assert [r.branches_passed for r in data.by_actuators] == [1, 0]
+    assert math.isnan(data.by_actuators[1].mean_discrepancy_cm)
 
 
 def test_save_track_writes_one_branch(scenario_file: Path, tmp_path: Path) -> None:
@@ -313,16 +310,18 @@ def test_save_track_writes_one_branch(scenario_file: Path, tmp_path: Path) -> No
         seed=5,
         wall_time_s=2.0,
     )
-    data = load_results(out)
-    assert data["kind"] == "track" and data["branch_ids"] == ["10"]
-    assert data["optimizer"]["resolved_options"]["random_starts"] == 3
-    (row,) = data["by_actuators"]
+    raw = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert raw["kind"] == "track" and raw["branch_ids"] == ["10"]
+    assert raw["optimizer"]["resolved_options"]["random_starts"] == 3
+    (row,) = raw["by_actuators"]
     assert (row["n"], row["branches_passed"], row["branches_total"]) == (2, 0, 1)
     assert row["mean_discrepancy_cm"] == pytest.approx(0.03)
     assert row["mean_time_s"] == pytest.approx(0.25 + 0.25 + 1.5)
     assert row["steps_solved"] == 3
     assert (out / "plans" / "n2" / "branch_10.csv").is_file()
-    assert track_from_results(data, 2, "10") == track
+    data = load_results(out)
+    assert data.kind == "track" and data.branch_ids == ("10",)
+    assert data.track(2, "10") == track
 
 
 # ------------------------------------------------------------------------- bad folders
@@ -378,15 +377,13 @@ def test_load_results_names_the_broken_field(
 def test_track_from_results_lists_what_exists(live: tuple[SelectionResult, Path]) -> None:
     data = load_results(live[1])
     with pytest.raises(ResultsError, match="no trajectories with 5 actuators"):
-        track_from_results(data, 5, "00")
+        data.track(5, "00")
     with pytest.raises(ResultsError, match=r"no branch '22'.*'00'"):
-        track_from_results(data, 1, "22")
+        data.track(1, "22")
 
 
-def test_reused_out_folder_keeps_no_stale_plans(tmp_path: Path) -> None:
-    path = tmp_path / "tree.toml"
-    path.write_text(small_tree_toml(), encoding="utf-8")
-    scenario = load_scenario(path)
+def test_reused_out_folder_keeps_no_stale_plans(scenario_file: Path, tmp_path: Path) -> None:
+    scenario = load_scenario(scenario_file)
     out = tmp_path / "out"
     save_selection(select(scenario, actuator_counts=(1, 2), workers=1), out)
     assert {p.parent.name for p in (out / "plans").glob("n*/*.csv")} == {"n1", "n2"}
@@ -394,3 +391,22 @@ def test_reused_out_folder_keeps_no_stale_plans(tmp_path: Path) -> None:
     # 4 branches, one plan each, for the one count of the second run.
     plans = sorted((out / "plans").glob("n*/*.csv"))
     assert {p.parent.name for p in plans} == {"n2"} and len(plans) == 4
+
+
+def test_results_error_is_a_catsim_error(tmp_path: Path) -> None:
+    # One error family: same message as before, the file and field kept, pickled whole.
+    err = ResultsError(tmp_path / "results.json", "tracks.2", "no branch '22'")
+    assert isinstance(err, CatsimError)
+    assert str(err) == f"{tmp_path / 'results.json'}: tracks.2: no branch '22'"
+    assert str(ResultsError(tmp_path, None, "results folder not found")) == (
+        f"{tmp_path}: results folder not found"
+    )
+    again = pickle.loads(pickle.dumps(err))
+    assert type(again) is ResultsError and str(again) == str(err)
+    assert (again.file, again.field, again.reason) == (err.file, err.field, err.reason)
+
+
+def test_results_json_round_trip_is_exact(live: tuple[SelectionResult, Path]) -> None:
+    # Read and written again, results.json is the same JSON (the format is unchanged).
+    raw = json.loads((live[1] / "results.json").read_text(encoding="utf-8"))
+    assert load_results(live[1]).to_dict() == raw

@@ -21,7 +21,7 @@ step give the arc chain, the base pose comes from the insertion depth. See
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +36,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from numpy.typing import NDArray
 
-from catsim.io.results import track_from_results, tracks_from_results
+from catsim.io.results import RunResults
 from catsim.planning.tracking import TrackResult
 
 __all__ = [
@@ -81,12 +81,6 @@ def _figure(**kwargs: Any) -> Figure:
     return fig
 
 
-def _scenario(data: Mapping[str, Any]) -> Any:
-    from catsim.scenario import scenario_from_dict
-
-    return scenario_from_dict(data["scenario"])
-
-
 def _count_colours(counts: Sequence[int]) -> dict[int, Any]:
     cmap = matplotlib.colormaps["viridis"]
     k = len(counts)
@@ -94,11 +88,11 @@ def _count_colours(counts: Sequence[int]) -> dict[int, Any]:
     return {n: cmap(0.85 * i / max(k - 1, 1)) for i, n in enumerate(counts)}
 
 
-def first_success(data: Mapping[str, Any]) -> dict[str, int | None]:
+def first_success(data: RunResults) -> dict[str, int | None]:
     """For each branch, the smallest actuator count that tracked it (None: none did)."""
-    tracks = tracks_from_results(data)
+    tracks = data.tracks
     out: dict[str, int | None] = {}
-    for b in data["branch_ids"]:
+    for b in data.branch_ids:
         ok = [n for n in sorted(tracks) if b in tracks[n] and tracks[n][b].success]
         out[b] = ok[0] if ok else None
     return out
@@ -107,7 +101,7 @@ def first_success(data: Mapping[str, Any]) -> dict[str, int | None]:
 # -------------------------------------------------------------------------------- tree
 
 
-def plot_tree(data: Mapping[str, Any]) -> Figure:
+def plot_tree(data: RunResults) -> Figure:
     """The vessel, each branch coloured by the first actuator count that tracks it.
 
     Leaf segments (the part of a branch it shares with no other) carry the colour,
@@ -123,12 +117,12 @@ def plot_tree(data: Mapping[str, Any]) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    scenario = _scenario(data)
+    scenario = data.build_scenario()
     vessel = scenario.vessel
-    counts = sorted(int(n) for n in data["actuator_counts"])
+    counts = sorted(data.actuator_counts)
     colours = _count_colours(counts)
     first = first_success(data)
-    tracked = set(data["branch_ids"])
+    tracked = set(data.branch_ids)
     with _style():
         fig = _figure(figsize=(7.5, 5.0))
         ax = fig.add_subplot()
@@ -201,8 +195,8 @@ def plot_tree(data: Mapping[str, Any]) -> Figure:
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x (cm)")
         ax.set_ylabel("y (cm)")
-        status = "" if data.get("complete", True) else " (interrupted run: partial)"
-        sel = data.get("selected_actuators")
+        status = "" if data.complete else " (interrupted run: partial)"
+        sel = data.selected_actuators
         ax.set_title(
             f"{scenario.name}: {len(vessel.branches)} branches, selected design "
             f"{'none' if sel is None else f'n = {sel}'}{status}"
@@ -249,7 +243,7 @@ class TrajectoryGeometry:
 
 
 def trajectory_geometry(
-    data: Mapping[str, Any], n: int, branch: str, samples: int = 81
+    data: RunResults, n: int, branch: str, samples: int = 81
 ) -> TrajectoryGeometry:
     """Recompute base poses and catheter shapes of one trajectory from its plan.
 
@@ -275,8 +269,8 @@ def trajectory_geometry(
     from catsim.model.catheter import Catheter
     from catsim.model.centerline import Centerline
 
-    track = track_from_results(data, n, branch)
-    scenario = _scenario(data)
+    track = data.track(n, branch)
+    scenario = data.build_scenario()
     spec = scenario.catheter
     catheter = Catheter(
         spec.length_cm,
@@ -331,10 +325,10 @@ def _default_every(k: int) -> int:
 
 
 def _draw_vessel(
-    ax: Any, geo: TrajectoryGeometry, data: Mapping[str, Any], context: bool = True
+    ax: Any, geo: TrajectoryGeometry, data: RunResults, context: bool = True
 ) -> None:
     if context:
-        scenario = _scenario(data)
+        scenario = data.build_scenario()
         for seg in scenario.vessel.segments:
             ax.plot(seg.points[:, 0], seg.points[:, 1], color="0.85", lw=1.0, zorder=0)
     ax.plot(
@@ -376,7 +370,7 @@ def _mark_failure(ax: Any, geo: TrajectoryGeometry) -> None:
         )
 
 
-def plot_shapes(data: Mapping[str, Any], n: int, branch: str, every: int | None = None) -> Figure:
+def plot_shapes(data: RunResults, n: int, branch: str, every: int | None = None) -> Figure:
     """Catheter shapes at every ``every``-th step drawn over the centerline.
 
     Shapes are coloured by step (colour bar); the initial straight catheter in the
@@ -474,7 +468,7 @@ def _zoom(ax: Any, geo: TrajectoryGeometry, margin: float = 0.08) -> None:
     ax.set_aspect("equal", adjustable="box")
 
 
-def plot_plan(data: Mapping[str, Any], n: int, branch: str) -> Figure:
+def plot_plan(data: RunResults, n: int, branch: str) -> Figure:
     """The plan of one trajectory per step: moments, insertion, distances.
 
     Three panels over the step index: the moment of each actuator (N·m); the
@@ -482,8 +476,8 @@ def plot_plan(data: Mapping[str, Any], n: int, branch: str) -> Figure:
     d_body_mean and d_body_max (cm) with the tip and body thresholds as horizontal
     lines. At a failing step the best distances found are marked with crosses.
     """
-    track = track_from_results(data, n, branch)
-    tracking = data["scenario"]["tracking"]
+    track = data.track(n, branch)
+    tracking = data.scenario["tracking"]
     tip_limit = float(tracking["tip_threshold_cm"])
     body_limit = float(tracking["body_threshold_cm"])
     metric = tracking.get("body_metric", "max")
@@ -572,7 +566,7 @@ def plot_plan(data: Mapping[str, Any], n: int, branch: str) -> Figure:
 
 
 def animate_branch(
-    data: Mapping[str, Any],
+    data: RunResults,
     n: int,
     branch: str,
     path: str | Path,
@@ -655,7 +649,7 @@ def save_figure(
 
 
 def make_figures(
-    data: Mapping[str, Any],
+    data: RunResults,
     out_dir: str | Path,
     *,
     n: int,

@@ -1,0 +1,95 @@
+"""What every ``catsim`` command shares: exit statuses, the usage error, notes on
+stderr, and loading the inputs a command names (scenario, optimiser, folders).
+
+Heavy modules (the scenario schema, the optimisers, the results reader) are
+imported inside the helpers so that ``catsim --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from catsim.errors import CatsimError
+
+if TYPE_CHECKING:
+    from catsim.io.results import RunResults
+    from catsim.planning.tracking import TrackResult
+
+__all__ = [
+    "EXIT_INTERRUPTED",
+    "EXIT_NONE",
+    "EXIT_OK",
+    "EXIT_USAGE",
+    "UsageError",
+    "check_optimizer",
+    "load_results",
+    "load_scenario",
+    "note",
+    "out_dir",
+    "pick_track",
+]
+
+EXIT_OK = 0
+EXIT_USAGE = 2
+EXIT_NONE = 3
+EXIT_INTERRUPTED = 130
+
+
+class UsageError(CatsimError):
+    """Bad input: printed as one line ``catsim <command>: error: ...``, exit status 2."""
+
+
+def note(args: argparse.Namespace, message: str) -> None:
+    """A note for the user on stderr (not with --quiet)."""
+    if not getattr(args, "quiet", False):
+        print(message, file=sys.stderr)
+
+
+def load_scenario(name: str) -> Any:
+    """The scenario ``name`` (built-in name or file); a bad one is a usage error."""
+    from catsim.scenario import ScenarioError
+    from catsim.scenario import load_scenario as load
+
+    try:
+        return load(name)
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def check_optimizer(name: str, options: Mapping[str, Any]) -> Any:
+    """The optimiser ``name`` with ``options``; unknown names or options are usage errors."""
+    from catsim.optimizers.base import create_optimizer
+
+    try:
+        return create_optimizer(name, options)
+    except (ValueError, TypeError) as exc:
+        raise UsageError(str(exc)) from None
+
+
+def out_dir(args: argparse.Namespace, scenario_name: str) -> Path:
+    """The results folder of a run: ``--out`` or ``results/<name>-<timestamp>``."""
+    from catsim.io import default_out_dir
+
+    out = Path(args.out) if args.out else default_out_dir(scenario_name)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {str(out)!r}: exists and is not a folder")
+    return out
+
+
+def load_results(folder: str) -> RunResults:
+    """The results of a results folder (a bad folder raises ``ResultsError``, exit 2)."""
+    from catsim.io import load_results as load
+
+    return load(folder)
+
+
+def pick_track(results: RunResults, n: int | None, branch: str | None) -> TrackResult:
+    """The trajectory a plan or figure shows: ``n`` actuators (default: the selected
+    design, else the largest count tried) along ``branch`` (default: the first)."""
+    n = results.default_actuators if n is None else n
+    branch = results.branch_ids[0] if branch is None else branch
+    return results.track(n, branch)

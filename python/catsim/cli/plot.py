@@ -1,0 +1,75 @@
+"""``catsim plot``: figures (PNG, SVG) and an optional GIF from a results folder."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+
+from catsim.cli.args import HELP_FORMATTER, count_arg, positive_int, wrap
+from catsim.cli.common import EXIT_OK, load_results
+
+EPILOG = """\
+writes into DIR/figures (or --out): tree.png/.svg (branches coloured by the first
+actuator count that tracks them), shapes_n<N>_<ID>.png/.svg (catheter shapes over
+the centerline), plan_n<N>_<ID>.png/.svg (moments, depth, distances per step), and
+with --animate animation_n<N>_<ID>.gif.
+
+examples:
+  catsim plot results/a
+  catsim plot results/a --branch 01101 --actuators 2 --every 5 --animate 01101
+"""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``plot`` to the subcommands."""
+    p = sub.add_parser(
+        "plot",
+        help="draw figures from a results folder",
+        description=wrap("Draw figures (PNG and SVG) and an optional GIF from DIR/results.json."),
+        epilog=EPILOG,
+        formatter_class=HELP_FORMATTER,
+    )
+    p.add_argument("folder", metavar="DIR", help="results folder written by select or track")
+    p.add_argument(
+        "--branch", metavar="ID", help="branch of the trajectory figures (default: the first)"
+    )
+    p.add_argument(
+        "--actuators",
+        type=count_arg,
+        metavar="N",
+        help="actuator count of the trajectory figures (default: the selected "
+        "design, else the largest count)",
+    )
+    p.add_argument(
+        "--every",
+        type=positive_int,
+        metavar="K",
+        help="draw the catheter at every K-th step (default: about 12 shapes)",
+    )
+    p.add_argument(
+        "--animate",
+        metavar="BRANCH",
+        help="also write a GIF of the catheter moving along this branch",
+    )
+    p.add_argument("--out", metavar="DIR2", help="figure folder (default DIR/figures)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """Write the figures and print their paths, one a line; exit 0."""
+    results = load_results(args.folder)
+    from catsim import plotting
+
+    out = Path(args.out) if args.out else results.folder / "figures"
+    n = results.default_actuators if args.actuators is None else args.actuators
+    branch = results.branch_ids[0] if args.branch is None else args.branch
+    results.track(n, branch)  # a clear error for a missing trajectory
+    if args.animate is not None:
+        results.track(n, args.animate)
+    written = plotting.make_figures(
+        results, out, n=n, branch=branch, every=args.every, animate=args.animate
+    )
+    for path in written:
+        print(path)
+    return EXIT_OK

@@ -1,0 +1,270 @@
+"""What the commands print: tables (plain text or ``rich``), the selected-design
+sentence, a trajectory's plan and outcome, and progress bars on stderr.
+
+Tables are drawn with ``rich`` when stdout is a terminal and as plain aligned text
+otherwise, from the same rows; ``rich`` is imported only then.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any, TextIO
+
+if TYPE_CHECKING:
+    from catsim.planning.selection import ActuatorSummary
+    from catsim.planning.tracking import StepRecord, TrackResult
+
+__all__ = [
+    "SUMMARY_HEADER",
+    "actuators",
+    "is_tty",
+    "plain_table",
+    "plan_table",
+    "plan_title",
+    "print_summary",
+    "print_table",
+    "print_track",
+    "progress",
+    "selection_line",
+    "summary_rows",
+    "track_outcome",
+]
+
+SUMMARY_HEADER = (
+    "actuators",
+    "success rate (%)",
+    "mean time / branch (s)",
+    "mean discrepancy (cm)",
+    "branches passed",
+)
+
+
+def is_tty(stream: TextIO) -> bool:
+    """Whether ``stream`` is an interactive terminal (patched in tests)."""
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
+
+
+def actuators(n: int) -> str:
+    """``"1 actuator"``, ``"3 actuators"``."""
+    return f"{n} actuator{'s' if n != 1 else ''}"
+
+
+def _fmt(value: float, spec: str, missing: str = "n/a") -> str:
+    return missing if value is None or not math.isfinite(value) else format(value, spec)
+
+
+# -------------------------------------------------------------------------------- tables
+
+
+def plain_table(
+    header: Sequence[str], rows: Sequence[Sequence[str]], left: Sequence[int] = ()
+) -> str:
+    """An aligned plain-text table: ``|`` between columns, values right-aligned.
+
+    Columns whose index is in ``left`` are left-aligned.
+    """
+    widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(header)]
+
+    def line(cells: Sequence[str]) -> str:
+        parts = [
+            c.ljust(w) if i in left else c.rjust(w)
+            for i, (c, w) in enumerate(zip(cells, widths, strict=True))
+        ]
+        return " | ".join(parts).rstrip()
+
+    # Header cells are left-aligned so that the header line reads the same
+    # whatever the width of the values below it.
+    head = " | ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)).rstrip()
+    out = [head, "-+-".join("-" * w for w in widths), *(line(r) for r in rows)]
+    return "\n".join(out)
+
+
+def print_table(
+    header: Sequence[str],
+    rows: Sequence[Sequence[str]],
+    *,
+    title: str | None,
+    left: Sequence[int] = (),
+) -> None:
+    """Print a table on stdout: a ``rich`` table on a terminal, else :func:`plain_table`."""
+    out = sys.stdout
+    if is_tty(out):
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table(title=title, header_style="bold")
+        for i, h in enumerate(header):
+            table.add_column(h, justify="left" if i in left else "right")
+        for r in rows:
+            table.add_row(*r)
+        Console(file=out).print(table)
+    else:
+        print(plain_table(header, rows, left), file=out)
+
+
+# ----------------------------------------------------------------------- the selection
+
+
+def summary_rows(
+    rows: Sequence[ActuatorSummary], done: Mapping[int, int] | None = None
+) -> list[list[str]]:
+    """Cells of the summary table, one list per actuator count (see :data:`SUMMARY_HEADER`).
+
+    ``done`` (actuator count -> branches finished) marks a partial run: rates are
+    still over all branches, and the last cell says how many were finished.
+    """
+    out = []
+    for r in rows:
+        passed = f"{r.branches_passed} / {r.branches_total}"
+        if done is not None and done.get(r.n, 0) < r.branches_total:
+            passed += f" ({done.get(r.n, 0)} done)"
+        out.append(
+            [
+                str(r.n),
+                _fmt(r.success_rate, ".1f"),
+                _fmt(r.mean_time_s, ".3f"),
+                _fmt(r.mean_discrepancy_cm, ".4f"),
+                passed,
+            ]
+        )
+    return out
+
+
+def selection_line(rows: Sequence[ActuatorSummary], selected: int | None, complete: bool) -> str:
+    """The sentence naming the selected design (or why there is none)."""
+    if not complete:
+        return (
+            "selected design: none (run interrupted before every branch was tracked; "
+            "partial results)"
+        )
+    if selected is not None:
+        return f"selected design: {actuators(selected)} (smallest count with 100 % success)"
+    top = max((r.n for r in rows), default=0)
+    return f"selected design: none up to n = {top} (no actuator count reaches 100 % success)"
+
+
+def print_summary(
+    rows: Sequence[ActuatorSummary],
+    selected: int | None,
+    complete: bool,
+    title: str | None,
+    done: Mapping[int, int],
+) -> None:
+    """The summary table and the selected-design sentence, on stdout."""
+    print_table(SUMMARY_HEADER, summary_rows(rows, None if complete else done), title=title)
+    print(selection_line(rows, selected, complete), file=sys.stdout)
+
+
+# ---------------------------------------------------------------------- one trajectory
+
+#: The plan table: (header, cell) per column; the moment column repeats per actuator.
+_PLAN_BEFORE_MOMENTS: tuple[tuple[str, Callable[[StepRecord], str]], ...] = (
+    ("step", lambda s: str(s.step)),
+    ("target s (cm)", lambda s: f"{s.target_arc:.3f}"),
+)
+_PLAN_AFTER_MOMENTS: tuple[tuple[str, Callable[[StepRecord], str]], ...] = (
+    ("Δd (cm)", lambda s: f"{s.insertion_step:.4f}"),
+    ("depth (cm)", lambda s: f"{s.depth:.4f}"),
+    ("d_tip (cm)", lambda s: f"{s.d_tip:.4f}"),
+    ("d_body mean (cm)", lambda s: f"{s.d_body_mean:.4f}"),
+    ("d_body max (cm)", lambda s: f"{s.d_body_max:.4f}"),
+)
+
+
+def plan_table(track: TrackResult) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of a trajectory's plan, one row per completed step."""
+    moments = [f"M_{i} (N·m)" for i in range(1, track.n_actuators + 1)]
+    header = [h for h, _ in _PLAN_BEFORE_MOMENTS] + moments + [h for h, _ in _PLAN_AFTER_MOMENTS]
+    rows = [
+        [cell(s) for _, cell in _PLAN_BEFORE_MOMENTS]
+        + [f"{m:+.4f}" for m in s.moments]
+        + [cell(s) for _, cell in _PLAN_AFTER_MOMENTS]
+        for s in track.steps
+    ]
+    return header, rows
+
+
+def track_outcome(track: TrackResult, tracking: Mapping[str, Any]) -> str:
+    """The outcome of one trajectory: success, or the failing step with its best
+    distances and which threshold was broken. ``tracking`` is the scenario's
+    ``tracking`` table as in ``results.json``."""
+    tip_limit = float(tracking["tip_threshold_cm"])
+    body_limit = float(tracking["body_threshold_cm"])
+    metric = str(tracking.get("body_metric", "max"))
+    head = f"branch {track.branch}, {actuators(track.n_actuators)}: "
+    if track.success:
+        return (
+            head + f"success, {track.steps_completed} / {track.n_targets} steps, "
+            f"discrepancy {_fmt(track.discrepancy, '.4f')} cm, "
+            f"time {track.total_time_s:.3f} s"
+        )
+    f = track.failure
+    if f is None:
+        return head + (
+            f"incomplete (interrupted), {track.steps_completed} / {track.n_targets} steps done"
+        )
+    d_body = f.d_body_max if metric == "max" else f.d_body_mean
+    broken = ", ".join(
+        f"d_tip {_fmt(f.d_tip, '.4f')} > {tip_limit:g} cm"
+        if b == "d_tip"
+        else f"d_body ({metric}) {_fmt(d_body, '.4f')} > {body_limit:g} cm"
+        for b in f.broken
+    )
+    return (
+        head + f"failed at step {f.step} of {track.n_targets} (target at s = "
+        f"{f.target_arc:.3f} cm): best d_tip = {_fmt(f.d_tip, '.4f')} cm, "
+        f"d_body mean / max = {_fmt(f.d_body_mean, '.4f')} / "
+        f"{_fmt(f.d_body_max, '.4f')} cm; broken: {broken}"
+    )
+
+
+def print_track(track: TrackResult, tracking: Mapping[str, Any], title: str | None) -> None:
+    """A trajectory's plan table and its outcome, on stdout."""
+    header, rows = plan_table(track)
+    print_table(header, rows, title=title)
+    print(track_outcome(track, tracking), file=sys.stdout)
+
+
+def plan_title(scenario_name: str, track: TrackResult) -> str:
+    """The title of a plan table (shown by ``rich`` only)."""
+    return f"{scenario_name}: plan for branch {track.branch}, {actuators(track.n_actuators)}"
+
+
+# ------------------------------------------------------------------------------ progress
+
+
+@contextmanager
+def progress(
+    enabled: bool, tasks: Sequence[tuple[Any, str, int]]
+) -> Iterator[Callable[[Any, int], None]]:
+    """A rich progress display on stderr, one bar per task ``(key, label, total)``.
+
+    Yields ``advance(key, k)``; a no-op when ``enabled`` is False.
+    """
+    if not enabled:
+        yield lambda key, k: None
+        return
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    bars = Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TextColumn("elapsed"), TimeElapsedColumn(), TextColumn("remaining"),
+        TimeRemainingColumn(), console=Console(stderr=True),
+    )  # fmt: skip
+    with bars:
+        ids = {key: bars.add_task(label, total=total) for key, label, total in tasks}
+        yield lambda key, k: bars.advance(ids[key], k)

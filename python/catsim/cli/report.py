@@ -1,0 +1,66 @@
+"""``catsim report``: print a results folder again, from ``results.json`` alone: the
+summary table and selected design, or one trajectory's plan."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+from catsim.cli import render
+from catsim.cli.args import HELP_FORMATTER, count_arg, wrap
+from catsim.cli.common import EXIT_OK, load_results, note, pick_track
+
+EPILOG = """\
+examples:
+  catsim report results/tree_a-20250101-120000
+  catsim report results/a --actuators 2 --branch 01101     one trajectory's plan
+"""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``report`` to the subcommands."""
+    p = sub.add_parser(
+        "report",
+        help="print the results of a results folder again",
+        description=wrap(
+            "Print the summary table and selected design (or a "
+            "trajectory's plan) from DIR/results.json."
+        ),
+        epilog=EPILOG,
+        formatter_class=HELP_FORMATTER,
+    )
+    p.add_argument("folder", metavar="DIR", help="results folder written by select or track")
+    p.add_argument(
+        "--actuators",
+        type=count_arg,
+        metavar="N",
+        help="print the plan of one trajectory with N actuators "
+        "(default with --branch: the selected design)",
+    )
+    p.add_argument(
+        "--branch",
+        metavar="ID",
+        help="print the plan of this branch (default with --actuators: the first)",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """Print the table (or a plan) of the folder; exit 0."""
+    results = load_results(args.folder)
+    if results.kind == "track" or args.branch is not None or args.actuators is not None:
+        track = pick_track(results, args.actuators, args.branch)
+        render.print_track(
+            track, results.scenario["tracking"], title=render.plan_title(results.name, track)
+        )
+        if not results.complete:
+            note(args, "note: this run was interrupted (partial results)")
+        return EXIT_OK
+    render.print_summary(
+        results.by_actuators,
+        results.selected_actuators,
+        results.complete,
+        title=f"{results.name}: actuator selection",
+        done={n: len(by_branch) for n, by_branch in results.tracks.items()},
+    )
+    return EXIT_OK

@@ -1,0 +1,181 @@
+"""Records to and from JSON values: strict JSON, any record dataclass read back field
+by field from its type hints (no hand-written list of its fields), and trajectories.
+
+Strict JSON has no NaN or infinity: non-finite numbers are written as ``null`` and
+read back as NaN.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import typing
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+from catsim.io.tables import plan_csv_path
+from catsim.planning.tracking import StepFailure, StepRecord, TrackResult
+
+__all__ = [
+    "read_float",
+    "read_int",
+    "record_from_dict",
+    "record_to_dict",
+    "strict_json",
+    "track_from_dict",
+    "track_to_dict",
+]
+
+R = TypeVar("R")
+
+
+def strict_json(value: Any) -> Any:
+    """A deep copy of ``value`` that strict JSON can hold.
+
+    Non-finite floats become ``None`` (JSON has no NaN), tuples become lists,
+    numpy scalars and arrays become Python numbers and lists, paths become strings.
+    """
+    if isinstance(value, Mapping):
+        return {str(k): strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    if isinstance(value, int):
+        return int(value)
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, Path):
+        return str(value)
+    if hasattr(value, "tolist"):  # numpy scalar or array
+        return strict_json(value.tolist())
+    raise TypeError(f"cannot write {type(value).__name__} to results.json: {value!r}")
+
+
+def read_float(value: Any) -> float:
+    """A float read from JSON: ``null`` (written for NaN/inf) reads as NaN."""
+    if value is None:
+        return math.nan
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"expected a number or null, got {value!r}")
+    return float(value)
+
+
+def read_int(value: Any) -> int:
+    """An integer read from JSON (a boolean is not one)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"expected an integer, got {value!r}")
+    return value
+
+
+def _read_str(value: Any) -> str:
+    return str(value)
+
+
+_SCALAR_READERS: dict[Any, Callable[[Any], Any]] = {
+    float: read_float,
+    int: read_int,
+    str: _read_str,
+}
+
+
+def _reader(hint: Any) -> Callable[[Any], Any]:
+    """How to read one JSON value of type ``hint`` (a scalar or a tuple of scalars)."""
+    if hint in _SCALAR_READERS:
+        return _SCALAR_READERS[hint]
+    if typing.get_origin(hint) is tuple:
+        args = typing.get_args(hint)
+        if len(args) == 2 and args[1] is Ellipsis:
+            item = _SCALAR_READERS[args[0]]
+            return lambda value: tuple(item(v) for v in value)
+        items = [_SCALAR_READERS[a] for a in args]
+
+        def fixed(value: Any) -> tuple[Any, ...]:
+            if len(value) != len(items):
+                raise ValueError(f"expected {len(items)} values, got {len(value)}")
+            return tuple(read(v) for read, v in zip(items, value, strict=True))
+
+        return fixed
+    raise TypeError(f"no JSON reader for the type {hint!r}")
+
+
+@functools.cache
+def _readers(cls: type) -> tuple[tuple[str, Callable[[Any], Any], bool], ...]:
+    """(name, reader, required) per field of the record dataclass ``cls``."""
+    hints = typing.get_type_hints(cls)
+    return tuple(
+        (
+            f.name,
+            _reader(hints[f.name]),
+            f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING,
+        )
+        for f in dataclasses.fields(cls)
+    )
+
+
+def record_to_dict(record: Any) -> dict[str, Any]:
+    """A record dataclass as a JSON-ready dict with its field names."""
+    return strict_json(dataclasses.asdict(record))
+
+
+def record_from_dict(cls: type[R], data: Mapping[str, Any]) -> R:
+    """Inverse of :func:`record_to_dict`: every field read by its type hint.
+
+    Keys that are not fields are ignored; a field with a default may be missing.
+
+    Raises
+    ------
+    KeyError
+        A required field is missing.
+    TypeError, ValueError
+        A value of the wrong type or length.
+    """
+    values = {}
+    for name, read, required in _readers(cls):
+        if name in data:
+            values[name] = read(data[name])
+        elif required:
+            raise KeyError(name)
+    return cls(**values)
+
+
+def track_to_dict(track: TrackResult, time_share_s: float | None = None) -> dict[str, Any]:
+    """One trajectory: the outcome, its derived numbers, the plan and the failure.
+
+    Parameters
+    ----------
+    track : TrackResult
+    time_share_s : float, optional
+        The branch's share of the computation time when steps were shared with
+        other branches (default: its full time).
+    """
+    return strict_json(
+        {
+            "branch": track.branch,
+            "n_actuators": track.n_actuators,
+            "n_targets": track.n_targets,
+            "success": track.success,
+            "steps_completed": track.steps_completed,
+            "total_time_s": track.total_time_s,
+            "time_share_s": track.total_time_s if time_share_s is None else time_share_s,
+            "evaluations": track.evaluations,
+            "discrepancy_cm": track.discrepancy,
+            "plan_csv": plan_csv_path(track.n_actuators, track.branch).as_posix(),
+            "steps": [record_to_dict(s) for s in track.steps],
+            "failure": None if track.failure is None else record_to_dict(track.failure),
+        }
+    )
+
+
+def track_from_dict(data: Mapping[str, Any]) -> TrackResult:
+    """Inverse of :func:`track_to_dict`: the :class:`TrackResult` (derived keys ignored)."""
+    failure = data.get("failure")
+    return TrackResult(
+        branch=str(data["branch"]),
+        n_actuators=read_int(data["n_actuators"]),
+        n_targets=read_int(data["n_targets"]),
+        steps=[record_from_dict(StepRecord, s) for s in data["steps"]],
+        failure=None if failure is None else record_from_dict(StepFailure, failure),
+    )
