@@ -324,9 +324,7 @@ def _default_every(k: int) -> int:
     return max(1, math.ceil(k / 12))
 
 
-def _draw_vessel(
-    ax: Any, geo: TrajectoryGeometry, data: RunResults, context: bool = True
-) -> None:
+def _draw_vessel(ax: Any, geo: TrajectoryGeometry, data: RunResults, context: bool = True) -> None:
     if context:
         scenario = data.build_scenario()
         for seg in scenario.vessel.segments:

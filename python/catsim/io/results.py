@@ -409,4 +409,3 @@ def _check_header(data: Any, file: Path) -> None:
     sel = data["selected_actuators"]
     if sel is not None and (isinstance(sel, bool) or not isinstance(sel, int)):
         raise ResultsError(file, "selected_actuators", f"must be an integer or null, got {sel!r}")
-
