@@ -20,7 +20,6 @@ Results do not depend on the number of workers or on completion order.
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import time
@@ -31,92 +30,29 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.optimizers.base import create_optimizer
-from catsim.planning.tracking import StepFailure, StepRecord, Tracker, TrackResult, TrackState
-from catsim.units import cm_to_m
+from catsim.planning.records import (
+    ActuatorSummary,
+    SelectionResult,
+    StepFailure,
+    StepRecord,
+    TrackResult,
+    TrackState,
+)
+from catsim.planning.tracking import Tracker
 
 if TYPE_CHECKING:
     from catsim.scenario import Scenario
 
+__all__ = [
+    "ActuatorSummary",
+    "ProgressCallback",
+    "SelectionResult",
+    "select",
+]
+
 ProgressCallback = Callable[[int, int], Any]  # (n_actuators, branches finished)
-
-
-@dataclass(frozen=True)
-class ActuatorSummary:
-    """One row of the selection table."""
-
-    n: int
-    branches_passed: int
-    branches_total: int
-    mean_time_s: (
-        float  # per branch: shared steps' time split equally among the branches sharing them
-    )
-    mean_full_time_s: float  # per branch: full time of every step the branch needed
-    mean_discrepancy_cm: float  # mean over branches of the per-branch discrepancy
-    steps_solved: int  # distinct steps actually computed for this n
-
-    @property
-    def success_rate(self) -> float:
-        """Percentage of branches completed."""
-        return 100.0 * self.branches_passed / self.branches_total if self.branches_total else 0.0
-
-
-@dataclass
-class SelectionResult:
-    """Outcome of :func:`select`: per (n, branch) trajectories and the summary table."""
-
-    scenario: Scenario
-    optimizer: str
-    optimizer_options: dict[str, Any]
-    seed: int
-    actuator_counts: tuple[int, ...]
-    shared_prefixes: bool
-    workers: int
-    tracks: dict[int, dict[str, TrackResult]] = field(default_factory=dict)
-    time_share_s: dict[int, dict[str, float]] = field(default_factory=dict)
-    steps_solved: dict[int, int] = field(default_factory=dict)
-    wall_time_s: float = 0.0
-    complete: bool = True
-
-    @property
-    def branch_ids(self) -> tuple[str, ...]:
-        return tuple(b.id for b in self.scenario.vessel.branches)
-
-    def summary(self) -> list[ActuatorSummary]:
-        rows = []
-        for n in self.actuator_counts:
-            tracks = self.tracks.get(n, {})
-            done = [tracks[b] for b in self.branch_ids if b in tracks]
-            disc = [t.discrepancy for t in done if t.steps]
-            shares = self.time_share_s.get(n, {})
-            rows.append(
-                ActuatorSummary(
-                    n=n,
-                    branches_passed=sum(t.success for t in done),
-                    branches_total=len(self.branch_ids),
-                    mean_time_s=float(np.mean([shares.get(t.branch, 0.0) for t in done]))
-                    if done
-                    else math.nan,
-                    mean_full_time_s=float(np.mean([t.total_time_s for t in done]))
-                    if done
-                    else math.nan,
-                    mean_discrepancy_cm=float(np.mean(disc)) if disc else math.nan,
-                    steps_solved=self.steps_solved.get(n, 0),
-                )
-            )
-        return rows
-
-    @property
-    def selected_actuators(self) -> int | None:
-        """Smallest n with 100 % success, or None (also None for an incomplete run)."""
-        if not self.complete:
-            return None
-        for row in self.summary():
-            if row.branches_passed == row.branches_total and row.branches_total > 0:
-                return row.n
-        return None
 
 
 # --------------------------------------------------------------------------- the walk
@@ -141,25 +77,23 @@ class _Context:
         return state
 
     def tracker(self, n: int, branch: int) -> Tracker:
+        """The tracker of branch index ``branch`` with ``n`` actuators, built once.
+
+        Every count shares the branch's :class:`Centerline`, hence its extended path.
+        """
         key = (n, branch)
         if key not in self.trackers:
+            branches = self.scenario.vessel.branches
             if not self.centerlines:
-                self.centerlines = [Centerline(b.points) for b in self.scenario.vessel.branches]
-            spec = self.scenario.catheter
-            catheter = Catheter(
-                spec.length_cm,
-                spec.radius_cm,
-                spec.youngs_modulus_pa,
-                section_lengths=spec.sections_for(n),
-            )
-            optimizer = create_optimizer(self.optimizer, self.optimizer_options)
-            self.trackers[key] = Tracker(
-                self.centerlines[branch],
-                catheter,
-                self.scenario.tracking,
-                optimizer,
-                self.seed,
-                self.max_evaluations,
+                self.centerlines = [Centerline(b.points) for b in branches]
+            self.trackers[key] = Tracker.from_scenario(
+                self.scenario,
+                n,
+                branches[branch],
+                create_optimizer(self.optimizer, self.optimizer_options),
+                seed=self.seed,
+                max_evaluations=self.max_evaluations,
+                centerline=self.centerlines[branch],
             )
         return self.trackers[key]
 
@@ -209,25 +143,20 @@ def _run_group(
     failure: StepFailure | None = None
     points = [b.points for b in ctx.scenario.vessel.branches]
     if len(group) == 1:
-        recs, failure, state = rep.run(state)
-        return _GroupOutcome(n, group, recs, failure, state, [])
+        alone, state = rep.run(state)
+        return _GroupOutcome(n, group, alone.steps, alone.failure, state, [])
     common = _common_vertices([points[b] for b in group])
     # Extended path vertex `common` is centerline vertex `common - 1`, the fork.
-    # Compare in metres, with the core's own arc lengths and the tracker's own
-    # target values, so that "on the prefix" means what the core will compute.
-    fork_m = float(rep.path._path.arc_lengths[common]) if common >= 1 else 0.0
+    # Compared in the core's own numbers (the path's arc lengths in metres and
+    # the trackers' target values), so that "on the prefix" means what the core
+    # will compute.
+    fork_m = float(rep.path.arc_lengths_m[common]) if common >= 1 else 0.0
     others = [ctx.tracker(n, b) for b in group[1:]]
     while state.steps_done < rep.n_targets:
         t = state.steps_done
-        if rep.target_arc_m(t) > fork_m or any(
-            o.n_targets <= t or o.target_arc_m(t) != rep.target_arc_m(t) for o in others
-        ):
+        if not all(rep.same_target(o, t) for o in others):
             break
-        tip, _ = rep.tip(state)
-        reach = float(np.linalg.norm(rep.target_points[t] - tip))
-        # A candidate base (d + at most 2 d_TN) must not pass the fork; the
-        # margin only makes the test conservative.
-        if float(cm_to_m(state.depth + 2.0 * reach)) * (1 + 1e-9) + 1e-12 >= fork_m:
+        if not rep.step_stays_before(state, fork_m):
             break
         outcome, state = rep.step(state)
         if isinstance(outcome, StepFailure):
