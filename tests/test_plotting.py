@@ -116,12 +116,18 @@ def test_tree_figure(data: RunResults, tmp_path: Path) -> None:
 
 
 def test_geometry_reproduces_recorded_tips_rail(data: RunResults, raw: dict[str, Any]) -> None:
-    # Rail motion: base = extended path point at the depth, so recomputed tips
-    # must equal the tips the tracker recorded.
+    # The shapes drawn from the recorded moments and base poses must end at the
+    # tips the tracker recorded.
     for n, branch in ((1, "00"), (2, "01"), (2, "11")):
         geo = plotting.trajectory_geometry(data, n, branch)
         recorded = np.array([s["tip"] for s in raw["tracks"][str(n)][branch]["steps"]])
+        np.testing.assert_allclose([s[-1] for s in geo.shapes[1:]], recorded, atol=1e-9)
         np.testing.assert_allclose(geo.tips[1:], recorded, atol=1e-9)
+        # Rail motion: the base is the extended path point at the depth, here on
+        # the straight access segment (0, d - 2) while d < 2 cm.
+        for s, base in zip(raw["tracks"][str(n)][branch]["steps"], geo.bases[1:], strict=True):
+            if s["depth"] < 2.0:
+                np.testing.assert_allclose(base, [0.0, s["depth"] - 2.0], atol=1e-12)
         # Initial state: straight in the access vessel, tip at the vessel start (0, 0).
         np.testing.assert_allclose(geo.tips[0], [0.0, 0.0], atol=1e-12)
         np.testing.assert_allclose(geo.bases[0], [0.0, -2.0], atol=1e-12)
@@ -132,6 +138,7 @@ def test_geometry_reproduces_recorded_tips_straight(straight: RunResults) -> Non
     geo = plotting.trajectory_geometry(straight, 2, "11")
     steps = _raw(straight)["tracks"]["2"]["11"]["steps"]
     recorded = np.array([s["tip"] for s in steps])
+    np.testing.assert_allclose([s[-1] for s in geo.shapes[1:]], recorded, atol=1e-9)
     np.testing.assert_allclose(geo.tips[1:], recorded, atol=1e-9)
     # Straight motion moves the base along the previous heading by the insertion step.
     for k, s in enumerate(steps):

@@ -1,7 +1,8 @@
 """Figures from results folders (``results.json``), never from live objects only.
 
-Every function takes the dict returned by :func:`catsim.results.load_results`
-(or built by :func:`catsim.results.selection_to_dict`) and returns a matplotlib
+Every function takes the :class:`~catsim.io.results.RunResults` returned by
+:func:`catsim.io.load_results` (or built by :meth:`RunResults.from_selection`) and
+returns a matplotlib
 :class:`~matplotlib.figure.Figure` or writes files. Figures are built on the Agg
 canvas directly, without :mod:`matplotlib.pyplot`: no screen, no global state.
 
@@ -13,8 +14,8 @@ canvas directly, without :mod:`matplotlib.pyplot`: no screen, no global state.
 * :func:`animate_branch` -- a GIF of the catheter moving along a branch.
 * :func:`make_figures` -- all of the above, as PNG and SVG files.
 
-Shapes are recomputed from the plan (method.md sections 1-2): the moments of a
-step give the arc chain, the base pose comes from the insertion depth. See
+Figures draw the records: a catheter shape is the arc chain of a step's recorded
+moments from its recorded base pose (method.md sections 1-2). See
 :func:`trajectory_geometry`.
 """
 
@@ -37,7 +38,7 @@ from matplotlib.lines import Line2D
 from numpy.typing import NDArray
 
 from catsim.io.results import RunResults
-from catsim.planning.tracking import TrackResult
+from catsim.planning.records import TrackResult
 
 __all__ = [
     "TrajectoryGeometry",
@@ -209,18 +210,20 @@ def plot_tree(data: RunResults) -> Figure:
 
 @dataclass(frozen=True)
 class TrajectoryGeometry:
-    """Geometry of one planned trajectory, recomputed from its plan.
+    """What the figures of one planned trajectory draw, read from its records.
 
     Attributes
     ----------
     track : TrackResult
-        The plan, as read from the results.
+        The plan, as read from the results (with the base pose of every step).
+    vessel : list of ndarray (m, 2)
+        The points of every vessel segment, drawn as context (cm).
     centerline : ndarray (N, 2)
         The branch centerline (cm).
     access : ndarray (2, 2)
         The straight access segment before the centerline start (cm).
     targets : ndarray (T, 2)
-        All nominal points of the branch (cm).
+        All nominal points of the branch, reached or not (cm).
     bases : ndarray (k + 1, 2)
         Base point before step 1 and after each completed step (cm).
     headings : ndarray (k + 1,)
@@ -228,11 +231,11 @@ class TrajectoryGeometry:
     shapes : list of ndarray (m, 2)
         Catheter shapes, initial state first (cm).
     tips : ndarray (k + 1, 2)
-        Tip points recomputed from the shapes (cm); for rail base motion they equal
-        the recorded tips to rounding.
+        The initial tip and the recorded tip after each step (cm).
     """
 
     track: TrackResult
+    vessel: list[NDArray[np.float64]]
     centerline: NDArray[np.float64]
     access: NDArray[np.float64]
     targets: NDArray[np.float64]
@@ -245,20 +248,18 @@ class TrajectoryGeometry:
 def trajectory_geometry(
     data: RunResults, n: int, branch: str, samples: int = 81
 ) -> TrajectoryGeometry:
-    """Recompute base poses and catheter shapes of one trajectory from its plan.
+    """The catheter shapes, base poses, tips and targets of one trajectory.
 
-    Rail base motion (default, method.md section 2): the base after a step is the
-    point of the extended path (access segment + centerline) at arc length
-    ``depth`` and its heading the path tangent there, so the poses are exact.
-    Straight base motion (paper P 8): the base is integrated step by step, moving
-    ``insertion_step`` along the previous heading; the new heading is the tangent
-    of the path point nearest to the new base within the step's reference prefix,
-    exactly as the tracker does.
+    Each shape is the catheter of the run's design (:meth:`Catheter.from_spec`)
+    drawn with :meth:`Catheter.shape` from a step's recorded moments and base pose;
+    the initial state, the extended path and the nominal points are the tracker's
+    own (:meth:`Tracker.from_scenario`). Files written before the base pose was
+    recorded get it from :func:`catsim.io.legacy.with_base_poses`.
 
     Parameters
     ----------
-    data : dict
-        A results dict.
+    data : RunResults
+        The results.
     n : int
         Actuator count.
     branch : str
@@ -266,57 +267,34 @@ def trajectory_geometry(
     samples : int
         Points per catheter shape.
     """
-    from catsim.model.catheter import Catheter
-    from catsim.model.centerline import Centerline
+    from catsim.io.legacy import with_base_poses
+    from catsim.planning.tracking import Tracker
 
-    track = data.track(n, branch)
     scenario = data.build_scenario()
-    spec = scenario.catheter
-    catheter = Catheter(
-        spec.length_cm,
-        spec.radius_cm,
-        spec.youngs_modulus_pa,
-        section_lengths=spec.sections_for(int(n)),
-    )
-    points = scenario.vessel.branch(branch).points
-    line = Centerline(points)
-    access_len = catheter.length
-    path = line.with_access(access_len)
-    targets = np.asarray(line.point(scenario.tracking.nominal_arc_lengths(line.length)))
-    targets = targets.reshape(-1, 2)
-
-    def heading_at(s: float) -> float:
-        t = path.tangent(s)
-        return float(math.atan2(t[1], t[0]))
-
-    bases = [np.asarray(path.point(0.0))]
-    headings = [heading_at(0.0)]
-    rail = scenario.tracking.base_motion == "rail"
-    for rec in track.steps:
-        if rail:
-            bases.append(np.asarray(path.point(rec.depth)))
-            headings.append(heading_at(rec.depth))
-        else:
-            h = headings[-1]
-            p = bases[-1] + rec.insertion_step * np.array([math.cos(h), math.sin(h)])
-            s = float(path.nearest_arc_length(p[None, :], access_len + rec.target_arc)[0])
-            bases.append(p)
-            headings.append(heading_at(s))
-    moments = [np.zeros(int(n))] + [np.asarray(r.moments) for r in track.steps]
+    # Geometry only: no step is solved, so the tracker needs no optimiser.
+    tracker = Tracker.from_scenario(scenario, int(n), branch, optimizer=None)  # type: ignore[arg-type]
+    track = with_base_poses(data.track(n, branch), tracker)
+    start = tracker.initial_state()
+    moments = [start.moments] + [np.asarray(r.moments) for r in track.steps]
+    bases = [start.base] + [np.asarray(r.base) for r in track.steps]
+    headings = [start.heading] + [r.base_heading for r in track.steps]
+    catheter = tracker.catheter
     arc = np.linspace(0.0, catheter.length, samples)
     shapes = [
         catheter.shape(m, arc, base=b, heading=h)
         for m, b, h in zip(moments, bases, headings, strict=True)
     ]
+    tip0, _ = tracker.tip(start)
     return TrajectoryGeometry(
         track=track,
-        centerline=np.asarray(points),
-        access=np.vstack([path.points[0], path.points[1]]),
-        targets=targets,
+        vessel=[seg.points for seg in scenario.vessel.segments],
+        centerline=np.asarray(scenario.vessel.branch(branch).points),
+        access=np.vstack([tracker.path.points[0], tracker.path.points[1]]),
+        targets=np.asarray(tracker.target_points).reshape(-1, 2),
         bases=np.array(bases),
         headings=np.array(headings),
         shapes=shapes,
-        tips=np.array([s[-1] for s in shapes]),
+        tips=np.array([tip0] + [r.tip for r in track.steps]).reshape(-1, 2),
     )
 
 
@@ -324,11 +302,10 @@ def _default_every(k: int) -> int:
     return max(1, math.ceil(k / 12))
 
 
-def _draw_vessel(ax: Any, geo: TrajectoryGeometry, data: RunResults, context: bool = True) -> None:
+def _draw_vessel(ax: Any, geo: TrajectoryGeometry, context: bool = True) -> None:
     if context:
-        scenario = data.build_scenario()
-        for seg in scenario.vessel.segments:
-            ax.plot(seg.points[:, 0], seg.points[:, 1], color="0.85", lw=1.0, zorder=0)
+        for points in geo.vessel:
+            ax.plot(points[:, 0], points[:, 1], color="0.85", lw=1.0, zorder=0)
     ax.plot(
         geo.access[:, 0],
         geo.access[:, 1],
@@ -395,7 +372,7 @@ def plot_shapes(data: RunResults, n: int, branch: str, every: int | None = None)
     with _style():
         fig = _figure(figsize=_geometry_figsize(geo, side=5.0, extra_width=2.0, extra_height=1.6))
         ax = fig.add_subplot()
-        _draw_vessel(ax, geo, data)
+        _draw_vessel(ax, geo)
         cmap = matplotlib.colormaps["plasma"]
         # Stop short of plasma's pale yellow end, which vanishes on white paper.
         norm = matplotlib.colors.Normalize(vmin=0, vmax=max(k, 1) / 0.9)
@@ -594,7 +571,7 @@ def animate_branch(
         size = _geometry_figsize(geo, side=4.0, extra_width=1.0, extra_height=1.2)
         fig = _figure(figsize=size, dpi=dpi)
         ax = fig.add_subplot()
-        _draw_vessel(ax, geo, data)
+        _draw_vessel(ax, geo)
         _mark_failure(ax, geo)
         (trail,) = ax.plot([], [], "-", color="C1", lw=0.8, alpha=0.7, label="tip path")
         (body,) = ax.plot(

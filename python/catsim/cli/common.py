@@ -17,7 +17,7 @@ from catsim.errors import CatsimError
 
 if TYPE_CHECKING:
     from catsim.io.results import RunResults
-    from catsim.planning.tracking import TrackResult
+    from catsim.planning.records import TrackResult
 
 __all__ = [
     "EXIT_INTERRUPTED",

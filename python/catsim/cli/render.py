@@ -14,8 +14,7 @@ from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, TextIO
 
 if TYPE_CHECKING:
-    from catsim.planning.selection import ActuatorSummary
-    from catsim.planning.tracking import StepRecord, TrackResult
+    from catsim.planning.records import ActuatorSummary, StepRecord, TrackResult
 
 __all__ = [
     "SUMMARY_HEADER",

@@ -10,13 +10,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import types
 import typing
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
 from catsim.io.tables import plan_csv_path
-from catsim.planning.tracking import StepFailure, StepRecord, TrackResult
+from catsim.planning.records import TrackResult
 
 __all__ = [
     "read_float",
@@ -74,7 +75,14 @@ def _read_str(value: Any) -> str:
     return str(value)
 
 
+def _read_bool(value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise TypeError(f"expected true or false, got {value!r}")
+    return value
+
+
 _SCALAR_READERS: dict[Any, Callable[[Any], Any]] = {
+    bool: _read_bool,
     float: read_float,
     int: read_int,
     str: _read_str,
@@ -82,15 +90,25 @@ _SCALAR_READERS: dict[Any, Callable[[Any], Any]] = {
 
 
 def _reader(hint: Any) -> Callable[[Any], Any]:
-    """How to read one JSON value of type ``hint`` (a scalar or a tuple of scalars)."""
+    """How to read one JSON value of type ``hint``: a scalar, a tuple or list of them,
+    a record dataclass, or one of these or None."""
     if hint in _SCALAR_READERS:
         return _SCALAR_READERS[hint]
-    if typing.get_origin(hint) is tuple:
-        args = typing.get_args(hint)
+    if dataclasses.is_dataclass(hint):
+        return lambda value: record_from_dict(hint, value)
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType) and type(None) in args:
+        (inner,) = (a for a in args if a is not type(None))
+        read = _reader(inner)
+        return lambda value: None if value is None else read(value)
+    if origin is list:
+        item = _reader(args[0])
+        return lambda value: [item(v) for v in value]
+    if origin is tuple:
         if len(args) == 2 and args[1] is Ellipsis:
-            item = _SCALAR_READERS[args[0]]
+            item = _reader(args[0])
             return lambda value: tuple(item(v) for v in value)
-        items = [_SCALAR_READERS[a] for a in args]
+        items = [_reader(a) for a in args]
 
         def fixed(value: Any) -> tuple[Any, ...]:
             if len(value) != len(items):
@@ -142,7 +160,7 @@ def record_from_dict(cls: type[R], data: Mapping[str, Any]) -> R:
 
 
 def track_to_dict(track: TrackResult, time_share_s: float | None = None) -> dict[str, Any]:
-    """One trajectory: the outcome, its derived numbers, the plan and the failure.
+    """One trajectory: its fields (the plan, the failure), then its derived numbers.
 
     Parameters
     ----------
@@ -151,31 +169,18 @@ def track_to_dict(track: TrackResult, time_share_s: float | None = None) -> dict
         The branch's share of the computation time when steps were shared with
         other branches (default: its full time).
     """
-    return strict_json(
-        {
-            "branch": track.branch,
-            "n_actuators": track.n_actuators,
-            "n_targets": track.n_targets,
-            "success": track.success,
-            "steps_completed": track.steps_completed,
-            "total_time_s": track.total_time_s,
-            "time_share_s": track.total_time_s if time_share_s is None else time_share_s,
-            "evaluations": track.evaluations,
-            "discrepancy_cm": track.discrepancy,
-            "plan_csv": plan_csv_path(track.n_actuators, track.branch).as_posix(),
-            "steps": [record_to_dict(s) for s in track.steps],
-            "failure": None if track.failure is None else record_to_dict(track.failure),
-        }
-    )
+    derived = {
+        "success": track.success,
+        "steps_completed": track.steps_completed,
+        "total_time_s": track.total_time_s,
+        "time_share_s": track.total_time_s if time_share_s is None else time_share_s,
+        "evaluations": track.evaluations,
+        "discrepancy_cm": track.discrepancy,
+        "plan_csv": plan_csv_path(track.n_actuators, track.branch).as_posix(),
+    }
+    return strict_json({**record_to_dict(track), **derived})
 
 
 def track_from_dict(data: Mapping[str, Any]) -> TrackResult:
     """Inverse of :func:`track_to_dict`: the :class:`TrackResult` (derived keys ignored)."""
-    failure = data.get("failure")
-    return TrackResult(
-        branch=str(data["branch"]),
-        n_actuators=read_int(data["n_actuators"]),
-        n_targets=read_int(data["n_targets"]),
-        steps=[record_from_dict(StepRecord, s) for s in data["steps"]],
-        failure=None if failure is None else record_from_dict(StepFailure, failure),
-    )
+    return record_from_dict(TrackResult, data)

@@ -25,8 +25,7 @@ from catsim.io.results import RESULTS_FILE, ResultsError, RunResults
 from catsim.io.tables import write_tables
 
 if TYPE_CHECKING:
-    from catsim.planning.selection import SelectionResult
-    from catsim.planning.tracking import TrackResult
+    from catsim.planning.records import SelectionResult, TrackResult
     from catsim.scenario import Scenario
 
 __all__ = ["default_out_dir", "load_results", "save_results", "save_selection", "save_track"]

@@ -30,10 +30,10 @@ from catsim.io.encoding import (
 )
 from catsim.io.provenance import now, optimizer_record, versions
 from catsim.io.tables import SUMMARY_KEYS
-from catsim.planning.tracking import TrackResult
+from catsim.planning.records import TrackResult
 
 if TYPE_CHECKING:
-    from catsim.planning.selection import ActuatorSummary, SelectionResult
+    from catsim.planning.records import ActuatorSummary, SelectionResult
     from catsim.scenario import Scenario
 
 __all__ = [
@@ -99,7 +99,7 @@ class ResultsError(CatsimError):
 
 def track_summary(track: TrackResult) -> ActuatorSummary:
     """The one-row summary of a single trajectory (``catsim track``)."""
-    from catsim.planning.selection import ActuatorSummary
+    from catsim.planning.records import ActuatorSummary
 
     return ActuatorSummary(
         n=track.n_actuators,
@@ -270,7 +270,7 @@ class RunResults:
         Its :meth:`~SelectionResult.summary` recomputes the table from the
         trajectories, independently of the stored ``by_actuators``.
         """
-        from catsim.planning.selection import SelectionResult
+        from catsim.planning.records import SelectionResult
 
         return SelectionResult(
             scenario=self.build_scenario(),
@@ -334,7 +334,7 @@ class RunResults:
             Another format, a missing or ill-typed key, or a trajectory record that
             cannot be read; the message names the file and the field.
         """
-        from catsim.planning.selection import ActuatorSummary
+        from catsim.planning.records import ActuatorSummary
 
         file = Path(file)
         _check_header(data, file)

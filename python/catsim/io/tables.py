@@ -19,10 +19,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from catsim.planning.tracking import StepFailure, StepRecord, TrackResult
+from catsim.planning.records import StepFailure, StepRecord, TrackResult
 
 if TYPE_CHECKING:
-    from catsim.planning.selection import ActuatorSummary
+    from catsim.planning.records import ActuatorSummary
 
 __all__ = [
     "BRANCH_COLUMNS",
