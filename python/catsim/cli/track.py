@@ -121,15 +121,9 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     seed = scenario.seed if args.seed is None else args.seed
 
     from catsim.io import save_track
-    from catsim.model.catheter import Catheter
-    from catsim.model.centerline import Centerline
     from catsim.planning.tracking import Tracker, TrackResult
 
-    spec = scenario.catheter
-    catheter = Catheter(
-        spec.length_cm, spec.radius_cm, spec.youngs_modulus_pa, section_lengths=spec.sections_for(n)
-    )
-    tracker = Tracker(Centerline(branch.points), catheter, scenario.tracking, optimizer, seed)
+    tracker = Tracker.from_scenario(scenario, n, branch, optimizer, seed)
     track = TrackResult(branch.id, n, tracker.n_targets)
     note(
         args,
