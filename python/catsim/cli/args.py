@@ -6,13 +6,14 @@ from __future__ import annotations
 import argparse
 import re
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from catsim.cli.common import UsageError
 
 __all__ = [
     "HELP_FORMATTER",
     "MAX_ACTUATORS",
+    "add_command",
     "add_run_options",
     "count_arg",
     "parse_actuators",
@@ -33,6 +34,31 @@ HELP_FORMATTER = argparse.RawDescriptionHelpFormatter
 def wrap(text: str) -> str:
     """Wrap a description for :data:`HELP_FORMATTER` (which keeps line breaks)."""
     return textwrap.fill(text, width=79)
+
+
+def add_command(
+    sub: argparse._SubParsersAction,
+    name: str,
+    run: Callable[[argparse.Namespace, Sequence[str]], int],
+    *,
+    summary: str,
+    description: str,
+    epilog: str | None = None,
+) -> argparse.ArgumentParser:
+    """Add the subcommand ``name``, run by ``run(args, argv)``.
+
+    ``summary`` is its line in ``catsim --help``, ``description`` (wrapped) and
+    ``epilog`` (as written) frame its own ``--help``.
+    """
+    p = sub.add_parser(
+        name,
+        help=summary,
+        description=wrap(description),
+        epilog=epilog,
+        formatter_class=HELP_FORMATTER,
+    )
+    p.set_defaults(func=run)
+    return p
 
 
 def parse_actuators(text: str) -> tuple[int, ...]:

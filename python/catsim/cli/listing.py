@@ -9,19 +9,19 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-from catsim.cli.args import HELP_FORMATTER, wrap
+from catsim.cli.args import add_command
 from catsim.cli.common import EXIT_OK
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``list`` to the subcommands."""
-    p = sub.add_parser(
+    add_command(
+        sub,
         "list",
-        help="list built-in scenarios and installed optimisers",
-        description=wrap("List built-in scenarios and installed optimiser plugins, one line each."),
-        formatter_class=HELP_FORMATTER,
+        run,
+        summary="list built-in scenarios and installed optimisers",
+        description="List built-in scenarios and installed optimiser plugins, one line each.",
     )
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:

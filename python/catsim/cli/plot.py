@@ -6,7 +6,7 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from catsim.cli.args import HELP_FORMATTER, count_arg, positive_int, wrap
+from catsim.cli.args import add_command, count_arg, positive_int
 from catsim.cli.common import EXIT_OK, load_results
 
 EPILOG = """\
@@ -23,12 +23,13 @@ examples:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``plot`` to the subcommands."""
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "plot",
-        help="draw figures from a results folder",
-        description=wrap("Draw figures (PNG and SVG) and an optional GIF from DIR/results.json."),
+        run,
+        summary="draw figures from a results folder",
+        description="Draw figures (PNG and SVG) and an optional GIF from DIR/results.json.",
         epilog=EPILOG,
-        formatter_class=HELP_FORMATTER,
     )
     p.add_argument("folder", metavar="DIR", help="results folder written by select or track")
     p.add_argument(
@@ -53,7 +54,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="also write a GIF of the catheter moving along this branch",
     )
     p.add_argument("--out", metavar="DIR2", help="figure folder (default DIR/figures)")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:

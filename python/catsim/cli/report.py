@@ -7,7 +7,7 @@ import argparse
 from collections.abc import Sequence
 
 from catsim.cli import render
-from catsim.cli.args import HELP_FORMATTER, count_arg, wrap
+from catsim.cli.args import add_command, count_arg
 from catsim.cli.common import EXIT_OK, load_results, note, pick_track
 
 EPILOG = """\
@@ -19,15 +19,14 @@ examples:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``report`` to the subcommands."""
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "report",
-        help="print the results of a results folder again",
-        description=wrap(
-            "Print the summary table and selected design (or a "
-            "trajectory's plan) from DIR/results.json."
-        ),
+        run,
+        summary="print the results of a results folder again",
+        description="Print the summary table and selected design (or a "
+        "trajectory's plan) from DIR/results.json.",
         epilog=EPILOG,
-        formatter_class=HELP_FORMATTER,
     )
     p.add_argument("folder", metavar="DIR", help="results folder written by select or track")
     p.add_argument(
@@ -42,7 +41,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="ID",
         help="print the plan of this branch (default with --actuators: the first)",
     )
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:

@@ -9,12 +9,11 @@ from collections.abc import Sequence
 
 from catsim.cli import render
 from catsim.cli.args import (
-    HELP_FORMATTER,
+    add_command,
     add_run_options,
     parse_actuators,
     parse_options,
     positive_int,
-    wrap,
 )
 from catsim.cli.common import (
     EXIT_INTERRUPTED,
@@ -43,15 +42,14 @@ exit status: 0 a design was selected, 3 none was, 2 bad input, 130 interrupted
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``select`` to the subcommands."""
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "select",
-        help="choose the number of actuators for a vessel tree",
-        description=wrap(
-            "Track every branch of a vessel for each actuator count "
-            "and select the smallest count that tracks all of them."
-        ),
+        run,
+        summary="choose the number of actuators for a vessel tree",
+        description="Track every branch of a vessel for each actuator count "
+        "and select the smallest count that tracks all of them.",
         epilog=EPILOG,
-        formatter_class=HELP_FORMATTER,
     )
     p.add_argument(
         "--tree",
@@ -79,7 +77,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="track each branch alone instead of sharing the steps of common "
         "prefixes (same results, more work; for checking)",
     )
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:

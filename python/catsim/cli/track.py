@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 from catsim.cli import render
-from catsim.cli.args import HELP_FORMATTER, add_run_options, count_arg, parse_options, wrap
+from catsim.cli.args import add_command, add_run_options, count_arg, parse_options
 from catsim.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_NONE,
@@ -45,14 +45,14 @@ exit status: 0 the trajectory completed, 3 it failed, 2 bad input, 130 interrupt
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``track`` to the subcommands."""
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "track",
-        help="plan one trajectory along one branch",
-        description=wrap(
-            "Track one branch of a scenario with one catheter design and print the per-step plan."
-        ),
+        run,
+        summary="plan one trajectory along one branch",
+        description="Track one branch of a scenario with one catheter design "
+        "and print the per-step plan.",
         epilog=EPILOG,
-        formatter_class=HELP_FORMATTER,
     )
     p.add_argument(
         "--scenario",
@@ -76,7 +76,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "default: the first branch",
     )
     add_run_options(p)
-    p.set_defaults(func=run)
 
 
 def _run_steps(tracker: Tracker, track: TrackResult, advance: Callable[[Any, int], None]) -> bool:

@@ -5,23 +5,23 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-from catsim.cli.args import HELP_FORMATTER, wrap
+from catsim.cli.args import add_command
 from catsim.cli.common import EXIT_OK, load_scenario
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``validate`` to the subcommands."""
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "validate",
-        help="check a scenario file and summarise it",
-        description=wrap("Load and validate a scenario and print its summary."),
+        run,
+        summary="check a scenario file and summarise it",
+        description="Load and validate a scenario and print its summary.",
         epilog="example:\n  catsim validate my_tree.toml\n\n"
         "exit status: 0 valid, 2 invalid (the message names the "
         "file and the field)",
-        formatter_class=HELP_FORMATTER,
     )
     p.add_argument("file", metavar="FILE", help="a .toml scenario file or a built-in name")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:

@@ -72,30 +72,14 @@ def save_selection(
     return save_results(RunResults.from_selection(result, command=command), out_dir)
 
 
-def save_track(
-    track: TrackResult,
-    scenario: Scenario,
-    out_dir: str | Path,
-    *,
-    optimizer: str,
-    optimizer_options: Mapping[str, Any],
-    seed: int,
-    wall_time_s: float,
-    complete: bool = True,
-    command: Sequence[str] | None = None,
-) -> Path:
-    """Save one trajectory to ``out_dir``; see :meth:`RunResults.from_track`."""
-    results = RunResults.from_track(
-        track,
-        scenario,
-        optimizer=optimizer,
-        optimizer_options=optimizer_options,
-        seed=seed,
-        wall_time_s=wall_time_s,
-        complete=complete,
-        command=command,
-    )
-    return save_results(results, out_dir)
+def save_track(track: TrackResult, scenario: Scenario, out_dir: str | Path, **run: Any) -> Path:
+    """Save one trajectory to ``out_dir``.
+
+    ``run`` holds the keywords of :meth:`RunResults.from_track`: ``optimizer``,
+    ``optimizer_options``, ``seed``, ``wall_time_s`` (required), ``complete`` and
+    ``command``.
+    """
+    return save_results(RunResults.from_track(track, scenario, **run), out_dir)
 
 
 def load_results(out_dir: str | Path) -> RunResults:
