@@ -88,7 +88,7 @@ def trajectory_geometry(
 
     scenario = data.build_scenario()
     # Geometry only: no step is solved, so the tracker needs no optimiser.
-    tracker = Tracker.from_scenario(scenario, int(n), branch, optimizer=None)  # type: ignore[arg-type]
+    tracker = Tracker.from_scenario(scenario, int(n), branch, optimizer=None)
     track = with_base_poses(data.track(n, branch), tracker)
     start = tracker.initial_state()
     moments = [start.moments] + [np.asarray(r.moments) for r in track.steps]
