@@ -39,7 +39,7 @@ root_length_cm = 1.0
 [tracking]
 tip_threshold_cm = 0.1
 body_threshold_cm = {body_threshold_cm}
-moment_step_max_nm = 5.0
+moment_step_max_Nm = 5.0
 spacing_cm = 0.4
 body_samples = 20
 base_motion = "{base_motion}"

@@ -17,7 +17,7 @@ from catsim import plotting
 from catsim.io import RunResults, load_results, save_selection, save_track
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
-from catsim.optimizers.base import create_optimizer
+from catsim.optimizers import create_optimizer
 from catsim.planning.selection import select
 from catsim.planning.tracking import StepRecord, TrackResult, track
 from catsim.scenario import load_scenario
@@ -219,7 +219,7 @@ def test_single_centerline_figures(tmp_path: Path) -> None:
         "[catheter]\nlength_cm = 2.0\nradius_cm = 0.4\nyoungs_modulus_pa = 1e8\n"
         '[vessel]\npieces = ["line 3", "arc 2 +90"]\n'
         "[tracking]\ntip_threshold_cm = 0.1\nbody_threshold_cm = 0.2\n"
-        "moment_step_max_nm = 1.0\nspacing_cm = 0.5\n",
+        "moment_step_max_Nm = 1.0\nspacing_cm = 0.5\n",
         encoding="utf-8",
     )
     sc = load_scenario(path)

@@ -58,8 +58,8 @@ def test_builtin_values_match_method_table(name):
         modulus,
     )
     assert s.catheter.actuator_counts == (1, 2, 3, 4)
-    assert s.tracking.moment_step_max_nm == m_max
-    assert s.tracking.moment_limit_nm is None  # off in the paper
+    assert s.tracking.moment_step_max_Nm == m_max
+    assert s.tracking.moment_limit_Nm is None  # off in the paper
     assert (s.tracking.tip_threshold_cm, s.tracking.body_threshold_cm) == (d_tip, d_body)
     assert getattr(s.tracking, key) == value
     other = "n_points" if key == "spacing_cm" else "spacing_cm"
@@ -119,7 +119,7 @@ def test_minimal_file_gets_the_defaults():
         "max",
         "rail",
     )
-    assert t.moment_limit_nm is None
+    assert t.moment_limit_Nm is None
     assert s.optimizer == OptimizerSpec("ga", {})
     assert (s.seed, s.description) == (0, "")
     assert s.vessel.name == "minimal" and s.vessel.branch_ids == ("main",)
@@ -142,7 +142,7 @@ def test_centerline_file_scenario_relative_path_and_units():
     c, t, o = s.catheter, s.tracking, s.optimizer
     assert c.actuator_counts == (2, 4)
     assert c.sections_for(2) == (0.5, 1.5) and c.sections_for(4) == (0.5,) * 4
-    assert (t.spacing_cm, t.n_points, t.moment_limit_nm) == (0.5, None, 20.0)
+    assert (t.spacing_cm, t.n_points, t.moment_limit_Nm) == (0.5, None, 20.0)
     assert (t.sample_scheme, t.body_metric, t.base_motion, t.body_samples, t.gamma) == (
         "mc",
         "mean",
@@ -408,15 +408,15 @@ def test_old_moment_keys_load_with_a_warning_naming_the_new_key(tmp_path):
         s_old = load_scenario(old)
     messages = sorted(str(w.message) for w in record)
     assert messages == [
-        f"{old}: tracking.moment_limit_nm is deprecated ('nm' reads as nanometres): "
+        f"{old}: tracking.moment_limit_Nm is deprecated ('nm' reads as nanometres): "
         "write tracking.moment_limit_Nm (N·m)",
-        f"{old}: tracking.moment_step_max_nm is deprecated ('nm' reads as nanometres): "
+        f"{old}: tracking.moment_step_max_Nm is deprecated ('nm' reads as nanometres): "
         "write tracking.moment_step_max_Nm (N·m)",
     ]
     assert record[0].filename == __file__  # points at the caller, not at catsim
     s_new = load_scenario(new)  # no warning: warnings are errors in this suite
     assert s_old.tracking == s_new.tracking
-    assert (s_new.tracking.moment_step_max_nm, s_new.tracking.moment_limit_nm) == (5.0, 7.5)
+    assert (s_new.tracking.moment_step_max_Nm, s_new.tracking.moment_limit_Nm) == (5.0, 7.5)
     d = s_old.to_dict()["tracking"]
     assert (d["moment_step_max_Nm"], d["moment_limit_Nm"]) == (5.0, 7.5)
     assert "moment_step_max_nm" not in d and "moment_limit_nm" not in d
@@ -428,7 +428,7 @@ def test_old_moment_keys_from_a_dict_load_silently():
     d["tracking"]["moment_step_max_nm"] = d["tracking"].pop("moment_step_max_Nm")
     d["tracking"]["moment_limit_nm"] = 3.0
     again = scenario_from_dict(d)  # warnings are errors in this suite
-    assert again.tracking.moment_step_max_nm == 5.0 and again.tracking.moment_limit_nm == 3.0
+    assert again.tracking.moment_step_max_Nm == 5.0 and again.tracking.moment_limit_Nm == 3.0
 
 
 def test_old_moment_key_errors_name_the_key_as_written(tmp_path):
@@ -437,13 +437,13 @@ def test_old_moment_key_errors_name_the_key_as_written(tmp_path):
     with pytest.raises(ScenarioError) as info:
         scenario_from_dict(d)
     assert str(info.value) == (
-        "<dict>: tracking.moment_step_max_nm = -5.0: must be a positive number (N·m)"
+        "<dict>: tracking.moment_step_max_Nm = -5.0: must be a positive number (N·m)"
     )
     d["tracking"]["moment_step_max_Nm"] = 5.0
     with pytest.raises(ScenarioError) as both:
         scenario_from_dict(d)
     assert str(both.value) == (
-        "<dict>: tracking.moment_step_max_nm = -5.0: give only "
+        "<dict>: tracking.moment_step_max_Nm = -5.0: give only "
         "tracking.moment_step_max_Nm; moment_step_max_nm is its old name"
     )
     del d["tracking"]["moment_step_max_nm"], d["tracking"]["moment_step_max_Nm"]
@@ -480,7 +480,7 @@ def test_choices_are_str_enums():
 def test_schema_and_records_list_the_same_keys():
     from catsim.scenario import fields
 
-    assert [f.key for f in fields.TRACKING] == list(TrackingSettings.file_keys().values())
+    assert [f.key for f in fields.TRACKING] == list(TrackingSettings.file_keys())
     assert set(TrackingSettings(0.1, 0.2, 1.0, n_points=3).to_dict()) <= {
         f.key for f in fields.TRACKING
     }

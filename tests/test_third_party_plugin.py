@@ -113,7 +113,7 @@ def test_installed_plugin_tracks_a_trajectory_by_name(plugin_on_path):
     from catsim.scenario import TrackingSettings
 
     settings = TrackingSettings(
-        tip_threshold_cm=0.1, body_threshold_cm=0.2, moment_step_max_nm=5.0, spacing_cm=0.2
+        tip_threshold_cm=0.1, body_threshold_cm=0.2, moment_step_max_Nm=5.0, spacing_cm=0.2
     )
     # A straight vessel 2 cm long: 10 targets at 0.2 cm; pushing by d_TN with the
     # moments kept (the warm start every optimiser evaluates) is exact here.

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from catsim import Catheter, Centerline
-from catsim.optimizers.base import Optimizer, OptimizerResult, StepProblem, create_optimizer
+from catsim.optimizers import Optimizer, OptimizerResult, StepProblem, create_optimizer
 from catsim.planning.records import StepFailure, StepRecord, TrackResult, TrackState
 from catsim.planning.tracking import Tracker, body_samples, step_seed, track
 from catsim.scenario import TrackingSettings, load_scenario
@@ -26,8 +26,8 @@ def settings(**overrides: object) -> TrackingSettings:
     base = dict(
         tip_threshold_cm=0.1,
         body_threshold_cm=0.2,
-        moment_step_max_nm=5.0,
-        moment_limit_nm=None,
+        moment_step_max_Nm=5.0,
+        moment_limit_Nm=None,
         spacing_cm=0.2,
         n_points=None,
         body_samples=100,
@@ -121,7 +121,7 @@ def test_body_sample_schemes() -> None:
 def test_initial_state_and_bounds_follow_method() -> None:
     path = Centerline([[0.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
     cat = Catheter(2.0, 0.4, 1e8, n_actuators=3)
-    tracker = Tracker(path, cat, settings(moment_limit_nm=4.0), create_optimizer("cobyla"), seed=0)
+    tracker = Tracker(path, cat, settings(moment_limit_Nm=4.0), create_optimizer("cobyla"), seed=0)
     state = tracker.initial_state()
     # Straight in the access vessel, base 2 cm before the start, tip at the start.
     assert state.base.tolist() == pytest.approx([0.0, -2.0])

@@ -281,12 +281,3 @@ def test_cumulative_lengths_by_hand():
     assert polyline_length(pts) == 7.0
     with pytest.raises(ValueError, match=r"\(N, d\)"):
         polyline_length(np.zeros(3))
-
-
-def test_nominal_arc_lengths_still_reachable_from_pieces():
-    # Transitional alias for callers not yet moved to catsim.scenario.
-    from catsim.vessels import pieces
-
-    assert pieces.nominal_arc_lengths is nominal_arc_lengths
-    with pytest.raises(AttributeError):
-        _ = pieces.no_such_name

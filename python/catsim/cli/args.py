@@ -9,6 +9,7 @@ import textwrap
 from collections.abc import Callable, Sequence
 
 from catsim.cli.common import UsageError
+from catsim.scenario.spec import MAX_ACTUATORS  # the same limit as scenario files
 
 __all__ = [
     "HELP_FORMATTER",
@@ -23,9 +24,6 @@ __all__ = [
     "wrap",
 ]
 
-#: Largest actuator count accepted on the command line (as in scenario files).
-# TODO: import from catsim.scenario.spec once the scenario room defines it there.
-MAX_ACTUATORS = 64
 
 #: Help formatter of every parser: descriptions and epilogs keep their line breaks.
 HELP_FORMATTER = argparse.RawDescriptionHelpFormatter

@@ -62,7 +62,7 @@ def load_scenario(name: str) -> Any:
 
 def check_optimizer(name: str, options: Mapping[str, Any]) -> Any:
     """The optimiser ``name`` with ``options``; unknown names or options are usage errors."""
-    from catsim.optimizers.base import create_optimizer
+    from catsim.optimizers import create_optimizer
 
     try:
         return create_optimizer(name, options)

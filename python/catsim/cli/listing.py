@@ -28,7 +28,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Print the scenarios and optimisers; exit 0."""
     import warnings
 
-    from catsim.optimizers.base import available_optimizers
+    from catsim.optimizers import available_optimizers
     from catsim.scenario import ScenarioError, builtin_scenarios, load_scenario
 
     print("Built-in scenarios:")

@@ -31,7 +31,7 @@ def optimizer_record(name: str, options: Mapping[str, Any]) -> dict[str, Any]:
     """Optimiser name, options as given, and the plugin's full resolved options if known."""
     record: dict[str, Any] = {"name": name, "options": dict(options)}
     try:
-        from catsim.optimizers.base import create_optimizer
+        from catsim.optimizers import create_optimizer
 
         opts = getattr(create_optimizer(name, options), "options", None)
         if opts is not None and hasattr(opts, "as_dict"):

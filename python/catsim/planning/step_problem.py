@@ -2,7 +2,7 @@
 
 The action bounds, the warm start and hints, the per-step seeds, the body
 samples and the constraints of the step after a state, handed to the
-optimiser as a :class:`~catsim.optimizers.base.StepProblem`. Scenario units
+optimiser as a :class:`~catsim.optimizers.problem.StepProblem`. Scenario units
 (cm, N·m); the :class:`~catsim.model.step_model.StepModel` evaluates candidates.
 """
 
@@ -17,7 +17,8 @@ from numpy.typing import NDArray
 
 from catsim import _core
 from catsim.model.step_model import StepModel
-from catsim.optimizers.base import BatchEvaluation, StepProblem
+from catsim.optimizers import BatchEvaluation, StepProblem
+from catsim.optimizers.problem import CONSTRAINT_NAMES
 from catsim.planning.records import TrackState
 
 if TYPE_CHECKING:
@@ -33,9 +34,9 @@ __all__ = [
     "thresholds",
 ]
 
-# The constraint names, in the order of StepProblem's constraint columns.
-# TODO(optimizers room): import them from catsim.optimizers.problem once it merges.
-CONSTRAINTS = ("d_tip", "d_body")
+# The constraint names, in the order of StepProblem's constraint columns: one
+# definition, the optimizers room's.
+CONSTRAINTS = CONSTRAINT_NAMES
 
 Measure = Callable[[NDArray[np.float64]], dict[str, NDArray[np.float64]]]
 """Full measurements of (K, n + 1) actions: objective, d_tip, d_body_mean, d_body_max (cm)."""
@@ -107,11 +108,11 @@ def step_problem(
     """
     t = state.steps_done
     n = model.n_actuators
-    limit = settings.moment_limit_nm
+    limit = settings.moment_limit_Nm
     lower, upper = _core.action_bounds(
         state.moments,
         tip_to_target,
-        float(settings.moment_step_max_nm),
+        float(settings.moment_step_max_Nm),
         math.inf if limit is None else float(limit),
     )
     upper[n] = max(upper[n], lower[n] + 1e-12)  # degenerate only if the tip already sits on q_t

@@ -1,7 +1,7 @@
 """The step loop: follow a centerline point by point (method.md sections 2-4).
 
 Per step t the tracker computes the action bounds, hands a
-:class:`~catsim.optimizers.base.StepProblem` to the optimiser, checks the
+:class:`~catsim.optimizers.problem.StepProblem` to the optimiser, checks the
 returned action against the thresholds and applies it. Everything here is in
 scenario units (cm, N·m); :class:`~catsim.model.step_model.StepModel` crosses
 into the core's metres. The one exception is :meth:`Tracker.target_arc_m`, the
@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.model.step_model import StepModel
-from catsim.optimizers.base import Optimizer, OptimizerResult, StepProblem
+from catsim.optimizers import Optimizer, OptimizerResult, StepProblem
 from catsim.planning.records import StepFailure, StepRecord, TrackResult, TrackState
 from catsim.planning.step_problem import (
     CONSTRAINTS,
@@ -89,7 +89,7 @@ class Tracker:
 
     Examples
     --------
-    >>> from catsim.optimizers.base import create_optimizer
+    >>> from catsim.optimizers import create_optimizer
     >>> from catsim.scenario import load_scenario
     >>> scenario = load_scenario("scenario_1")
     >>> tracker = Tracker.from_scenario(scenario, 2, "main", create_optimizer("cobyla"))
@@ -156,7 +156,7 @@ class Tracker:
 
         Examples
         --------
-        >>> from catsim.optimizers.base import create_optimizer
+        >>> from catsim.optimizers import create_optimizer
         >>> from catsim.scenario import load_scenario
         >>> scenario = load_scenario("tree_a")
         >>> tracker = Tracker.from_scenario(scenario, 2, "01101", create_optimizer("ga"), seed=3)

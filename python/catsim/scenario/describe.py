@@ -105,12 +105,12 @@ def describe(scenario: Scenario) -> str:
     spacing = (
         f"spacing {_g(t.spacing_cm)} cm" if t.spacing_cm is not None else f"n_points = {t.n_points}"
     )
-    limit = "no |M| limit" if t.moment_limit_nm is None else f"|M| <= {_g(t.moment_limit_nm)} N·m"
+    limit = "no |M| limit" if t.moment_limit_Nm is None else f"|M| <= {_g(t.moment_limit_Nm)} N·m"
     lines.append(
         f"Tracking   d_tip <= {_g(t.tip_threshold_cm)} cm, d_body ({t.body_metric}) <= "
         f"{_g(t.body_threshold_cm)} cm"
     )
-    lines.append(f"           M_max = {_g(t.moment_step_max_nm)} N·m per step, {limit}")
+    lines.append(f"           M_max = {_g(t.moment_step_max_Nm)} N·m per step, {limit}")
     lines.append(f"           {spacing} -> {nominal} nominal points per branch")
     lines.append(
         f"           S = {t.body_samples} body samples ({t.sample_scheme}), "

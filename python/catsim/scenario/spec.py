@@ -243,20 +243,6 @@ def nominal_arc_lengths(
     return s
 
 
-def _file_key(name: str) -> str:
-    """The scenario-file key of a TrackingSettings attribute."""
-    for f in fields(TrackingSettings):
-        if f.name == name:
-            return str(f.metadata.get("file_key", f.name))
-    raise KeyError(name)
-
-
-# The attribute name and the file key differ only for the moments: the file says
-# N·m as "_Nm"; the attributes keep "_nm" until the callers move (metadata below).
-_MOMENT_STEP_KEY = {"file_key": "moment_step_max_Nm"}
-_MOMENT_LIMIT_KEY = {"file_key": "moment_limit_Nm"}
-
-
 @dataclass(frozen=True)
 class TrackingSettings:
     """How each step is posed (method.md sections 2-3), in scenario units.
@@ -265,12 +251,10 @@ class TrackingSettings:
     ----------
     tip_threshold_cm, body_threshold_cm : float
         d_tip and d_body thresholds (cm).
-    moment_step_max_nm : float
-        M_max (N·m), the bound on each step's change of a moment (file key
-        ``moment_step_max_Nm``).
-    moment_limit_nm : float or None
-        Optional absolute limit on |M_i| (N·m); None = off, as in the paper (file
-        key ``moment_limit_Nm``).
+    moment_step_max_Nm : float
+        M_max (N·m), the bound on each step's change of a moment.
+    moment_limit_Nm : float or None
+        Optional absolute limit on |M_i| (N·m); None = off, as in the paper.
     spacing_cm, n_points : float or None, int or None
         Nominal point spacing Δs (cm) or count T; exactly one is set.
     body_samples : int
@@ -287,8 +271,8 @@ class TrackingSettings:
 
     tip_threshold_cm: float
     body_threshold_cm: float
-    moment_step_max_nm: float = field(metadata=_MOMENT_STEP_KEY)
-    moment_limit_nm: float | None = field(default=None, metadata=_MOMENT_LIMIT_KEY)
+    moment_step_max_Nm: float  # N·m, spelled as in the file key
+    moment_limit_Nm: float | None = None
     spacing_cm: float | None = None
     n_points: int | None = None
     body_samples: int = 100
@@ -316,21 +300,20 @@ class TrackingSettings:
                 ) from None
 
     @staticmethod
-    def file_keys() -> dict[str, str]:
-        """Attribute name -> scenario-file key, for every field."""
-        return {f.name: _file_key(f.name) for f in fields(TrackingSettings)}
+    def file_keys() -> tuple[str, ...]:
+        """The ``[tracking]`` keys of a scenario file: the attribute names."""
+        return tuple(f.name for f in fields(TrackingSettings))
 
     @classmethod
     def from_file_values(cls, values: Mapping[str, Any]) -> TrackingSettings:
-        """Build from ``[tracking]`` values keyed by file key (absent = default)."""
-        by_key = {key: name for name, key in cls.file_keys().items()}
-        return cls(**{by_key[k]: v for k, v in values.items()})
+        """Build from ``[tracking]`` values by file key (absent = default)."""
+        return cls(**values)
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[tracking]`` table of a scenario file (JSON-ready; unset values left out)."""
         out: dict[str, Any] = {}
-        for name, key in self.file_keys().items():
-            value = getattr(self, name)
+        for key in self.file_keys():
+            value = getattr(self, key)
             if value is None:  # TOML has no null
                 continue
             out[key] = value.value if isinstance(value, Enum) else value

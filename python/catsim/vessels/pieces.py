@@ -291,14 +291,3 @@ def pieces_to_polyline(
             x_end, y_end = float(pts[-1, 0]), float(pts[-1, 1])
         x, y = x_end, y_end
     return np.vstack(chunks)
-
-
-def __getattr__(name: str) -> object:
-    # Transitional: nominal_arc_lengths is a tracking rule and lives in
-    # catsim.scenario.spec now; planning/tracking.py still imports it from here.
-    # Remove once that import is updated.
-    if name == "nominal_arc_lengths":
-        from catsim.scenario.spec import nominal_arc_lengths
-
-        return nominal_arc_lengths
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
