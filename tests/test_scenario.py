@@ -408,9 +408,9 @@ def test_old_moment_keys_load_with_a_warning_naming_the_new_key(tmp_path):
         s_old = load_scenario(old)
     messages = sorted(str(w.message) for w in record)
     assert messages == [
-        f"{old}: tracking.moment_limit_Nm is deprecated ('nm' reads as nanometres): "
+        f"{old}: tracking.moment_limit_nm is deprecated ('nm' reads as nanometres): "
         "write tracking.moment_limit_Nm (N·m)",
-        f"{old}: tracking.moment_step_max_Nm is deprecated ('nm' reads as nanometres): "
+        f"{old}: tracking.moment_step_max_nm is deprecated ('nm' reads as nanometres): "
         "write tracking.moment_step_max_Nm (N·m)",
     ]
     assert record[0].filename == __file__  # points at the caller, not at catsim
@@ -437,13 +437,13 @@ def test_old_moment_key_errors_name_the_key_as_written(tmp_path):
     with pytest.raises(ScenarioError) as info:
         scenario_from_dict(d)
     assert str(info.value) == (
-        "<dict>: tracking.moment_step_max_Nm = -5.0: must be a positive number (N·m)"
+        "<dict>: tracking.moment_step_max_nm = -5.0: must be a positive number (N·m)"
     )
     d["tracking"]["moment_step_max_Nm"] = 5.0
     with pytest.raises(ScenarioError) as both:
         scenario_from_dict(d)
     assert str(both.value) == (
-        "<dict>: tracking.moment_step_max_Nm = -5.0: give only "
+        "<dict>: tracking.moment_step_max_nm = -5.0: give only "
         "tracking.moment_step_max_Nm; moment_step_max_nm is its old name"
     )
     del d["tracking"]["moment_step_max_nm"], d["tracking"]["moment_step_max_Nm"]
