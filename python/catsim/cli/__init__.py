@@ -123,6 +123,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CatsimError as exc:  # bad input: usage, scenario, results folder
         print(f"catsim {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM where a command turns it into one
+        from catsim.planning.process_guard import Terminated
+
         print(f"catsim {args.command}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return 143 if isinstance(exc, Terminated) else EXIT_INTERRUPTED

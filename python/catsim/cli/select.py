@@ -15,15 +15,8 @@ from catsim.cli.args import (
     parse_options,
     positive_int,
 )
-from catsim.cli.common import (
-    EXIT_INTERRUPTED,
-    EXIT_NONE,
-    EXIT_OK,
-    check_optimizer,
-    load_scenario,
-    note,
-    out_dir,
-)
+from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, note
+from catsim.cli.runs import EXIT_WORKER_LOST, RunSettings, add_folder_options, stop_status
 
 EPILOG = """\
 prints one row per actuator count (success rate, mean computation time per branch,
@@ -36,7 +29,12 @@ examples:
   catsim select --tree my_tree.toml --actuators 1-3 --optimizer cmaes --opt sigma0=0.3
   catsim select --tree tree_b --workers 8 --seed 7 --out results/tree_b --quiet
 
-exit status: 0 a design was selected, 3 none was, 2 bad input, 130 interrupted
+A run stores each finished unit of work in DIR/results.sqlite as it finishes; a
+run that was killed or interrupted continues with --resume DIR. A folder that
+holds an earlier run is refused unless --resume or --overwrite is given.
+
+exit status: 0 a design was selected, 3 none was, 2 bad input, 130 interrupted,
+143 terminated (SIGTERM), 1 a worker process died twice on one task
 """
 
 
@@ -55,9 +53,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--tree",
         "--scenario",
         dest="tree",
-        required=True,
         metavar="NAME_OR_FILE",
-        help="built-in scenario name (see 'catsim list') or a .toml scenario file",
+        help="built-in scenario name (see 'catsim list') or a .toml scenario file "
+        "(required unless --resume)",
     )
     p.add_argument(
         "--actuators",
@@ -65,6 +63,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="actuator counts: a range 1-4, a count 2 or a list 1,3,4; default: the scenario's",
     )
     add_run_options(p)
+    add_folder_options(p)
     p.add_argument(
         "--workers",
         type=positive_int,
@@ -81,38 +80,60 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Run the selection; exit 0 when a design was selected, 3 when none was."""
-    counts = parse_actuators(args.actuators) if args.actuators else None
-    cli_options = parse_options(args.opt)
-    scenario = load_scenario(args.tree)
-    opt_name = args.optimizer or scenario.optimizer.name
-    check_optimizer(opt_name, {**dict(scenario.optimizer.options), **cli_options})
-    out = out_dir(args, scenario.name)
-
     from catsim.io import save_selection
+    from catsim.io.run_folder import RunFolder, run_header
+    from catsim.io.run_units import decode_outcome, encode_outcome
     from catsim.planning import selection
+    from catsim.planning.process_guard import sigterm_as_interrupt
 
-    counts = counts or tuple(scenario.catheter.actuator_counts)
+    settings = RunSettings(args, args.tree)
+    scenario = settings.scenario
+    counts = settings.setting(
+        parse_actuators(args.actuators) if args.actuators else None,
+        "actuator_counts",
+        tuple(scenario.catheter.actuator_counts),
+    )
+    counts = tuple(int(n) for n in counts)
+    shared = settings.setting(False if args.independent else None, "shared_prefixes", True)
+    choice = settings.optimizer(parse_options(args.opt))
+    seed = settings.seed()
+    header = run_header(
+        "selection", scenario, choice, seed, actuator_counts=list(counts), shared_prefixes=shared
+    )
+    out = settings.folder(scenario.name)
     n_branches = len(scenario.vessel.branches)
     show = not args.quiet and render.is_tty(sys.stderr)
-    note(
-        args,
-        f"catsim select: {scenario.name}, {n_branches} branch"
-        f"{'es' if n_branches != 1 else ''}, actuators {', '.join(map(str, counts))}, "
-        f"optimizer {opt_name}",
-    )
-    tasks = [(n, f"n = {n}", n_branches) for n in counts]
-    with render.progress(show, tasks) as advance:
-        result = selection.select(
-            scenario,
-            actuator_counts=counts,
-            optimizer=opt_name,
-            optimizer_options=cli_options,
-            seed=args.seed,
-            workers=args.workers,
-            shared_prefixes=not args.independent,
-            on_progress=advance,
+    with RunFolder.open(
+        out, header, resume=args.resume is not None, overwrite=args.overwrite
+    ) as rf:
+        finished = {key: decode_outcome(v) for key, v in rf.store.units("group").items()}
+        note(
+            args,
+            f"catsim select: {scenario.name}, {n_branches} branch"
+            f"{'es' if n_branches != 1 else ''}, actuators {', '.join(map(str, counts))}, "
+            f"optimizer {choice.name}"
+            + (f"; resuming {out} ({len(finished)} finished units)" if rf.resumed else ""),
         )
-    save_selection(result, out, command=["catsim", *argv])
+
+        def store(unit: selection.GroupOutcome) -> None:
+            # Durable before it is reported: one transaction per finished unit.
+            rf.store.put("group", unit.key, encode_outcome(unit))
+
+        tasks = [(n, f"n = {n}", n_branches) for n in counts]
+        with sigterm_as_interrupt(), render.progress(show, tasks) as advance:
+            result = selection.select(
+                scenario,
+                actuator_counts=counts,
+                optimizer=choice,
+                seed=seed,
+                workers=args.workers,
+                shared_prefixes=shared,
+                on_progress=advance,
+                on_unit=store,
+                finished=finished,
+            )
+        save_selection(result, out, command=["catsim", *argv])
+        rf.store.mark_complete(result.complete)
     rows = result.summary()
     render.print_summary(
         rows,
@@ -121,8 +142,14 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         title=f"{scenario.name}: actuator selection",
         done={n: len(result.tracks.get(n, {})) for n in counts},
     )
-    if not result.complete:
-        note(args, f"interrupted: partial results saved to {out}")
+    status = stop_status(result.stopped_by)
+    if status is not None:
+        reason = "interrupted" if status != EXIT_WORKER_LOST else result.stopped_by
+        print(f"catsim select: {reason}: partial results saved to {out}", file=sys.stderr)
+        print(f"  continue with: catsim select --resume {out}", file=sys.stderr)
+        return status
+    if not result.complete:  # e.g. a branch no unit reached (cannot happen on a full run)
+        note(args, f"incomplete: partial results saved to {out}")
         return EXIT_INTERRUPTED
     note(args, f"results saved to {out} (wall time {result.wall_time_s:.1f} s)")
     return EXIT_OK if result.selected_actuators is not None else EXIT_NONE

@@ -1,9 +1,9 @@
 """``catsim track``: plan one trajectory along one branch, print the per-step plan
 and the outcome, save the results folder.
 
-The step loop here is a copy of :meth:`catsim.planning.tracking.Tracker.run`, run one
-step at a time so that Ctrl-C keeps the steps already done (:func:`_run_steps`); it
-goes once the tracker yields its steps itself.
+Each step is stored in the results folder as it finishes (the tracker yields them
+one by one), so Ctrl-C, SIGTERM or a kill keeps the steps done, and ``--resume DIR``
+continues from the last one.
 """
 
 from __future__ import annotations
@@ -11,24 +11,16 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from catsim.cli import render
 from catsim.cli.args import add_command, add_run_options, count_arg, parse_options
-from catsim.cli.common import (
-    EXIT_INTERRUPTED,
-    EXIT_NONE,
-    EXIT_OK,
-    UsageError,
-    check_optimizer,
-    load_scenario,
-    note,
-    out_dir,
-)
+from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, UsageError, note
+from catsim.cli.runs import EXIT_TERMINATED, RunSettings, add_folder_options
 
 if TYPE_CHECKING:
-    from catsim.planning.tracking import Tracker, TrackResult
+    pass
 
 EPILOG = """\
 prints the per-step plan (moment of each actuator in N·m, insertion step and depth
@@ -39,7 +31,8 @@ examples:
   catsim track --scenario scenario_1 --actuators 2
   catsim track --scenario tree_a --actuators 3 --branch 01101 --optimizer cobyla
 
-exit status: 0 the trajectory completed, 3 it failed, 2 bad input, 130 interrupted
+exit status: 0 the trajectory completed, 3 it failed, 2 bad input, 130 interrupted,
+143 terminated (SIGTERM); --resume DIR continues an interrupted or killed run
 """
 
 
@@ -58,14 +51,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--scenario",
         "--tree",
         dest="scenario",
-        required=True,
         metavar="NAME_OR_FILE",
         help="built-in scenario name (see 'catsim list') or a .toml scenario file",
     )
     p.add_argument(
         "--actuators",
         type=count_arg,
-        required=True,
         metavar="N",
         help="number of actuators of the catheter",
     )
@@ -76,80 +67,96 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "default: the first branch",
     )
     add_run_options(p)
-
-
-def _run_steps(tracker: Tracker, track: TrackResult, advance: Callable[[Any, int], None]) -> bool:
-    """Run ``tracker`` from its initial state, appending to ``track``; False on Ctrl-C.
-
-    The step loop of :meth:`Tracker.run`, one step at a time, so that an interrupt
-    keeps the steps already done.
-    """
-    from catsim.planning.tracking import StepFailure
-
-    state = tracker.initial_state()
-    try:
-        while state.steps_done < tracker.n_targets:
-            outcome, state = tracker.step(state)
-            advance(0, 1)
-            if isinstance(outcome, StepFailure):
-                track.failure = outcome
-                break
-            track.steps.append(outcome)
-    except KeyboardInterrupt:
-        return False
-    return True
+    add_folder_options(p)
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Track one branch; exit 0 when the trajectory completed, 3 when it failed."""
-    cli_options = parse_options(args.opt)
-    scenario = load_scenario(args.scenario)
+    from catsim.io import save_track
+    from catsim.io.run_folder import RunFolder, run_header
+    from catsim.io.run_units import decode_step, encode_step, step_key
+    from catsim.planning.process_guard import Terminated, sigterm_as_interrupt
+    from catsim.planning.tracking import StepFailure, Tracker, TrackResult
+
+    settings = RunSettings(args, args.scenario)
+    scenario = settings.scenario
     try:
+        branch_id = settings.setting(args.branch, "branch", None)
         branch = (
-            scenario.vessel.branch(args.branch)
-            if args.branch is not None
+            scenario.vessel.branch(branch_id)
+            if branch_id is not None
             else scenario.vessel.branches[0]
         )
     except ValueError as exc:
         raise UsageError(f"--branch: {exc}") from None
-    n = int(args.actuators)
-    opt_name = args.optimizer or scenario.optimizer.name
-    options = {**dict(scenario.optimizer.options), **cli_options}
-    optimizer = check_optimizer(opt_name, options)
-    out = out_dir(args, f"{scenario.name}-n{n}-{branch.id}")
-    seed = scenario.seed if args.seed is None else args.seed
+    given_n = args.actuators
+    if given_n is None and settings.stored is None:
+        raise UsageError("--actuators N is required (unless --resume DIR)")
+    n = int(settings.setting(given_n, "actuators", None))
+    choice = settings.optimizer(parse_options(args.opt))
+    seed = settings.seed()
+    header = run_header("track", scenario, choice, seed, actuators=n, branch=branch.id)
+    out = settings.folder(f"{scenario.name}-n{n}-{branch.id}")
 
-    from catsim.io import save_track
-    from catsim.planning.tracking import Tracker, TrackResult
-
-    tracker = Tracker.from_scenario(scenario, n, branch, optimizer, seed)
+    tracker = Tracker.from_scenario(scenario, n, branch, choice.create(), seed)
     track = TrackResult(branch.id, n, tracker.n_targets)
-    note(
-        args,
-        f"catsim track: {scenario.name}, branch {branch.id}, {render.actuators(n)}, "
-        f"{tracker.n_targets} steps, optimizer {opt_name}",
-    )
-    started = time.perf_counter()
     show = not args.quiet and render.is_tty(sys.stderr)
-    with render.progress(show, [(0, f"branch {branch.id}", tracker.n_targets)]) as advance:
-        complete = _run_steps(tracker, track, advance)
-    wall = time.perf_counter() - started
-    save_track(
-        track,
-        scenario,
-        out,
-        optimizer=opt_name,
-        optimizer_options=options,
-        seed=seed,
-        wall_time_s=wall,
-        complete=complete,
-        command=["catsim", *argv],
-    )
+    stopped: KeyboardInterrupt | None = None
+    with RunFolder.open(
+        out, header, resume=args.resume is not None, overwrite=args.overwrite
+    ) as rf:
+        state = None
+        for data in rf.store.units("step").values():  # a resumed run: the steps it has
+            outcome, state = decode_step(data)
+            if isinstance(outcome, StepFailure):
+                track.failure = outcome
+            else:
+                track.steps.append(outcome)
+        note(
+            args,
+            f"catsim track: {scenario.name}, branch {branch.id}, {render.actuators(n)}, "
+            f"{tracker.n_targets} steps, optimizer {choice.name}"
+            + (f"; resuming {out} ({len(track.steps)} steps done)" if rf.resumed else ""),
+        )
+        started = time.perf_counter()
+        tasks = [(0, f"branch {branch.id}", tracker.n_targets)]
+        with render.progress(show, tasks) as advance:
+            advance(0, len(track.steps) + (track.failure is not None))
+            try:
+                with sigterm_as_interrupt():
+                    if track.failure is None:
+                        for outcome, after in tracker.iter_steps(state):
+                            # Durable before it is reported: one transaction per step.
+                            rf.store.put(
+                                "step", step_key(outcome.step), encode_step(outcome, after)
+                            )
+                            advance(0, 1)
+                            if isinstance(outcome, StepFailure):
+                                track.failure = outcome
+                            else:
+                                track.steps.append(outcome)
+            except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: keep the steps done
+                stopped = exc
+                track.interrupted = True
+        wall = time.perf_counter() - started
+        save_track(
+            track,
+            scenario,
+            out,
+            optimizer=choice.name,
+            optimizer_options=choice.options,
+            seed=seed,
+            wall_time_s=wall,
+            complete=stopped is None,
+            command=["catsim", *argv],
+        )
+        rf.store.mark_complete(stopped is None)
     render.print_track(
         track, scenario.to_dict()["tracking"], title=render.plan_title(scenario.name, track)
     )
-    if not complete:
+    if stopped is not None:
         note(args, f"interrupted: partial results saved to {out}")
-        return EXIT_INTERRUPTED
+        note(args, f"  continue with: catsim track --resume {out}")
+        return EXIT_TERMINATED if isinstance(stopped, Terminated) else EXIT_INTERRUPTED
     note(args, f"results saved to {out}")
     return EXIT_OK if track.success else EXIT_NONE

@@ -25,7 +25,9 @@ if TYPE_CHECKING:
     from catsim.planning.records import ActuatorSummary
 
 __all__ = [
+    "BRANCHES_FILE",
     "BRANCH_COLUMNS",
+    "SUMMARY_FILE",
     "SUMMARY_KEYS",
     "plan_csv_path",
     "plan_header",
@@ -33,6 +35,9 @@ __all__ = [
     "write_csv",
     "write_tables",
 ]
+
+SUMMARY_FILE = "summary.csv"
+BRANCHES_FILE = "branches.csv"
 
 #: Columns of ``summary.csv`` and keys of a ``by_actuators`` row in ``results.json``:
 #: the :class:`~catsim.planning.selection.ActuatorSummary` fields and its success rate,
@@ -158,7 +163,7 @@ def write_tables(
         for old in (out / "plans").glob("n*/branch_*.csv"):
             old.unlink()
     write_csv(
-        out / "summary.csv",
+        out / SUMMARY_FILE,
         SUMMARY_KEYS,
         [[getattr(row, k) for k in SUMMARY_KEYS] for row in summary],
     )
@@ -168,4 +173,4 @@ def write_tables(
             share = time_share_s.get(n, {}).get(b, math.nan)
             branch_rows.append([value(track, share) for _, value in BRANCH_COLUMNS])
             write_csv(out / plan_csv_path(n, b), plan_header(n), plan_rows(track))
-    write_csv(out / "branches.csv", [name for name, _ in BRANCH_COLUMNS], branch_rows)
+    write_csv(out / BRANCHES_FILE, [name for name, _ in BRANCH_COLUMNS], branch_rows)

@@ -1,0 +1,94 @@
+"""Units of work to and from the JSON the durable store keeps.
+
+A unit of ``select`` is a :class:`~catsim.planning.walk.GroupOutcome` (the steps a
+group of branches ran together, the state it ends in, its subgroups); a unit of
+``track`` is one step and the state after it. States are stored with every float
+exact (JSON written with ``repr`` reads back to the same bits), so a resumed run
+continues from exactly where the killed one stopped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from catsim.io.encoding import record_from_dict, record_to_dict
+from catsim.planning.records import StepFailure, StepRecord, TrackState
+from catsim.planning.walk import GroupOutcome
+
+__all__ = [
+    "decode_outcome",
+    "decode_state",
+    "decode_step",
+    "encode_outcome",
+    "encode_state",
+    "encode_step",
+    "step_key",
+]
+
+
+def encode_state(state: TrackState) -> dict[str, Any]:
+    return {
+        "moments": [float(v) for v in state.moments],
+        "depth": float(state.depth),
+        "base": [float(v) for v in state.base],
+        "heading": float(state.heading),
+        "steps_done": int(state.steps_done),
+        "last_action": None if state.last_action is None else [float(v) for v in state.last_action],
+    }
+
+
+def decode_state(data: Mapping[str, Any]) -> TrackState:
+    last = data["last_action"]
+    return TrackState(
+        moments=np.array(data["moments"], dtype=np.float64),
+        depth=float(data["depth"]),
+        base=np.array(data["base"], dtype=np.float64),
+        heading=float(data["heading"]),
+        steps_done=int(data["steps_done"]),
+        last_action=None if last is None else np.array(last, dtype=np.float64),
+    )
+
+
+def encode_outcome(out: GroupOutcome) -> dict[str, Any]:
+    return {
+        "n": out.n,
+        "group": list(out.group),
+        "records": [record_to_dict(r) for r in out.records],
+        "failure": None if out.failure is None else record_to_dict(out.failure),
+        "state": encode_state(out.state),
+        "children": [list(c) for c in out.children],
+        "solved": [encode_outcome(s) for s in out.solved],
+    }
+
+
+def decode_outcome(data: Mapping[str, Any]) -> GroupOutcome:
+    failure = data["failure"]
+    return GroupOutcome(
+        n=int(data["n"]),
+        group=tuple(int(b) for b in data["group"]),
+        records=[record_from_dict(StepRecord, r) for r in data["records"]],
+        failure=None if failure is None else record_from_dict(StepFailure, failure),
+        state=decode_state(data["state"]),
+        children=[tuple(int(b) for b in c) for c in data["children"]],
+        solved=[decode_outcome(s) for s in data["solved"]],
+    )
+
+
+def step_key(step: int) -> str:
+    """Store key of step ``step`` of a trajectory (zero-padded: keys sort as steps)."""
+    return f"{int(step):06d}"
+
+
+def encode_step(outcome: StepRecord | StepFailure, state: TrackState) -> dict[str, Any]:
+    kind = "failure" if isinstance(outcome, StepFailure) else "record"
+    return {kind: record_to_dict(outcome), "state": encode_state(state)}
+
+
+def decode_step(data: Mapping[str, Any]) -> tuple[StepRecord | StepFailure, TrackState]:
+    state = decode_state(data["state"])
+    if "failure" in data:
+        return record_from_dict(StepFailure, data["failure"]), state
+    return record_from_dict(StepRecord, data["record"]), state
