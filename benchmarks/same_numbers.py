@@ -95,7 +95,8 @@ def compare_folders(old: Path, new: Path) -> tuple[list[str], set[str]]:
         if kind == "diff":
             diffs.append(message)
         else:  # one line per new field: tracks.1.00000.steps[3].base -> tracks.*.*.steps[].base
-            added.add(re.sub(r"\.\d+(?=\.|$)", ".*", re.sub(r"\[\d+\]", "[]", message)))
+            message = re.sub(r"\[\d+\]", "[]", message)
+            added.add(re.sub(r"(tracks)\.[^.]+\.[^.]+", r"\1.*.*", message))
     for old_csv in sorted(old.rglob("*.csv")):
         rel = old_csv.relative_to(old)
         new_csv = new / rel
@@ -108,7 +109,13 @@ def compare_folders(old: Path, new: Path) -> tuple[list[str], set[str]]:
             continue
         for i, (a, b) in enumerate(zip(rows_old, rows_new, strict=True)):
             for kind, message in compare(a, b, f"{rel} row {i + 1}"):
-                (diffs.append(message) if kind == "diff" else added.add(f"{rel}: {message}"))
+                if kind == "diff":
+                    diffs.append(message)
+                else:  # one line per new column: plans/n2/branch_main.csv row 3.base_x_cm
+                    message = re.sub(
+                        r"plans/n\d+/branch_[^.]+\.csv", "plans/n*/branch_*.csv", message
+                    )
+                    added.add(re.sub(r"row \d+", "row *", message))
     for new_csv in sorted(new.rglob("*.csv")):
         if not (old / new_csv.relative_to(new)).exists():
             diffs.append(f"{new_csv.relative_to(new)}: only in the new results")
