@@ -76,7 +76,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from catsim.io.run_folder import RunFolder, run_header
     from catsim.io.run_units import decode_step, encode_step, step_key
     from catsim.planning.process_guard import Terminated, sigterm_as_interrupt
-    from catsim.planning.tracking import StepFailure, Tracker, TrackResult
+    from catsim.planning.tracking import Tracker, TrackResult
 
     settings = RunSettings(args, args.scenario)
     scenario = settings.scenario
@@ -108,10 +108,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         state = None
         for data in rf.store.units("step").values():  # a resumed run: the steps it has
             outcome, state = decode_step(data)
-            if isinstance(outcome, StepFailure):
-                track.failure = outcome
-            else:
-                track.steps.append(outcome)
+            track.add(outcome)
         note(
             args,
             f"catsim track: {scenario.name}, branch {branch.id}, {render.actuators(n)}, "
@@ -122,19 +119,14 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         tasks = [(0, f"branch {branch.id}", tracker.n_targets)]
         with render.progress(show, tasks) as advance:
             advance(0, len(track.steps) + (track.failure is not None))
+            steps = tracker.iter_steps(state) if track.failure is None else iter(())
             try:
                 with sigterm_as_interrupt():
-                    if track.failure is None:
-                        for outcome, after in tracker.iter_steps(state):
-                            # Durable before it is reported: one transaction per step.
-                            rf.store.put(
-                                "step", step_key(outcome.step), encode_step(outcome, after)
-                            )
-                            advance(0, 1)
-                            if isinstance(outcome, StepFailure):
-                                track.failure = outcome
-                            else:
-                                track.steps.append(outcome)
+                    for outcome, after in steps:
+                        # Durable before it is reported: one transaction per step.
+                        rf.store.put("step", step_key(outcome.step), encode_step(outcome, after))
+                        advance(0, 1)
+                        track.add(outcome)
             except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: keep the steps done
                 stopped = exc
                 track.interrupted = True

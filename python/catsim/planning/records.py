@@ -104,6 +104,13 @@ class TrackResult:
     failure: StepFailure | None = None
     interrupted: bool = False
 
+    def add(self, outcome: StepRecord | StepFailure) -> None:
+        """Append one step's outcome: a record extends the plan, a failure ends it."""
+        if isinstance(outcome, StepFailure):
+            self.failure = outcome
+        else:
+            self.steps.append(outcome)
+
     @property
     def success(self) -> bool:
         return self.failure is None and len(self.steps) == self.n_targets

@@ -362,10 +362,7 @@ class Tracker:
         for outcome, after in self.iter_steps(state):
             if progress is not None:
                 progress(1)
-            if isinstance(outcome, StepFailure):
-                result.failure = outcome
-            else:
-                result.steps.append(outcome)
+            result.add(outcome)
             state = after
         return state
 
