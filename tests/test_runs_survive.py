@@ -196,12 +196,18 @@ def test_resuming_a_complete_run_recomputes_nothing_and_rewrites_the_same(
 # ------------------------------------------------------------------ kill and resume
 
 
-def kill_at(args: list[str], seconds: float, sig: int = signal.SIGKILL) -> tuple[int, list[int]]:
-    """Start ``catsim args``, send ``sig`` after ``seconds``; its exit status and the
-    worker pids it had."""
+def kill_at(
+    args: list[str], seconds: float, sig: int = signal.SIGKILL, folder: Path | None = None
+) -> tuple[int, list[int]]:
+    """Start ``catsim args``, send ``sig`` ``seconds`` after its run started (its
+    store exists in ``folder``; from the start when ``folder`` is None); return its
+    exit status and the worker pids it had."""
     proc = subprocess.Popen([*CATSIM, *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + seconds
     workers: set[int] = set()
+    if folder is not None:  # wait for the run itself (start-up costs a second or two)
+        while not (folder / STORE_FILE).exists() and proc.poll() is None:
+            time.sleep(0.02)
+    deadline = time.monotonic() + seconds
     while time.monotonic() < deadline and proc.poll() is None:
         workers.update(children(proc.pid))
         time.sleep(0.05)
@@ -221,7 +227,7 @@ def test_kill_9_at_random_moments_then_resume_gives_the_uninterrupted_results(
     for attempt in range(4):
         args = [*SELECT_A, "--workers", "2"]
         args += ["--resume", str(out)] if (out / STORE_FILE).exists() else ["--out", str(out)]
-        code, workers = kill_at(args, rng.uniform(0.5, 3.0))
+        code, workers = kill_at(args, rng.uniform(0.2, 2.5), folder=out)
         if code == 3:  # finished before the kill
             break
         assert code == -signal.SIGKILL, attempt
@@ -242,7 +248,9 @@ def test_sigterm_saves_partial_results_exit_143_and_resume_finishes(
     tmp_path, uninterrupted_a
 ) -> None:
     out = tmp_path / "a"
-    code, _ = kill_at([*SELECT_A, "--workers", "2", "--out", str(out)], 1.5, signal.SIGTERM)
+    code, _ = kill_at(
+        [*SELECT_A, "--workers", "2", "--out", str(out)], 1.0, signal.SIGTERM, folder=out
+    )
     assert code == 143
     partial = results(out)
     assert partial["complete"] is False
@@ -279,9 +287,9 @@ def test_track_killed_then_resumed_gives_the_uninterrupted_plan(tmp_path) -> Non
     code, err = run_cli(*args, "--out", str(whole))
     assert code == 0, err
     out = tmp_path / "killed"
-    code, _ = kill_at([*args, "--out", str(out)], 1.0)
-    if code == -signal.SIGKILL:
-        assert not (out / "results.json").exists()
+    code, _ = kill_at([*args, "--out", str(out)], 0.1, folder=out)
+    assert code == -signal.SIGKILL  # 0.1 s into an 18-step plan of ~0.3 s or more
+    assert not (out / "results.json").exists()
     code, err = run_cli("track", "--resume", str(out), "--quiet")
     assert code == 0, err
     assert same_but_times(results(whole), results(out)) == []
@@ -309,7 +317,8 @@ def test_ten_kill_9_moments_on_tree_b_each_resumed_equal_one_uninterrupted_run(t
     killed = 0
     for i in range(10):
         out = tmp_path / f"run{i}"
-        code, workers = kill_at([*args, "--out", str(out)], rng.uniform(0.3, 0.95) * whole_s)
+        moment = rng.uniform(0.05, 0.9) * whole_s
+        code, workers = kill_at([*args, "--out", str(out)], moment, folder=out)
         killed += code == -signal.SIGKILL
         deadline = time.monotonic() + 5
         while any(alive(w) for w in workers) and time.monotonic() < deadline:
