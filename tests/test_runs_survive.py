@@ -328,3 +328,42 @@ def test_ten_kill_9_moments_on_tree_b_each_resumed_equal_one_uninterrupted_run(t
         assert code == 0, err
         assert same_but_times(whole, results(out)) == [], f"run {i}"
     assert killed >= 8  # the moments fall inside the runs (a run can be quicker than the first)
+
+
+_SAVER = """
+import sys
+from catsim.io import load_results, save_results
+results = load_results(sys.argv[1])
+for _ in range(15):
+    save_results(results, sys.argv[2])
+"""
+
+
+def test_concurrent_save_results_never_fail_and_leave_whole_files(small_tree_file, tmp_path):
+    source = tmp_path / "source"
+    assert main(["select", "--tree", str(small_tree_file()), "--out", str(source), "--quiet"]) == 0
+    shared = tmp_path / "shared"
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _SAVER, str(source), str(shared)],
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(6)
+    ]
+    for proc in procs:
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err
+    assert same_but_times(results(source), results(shared)) == []
+    assert not list(shared.glob("results.json.*.tmp"))
+
+
+def test_a_corrupt_store_is_refused_on_resume(small_tree_file, tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    assert main(["select", "--tree", str(small_tree_file()), "--out", str(out), "--quiet"]) == 0
+    (out / STORE_FILE).write_bytes(b"garbage" * 1000)
+    for suffix in ("-wal", "-shm"):
+        (out / (STORE_FILE + suffix)).unlink(missing_ok=True)
+    capsys.readouterr()
+    assert main(["select", "--resume", str(out), "--quiet"]) == 2
+    assert "not a readable catsim results store" in capsys.readouterr().err

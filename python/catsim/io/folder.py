@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from catsim.io.atomic import atomic_open
 from catsim.io.results import RESULTS_FILE, ResultsError, RunResults
 from catsim.io.tables import write_tables
 
@@ -59,9 +60,8 @@ def save_results(results: RunResults, out_dir: str | Path) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     write_tables(out, results.by_actuators, results.tracks, results.time_share_s)
     text = json.dumps(results.to_dict(), indent=1, allow_nan=False, ensure_ascii=False)
-    tmp = out / (RESULTS_FILE + ".tmp")
-    tmp.write_text(text + "\n", encoding="utf-8")
-    tmp.replace(out / RESULTS_FILE)
+    with atomic_open(out / RESULTS_FILE) as fh:  # a reader sees old or new, never half
+        fh.write(text + "\n")
     return out
 
 

@@ -55,10 +55,12 @@ def _check_writable(folder: Path, field: str) -> None:
 
 def _remove_run_files(folder: Path) -> None:
     """Remove the files a catsim run writes (and only those)."""
-    names = [RESULTS_FILE, RESULTS_FILE + ".tmp", SUMMARY_FILE, BRANCHES_FILE]
+    names = [RESULTS_FILE, SUMMARY_FILE, BRANCHES_FILE]
     names += [STORE_FILE + suffix for suffix in ("", "-wal", "-shm")]
     for name in names:
         (folder / name).unlink(missing_ok=True)
+    for tmp in folder.glob(RESULTS_FILE + ".*.tmp"):  # left by a writer that was killed
+        tmp.unlink()
     for plan in (folder / "plans").glob("n*/branch_*.csv"):
         plan.unlink()
 

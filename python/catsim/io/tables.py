@@ -19,6 +19,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from catsim.io.atomic import atomic_open
 from catsim.planning.records import StepFailure, StepRecord, TrackResult
 
 if TYPE_CHECKING:
@@ -139,8 +140,7 @@ def _cell(value: Any) -> Any:
 
 def write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
     """Write one CSV file (non-finite numbers and None as empty cells)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path, newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(header)
         for row in rows:
@@ -161,7 +161,7 @@ def write_tables(
     """
     if (out / "results.json").is_file():
         for old in (out / "plans").glob("n*/branch_*.csv"):
-            old.unlink()
+            old.unlink(missing_ok=True)  # another writer may have removed it already
     write_csv(
         out / SUMMARY_FILE,
         SUMMARY_KEYS,
