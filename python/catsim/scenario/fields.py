@@ -25,10 +25,12 @@ from catsim.scenario.spec import (
 )
 from catsim.units import LENGTH_UNITS_TO_CM
 from catsim.vessels.fractal import max_tree_depth
+from catsim.vessels.network import DEFAULT_JOIN_TOLERANCE_CM
 
 __all__ = [
     "CATHETER",
     "CENTERLINE",
+    "NETWORK",
     "OMIT",
     "OPTIMIZER",
     "REQUIRED",
@@ -159,11 +161,12 @@ VESSEL: Schema = (
     ),
     Field("centerline", "table", "table: a centerline file"),
     Field("points_cm", "value", "inline centerline [[x, y], ...] in cm"),
+    Field("network", "table", "table: a centerline network (VTK, Slicer, CSV files)"),
     Field("radius_cm", "value", "vessel radius per inline point in cm"),
     Field("source_file", "value", "record of the file an inline centerline came from"),
 )
 #: The keys of [vessel] that each make a vessel; exactly one must be given.
-VESSEL_FORMS = ("tree", "pieces", "centerline", "points_cm")
+VESSEL_FORMS = ("tree", "pieces", "centerline", "points_cm", "network")
 
 TREE: Schema = (
     Field("n_br", "integer", f"tree depth, an integer from 1 to {max_tree_depth()}", minimum=1),
@@ -219,6 +222,68 @@ CENTERLINE: Schema = (
         unit="cm",
         default=None,
     ),
+)
+#: Projections of a 3-D network onto the planar tracker (3-D tracking: method.md 7).
+NETWORK_PROJECTIONS = ("best_fit_plane",)
+NETWORK: Schema = (
+    Field(
+        "files",
+        "value",
+        "a network file (.vtp, .vtk, .mrk.json, .csv, .tsv, .txt), a list of them or a "
+        "folder, relative to the scenario file",
+        default=None,
+    ),
+    Field(
+        "units",
+        "choice",
+        'length unit of the files: "mm" for imaging data (VMTK, 3D Slicer), "cm" or "m"; '
+        "catsim never guesses it",
+        choices=tuple(LENGTH_UNITS_TO_CM),
+        default=None,
+    ),
+    Field(
+        "inlet",
+        "value",
+        '"auto" (default: where most lines start), an end point index, '
+        '[line name, "start" | "end"] or [x, y, z] in cm',
+        default="auto",
+    ),
+    Field("outlets", "value", "line names to stop at (default: every end reached)", default=None),
+    Field(
+        "radius_array",
+        "value",
+        'VTK point array of the lumen radius (default "MaximumInscribedSphereRadius"; false: none)',
+        default="MaximumInscribedSphereRadius",
+    ),
+    Field(
+        "merge_tolerance_cm",
+        "number",
+        "paths closer than this share vertices (default 0.5 x the smaller lumen radius)",
+        unit="cm",
+        sign="nonnegative",
+        default=None,
+    ),
+    Field(
+        "join_tolerance_cm",
+        "number",
+        f"line ends closer than this meet (default {DEFAULT_JOIN_TOLERANCE_CM:g} cm)",
+        unit="cm",
+        default=DEFAULT_JOIN_TOLERANCE_CM,
+    ),
+    Field(
+        "projection",
+        "choice",
+        '"best_fit_plane": track the projection onto one plane (required: the tracker is planar)',
+        choices=NETWORK_PROJECTIONS,
+        default=None,
+    ),
+    Field(
+        "branches",
+        "value",
+        "inline planar branches [{id, points_cm, radius_cm}, ...] (as results record them)",
+        default=None,
+    ),
+    Field("source", "value", "record of the files an inline network came from", default=None),
 )
 TRACKING: Schema = (
     Field(

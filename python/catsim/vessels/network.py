@@ -42,6 +42,7 @@ __all__ = [
     "OrientedPiece",
     "end_points",
     "network_tree",
+    "shared_segments",
 ]
 
 #: Ends of two lines closer than this (cm) are one node (0.01 mm).
@@ -369,6 +370,26 @@ def _merge(
     if radius is not None and a.radius_cm is not None:
         rad = _readonly(np.concatenate([a.radius_cm[: j + 1], radius[k:]]))
     return NetworkBranch(name, _readonly(pts), rad, a.name, j)
+
+
+def shared_segments(
+    names: Sequence[str],
+    points: Sequence[NDArray[np.float64]],
+    radii: Sequence[NDArray[np.float64] | None],
+) -> tuple[NetworkSegment, ...]:
+    """The segment tree of branch polylines (any dimension) that share prefixes bit for bit.
+
+    The rule of :attr:`NetworkTree.segments`: a segment is a run of vertices shared
+    by the same set of branches (parents first, ids as there). Used for the
+    projected branches of a network (:mod:`catsim.vessels.network_vessel`).
+    """
+    shells = [
+        NetworkBranch(name, _readonly(p), None if r is None else _readonly(r), None, 0)
+        for name, p, r in zip(names, points, radii, strict=True)
+    ]
+    if not shells:
+        raise ValueError("shared_segments: needs at least one branch")
+    return _segments(shells)
 
 
 def _shared(a: NDArray[np.float64], b: NDArray[np.float64]) -> int:
