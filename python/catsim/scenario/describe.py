@@ -19,6 +19,62 @@ def _g(x: float) -> str:
     return f"{x:.6g}"
 
 
+#: Branches listed one per line in a network summary (the rest are counted).
+_MAX_BRANCH_LINES = 12
+
+
+def _network_lines(s: Scenario, source: dict) -> list[str]:
+    """Per branch: tracked and 3-D length, lumen radius range, out-of-plane distance;
+    then warnings: branches farther from the plane than their lumen, and impassable
+    parts (lumen radius <= catheter radius)."""
+    from catsim.vessels.network_vessel import impassable_parts
+
+    oop = source.get("branch_out_of_plane_cm") or {}
+    full = source.get("lengths_3d_cm") or {}
+    branches = s.vessel.branches
+    width = max(6, *(len(b.id) for b in branches[:_MAX_BRANCH_LINES]))
+    out = [f"           {'branch':<{width}}  length cm  3-D cm  lumen radius cm  off plane cm"]
+    warn = []
+    for k, b in enumerate(branches):
+        radius = "-"
+        if b.radius_cm is not None:
+            radius = f"{float(b.radius_cm.min()):.3g}..{float(b.radius_cm.max()):.3g}"
+        full_text = f"{full[b.id]:.4g}" if b.id in full else "-"
+        off = f"{oop[b.id]:.3g}" if b.id in oop else "-"
+        if k < _MAX_BRANCH_LINES:
+            out.append(
+                f"           {b.id:<{width}}  {b.length_cm:<9.4g}  {full_text:<6}  "
+                f"{radius:<15}  {off}"
+            )
+        if b.id in oop and b.radius_cm is not None and oop[b.id] > float(b.radius_cm.min()):
+            warn.append(
+                f"warning: branch {b.id!r} lies up to {oop[b.id]:.4g} cm from the plane, "
+                f"more than its smallest lumen radius {float(b.radius_cm.min()):.4g} cm: "
+                "its projection is a rough approximation"
+            )
+    if len(s.vessel.branches) > _MAX_BRANCH_LINES:
+        out.append(f"           ... ({len(s.vessel.branches) - _MAX_BRANCH_LINES} more branches)")
+    if "out_of_plane_cm" in source:
+        radii = [float(b.radius_cm.min()) for b in s.vessel.branches if b.radius_cm is not None]
+        versus = f"; smallest lumen radius {min(radii):.4g} cm" if radii else ""
+        out.append(
+            f"Planarity  up to {source['out_of_plane_cm']:.4g} cm from the best-fit plane" + versus
+        )
+    r = s.catheter.radius_cm
+    for part in impassable_parts(s.vessel, r):
+        span = (
+            f"at s = {part.start_cm:.4g} cm"
+            if part.start_cm == part.end_cm
+            else f"from s = {part.start_cm:.4g} to {part.end_cm:.4g} cm"
+        )
+        warn.append(
+            f"warning: branch {part.branch!r} is impassable for the catheter (r = {_g(r)} cm): "
+            f"lumen radius <= {_g(r)} cm {span}, {part.radius_cm:.4g} cm at "
+            f"s = {part.at_cm:.4g} cm"
+        )
+    return out + ["           " + w for w in warn]
+
+
 def describe(scenario: Scenario) -> str:
     """A one-screen human summary of a scenario.
 
@@ -68,6 +124,15 @@ def describe(scenario: Scenario) -> str:
         )
     elif "pieces" in spec:
         kind = f"{len(spec['pieces'])} pieces: " + ", ".join(spec["pieces"])
+    elif "network" in spec:
+        source = spec["network"].get("source") or {}
+        files = source.get("files") or []
+        kind = "centerline network" + (
+            f": {files[0] if len(files) == 1 else f'{len(files)} files'} "
+            f"({source.get('units', '?')}), projected onto its best-fit plane"
+            if files
+            else " (inline planar branches)"
+        )
     elif "source_file" in spec and "file" in spec["source_file"]:
         sf = spec["source_file"]
         kind = f"centerline file {sf['file']} ({sf.get('units', 'cm')})"
@@ -95,6 +160,9 @@ def describe(scenario: Scenario) -> str:
             f"           branch length min {_g(lengths.min())} / mean "
             f"{_g(lengths.mean())} / max {_g(lengths.max())} cm"
         )
+
+    if "network" in spec:
+        lines.extend(_network_lines(s, dict(spec["network"].get("source") or {})))
 
     n_nominal = [t.nominal_arc_lengths(float(x)).size for x in lengths]
     nominal = (
