@@ -154,10 +154,7 @@ def test_validate_summarises_the_aorta_network(tmp_path):
     rows = {line.split()[0]: line.split() for line in text.splitlines()[1:] if line.strip()}
     assert rows["0"][1:4] == ["7.738", "7.781", "0.337..0.758"]
     assert rows["1"][1:4] == ["7.73", "7.793", "0.278..0.758"]
-    assert (
-        "Planarity  up to 0.1894 cm from the best-fit plane; smallest lumen radius 0.2776 cm"
-        in (text)
-    )
+    assert "Planarity  up to 0.1894 cm off the best-fit plane; narrowest lumen 0.2776 cm" in (text)
     assert "warning" not in text
 
 
@@ -223,7 +220,7 @@ def test_slicer_network_with_named_outlets(tmp_path):
     common = int(np.argmin(np.all(rcca[: len(rva)] == rva[: len(rcca)], axis=1)))
     assert common > root
     text = describe(s)
-    assert "warning: branch 'RVA' lies up to" in text
+    assert "warning: 'RVA' up to 3.908 cm off the plane > narrowest lumen" in text
 
 
 # ----------------------------------------------------------------------------- errors
@@ -333,8 +330,8 @@ def test_validate_reports_where_a_branch_is_impassable(tmp_path):
     # By hand: the fork is at s = 5; the narrow vertices are the 2nd and 3rd
     # diagonal steps of length sqrt(2): s = 5 + 2 sqrt(2) = 7.828 and 5 + 3 sqrt(2) = 9.243.
     assert (
-        "warning: branch 'right' is impassable for the catheter (r = 0.1 cm): lumen radius "
-        "<= 0.1 cm from s = 7.828 to 9.243 cm, 0.05 cm at s = 9.243 cm"
+        "warning: branch 'right' is impassable for r = 0.1 cm: lumen radius <= 0.1 cm "
+        "from s = 7.828 to 9.243 cm\n             (0.05 cm at s = 9.243 cm)"
     ) in text
     assert "'left' is impassable" not in text
     assert "Planarity  up to 0 cm" in text
@@ -350,3 +347,28 @@ def test_a_network_far_from_its_plane_warns_against_the_lumen_radius(tmp_path):
     network = 'files = "y.csv"\nunits = "cm"\nprojection = "best_fit_plane"\n'
     with pytest.warns(PlanarApproximationWarning, match=r"'right' [0-9.]+ cm > its smallest"):
         load_scenario(scenario_file(tmp_path, network))
+
+
+# ----------------------------------------------------------------------------- examples
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.mark.parametrize(
+    ("example", "branches"),
+    [("aorta_network.toml", ("0", "1")), ("aortic_arch_network.toml", tuple(OUTLETS))],
+)
+def test_the_network_examples_load(tmp_path, example, branches):
+    # The examples name the data relative to the repository (../../shared/data);
+    # the test points them at the copy it found.
+    text = (EXAMPLES / example).read_text(encoding="utf-8")
+    assert '"../../shared/data/' in text
+    data = AORTA.parents[1]
+    (tmp_path / example).write_text(
+        text.replace('"../../shared/data/', f'"{data.as_posix()}/'), encoding="utf-8"
+    )
+    with contextlib.ExitStack() as stack:
+        if example.startswith("aortic_arch"):
+            stack.enter_context(pytest.warns(PlanarApproximationWarning))
+        s = load_scenario(tmp_path / example)
+    assert s.vessel.branch_ids == branches

@@ -48,17 +48,16 @@ def _network_lines(s: Scenario, source: dict) -> list[str]:
             )
         if b.id in oop and b.radius_cm is not None and oop[b.id] > float(b.radius_cm.min()):
             warn.append(
-                f"warning: branch {b.id!r} lies up to {oop[b.id]:.4g} cm from the plane, "
-                f"more than its smallest lumen radius {float(b.radius_cm.min()):.4g} cm: "
-                "its projection is a rough approximation"
+                f"warning: {b.id!r} up to {oop[b.id]:.4g} cm off the plane > "
+                f"narrowest lumen {float(b.radius_cm.min()):.4g} cm"
             )
     if len(s.vessel.branches) > _MAX_BRANCH_LINES:
         out.append(f"           ... ({len(s.vessel.branches) - _MAX_BRANCH_LINES} more branches)")
     if "out_of_plane_cm" in source:
         radii = [float(b.radius_cm.min()) for b in s.vessel.branches if b.radius_cm is not None]
-        versus = f"; smallest lumen radius {min(radii):.4g} cm" if radii else ""
+        versus = f"; narrowest lumen {min(radii):.4g} cm" if radii else ""
         out.append(
-            f"Planarity  up to {source['out_of_plane_cm']:.4g} cm from the best-fit plane" + versus
+            f"Planarity  up to {source['out_of_plane_cm']:.4g} cm off the best-fit plane" + versus
         )
     r = s.catheter.radius_cm
     for part in impassable_parts(s.vessel, r):
@@ -68,9 +67,9 @@ def _network_lines(s: Scenario, source: dict) -> list[str]:
             else f"from s = {part.start_cm:.4g} to {part.end_cm:.4g} cm"
         )
         warn.append(
-            f"warning: branch {part.branch!r} is impassable for the catheter (r = {_g(r)} cm): "
-            f"lumen radius <= {_g(r)} cm {span}, {part.radius_cm:.4g} cm at "
-            f"s = {part.at_cm:.4g} cm"
+            f"warning: branch {part.branch!r} is impassable for r = {_g(r)} cm: lumen radius "
+            f"<= {_g(r)} cm {span}\n             ({part.radius_cm:.4g} cm at s = "
+            f"{part.at_cm:.4g} cm)"
         )
     return out + ["           " + w for w in warn]
 
