@@ -76,12 +76,37 @@ def positive(value: float, name: str, unit: str = "") -> float:
     return v
 
 
+#: Names of the numpy dtype kinds that are not real numbers, for messages.
+_NOT_REAL_KINDS = {
+    "b": "booleans",
+    "c": "complex numbers",
+    "U": "strings",
+    "S": "bytes",
+    "O": "objects",
+    "M": "dates",
+    "m": "time differences",
+    "V": "records",
+}
+
+
 def finite_array(value: ArrayLike, name: str, shape: tuple[int | None, ...]) -> NDArray[np.float64]:
-    """Convert to a C-contiguous float64 array of the given shape (None = any size)."""
+    """Convert to a C-contiguous float64 array of the given shape (None = any size).
+
+    Only real numbers are accepted: booleans, complex numbers (whose imaginary part
+    would be dropped), strings (``"1.5"``) and other objects raise TypeError naming
+    ``name``; a wrong shape or a NaN / inf raises ValueError.
+    """
     try:
-        arr = np.ascontiguousarray(value, dtype=np.float64)
+        raw = np.asarray(value)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{name} must be an array of numbers: {exc}") from None
+    kind = raw.dtype.kind
+    if kind == "O" and all(is_number(x) for x in raw.flat):
+        kind = "f"  # an object array of Python / numpy real numbers
+    if kind not in "iuf":
+        what = _NOT_REAL_KINDS.get(kind, f"dtype {raw.dtype}")
+        raise TypeError(f"{name} must be an array of numbers, got {what} (real numbers only)")
+    arr = np.ascontiguousarray(raw, dtype=np.float64)
     if arr.ndim != len(shape) or any(
         s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
     ):
@@ -105,6 +130,40 @@ def finite_scalar(value: object, name: str) -> float:
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return v
+
+
+def integer(
+    value: object, name: str, minimum: int | None = None, maximum: int | None = None
+) -> int:
+    """Return ``value`` as an int, or raise TypeError (not an integer: a float such as
+    1.5 or 2.0, a bool, a string) / ValueError (outside ``minimum..maximum``) naming
+    ``name``."""
+    if not is_integer(value):
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__} {value!r}")
+    v = int(value)  # type: ignore[call-overload]
+    if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+        if maximum is None:
+            allowed = f">= {minimum}"
+        elif minimum is None:
+            allowed = f"<= {maximum}"
+        else:
+            allowed = f"from {minimum} to {maximum}"
+        raise ValueError(f"{name} must be an integer {allowed}, got {v}")
+    return v
+
+
+def optional_integer(
+    value: object, name: str, minimum: int | None = None, maximum: int | None = None
+) -> int | None:
+    """None, or :func:`integer`."""
+    return None if value is None else integer(value, name, minimum, maximum)
+
+
+def flag(value: object, name: str) -> bool:
+    """Return ``value`` if it is a bool, else raise TypeError naming ``name``."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {type(value).__name__} {value!r}")
+    return bool(value)
 
 
 def did_you_mean(word: object, choices: Iterable[str], cutoff: float = 0.6) -> str | None:

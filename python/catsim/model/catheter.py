@@ -6,6 +6,8 @@ N·m. The model itself runs in the C++ core in SI units.
 
 from __future__ import annotations
 
+import math
+import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -13,11 +15,29 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from catsim import _core
-from catsim._checks import finite_array, finite_scalar, positive
+from catsim._checks import finite_array, finite_scalar, integer, positive
 from catsim.units import bending_stiffness, cm_to_m, m_to_cm
 
 if TYPE_CHECKING:
     from catsim.scenario import CatheterSpec
+
+
+#: Most sections a catheter may have (far above any actuator count in use).
+MAX_SECTIONS = 10_000
+
+
+def _stiffness(radius_cm: float, youngs_modulus_pa: float) -> float:
+    """EI (N·m²), or ValueError when it is not a positive finite float."""
+    try:
+        ei = bending_stiffness(radius_cm, youngs_modulus_pa)
+    except OverflowError:
+        ei = math.inf
+    if not (math.isfinite(ei) and ei >= sys.float_info.min):
+        raise ValueError(
+            f"bending stiffness EI = E·π·r⁴/4 = {ei!r} N·m² (radius = {radius_cm!r} cm, "
+            f"youngs_modulus = {youngs_modulus_pa!r} Pa) is not a positive finite number"
+        )
+    return ei
 
 
 class Catheter:
@@ -63,11 +83,19 @@ class Catheter:
                 raise TypeError(f"n_actuators must be an integer, got {n_actuators!r}")
             if n_actuators < 1:
                 raise ValueError(f"n_actuators must be >= 1, got {n_actuators}")
+            if n_actuators > MAX_SECTIONS:
+                raise ValueError(f"n_actuators must be at most {MAX_SECTIONS}, got {n_actuators}")
             sections = np.full(int(n_actuators), self.length / int(n_actuators))
         else:
             sections = finite_array(section_lengths, "section_lengths", (None,))
             if sections.size == 0 or np.any(sections <= 0):
                 raise ValueError(f"section_lengths must be positive, got {sections.tolist()}")
+            if sections.size > MAX_SECTIONS:
+                raise ValueError(
+                    f"section_lengths: at most {MAX_SECTIONS} sections, got {sections.size}"
+                )
+            if n_actuators is not None:
+                integer(n_actuators, "n_actuators", 1)
             if n_actuators is not None and n_actuators != sections.size:
                 raise ValueError(
                     f"n_actuators = {n_actuators} does not match {sections.size} section_lengths"
@@ -80,7 +108,11 @@ class Catheter:
         self.section_lengths: NDArray[np.float64] = sections
         self.section_lengths.flags.writeable = False
         #: EI in N·m².
-        self.bending_stiffness = bending_stiffness(self.radius, self.youngs_modulus)
+        self.bending_stiffness = _stiffness(self.radius, self.youngs_modulus)
+        if np.any(np.asarray(cm_to_m(sections)) <= 0.0):
+            raise ValueError(
+                f"section lengths {sections.tolist()!r} cm are too small to represent in metres"
+            )
         self._chain = _core.ArcChain(np.asarray(cm_to_m(sections)), self.bending_stiffness)
 
     @classmethod
@@ -150,22 +182,31 @@ class Catheter:
             Points in cm.
         """
         arc = np.linspace(0.0, self.length, 101) if s is None else finite_array(s, "s", (None,))
+        m = self._moments(moments)
         pts = self._chain.points(
-            self._moments(moments),
-            np.asarray(cm_to_m(arc)),
-            self._base(base),
-            finite_scalar(heading, "heading"),
+            m, np.asarray(cm_to_m(arc)), self._base(base), finite_scalar(heading, "heading")
         )
-        return np.asarray(m_to_cm(pts))
+        out = np.asarray(m_to_cm(pts))
+        self._check_finite(out, m)
+        return out
 
     def tip(
         self, moments: ArrayLike, base: ArrayLike = (0.0, 0.0), heading: float = np.pi / 2
     ) -> tuple[NDArray[np.float64], float]:
         """Tip point (cm) and tip heading (rad) for the given moments and base pose."""
-        point, tip_heading = self._chain.tip(
-            self._moments(moments), self._base(base), finite_scalar(heading, "heading")
-        )
-        return np.asarray(m_to_cm(point)), float(tip_heading)
+        m = self._moments(moments)
+        point, tip_heading = self._chain.tip(m, self._base(base), finite_scalar(heading, "heading"))
+        out = np.asarray(m_to_cm(point))
+        self._check_finite(out, m, float(tip_heading))
+        return out, float(tip_heading)
+
+    def _check_finite(self, points: NDArray[np.float64], moments: NDArray, *extra: float) -> None:
+        """Finite moments whose shape is not finite (M / EI or the points overflow)."""
+        if not (np.all(np.isfinite(points)) and all(np.isfinite(x) for x in extra)):
+            raise ValueError(
+                f"moments {moments.tolist()!r} N·m are too large for this catheter "
+                f"(EI = {self.bending_stiffness:.6g} N·m²): its shape is not finite"
+            )
 
     def _moments(self, moments: ArrayLike) -> NDArray[np.float64]:
         return finite_array(moments, "moments", (self.n_actuators,))

@@ -20,6 +20,27 @@ from catsim._checks import finite_array, finite_scalar, positive
 from catsim.units import cm_to_m, m_to_cm
 
 
+def _check_arc_lengths(arc_cm: NDArray[np.float64], pts: NDArray[np.float64]) -> None:
+    """The arc lengths the core computed: finite (coordinates whose distances
+    overflow give inf) and strictly increasing (a segment too short to change the
+    arc length next to the coordinates' magnitude would give a zero step)."""
+    if not np.all(np.isfinite(arc_cm)):
+        raise ValueError(
+            f"points: the centerline's length is not finite (coordinates up to "
+            f"{float(np.max(np.abs(pts))):.3g} cm); use coordinates whose distances a "
+            f"float can hold"
+        )
+    steps = np.diff(arc_cm)
+    flat = np.flatnonzero(steps <= 0.0)
+    if flat.size:
+        i = int(flat[0])
+        raise ValueError(
+            f"points {i} and {i + 1} are too close to change the arc length "
+            f"({float(np.hypot(*(pts[i + 1] - pts[i]))):.3g} cm apart at arc length "
+            f"{arc_cm[i]:.6g} cm); remove the near-duplicate point"
+        )
+
+
 class Centerline:
     """A vessel centerline through the points of an (N, 2) array in cm.
 
@@ -42,6 +63,7 @@ class Centerline:
         self.points.flags.writeable = False
         self._path = _core.Polyline(np.asarray(cm_to_m(pts)))
         self.arc_lengths: NDArray[np.float64] = np.asarray(m_to_cm(self._path.arc_lengths))
+        _check_arc_lengths(self.arc_lengths, pts)
         self.arc_lengths.flags.writeable = False
         self._extended: dict[float, Centerline] = {}
 
@@ -118,7 +140,7 @@ class Centerline:
     @staticmethod
     def _arc(s: ArrayLike) -> tuple[NDArray[np.float64], bool]:
         try:
-            arr = np.asarray(s, dtype=np.float64)
+            arr = np.asarray(s)
         except (TypeError, ValueError):
             raise TypeError(f"s must be a number or an array of numbers, got {s!r}") from None
         scalar = arr.ndim == 0

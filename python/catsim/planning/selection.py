@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+from catsim._checks import flag, integer, optional_integer
 from catsim.optimizers import OptimizerChoice, resolve_optimizer
 from catsim.planning.process_guard import Terminated
 from catsim.planning.records import ActuatorSummary, SelectionResult, StepRecord, TrackResult
@@ -98,6 +99,27 @@ class Assembler:
             self.add(sub, (records, share))
 
 
+def _check_counts(actuator_counts: Sequence[int] | None, scenario: Scenario) -> tuple[int, ...]:
+    """The actuator counts of a run: the scenario's, or integers from 1 to MAX_ACTUATORS."""
+    from catsim.scenario.spec import MAX_ACTUATORS
+
+    if actuator_counts is None:
+        return tuple(int(n) for n in scenario.catheter.actuator_counts)
+    if isinstance(actuator_counts, (str, bytes)) or not isinstance(
+        actuator_counts, Iterable
+    ):
+        raise TypeError(
+            f"actuator_counts must be a sequence of integers, got "
+            f"{type(actuator_counts).__name__} {actuator_counts!r}"
+        )
+    counts = tuple(
+        integer(n, f"actuator_counts[{i}]", 1, MAX_ACTUATORS) for i, n in enumerate(actuator_counts)
+    )
+    if not counts:
+        raise ValueError("actuator_counts must not be empty (None: the scenario's counts)")
+    return counts
+
+
 def select(
     scenario: Scenario,
     actuator_counts: Sequence[int] | None = None,
@@ -145,7 +167,11 @@ def select(
         twice): then ``complete`` is False, ``stopped_by`` says why, and only the
         finished branches are present.
     """
-    counts = tuple(int(n) for n in (actuator_counts or scenario.catheter.actuator_counts))
+    counts = _check_counts(actuator_counts, scenario)
+    seed = optional_integer(seed, "seed", 0, 2**63 - 1)
+    workers = optional_integer(workers, "workers", 1)
+    max_evaluations = optional_integer(max_evaluations, "max_evaluations", 1)
+    shared_prefixes = flag(shared_prefixes, "shared_prefixes")
     if isinstance(optimizer, OptimizerChoice):
         choice = optimizer
     else:  # validated once, here, in this process: a bad name or option fails fast

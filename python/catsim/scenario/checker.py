@@ -217,6 +217,10 @@ def _check_number(ctx: Context, name: str, value: Any, f: Field) -> float:
         raise ctx.error(name, f"must be {_number_words(f)}; NaN and inf are not allowed", value)
     if fault == "sign":
         raise ctx.error(name, f"must be {_number_words(f)}", value)
+    if f.span is not None and not f.span[0] <= value <= f.span[1]:
+        unit = f" {f.unit}" if f.unit else ""
+        why = f" ({f.span_why})" if f.span_why else ""
+        raise ctx.error(name, f"must be from {f.span[0]:g} to {f.span[1]:g}{unit}{why}", value)
     return float(value)
 
 

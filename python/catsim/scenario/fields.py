@@ -20,7 +20,10 @@ from catsim.scenario.spec import (
     BODY_METRICS,
     MAX_ACTUATORS,
     MAX_BODY_SAMPLES,
+    MAX_LENGTH_CM,
     MAX_POINTS,
+    MAX_STEPS_PER_BRANCH,
+    MIN_LENGTH_CM,
     SAMPLE_SCHEMES,
 )
 from catsim.units import LENGTH_UNITS_TO_CM
@@ -76,6 +79,9 @@ class Field:
         For numbers: ``"positive"``, ``"nonnegative"`` or ``"any"``.
     minimum, maximum : int or None
         Bounds of integers (inclusive).
+    span : (float, float) or None
+        Bounds of a number (inclusive), checked after its sign, with the words
+        ``span_why`` saying what they keep out.
     what : str
         Extra words on an integer's bounds (``"at least ..."``).
     choices : tuple of str
@@ -95,6 +101,8 @@ class Field:
     sign: str = "positive"
     minimum: int | None = None
     maximum: int | None = None
+    span: tuple[float, float] | None = None
+    span_why: str = ""
     what: str = ""
     choices: tuple[str, ...] = ()
     default: Any = REQUIRED
@@ -108,6 +116,12 @@ class Field:
 
 Schema = Sequence[Field]
 
+#: The span of lengths: 10 nm to 10 km (see :data:`~catsim.scenario.spec.MIN_LENGTH_CM`).
+LENGTH_SPAN = {
+    "span": (MIN_LENGTH_CM, MAX_LENGTH_CM),
+    "span_why": "10 nm to 10 km, the lengths catsim computes with",
+}
+
 # ------------------------------------------------------------------------------ tables
 
 TOP: Schema = (
@@ -119,8 +133,8 @@ TOP: Schema = (
     Field("optimizer", "table", "table: the default optimiser", default=None),
 )
 CATHETER: Schema = (
-    Field("length_cm", "number", "catheter length in cm, a positive number", unit="cm"),
-    Field("radius_cm", "number", "catheter radius in cm, a positive number", unit="cm"),
+    Field("length_cm", "number", "catheter length in cm, a positive number", unit="cm", **LENGTH_SPAN),
+    Field("radius_cm", "number", "catheter radius in cm, a positive number", unit="cm", **LENGTH_SPAN),
     Field("youngs_modulus_pa", "number", "Young's modulus in Pa, a positive number", unit="Pa"),
     Field(
         "actuator_count_min",
@@ -188,6 +202,7 @@ TREE: Schema = (
         "number",
         "root segment length L0 in cm, a positive number",
         unit="cm",
+        **LENGTH_SPAN,
     ),
     Field(
         "root_heading_deg",
@@ -217,6 +232,7 @@ CENTERLINE: Schema = (
         "number",
         "resample to uniform arc length at most this spacing (cm)",
         unit="cm",
+        **LENGTH_SPAN,
         default=None,
     ),
 )
@@ -261,6 +277,7 @@ TRACKING: Schema = (
         "number of nominal points (or spacing_cm)",
         minimum=1,
         maximum=MAX_POINTS,
+        what=f"at most {MAX_STEPS_PER_BRANCH} steps per branch",
         default=OMIT,
     ),
     Field(

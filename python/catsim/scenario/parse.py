@@ -31,8 +31,11 @@ from catsim.scenario.fields import (
     TRACKING,
     field_of,
 )
+from catsim.scenario.limits import check_catheter, check_work
 from catsim.scenario.spec import (
     MAX_ACTUATORS,
+    MAX_LENGTH_CM,
+    MIN_LENGTH_CM,
     SECTION_SUM_RTOL,
     CatheterSpec,
     FrozenMapping,
@@ -110,6 +113,12 @@ def _section_lengths(
         for i, x in enumerate(value):
             if number_fault(x, "positive", numpy_scalars=False) is not None:
                 raise ctx.error(f"{field}[{i}]", "must be a positive number (cm)", x)
+            if not MIN_LENGTH_CM <= x <= MAX_LENGTH_CM:
+                raise ctx.error(
+                    f"{field}[{i}]",
+                    f"must be from {MIN_LENGTH_CM:g} to {MAX_LENGTH_CM:g} cm (10 nm to 10 km)",
+                    x,
+                )
         lengths = tuple(float(x) for x in value)
         total = math.fsum(lengths)
         if abs(total - length) > SECTION_SUM_RTOL * length:
@@ -190,6 +199,8 @@ def build_scenario(
             f"{catheter.length_cm:.6g} cm",
             shortest,
         )
+    check_catheter(ctx, catheter, tracking)
+    check_work(ctx, vessel, tracking)
     optimizer = parse_optimizer(ctx, data)
     return Scenario(
         name,

@@ -34,7 +34,16 @@ __all__ = [
     "BODY_METRICS",
     "MAX_ACTUATORS",
     "MAX_BODY_SAMPLES",
+    "MAX_BRANCHES",
+    "MAX_LENGTH_CM",
     "MAX_POINTS",
+    "MAX_STEPS_PER_BRANCH",
+    "MAX_STEP_BEND_RAD",
+    "MAX_STIFFNESS_NM2",
+    "MAX_TOTAL_STEPS",
+    "MAX_VERTICES",
+    "MIN_LENGTH_CM",
+    "MIN_STIFFNESS_NM2",
     "SAMPLE_SCHEMES",
     "SECTION_SUM_RTOL",
     "BaseMotion",
@@ -46,12 +55,32 @@ __all__ = [
     "Scenario",
     "TrackingSettings",
     "nominal_arc_lengths",
+    "nominal_point_count",
 ]
 
 #: Upper limits that catch typos (an extra zero) before they cost hours of compute.
 MAX_ACTUATORS = 64
 MAX_BODY_SAMPLES = 100_000
-MAX_POINTS = 1_000_000
+#: Work a scenario may imply: nominal points (steps) on one branch, and on all
+#: branches together; branches (2^16, the deepest fractal tree: n_br = 17); vessel
+#: vertices (all branches together, resampled or built from pieces).
+MAX_STEPS_PER_BRANCH = 100_000
+MAX_TOTAL_STEPS = 20_000_000
+MAX_BRANCHES = 2**16
+MAX_VERTICES = 2_000_000
+#: The point count T of ``tracking.n_points`` is the steps of a branch.
+MAX_POINTS = MAX_STEPS_PER_BRANCH
+#: Lengths and coordinates (cm): from 10 nm to 10 km, so that every length, its
+#: square and its sum with a coordinate stay well inside a float's range and
+#: resolution. Every segment of a vessel is at least MIN_LENGTH_CM long.
+MIN_LENGTH_CM = 1e-6
+MAX_LENGTH_CM = 1e6
+#: Bending stiffness EI (N·m²): curvatures M / EI stay finite for any moment used.
+MIN_STIFFNESS_NM2 = 1e-30
+MAX_STIFFNESS_NM2 = 1e30
+#: Largest bend of the whole catheter for one step's moment change, M_max · l / EI
+#: (rad): 1e6 rad is 160,000 turns, far past any physical motion.
+MAX_STEP_BEND_RAD = 1e6
 #: Relative tolerance for explicit section lengths summing to the catheter length.
 SECTION_SUM_RTOL = 1e-6
 
@@ -199,6 +228,35 @@ class CatheterSpec:
         return out
 
 
+def nominal_point_count(
+    length_cm: float, *, spacing_cm: float | None = None, n_points: int | None = None
+) -> float:
+    """How many nominal points :func:`nominal_arc_lengths` gives, without making them.
+
+    A float, so that an absurd count (``inf`` for a spacing of 1e-300 cm) can be
+    compared with a limit before anything is allocated. Same arguments and errors
+    as :func:`nominal_arc_lengths`.
+    """
+    if number_fault(length_cm, "positive") is not None:
+        raise ValueError(f"length_cm must be a positive number, got {length_cm!r}")
+    if (spacing_cm is None) == (n_points is None):
+        raise ValueError("give exactly one of spacing_cm and n_points")
+    if n_points is not None:
+        if not is_integer(n_points) or n_points < 1:
+            raise ValueError(f"n_points must be an integer >= 1, got {n_points!r}")
+        return float(n_points)
+    if number_fault(spacing_cm, "positive") is not None:
+        raise ValueError(f"spacing_cm must be a positive number, got {spacing_cm!r}")
+    assert spacing_cm is not None
+    tol = 1e-9 * spacing_cm
+    ratio = (length_cm + tol) / spacing_cm
+    if not ratio <= 2.0 * MAX_STEPS_PER_BRANCH:  # inf included
+        return ratio
+    n_full = math.floor(ratio)
+    # The end point is added unless the last full step already reaches it.
+    return float(n_full + (0 if n_full and abs(spacing_cm * n_full - length_cm) <= tol else 1))
+
+
 def nominal_arc_lengths(
     length_cm: float, *, spacing_cm: float | None = None, n_points: int | None = None
 ) -> NDArray[np.float64]:
@@ -222,17 +280,16 @@ def nominal_arc_lengths(
     ndarray of shape (T,)
         Increasing arc lengths in cm, the last equal to ``length_cm``.
     """
-    if number_fault(length_cm, "positive") is not None:
-        raise ValueError(f"length_cm must be a positive number, got {length_cm!r}")
-    if (spacing_cm is None) == (n_points is None):
-        raise ValueError("give exactly one of spacing_cm and n_points")
+    count = nominal_point_count(length_cm, spacing_cm=spacing_cm, n_points=n_points)
+    if count > MAX_STEPS_PER_BRANCH:
+        what = f"spacing_cm = {spacing_cm!r}" if n_points is None else f"n_points = {n_points!r}"
+        raise ValueError(
+            f"{what} gives {count:.6g} nominal points on a {length_cm:.6g} cm centerline, "
+            f"more than the limit of {MAX_STEPS_PER_BRANCH} steps per branch"
+        )
     if n_points is not None:
-        if not is_integer(n_points) or n_points < 1:
-            raise ValueError(f"n_points must be an integer >= 1, got {n_points!r}")
         return length_cm * np.arange(1, int(n_points) + 1) / int(n_points)
     assert spacing_cm is not None
-    if number_fault(spacing_cm, "positive") is not None:
-        raise ValueError(f"spacing_cm must be a positive number, got {spacing_cm!r}")
     tol = 1e-9 * spacing_cm
     n_full = math.floor((length_cm + tol) / spacing_cm)
     s = spacing_cm * np.arange(1, n_full + 1, dtype=np.float64)

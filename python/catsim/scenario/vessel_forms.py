@@ -10,6 +10,7 @@ Pure Python + numpy: this module does not need the compiled core.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -38,13 +39,21 @@ from catsim.scenario.fields import (
     Schema,
     field_of,
 )
-from catsim.scenario.spec import TrackingSettings
+from catsim.scenario.limits import (
+    check_centerline_rows,
+    check_pieces,
+    check_resampling,
+    check_tree,
+    check_vessel,
+)
+from catsim.scenario.spec import MAX_VERTICES, TrackingSettings
+from catsim.units import LENGTH_UNITS_TO_CM
 from catsim.vessels.files import (
     CenterlineFileError,
     LoadedCenterline,
     PlanarApproximationWarning,
     centerline_from_points,
-    load_centerline,
+    read_centerline_columns,
 )
 from catsim.vessels.fractal import FractalTreeParams, fractal_tree, max_tree_depth
 from catsim.vessels.pieces import PieceError, parse_pieces, pieces_to_polyline
@@ -102,6 +111,7 @@ def _tree(
         )
     n_br = read_field(ctx, tt, tp, field_of(TREE, "n_br").but(maximum=depth))
     values = read_fields(ctx, tt, tp, TREE, [f.key for f in TREE if f.key != "n_br"])
+    check_tree(ctx, tp, n_br, values)
     params = FractalTreeParams(n_br=n_br, **values)
     spec: VesselSpec = {"name": name, "tree": {"n_br": params.n_br, **values}}
     return fractal_tree(params, name=name), spec
@@ -132,6 +142,7 @@ def _pieces(
     except PieceError as exc:
         index = exc.index if exc.index is not None else 0
         raise ctx.error(f"{field}[{index}]", exc.reason, raw[index]) from None
+    check_pieces(ctx, field, pieces, raw, start)
     points = pieces_to_polyline(pieces, start=start, heading_deg=heading)
     spec = {
         "name": name,
@@ -164,6 +175,20 @@ def _points_spec(name: str, loaded: LoadedCenterline) -> VesselSpec:
     return spec
 
 
+def _load_checked(
+    ctx: Context, field: str, file_text: str, path: Path, units: str
+) -> LoadedCenterline:
+    """A centerline file read, its size and coordinates checked before anything is
+    computed from them, then cleaned (not resampled)."""
+    columns = read_centerline_columns(path)
+    names = ["x", "y", "z"] if "z" in columns else ["x", "y"]
+    raw = np.column_stack([columns[n] for n in names])
+    scale = LENGTH_UNITS_TO_CM.get(units, 1.0)
+    with np.errstate(over="ignore"):
+        check_centerline_rows(ctx, field, raw * scale, file_text, rows="data row")
+    return centerline_from_points(raw, radius=columns.get("radius"), units=units, source=path)
+
+
 def _centerline_file(
     ctx: Context, t: Mapping[str, Any], p: str, name: str, tracking: TrackingSettings
 ) -> tuple[Vessel, VesselSpec]:
@@ -174,7 +199,16 @@ def _centerline_file(
     if not path.is_absolute():
         path = (ctx.base_dir / path).resolve()  # relative to the scenario file, not cwd
     try:
-        loaded = load_centerline(path, units=units, resample_spacing_cm=resample)
+        loaded = _load_checked(ctx, join(cp, "file"), file_text, path, units)
+        if resample is not None:
+            field = join(cp, "resample_spacing_cm")
+            check_resampling(ctx, field, loaded.length_cm, resample)
+            again = centerline_from_points(
+                loaded.points, radius=loaded.radius_cm, resample_spacing_cm=resample, source=path
+            )
+            loaded = dataclasses.replace(
+                loaded, points=again.points, radius_cm=again.radius_cm, resampled=True
+            )
     except CenterlineFileError as exc:
         raise ctx.error(join(cp, "file"), str(exc), file_text) from None
     _warn_planar(ctx, loaded, tracking, join(cp, "file"))
@@ -208,6 +242,10 @@ def _inline_points(
         raise ctx.error(
             field, "must be an array of at least two points [x, y] or [x, y, z] (cm)", raw
         )
+    if len(raw) > MAX_VERTICES:
+        raise ctx.error(
+            field, f"has {len(raw)} points, more than the limit of {MAX_VERTICES} vertices"
+        )
     width = None
     for i, row in enumerate(raw):
         if not _is_finite_row(row) or (width is not None and len(row) != width):
@@ -230,6 +268,7 @@ def _inline_points(
         if not isinstance(t["source_file"], Mapping):
             raise ctx.error(join(p, "source_file"), "must be a table", t["source_file"])
         source_file = json_ready(ctx, t["source_file"], join(p, "source_file"))
+    check_centerline_rows(ctx, field, np.array(raw, dtype=np.float64), None)
     try:
         loaded = centerline_from_points(np.array(raw, dtype=np.float64), radius=radius)
     except CenterlineFileError as exc:
@@ -283,6 +322,7 @@ def parse_vessel(
             raise ctx.error(join(p, key), f"only allowed with vessel.{owner}", t[key])
     vessel_name = read_field(ctx, t, p, field_of(VESSEL, "name").but(default=name))
     vessel, spec = FORM_PARSERS[form](ctx, t, p, vessel_name, tracking)
+    check_vessel(ctx, vessel, join(p, form))
 
     # A nominal spacing longer than a branch would leave a single, oversized step.
     if tracking.spacing_cm is not None:

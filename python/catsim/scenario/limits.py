@@ -1,0 +1,304 @@
+"""Checks of the quantities a scenario implies, made while it loads.
+
+A scenario whose every key is a valid number can still describe something catsim
+cannot compute: a bending stiffness that underflows to 0, a fractal tree whose
+deepest segments are shorter than a float can resolve, a line of 1e300 cm, or a
+spacing that asks for a billion steps a branch. Each check here names the key
+that causes the problem, the numbers and the limit (:mod:`catsim.scenario.spec`
+defines the limits):
+
+* bending stiffness EI = E·π·r⁴/4 from ``MIN_STIFFNESS_NM2`` to ``MAX_STIFFNESS_NM2``;
+* the bend of one step's moment change, M_max·l/EI, at most ``MAX_STEP_BEND_RAD``;
+* every vessel segment at least ``MIN_LENGTH_CM`` long, every branch at most
+  ``MAX_LENGTH_CM`` long, every coordinate within ±``MAX_LENGTH_CM``;
+* at most ``MAX_BRANCHES`` branches and ``MAX_VERTICES`` vertices;
+* at most ``MAX_STEPS_PER_BRANCH`` nominal points on a branch and
+  ``MAX_TOTAL_STEPS`` on all of them.
+
+The vessel is checked twice: before it is built, from the keys (so that a line of
+1e300 cm or an arc of a million turns is never drawn), then once built, from its
+points (every form, files included).
+
+Pure Python + numpy: this module does not need the compiled core.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from catsim.scenario.checker import Context, join
+from catsim.scenario.spec import (
+    MAX_BRANCHES,
+    MAX_LENGTH_CM,
+    MAX_STEP_BEND_RAD,
+    MAX_STEPS_PER_BRANCH,
+    MAX_STIFFNESS_NM2,
+    MAX_TOTAL_STEPS,
+    MAX_VERTICES,
+    MIN_LENGTH_CM,
+    MIN_STIFFNESS_NM2,
+    CatheterSpec,
+    TrackingSettings,
+    nominal_point_count,
+)
+from catsim.units import bending_stiffness
+from catsim.vessels.pieces import ArcPiece, LinePiece, Piece, _arc_step_rad, pieces_to_polyline
+from catsim.vessels.tree import Vessel
+
+__all__ = [
+    "check_catheter",
+    "check_centerline_rows",
+    "check_pieces",
+    "check_tree",
+    "check_vessel",
+    "arc_chord_count",
+    "check_resampling",
+    "check_work",
+    "limits_text",
+]
+
+
+def arc_chord_count(piece: ArcPiece) -> float:
+    """The chords :func:`~catsim.vessels.pieces.pieces_to_polyline` draws an arc with
+    (a float: ``inf`` for an absurd turn), computed by its own rule without drawing."""
+    sagitta = pieces_to_polyline.__kwdefaults__["max_sagitta_cm"]
+    ratio = abs(math.radians(piece.angle_deg)) / _arc_step_rad(piece.radius_cm, sagitta)
+    return float(max(1, math.ceil(ratio))) if math.isfinite(ratio) else math.inf
+
+
+def _g(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def limits_text() -> str:
+    """The work limits in a few words, for summaries and docs."""
+    return (
+        f"at most {MAX_STEPS_PER_BRANCH} steps per branch ({MAX_TOTAL_STEPS} in all), "
+        f"{MAX_BRANCHES} branches, {MAX_VERTICES} vertices; lengths and coordinates "
+        f"from {MIN_LENGTH_CM:g} to {MAX_LENGTH_CM:g} cm"
+    )
+
+
+# ------------------------------------------------------------------------ catheter
+
+
+def check_catheter(ctx: Context, catheter: CatheterSpec, tracking: TrackingSettings) -> None:
+    """EI representable, and the bend of one step's moment change bounded."""
+    try:
+        ei = bending_stiffness(catheter.radius_cm, catheter.youngs_modulus_pa)
+    except OverflowError:
+        ei = math.inf
+    if not MIN_STIFFNESS_NM2 <= ei <= MAX_STIFFNESS_NM2:
+        raise ctx.error(
+            "catheter.youngs_modulus_pa",
+            f"gives a bending stiffness EI = E·π·r⁴/4 = {ei:.3g} N·m² with "
+            f"catheter.radius_cm = {_g(catheter.radius_cm)}; EI must be from "
+            f"{MIN_STIFFNESS_NM2:g} to {MAX_STIFFNESS_NM2:g} N·m²",
+            catheter.youngs_modulus_pa,
+        )
+    length_m = catheter.length_cm / 100.0
+    for key in ("moment_step_max_Nm", "moment_limit_Nm"):
+        moment = getattr(tracking, key)
+        if moment is None:
+            continue
+        bend = moment * length_m / ei
+        if not bend <= MAX_STEP_BEND_RAD:
+            raise ctx.error(
+                join("tracking", key),
+                f"would bend the catheter by M·l/EI = {bend:.3g} rad (l = "
+                f"{_g(catheter.length_cm)} cm, EI = {ei:.3g} N·m²); at most "
+                f"{MAX_STEP_BEND_RAD:g} rad, i.e. {key} <= "
+                f"{MAX_STEP_BEND_RAD * ei / length_m:.3g} N·m",
+                moment,
+            )
+
+
+# --------------------------------------------------------------- vessel, from keys
+
+
+def _too_long(ctx: Context, field: str, what: str, length: float, value: Any) -> None:
+    if not length <= MAX_LENGTH_CM:
+        raise ctx.error(
+            field,
+            f"{what} {length:.3g} cm long, more than the limit of {MAX_LENGTH_CM:g} cm (10 km)",
+            value,
+        )
+
+
+def check_tree(ctx: Context, prefix: str, n_br: int, values: Mapping[str, float]) -> None:
+    """The shortest segment and the longest branch of a fractal tree, from its keys."""
+    root = values["root_length_cm"]
+    lam = {"lambda1": values["lambda1"], "lambda2": values["lambda2"]}
+    small_key = min(lam, key=lambda k: lam[k])
+    big_key = max(lam, key=lambda k: lam[k])
+    # Lengths along the branch that always takes the shorter (longer) child.
+    shortest, longest, length_short, length_long = root, 0.0, root, root
+    for _ in range(n_br):
+        longest += length_long
+        shortest = min(shortest, length_short)
+        length_short *= lam[small_key]
+        length_long *= lam[big_key]
+    if shortest < MIN_LENGTH_CM:
+        raise ctx.error(
+            join(prefix, small_key),
+            f"makes the deepest segments {shortest:.3g} cm long (root_length_cm = "
+            f"{_g(root)} times {small_key}^{n_br - 1}); every segment must be at least "
+            f"{MIN_LENGTH_CM:g} cm",
+            lam[small_key],
+        )
+    key = big_key if lam[big_key] > 1.0 else "root_length_cm"
+    _too_long(ctx, join(prefix, key), "makes the longest branch", longest, values[key])
+
+
+def check_pieces(
+    ctx: Context, field: str, pieces: Sequence[Piece], raw: Sequence[Any], start: Sequence[float]
+) -> None:
+    """Every piece's length, segment length and vertex count, and the start point."""
+    for i, x in enumerate(start):
+        if not abs(x) <= MAX_LENGTH_CM:
+            raise ctx.error(
+                f"vessel.start_cm[{i}]",
+                f"must be within ±{MAX_LENGTH_CM:g} cm (10 km) of the origin",
+                x,
+            )
+    total, vertices = 0.0, 1
+    for i, piece in enumerate(pieces):
+        where = f"{field}[{i}]"
+        if isinstance(piece, LinePiece):
+            _too_long(ctx, where, "is", piece.length_cm, raw[i])
+            if piece.length_cm < MIN_LENGTH_CM:
+                raise ctx.error(
+                    where, f"a line must be at least {MIN_LENGTH_CM:g} cm long", raw[i]
+                )
+            total += piece.length_cm
+            vertices += 1
+            continue
+        assert isinstance(piece, ArcPiece)
+        if not MIN_LENGTH_CM <= piece.radius_cm <= MAX_LENGTH_CM:
+            raise ctx.error(
+                where,
+                f"an arc radius must be from {MIN_LENGTH_CM:g} to {MAX_LENGTH_CM:g} cm",
+                raw[i],
+            )
+        _too_long(ctx, where, "is", piece.length_cm, raw[i])
+        chords = arc_chord_count(piece)
+        if chords > MAX_VERTICES:
+            raise ctx.error(
+                where,
+                f"would take {chords:.3g} vertices to draw, more than the limit of "
+                f"{MAX_VERTICES}",
+                raw[i],
+            )
+        total += piece.length_cm
+        vertices += int(chords)
+    _too_long(ctx, field, "make a vessel", total, None if not raw else raw[-1])
+    if vertices > MAX_VERTICES:
+        raise ctx.error(
+            field, f"make {vertices} vertices, more than the limit of {MAX_VERTICES}"
+        )
+
+
+def check_centerline_rows(
+    ctx: Context, field: str, points_cm: np.ndarray, value: Any, *, rows: str = "point"
+) -> None:
+    """The vertex count and coordinates of raw centerline points (in cm), before
+    they are projected, cleaned or resampled."""
+    if points_cm.shape[0] > MAX_VERTICES:
+        raise ctx.error(
+            field,
+            f"has {points_cm.shape[0]} {rows}s, more than the limit of {MAX_VERTICES} vertices",
+            value,
+        )
+    far = np.flatnonzero(~(np.abs(points_cm) <= MAX_LENGTH_CM).all(axis=1))
+    if far.size:
+        i = int(far[0])
+        raise ctx.error(
+            field,
+            f"{rows} {i} {points_cm[i].tolist()} cm lies beyond ±{MAX_LENGTH_CM:g} cm "
+            f"(10 km) of the origin",
+            value,
+        )
+
+
+def check_resampling(
+    ctx: Context, field: str, length_cm: float, spacing_cm: float
+) -> None:
+    """The vertex count resampling a centerline of ``length_cm`` would make."""
+    count = length_cm / spacing_cm + 1.0
+    if not count <= MAX_VERTICES:
+        raise ctx.error(
+            field,
+            f"would resample the {_g(length_cm)} cm centerline to {count:.3g} vertices, "
+            f"more than the limit of {MAX_VERTICES}",
+            spacing_cm,
+        )
+
+
+# -------------------------------------------------------------- vessel, once built
+
+
+def check_vessel(ctx: Context, vessel: Vessel, field: str) -> None:
+    """Branch count, vertex count, coordinates, branch and segment lengths of a
+    built vessel; ``field`` is the key that made it (named in messages)."""
+    if len(vessel.branches) > MAX_BRANCHES:
+        raise ctx.error(
+            field,
+            f"has {len(vessel.branches)} branches, more than the limit of {MAX_BRANCHES}",
+        )
+    vertices = sum(b.points.shape[0] for b in vessel.branches)
+    if vertices > MAX_VERTICES:
+        raise ctx.error(
+            field, f"has {vertices} vertices, more than the limit of {MAX_VERTICES}"
+        )
+    for b in vessel.branches:
+        name = "the centerline" if len(vessel.branches) == 1 else f"branch {b.id!r}"
+        pts = b.points
+        if not np.all(np.abs(pts) <= MAX_LENGTH_CM):
+            i = int(np.flatnonzero(~(np.abs(pts) <= MAX_LENGTH_CM).all(axis=1))[0])
+            raise ctx.error(
+                field,
+                f"{name}: vertex {i} {pts[i].tolist()} cm lies beyond ±{MAX_LENGTH_CM:g} cm "
+                f"(10 km) of the origin",
+            )
+        seg = np.hypot(*np.diff(pts, axis=0).T)
+        short = np.flatnonzero(~(seg >= MIN_LENGTH_CM))
+        if short.size:
+            i = int(short[0])
+            raise ctx.error(
+                field,
+                f"{name}: the segment from vertex {i} to {i + 1} is {seg[i]:.3g} cm long; "
+                f"every segment must be at least {MIN_LENGTH_CM:g} cm",
+            )
+        _too_long(ctx, field, f"{name} is", float(np.sum(seg)), None)
+
+
+def check_work(ctx: Context, vessel: Vessel, tracking: TrackingSettings) -> None:
+    """Nominal points (steps) per branch and in all."""
+    key = "tracking.spacing_cm" if tracking.spacing_cm is not None else "tracking.n_points"
+    value = tracking.spacing_cm if tracking.spacing_cm is not None else tracking.n_points
+    total = 0.0
+    for b in vessel.branches:
+        count = nominal_point_count(
+            b.length_cm, spacing_cm=tracking.spacing_cm, n_points=tracking.n_points
+        )
+        if count > MAX_STEPS_PER_BRANCH:
+            name = "the centerline" if len(vessel.branches) == 1 else f"branch {b.id!r}"
+            raise ctx.error(
+                key,
+                f"gives {count:.6g} nominal points (steps) on {name} "
+                f"({_g(b.length_cm)} cm long), more than the limit of "
+                f"{MAX_STEPS_PER_BRANCH} steps per branch",
+                value,
+            )
+        total += count
+    if total > MAX_TOTAL_STEPS:
+        raise ctx.error(
+            key,
+            f"gives {total:.6g} nominal points (steps) on the {len(vessel.branches)} "
+            f"branches, more than the limit of {MAX_TOTAL_STEPS} in all",
+            value,
+        )
