@@ -15,14 +15,22 @@ __all__ = [
     "HELP_FORMATTER",
     "MAX_ACTUATORS",
     "add_command",
+    "MAX_WORKERS",
+    "actuators_arg",
     "add_run_options",
+    "cap_workers",
     "count_arg",
     "parse_actuators",
     "parse_options",
     "positive_int",
     "seed_arg",
+    "workers_arg",
     "wrap",
 ]
+
+#: Most worker processes ``--workers`` accepts (the run caps them further at the
+#: number of cores and of work units, see :func:`cap_workers`).
+MAX_WORKERS = 1024
 
 
 #: Help formatter of every parser: descriptions and epilogs keep their line breaks.
@@ -143,6 +151,69 @@ def seed_arg(text: str) -> int:
     if not 0 <= value < 2**63:
         raise argparse.ArgumentTypeError(f"must be from 0 to 2^63 - 1, got {value}")
     return value
+
+
+def workers_arg(text: str) -> int:
+    """A worker count from 1 to :data:`MAX_WORKERS` (argparse type)."""
+    value = _integer(text, "a positive integer")
+    if not 1 <= value <= MAX_WORKERS:
+        raise argparse.ArgumentTypeError(
+            f"must be from 1 to {MAX_WORKERS}, got {value}"
+            if len(text) <= 30
+            else f"must be from 1 to {MAX_WORKERS}, got a {len(text.strip())}-digit number"
+        )
+    return value
+
+
+def actuators_arg(text: str) -> tuple[int, ...]:
+    """``--actuators`` as an argparse type: :func:`parse_actuators`, so that an empty
+    or malformed value is a usage error (exit 2), never "the default counts"."""
+    try:
+        return parse_actuators(text)
+    except UsageError as exc:
+        raise argparse.ArgumentTypeError(exc.reason.removeprefix(f"--actuators {text!r}: "))
+
+
+def cap_workers(requested: int | None, cores: int | None, units: int) -> tuple[int, str | None]:
+    """The worker processes a run starts, and a note when fewer than requested.
+
+    Parameters
+    ----------
+    requested : int or None
+        ``--workers`` (None: as many as there are cores).
+    cores : int or None
+        ``os.cpu_count()`` (None counts as 1).
+    units : int
+        The most units of work that can run at the same time (e.g. the branch
+        groups of a selection); a worker beyond them would only wait.
+
+    Returns
+    -------
+    (workers, note)
+        ``min(requested, cores, units)``, at least 1; ``note`` says why when an
+        explicit request was lowered, else None.
+
+    Examples
+    --------
+    >>> cap_workers(1000, 8, 32)
+    (8, 'note: --workers 1000 lowered to 8 (8 cores, 32 units of work)')
+    >>> cap_workers(None, 8, 4)
+    (4, None)
+    """
+    n_cores = max(1, int(cores or 1))
+    n_units = max(1, int(units))
+    want = n_cores if requested is None else int(requested)
+    if want < 1:
+        raise ValueError(f"workers must be >= 1, got {want}")
+    workers = min(want, n_cores, n_units)
+    if requested is None or workers == want:
+        return workers, None
+    unit_word = "unit" if n_units == 1 else "units"
+    core_word = "core" if n_cores == 1 else "cores"
+    return workers, (
+        f"note: --workers {want} lowered to {workers} ({n_cores} {core_word}, "
+        f"{n_units} {unit_word} of work)"
+    )
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:

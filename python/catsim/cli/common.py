@@ -26,6 +26,7 @@ __all__ = [
     "EXIT_USAGE",
     "UsageError",
     "check_optimizer",
+    "check_scenario_optimizer",
     "load_results",
     "load_scenario",
     "note",
@@ -68,6 +69,33 @@ def check_optimizer(name: str, options: Mapping[str, Any]) -> Any:
         return create_optimizer(name, options)
     except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
+
+
+def check_scenario_optimizer(scenario: Any) -> Any:
+    """The scenario's own optimiser, resolved; a bad name or option is a
+    :class:`~catsim.scenario.ScenarioError` at ``optimizer.name`` or
+    ``optimizer.options.<option>`` (exit 2)."""
+    import re
+
+    from catsim.optimizers import resolve_optimizer
+    from catsim.scenario import ScenarioError
+
+    spec = scenario.optimizer
+    try:
+        return resolve_optimizer(spec.name, dict(spec.options))
+    except (ValueError, TypeError) as exc:
+        reason = str(exc).removeprefix(f"optimizer {spec.name!r}: ")
+        option = re.search(r"option '([^']+)'", reason)
+        key = None if option is None else option.group(1)
+        if key is not None and key.strip().replace("-", "_") in spec.options:
+            key = key.strip().replace("-", "_")
+        if key is not None and key in spec.options:
+            raise ScenarioError(
+                scenario.source, f"optimizer.options.{key}", reason, spec.options[key]
+            ) from None
+        if key is not None:  # an option the plugin does not declare, spelled otherwise
+            raise ScenarioError(scenario.source, "optimizer.options", reason) from None
+        raise ScenarioError(scenario.source, "optimizer.name", reason, spec.name) from None
 
 
 def out_dir(args: argparse.Namespace, scenario_name: str) -> Path:

@@ -6,7 +6,7 @@ import argparse
 from collections.abc import Sequence
 
 from catsim.cli.args import add_command
-from catsim.cli.common import EXIT_OK, load_scenario
+from catsim.cli.common import EXIT_OK, check_scenario_optimizer, load_scenario
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -25,8 +25,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    """Print the scenario's summary; exit 0 (a bad scenario is exit 2)."""
+    """Print the scenario's summary; exit 0 (a bad scenario, optimiser name or
+    option is exit 2)."""
     from catsim.scenario import describe
 
-    print(describe(load_scenario(args.file)))
+    scenario = load_scenario(args.file)
+    check_scenario_optimizer(scenario)  # a ScenarioError: exit 2 like a bad field
+    print(describe(scenario))
     return EXIT_OK

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from catsim.errors import NO_VALUE
 from catsim.scenario.checker import Context, join
 from catsim.scenario.spec import (
     MAX_BRANCHES,
@@ -120,7 +121,9 @@ def check_catheter(ctx: Context, catheter: CatheterSpec, tracking: TrackingSetti
 # --------------------------------------------------------------- vessel, from keys
 
 
-def _too_long(ctx: Context, field: str, what: str, length: float, value: Any) -> None:
+def _too_long(
+    ctx: Context, field: str, what: str, length: float, value: Any = NO_VALUE
+) -> None:
     if not length <= MAX_LENGTH_CM:
         raise ctx.error(
             field,
@@ -195,7 +198,7 @@ def check_pieces(
             )
         total += piece.length_cm
         vertices += int(chords)
-    _too_long(ctx, field, "make a vessel", total, None if not raw else raw[-1])
+    _too_long(ctx, field, "make a vessel", total)
     if vertices > MAX_VERTICES:
         raise ctx.error(
             field, f"make {vertices} vertices, more than the limit of {MAX_VERTICES}"
@@ -203,24 +206,26 @@ def check_pieces(
 
 
 def check_centerline_rows(
-    ctx: Context, field: str, points_cm: np.ndarray, value: Any, *, rows: str = "point"
+    ctx: Context, field: str, points_cm: np.ndarray, value: Any, *, inline: bool
 ) -> None:
     """The vertex count and coordinates of raw centerline points (in cm), before
-    they are projected, cleaned or resampled."""
+    they are projected, cleaned or resampled: the rows of a file (``value`` is the
+    file name; rows are counted from 1) or inline points (``field[i]`` is named)."""
+    rows = "points" if inline else "data rows"
     if points_cm.shape[0] > MAX_VERTICES:
         raise ctx.error(
             field,
-            f"has {points_cm.shape[0]} {rows}s, more than the limit of {MAX_VERTICES} vertices",
+            f"has {points_cm.shape[0]} {rows}, more than the limit of {MAX_VERTICES} vertices",
             value,
         )
     far = np.flatnonzero(~(np.abs(points_cm) <= MAX_LENGTH_CM).all(axis=1))
     if far.size:
         i = int(far[0])
+        beyond = f"beyond ±{MAX_LENGTH_CM:g} cm (10 km) of the origin"
+        if inline:
+            raise ctx.error(f"{field}[{i}]", f"lies {beyond}", points_cm[i].tolist())
         raise ctx.error(
-            field,
-            f"{rows} {i} {points_cm[i].tolist()} cm lies beyond ±{MAX_LENGTH_CM:g} cm "
-            f"(10 km) of the origin",
-            value,
+            field, f"data row {i + 1}: the point {points_cm[i].tolist()} cm lies {beyond}", value
         )
 
 
@@ -241,18 +246,19 @@ def check_resampling(
 # -------------------------------------------------------------- vessel, once built
 
 
-def check_vessel(ctx: Context, vessel: Vessel, field: str) -> None:
+def check_vessel(ctx: Context, vessel: Vessel, field: str, value: Any = NO_VALUE) -> None:
     """Branch count, vertex count, coordinates, branch and segment lengths of a
-    built vessel; ``field`` is the key that made it (named in messages)."""
+    built vessel; ``field`` (= ``value``) is the key that made it."""
     if len(vessel.branches) > MAX_BRANCHES:
         raise ctx.error(
             field,
             f"has {len(vessel.branches)} branches, more than the limit of {MAX_BRANCHES}",
+            value,
         )
     vertices = sum(b.points.shape[0] for b in vessel.branches)
     if vertices > MAX_VERTICES:
         raise ctx.error(
-            field, f"has {vertices} vertices, more than the limit of {MAX_VERTICES}"
+            field, f"has {vertices} vertices, more than the limit of {MAX_VERTICES}", value
         )
     for b in vessel.branches:
         name = "the centerline" if len(vessel.branches) == 1 else f"branch {b.id!r}"
@@ -263,6 +269,7 @@ def check_vessel(ctx: Context, vessel: Vessel, field: str) -> None:
                 field,
                 f"{name}: vertex {i} {pts[i].tolist()} cm lies beyond ±{MAX_LENGTH_CM:g} cm "
                 f"(10 km) of the origin",
+                value,
             )
         seg = np.hypot(*np.diff(pts, axis=0).T)
         short = np.flatnonzero(~(seg >= MIN_LENGTH_CM))
@@ -272,8 +279,9 @@ def check_vessel(ctx: Context, vessel: Vessel, field: str) -> None:
                 field,
                 f"{name}: the segment from vertex {i} to {i + 1} is {seg[i]:.3g} cm long; "
                 f"every segment must be at least {MIN_LENGTH_CM:g} cm",
+                value,
             )
-        _too_long(ctx, field, f"{name} is", float(np.sum(seg)), None)
+        _too_long(ctx, field, f"{name} is", float(np.sum(seg)), value)
 
 
 def check_work(ctx: Context, vessel: Vessel, tracking: TrackingSettings) -> None:

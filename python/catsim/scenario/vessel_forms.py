@@ -185,7 +185,7 @@ def _load_checked(
     raw = np.column_stack([columns[n] for n in names])
     scale = LENGTH_UNITS_TO_CM.get(units, 1.0)
     with np.errstate(over="ignore"):
-        check_centerline_rows(ctx, field, raw * scale, file_text, rows="data row")
+        check_centerline_rows(ctx, field, raw * scale, file_text, inline=False)
     return centerline_from_points(raw, radius=columns.get("radius"), units=units, source=path)
 
 
@@ -268,7 +268,7 @@ def _inline_points(
         if not isinstance(t["source_file"], Mapping):
             raise ctx.error(join(p, "source_file"), "must be a table", t["source_file"])
         source_file = json_ready(ctx, t["source_file"], join(p, "source_file"))
-    check_centerline_rows(ctx, field, np.array(raw, dtype=np.float64), None)
+    check_centerline_rows(ctx, field, np.array(raw, dtype=np.float64), raw, inline=True)
     try:
         loaded = centerline_from_points(np.array(raw, dtype=np.float64), radius=radius)
     except CenterlineFileError as exc:
@@ -322,7 +322,10 @@ def parse_vessel(
             raise ctx.error(join(p, key), f"only allowed with vessel.{owner}", t[key])
     vessel_name = read_field(ctx, t, p, field_of(VESSEL, "name").but(default=name))
     vessel, spec = FORM_PARSERS[form](ctx, t, p, vessel_name, tracking)
-    check_vessel(ctx, vessel, join(p, form))
+    if form == "centerline":
+        check_vessel(ctx, vessel, join(p, "centerline.file"), t["centerline"]["file"])
+    else:
+        check_vessel(ctx, vessel, join(p, form))
 
     # A nominal spacing longer than a branch would leave a single, oversized step.
     if tracking.spacing_cm is not None:
