@@ -14,9 +14,9 @@ from catsim.scenario.spec import MAX_ACTUATORS  # the same limit as scenario fil
 __all__ = [
     "HELP_FORMATTER",
     "MAX_ACTUATORS",
-    "add_command",
     "MAX_WORKERS",
     "actuators_arg",
+    "add_command",
     "add_run_options",
     "cap_workers",
     "count_arg",
@@ -171,7 +171,9 @@ def actuators_arg(text: str) -> tuple[int, ...]:
     try:
         return parse_actuators(text)
     except UsageError as exc:
-        raise argparse.ArgumentTypeError(exc.reason.removeprefix(f"--actuators {text!r}: "))
+        raise argparse.ArgumentTypeError(
+            exc.reason.removeprefix(f"--actuators {text!r}: ")
+        ) from None
 
 
 def cap_workers(requested: int | None, cores: int | None, units: int) -> tuple[int, str | None]:

@@ -5,9 +5,13 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from catsim.cli.args import add_command, count_arg, positive_int
-from catsim.cli.common import EXIT_OK, load_results
+from catsim.cli.common import EXIT_OK, load_results, note
+
+if TYPE_CHECKING:
+    from catsim.io.results import RunResults
 
 EPILOG = """\
 writes into DIR/figures (or --out): tree.png/.svg (branches coloured by the first
@@ -56,20 +60,61 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR2", help="figure folder (default DIR/figures)")
 
 
+def _default_trajectory(results: RunResults, args: argparse.Namespace) -> tuple[int, str] | None:
+    """The (count, branch) the figures show: as asked, else the default one
+    (:func:`~catsim.cli.common.pick_track`) or, in an interrupted run that lacks it,
+    the largest count and first branch that were tracked, with a note. None when the
+    run has no trajectory at all and none was asked for."""
+    n = results.default_actuators if args.actuators is None else args.actuators
+    branch = results.branch_ids[0] if args.branch is None else args.branch
+    if args.actuators is not None or branch in results.tracks.get(n, {}):
+        return n, branch
+    tracked = [k for k in results.actuator_counts if results.tracks.get(k)]
+    if args.branch is not None:
+        tracked = [k for k in tracked if args.branch in results.tracks[k]]
+    if not tracked:
+        if args.branch is not None:
+            return n, branch  # results.track names what exists
+        note(args, f"note: {_missing(results, n)}; no trajectory was tracked: tree figure only")
+        return None
+    got = tracked[-1]
+    got_branch = branch if args.branch is not None else next(iter(results.tracks[got]))
+    note(
+        args,
+        f"note: {_missing(results, n, branch)}; showing {got} actuators, branch {got_branch!r}",
+    )
+    return got, got_branch
+
+
+def _missing(results: RunResults, n: int, branch: str | None = None) -> str:
+    done = sum(len(t) for t in results.tracks.values())
+    total = len(results.actuator_counts) * len(results.branch_ids)
+    state = "interrupted run" if not results.complete else "run"
+    which = f"{n} actuators" + ("" if branch is None else f", branch {branch!r}")
+    return f"{state} ({done} of {total} trajectories): no trajectory with {which}"
+
+
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    """Write the figures and print their paths, one a line; exit 0."""
+    """Write the figures and print their paths, one a line; exit 0.
+
+    The default trajectory of an interrupted run may be missing: then the largest
+    actuator count that was tracked is shown, and a note says what is missing.
+    """
     results = load_results(args.folder)
     from catsim import plotting
 
     out = Path(args.out) if args.out else results.folder / "figures"
-    n = results.default_actuators if args.actuators is None else args.actuators
-    branch = results.branch_ids[0] if args.branch is None else args.branch
-    results.track(n, branch)  # a clear error for a missing trajectory
-    if args.animate is not None:
-        results.track(n, args.animate)
-    written = plotting.make_figures(
-        results, out, n=n, branch=branch, every=args.every, animate=args.animate
-    )
+    picked = _default_trajectory(results, args)
+    if picked is None:
+        written = plotting.save_figure(plotting.plot_tree(results), out / "tree")
+    else:
+        n, branch = picked
+        results.track(n, branch)  # a clear error for a missing trajectory
+        if args.animate is not None:
+            results.track(n, args.animate)
+        written = plotting.make_figures(
+            results, out, n=n, branch=branch, every=args.every, animate=args.animate
+        )
     for path in written:
         print(path)
     return EXIT_OK

@@ -20,6 +20,7 @@ from catsim.io.tables import plan_csv_path
 from catsim.planning.records import TrackResult
 
 __all__ = [
+    "RecordFieldError",
     "read_float",
     "read_int",
     "record_from_dict",
@@ -30,6 +31,37 @@ __all__ = [
 ]
 
 R = TypeVar("R")
+
+
+class RecordFieldError(ValueError):
+    """A value of a record that cannot be read, with the dotted path to it inside
+    the record (``steps[3].d_tip``) and the reason."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"{path}: {reason}")
+
+    def within(self, outer: str) -> RecordFieldError:
+        """The same error one level up (``outer`` is a field name or ``[i]``)."""
+        sep = "" if self.path.startswith("[") else "."
+        return RecordFieldError(f"{outer}{sep}{self.path}", self.reason)
+
+
+def _at(path: str, read: Callable[[Any], Any], value: Any) -> Any:
+    """``read(value)``, a failure re-raised as a :class:`RecordFieldError` at ``path``."""
+    try:
+        return read(value)
+    except RecordFieldError as exc:
+        raise exc.within(path) from None
+    except (TypeError, ValueError) as exc:
+        raise RecordFieldError(path, str(exc)) from None
+
+
+def _items(value: Any) -> Any:
+    if not isinstance(value, (list, tuple)):
+        raise TypeError(f"expected an array, got {value!r}")
+    return value
 
 
 def strict_json(value: Any) -> Any:
@@ -103,17 +135,19 @@ def _reader(hint: Any) -> Callable[[Any], Any]:
         return lambda value: None if value is None else read(value)
     if origin is list:
         item = _reader(args[0])
-        return lambda value: [item(v) for v in value]
+        return lambda value: [_at(f"[{i}]", item, v) for i, v in enumerate(_items(value))]
     if origin is tuple:
         if len(args) == 2 and args[1] is Ellipsis:
             item = _reader(args[0])
-            return lambda value: tuple(item(v) for v in value)
+            return lambda value: tuple(_at(f"[{i}]", item, v) for i, v in enumerate(_items(value)))
         items = [_reader(a) for a in args]
 
         def fixed(value: Any) -> tuple[Any, ...]:
-            if len(value) != len(items):
+            if len(_items(value)) != len(items):
                 raise ValueError(f"expected {len(items)} values, got {len(value)}")
-            return tuple(read(v) for read, v in zip(items, value, strict=True))
+            return tuple(
+                _at(f"[{i}]", read, v) for i, (read, v) in enumerate(zip(items, value, strict=True))
+            )
 
         return fixed
     raise TypeError(f"no JSON reader for the type {hint!r}")
@@ -147,13 +181,15 @@ def record_from_dict(cls: type[R], data: Mapping[str, Any]) -> R:
     ------
     KeyError
         A required field is missing.
-    TypeError, ValueError
-        A value of the wrong type or length.
+    RecordFieldError
+        A value of the wrong type or length (a ValueError naming the field).
     """
+    if not isinstance(data, Mapping):
+        raise TypeError(f"expected an object, got {data!r}")
     values = {}
     for name, read, required in _readers(cls):
         if name in data:
-            values[name] = read(data[name])
+            values[name] = _at(name, read, data[name])
         elif required:
             raise KeyError(name)
     return cls(**values)

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 from catsim.errors import CatsimError
 from catsim.io.encoding import (
+    RecordFieldError,
     read_float,
     read_int,
     record_from_dict,
@@ -341,6 +342,9 @@ class RunResults:
 
         file = Path(file)
         _check_header(data, file)
+        counts = _check_counts(data["actuator_counts"], file)
+        branch_ids = _check_branch_ids(data["branch_ids"], file)
+        _check_scenario(data["scenario"], file)
         by_actuators = []
         for i, row in enumerate(data["by_actuators"]):
             if not isinstance(row, dict):
@@ -348,44 +352,62 @@ class RunResults:
             for key in SUMMARY_KEYS:
                 if key not in row:
                     raise ResultsError(file, f"by_actuators[{i}].{key}", "missing required key")
-            by_actuators.append(record_from_dict(ActuatorSummary, row))
+            try:
+                summary = record_from_dict(ActuatorSummary, row)
+            except RecordFieldError as exc:
+                raise ResultsError(file, f"by_actuators[{i}].{exc.path}", exc.reason) from None
+            _check_summary(summary, counts, file, f"by_actuators[{i}]")
+            by_actuators.append(summary)
+        selected = _check_selected(data["selected_actuators"], counts, by_actuators, file)
         tracks: dict[int, dict[str, TrackResult]] = {}
         shares: dict[int, dict[str, float]] = {}
         for n_text, by_branch in data["tracks"].items():
             if not isinstance(by_branch, dict):
                 raise ResultsError(file, f"tracks.{n_text}", "must be an object branch -> record")
-            n = int(n_text)
+            n = _count_key(n_text, counts, file, f"tracks.{n_text}")
             tracks[n], shares[n] = {}, {}
             for b, t in by_branch.items():
+                if b not in branch_ids:
+                    raise ResultsError(
+                        file, f"tracks.{n_text}.{b}", "is not one of the run's branch_ids"
+                    )
                 try:
+                    if not isinstance(t, dict):
+                        raise TypeError(f"expected an object, got {t!r}")
                     tracks[n][b] = track_from_dict(t)
                     shares[n][b] = read_float(t.get("time_share_s"))
+                except RecordFieldError as exc:
+                    raise ResultsError(
+                        file,
+                        f"tracks.{n_text}.{b}.{exc.path}",
+                        f"not a valid trajectory record: {exc.reason}",
+                    ) from None
                 except (KeyError, TypeError, IndexError, ValueError) as exc:
                     detail = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
                     raise ResultsError(
                         file, f"tracks.{n_text}.{b}", f"not a valid trajectory record: {detail}"
                     ) from None
+                if tracks[n][b].n_actuators != n or tracks[n][b].branch != b:
+                    raise ResultsError(
+                        file,
+                        f"tracks.{n_text}.{b}",
+                        f"holds the trajectory of branch {tracks[n][b].branch!r} with "
+                        f"{tracks[n][b].n_actuators} actuators",
+                    )
+        extras = _read_extras(data, counts, file)
         return cls(
             kind=str(data["kind"]),
             complete=data["complete"],
             scenario=data["scenario"],
             optimizer=data["optimizer"],
-            seed=read_int(data["seed"]),
-            actuator_counts=tuple(int(n) for n in data["actuator_counts"]),
-            branch_ids=tuple(str(b) for b in data["branch_ids"]),
+            actuator_counts=counts,
+            branch_ids=branch_ids,
             by_actuators=by_actuators,
-            selected_actuators=data["selected_actuators"],
+            selected_actuators=selected,
             tracks=tracks,
             time_share_s=shares,
-            steps_solved={int(n): int(v) for n, v in data.get("steps_solved", {}).items()},
-            shared_prefixes=bool(data.get("shared_prefixes", True)),
-            workers=int(data.get("workers", 1)),
-            wall_time_s=read_float(data.get("wall_time_s")),
-            created=data.get("created"),
-            command=data.get("command"),
-            versions=dict(data.get("versions", {})),
-            units=dict(data.get("units", UNITS)),
             folder=file.parent,
+            **extras,
         )
 
 
@@ -412,3 +434,145 @@ def _check_header(data: Any, file: Path) -> None:
     sel = data["selected_actuators"]
     if sel is not None and (isinstance(sel, bool) or not isinstance(sel, int)):
         raise ResultsError(file, "selected_actuators", f"must be an integer or null, got {sel!r}")
+
+
+_KINDS = ("selection", "track")
+
+
+def _count_key(text: Any, counts: tuple[int, ...], file: Path, field: str) -> int:
+    """An actuator count written as a JSON key (``"2"``), one of the run's counts."""
+    try:
+        n = int(str(text))
+    except ValueError:
+        n = None
+    if n is None or str(n) != str(text) or n not in counts:
+        raise ResultsError(
+            file, field, f"must be one of the run's actuator_counts {list(counts)}, got {text!r}"
+        )
+    return n
+
+
+def _check_counts(raw: list[Any], file: Path) -> tuple[int, ...]:
+    from catsim.scenario.spec import MAX_ACTUATORS
+
+    if not raw:
+        raise ResultsError(file, "actuator_counts", "must not be empty")
+    for i, n in enumerate(raw):
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_ACTUATORS:
+            raise ResultsError(
+                file,
+                f"actuator_counts[{i}]",
+                f"must be an integer from 1 to {MAX_ACTUATORS}, got {n!r}",
+            )
+    if list(raw) != sorted(set(raw)):
+        raise ResultsError(file, "actuator_counts", f"must be increasing, got {raw!r}")
+    return tuple(raw)
+
+
+def _check_branch_ids(raw: list[Any], file: Path) -> tuple[str, ...]:
+    if not raw:
+        raise ResultsError(
+            file, "branch_ids", "must not be empty (a run tracks one branch at least)"
+        )
+    for i, b in enumerate(raw):
+        if not isinstance(b, str):
+            raise ResultsError(file, f"branch_ids[{i}]", f"must be a string, got {b!r}")
+    if len(set(raw)) != len(raw):
+        raise ResultsError(file, "branch_ids", "must not repeat a branch")
+    return tuple(raw)
+
+
+def _check_scenario(raw: dict[str, Any], file: Path) -> None:
+    """The scenario record: its tables there, and its tracking settings valid (plans
+    and figures read them); the vessel is checked when it is rebuilt."""
+    from catsim.scenario.checker import Context, ScenarioError
+    from catsim.scenario.parse import parse_tracking
+
+    for key in ("catheter", "vessel", "tracking"):
+        if key not in raw:
+            raise ResultsError(file, f"scenario.{key}", "missing required table")
+        if not isinstance(raw[key], dict):
+            raise ResultsError(file, f"scenario.{key}", "must be a JSON object")
+    ctx = Context(None, "<results>", file.parent, warn_old_keys=False)
+    try:
+        parse_tracking(ctx, raw)
+    except ScenarioError as exc:
+        raise ResultsError(file, f"scenario.{exc.field}", exc.reason) from None
+
+
+def _check_summary(row: ActuatorSummary, counts: tuple[int, ...], file: Path, field: str) -> None:
+    if row.n not in counts:
+        raise ResultsError(
+            file,
+            f"{field}.n",
+            f"must be one of the run's actuator_counts {list(counts)}, got {row.n}",
+        )
+    if not 0 <= row.branches_passed <= row.branches_total:
+        raise ResultsError(
+            file,
+            f"{field}.branches_passed",
+            f"must be from 0 to branches_total = {row.branches_total}, got {row.branches_passed}",
+        )
+
+
+def _check_selected(
+    sel: Any, counts: tuple[int, ...], rows: list[ActuatorSummary], file: Path
+) -> int | None:
+    """The selected design: null, or the smallest count whose row passed every branch."""
+    if sel is None:
+        return None
+    if sel not in counts:
+        raise ResultsError(
+            file,
+            "selected_actuators",
+            f"must be null or one of the run's actuator_counts {list(counts)}, got {sel}",
+        )
+    passed = [r.n for r in rows if r.branches_total > 0 and r.branches_passed == r.branches_total]
+    if not passed or min(passed) != sel:
+        best = (
+            f"the smallest count that passed every branch is {min(passed)}"
+            if passed
+            else ("no count passed every branch")
+        )
+        raise ResultsError(file, "selected_actuators", f"is {sel}, but by_actuators says {best}")
+    return int(sel)
+
+
+def _read_extras(data: dict[str, Any], counts: tuple[int, ...], file: Path) -> dict[str, Any]:
+    """The keys with defaults: seed, steps_solved, run settings, provenance."""
+    out: dict[str, Any] = {}
+    if data["kind"] not in _KINDS:
+        raise ResultsError(file, "kind", f"must be one of {list(_KINDS)}, got {data['kind']!r}")
+    try:
+        out["seed"] = read_int(data["seed"])
+    except TypeError as exc:
+        raise ResultsError(file, "seed", str(exc)) from None
+    solved = data.get("steps_solved", {})
+    if not isinstance(solved, dict):
+        raise ResultsError(file, "steps_solved", "must be a JSON object count -> steps")
+    out["steps_solved"] = {}
+    for n_text, v in solved.items():
+        n = _count_key(n_text, counts, file, f"steps_solved.{n_text}")
+        try:
+            out["steps_solved"][n] = read_int(v)
+        except TypeError as exc:
+            raise ResultsError(file, f"steps_solved.{n_text}", str(exc)) from None
+    for key, default, tp in (
+        ("shared_prefixes", True, bool),
+        ("workers", 1, int),
+        ("versions", {}, dict),
+        ("units", UNITS, dict),
+    ):
+        value = data.get(key, default)
+        if not isinstance(value, tp) or (tp is int and isinstance(value, bool)):
+            raise ResultsError(
+                file, key, f"must be a JSON {_JSON_KINDS.get(tp, 'integer')}, got {value!r}"
+            )
+        out[key] = dict(value) if tp is dict else value
+    try:
+        out["wall_time_s"] = read_float(data.get("wall_time_s"))
+    except TypeError as exc:
+        raise ResultsError(file, "wall_time_s", str(exc)) from None
+    out["created"] = data.get("created")
+    out["command"] = data.get("command")
+    return out

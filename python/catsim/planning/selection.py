@@ -105,9 +105,7 @@ def _check_counts(actuator_counts: Sequence[int] | None, scenario: Scenario) -> 
 
     if actuator_counts is None:
         return tuple(int(n) for n in scenario.catheter.actuator_counts)
-    if isinstance(actuator_counts, (str, bytes)) or not isinstance(
-        actuator_counts, Iterable
-    ):
+    if isinstance(actuator_counts, (str, bytes)) or not isinstance(actuator_counts, Iterable):
         raise TypeError(
             f"actuator_counts must be a sequence of integers, got "
             f"{type(actuator_counts).__name__} {actuator_counts!r}"

@@ -133,8 +133,12 @@ TOP: Schema = (
     Field("optimizer", "table", "table: the default optimiser", default=None),
 )
 CATHETER: Schema = (
-    Field("length_cm", "number", "catheter length in cm, a positive number", unit="cm", **LENGTH_SPAN),
-    Field("radius_cm", "number", "catheter radius in cm, a positive number", unit="cm", **LENGTH_SPAN),
+    Field(
+        "length_cm", "number", "catheter length in cm, a positive number", unit="cm", **LENGTH_SPAN
+    ),
+    Field(
+        "radius_cm", "number", "catheter radius in cm, a positive number", unit="cm", **LENGTH_SPAN
+    ),
     Field("youngs_modulus_pa", "number", "Young's modulus in Pa, a positive number", unit="Pa"),
     Field(
         "actuator_count_min",

@@ -51,13 +51,13 @@ from catsim.vessels.pieces import ArcPiece, LinePiece, Piece, _arc_step_rad, pie
 from catsim.vessels.tree import Vessel
 
 __all__ = [
+    "arc_chord_count",
     "check_catheter",
     "check_centerline_rows",
     "check_pieces",
+    "check_resampling",
     "check_tree",
     "check_vessel",
-    "arc_chord_count",
-    "check_resampling",
     "check_work",
     "limits_text",
 ]
@@ -121,9 +121,7 @@ def check_catheter(ctx: Context, catheter: CatheterSpec, tracking: TrackingSetti
 # --------------------------------------------------------------- vessel, from keys
 
 
-def _too_long(
-    ctx: Context, field: str, what: str, length: float, value: Any = NO_VALUE
-) -> None:
+def _too_long(ctx: Context, field: str, what: str, length: float, value: Any = NO_VALUE) -> None:
     if not length <= MAX_LENGTH_CM:
         raise ctx.error(
             field,
@@ -174,9 +172,7 @@ def check_pieces(
         if isinstance(piece, LinePiece):
             _too_long(ctx, where, "is", piece.length_cm, raw[i])
             if piece.length_cm < MIN_LENGTH_CM:
-                raise ctx.error(
-                    where, f"a line must be at least {MIN_LENGTH_CM:g} cm long", raw[i]
-                )
+                raise ctx.error(where, f"a line must be at least {MIN_LENGTH_CM:g} cm long", raw[i])
             total += piece.length_cm
             vertices += 1
             continue
@@ -192,17 +188,14 @@ def check_pieces(
         if chords > MAX_VERTICES:
             raise ctx.error(
                 where,
-                f"would take {chords:.3g} vertices to draw, more than the limit of "
-                f"{MAX_VERTICES}",
+                f"would take {chords:.3g} vertices to draw, more than the limit of {MAX_VERTICES}",
                 raw[i],
             )
         total += piece.length_cm
         vertices += int(chords)
     _too_long(ctx, field, "make a vessel", total)
     if vertices > MAX_VERTICES:
-        raise ctx.error(
-            field, f"make {vertices} vertices, more than the limit of {MAX_VERTICES}"
-        )
+        raise ctx.error(field, f"make {vertices} vertices, more than the limit of {MAX_VERTICES}")
 
 
 def check_centerline_rows(
@@ -229,9 +222,7 @@ def check_centerline_rows(
         )
 
 
-def check_resampling(
-    ctx: Context, field: str, length_cm: float, spacing_cm: float
-) -> None:
+def check_resampling(ctx: Context, field: str, length_cm: float, spacing_cm: float) -> None:
     """The vertex count resampling a centerline of ``length_cm`` would make."""
     count = length_cm / spacing_cm + 1.0
     if not count <= MAX_VERTICES:
