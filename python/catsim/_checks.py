@@ -89,6 +89,15 @@ _NOT_REAL_KINDS = {
 }
 
 
+def _has_bool(value: object) -> bool:
+    """Whether a (nested) list or tuple holds a bool."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, (list, tuple)):
+        return any(_has_bool(v) for v in value)
+    return False
+
+
 def finite_array(value: ArrayLike, name: str, shape: tuple[int | None, ...]) -> NDArray[np.float64]:
     """Convert to a C-contiguous float64 array of the given shape (None = any size).
 
@@ -103,6 +112,8 @@ def finite_array(value: ArrayLike, name: str, shape: tuple[int | None, ...]) -> 
     kind = raw.dtype.kind
     if kind == "O" and all(is_number(x) for x in raw.flat):
         kind = "f"  # an object array of Python / numpy real numbers
+    if kind in "iuf" and not isinstance(value, np.ndarray) and _has_bool(value):
+        kind = "b"  # numpy turns [True, 0.5] into [1.0, 0.5]
     if kind not in "iuf":
         what = _NOT_REAL_KINDS.get(kind, f"dtype {raw.dtype}")
         raise TypeError(f"{name} must be an array of numbers, got {what} (real numbers only)")

@@ -137,11 +137,23 @@ def count_arg(text: str) -> int:
     return value
 
 
+#: Largest value of a positive integer option: one that fits a C int.
+MAX_INT_ARG = 2**31 - 1
+
+
+def _shown(text: str, value: int) -> str:
+    return str(value) if len(text.strip()) <= 30 else f"a {len(text.strip())}-digit number"
+
+
 def positive_int(text: str) -> int:
-    """An integer >= 1 (argparse type)."""
+    """An integer from 1 to :data:`MAX_INT_ARG` (argparse type)."""
     value = _integer(text, "a positive integer")
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    if value > MAX_INT_ARG:
+        raise argparse.ArgumentTypeError(
+            f"must be from 1 to {MAX_INT_ARG}, got {_shown(text, value)}"
+        )
     return value
 
 
@@ -158,9 +170,7 @@ def workers_arg(text: str) -> int:
     value = _integer(text, "a positive integer")
     if not 1 <= value <= MAX_WORKERS:
         raise argparse.ArgumentTypeError(
-            f"must be from 1 to {MAX_WORKERS}, got {value}"
-            if len(text) <= 30
-            else f"must be from 1 to {MAX_WORKERS}, got a {len(text.strip())}-digit number"
+            f"must be from 1 to {MAX_WORKERS}, got {_shown(text, value)}"
         )
     return value
 

@@ -10,6 +10,7 @@ import textwrap
 import numpy as np
 
 from catsim.errors import show_value
+from catsim.scenario.limits import limits_text
 from catsim.scenario.spec import Scenario
 
 __all__ = ["describe"]
@@ -121,4 +122,7 @@ def describe(scenario: Scenario) -> str:
         f"Optimiser  {s.optimizer.name}" + (f" ({options})" if options else " (default options)")
     )
     lines.append(f"Seed       {s.seed}")
+    lines.extend(
+        textwrap.wrap("Limits     " + limits_text(), width=79, subsequent_indent="           ")
+    )
     return "\n".join(lines)

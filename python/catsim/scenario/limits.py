@@ -193,9 +193,11 @@ def check_pieces(
             )
         total += piece.length_cm
         vertices += int(chords)
-    _too_long(ctx, field, "make a vessel", total)
+    _too_long(ctx, field, "make a vessel", total, list(raw))
     if vertices > MAX_VERTICES:
-        raise ctx.error(field, f"make {vertices} vertices, more than the limit of {MAX_VERTICES}")
+        raise ctx.error(
+            field, f"make {vertices} vertices, more than the limit of {MAX_VERTICES}", list(raw)
+        )
 
 
 def check_centerline_rows(
