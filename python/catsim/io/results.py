@@ -10,8 +10,8 @@ Everything the command line prints can be rebuilt from it alone.
 Units follow the scenario (method.md section 0): lengths in cm, moments in N·m,
 angles in rad, times in s. They are also recorded under the ``units`` key.
 
-(About 400 lines: the record, its two builders, its JSON form and the checks of a
-file read back stay together, so that a key is added in one place.)
+(About 600 lines: the record, its two builders, its JSON form and the checks of a
+file read back, types and meaning, stay together, so that a key is added in one place.)
 """
 
 from __future__ import annotations

@@ -164,6 +164,13 @@ def select(
         :func:`~catsim.planning.process_guard.sigterm_as_interrupt`, a worker lost
         twice): then ``complete`` is False, ``stopped_by`` says why, and only the
         finished branches are present.
+
+    Raises
+    ------
+    TypeError, ValueError
+        An argument of the wrong type or range (``actuator_counts`` integers from 1
+        to 64, ``seed`` from 0 to 2^63 - 1, ``workers`` and ``max_evaluations`` >= 1),
+        naming it; a bad optimiser name or option.
     """
     counts = _check_counts(actuator_counts, scenario)
     seed = optional_integer(seed, "seed", 0, 2**63 - 1)

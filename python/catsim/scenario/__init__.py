@@ -42,12 +42,17 @@ modulus in Pa, moments in N·m, written ``_Nm``, angles in degrees)::
 
 Every field is checked on loading. A problem raises :class:`ScenarioError`, whose
 message names the file, the field (dotted path), the value and what is allowed.
+So are the quantities the keys imply (:mod:`.limits`), each blamed on the key that
+causes it: bending stiffness EI from 1e-30 to 1e30 N·m²; M_max·l/EI at most 1e6
+rad; lengths, coordinates and every vessel segment from 1e-6 cm to 1e6 cm; at most
+100,000 steps (nominal points) per branch and 20,000,000 in all, 65,536 branches
+and 2,000,000 vertices. ``catsim validate`` prints these limits.
 The old moment keys ``moment_step_max_nm`` / ``moment_limit_nm`` still load from
 files, with a FutureWarning naming the new key (silently from a dict, e.g. the
 scenario recorded in an old results.json).
 
-Layout: :mod:`.spec` (the records and choices), :mod:`.fields` (the schema table
-and its checker), :mod:`.parse` (tables to records), :mod:`.vessel_forms` (one
+Layout: :mod:`.spec` (the records, choices and limits), :mod:`.fields` (the schema
+table and its checker), :mod:`.limits` (the implied quantities), :mod:`.parse` (tables to records), :mod:`.vessel_forms` (one
 parser per vessel form), :mod:`.describe` (the summary); this module finds and
 loads scenarios.
 
