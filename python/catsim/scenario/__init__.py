@@ -52,9 +52,9 @@ files, with a FutureWarning naming the new key (silently from a dict, e.g. the
 scenario recorded in an old results.json).
 
 Layout: :mod:`.spec` (the records, choices and limits), :mod:`.fields` (the schema
-table and its checker), :mod:`.limits` (the implied quantities), :mod:`.parse` (tables to records), :mod:`.vessel_forms` (one
-parser per vessel form), :mod:`.describe` (the summary); this module finds and
-loads scenarios.
+table and its checker), :mod:`.limits` (the implied quantities), :mod:`.parse`
+(tables to records), :mod:`.vessel_forms` (one parser per vessel form),
+:mod:`.describe` (the summary); this module finds and loads scenarios.
 
 Pure Python + numpy: this package does not need the compiled core.
 """
