@@ -10,13 +10,13 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Mapping
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from catsim.errors import CatsimError
 
 if TYPE_CHECKING:
     from catsim.io.results import RunResults
+    from catsim.optimizers import OptimizerChoice
     from catsim.planning.records import TrackResult
 
 __all__ = [
@@ -30,7 +30,6 @@ __all__ = [
     "load_results",
     "load_scenario",
     "note",
-    "out_dir",
     "pick_track",
 ]
 
@@ -61,12 +60,13 @@ def load_scenario(name: str) -> Any:
         raise UsageError(str(exc)) from None
 
 
-def check_optimizer(name: str, options: Mapping[str, Any]) -> Any:
-    """The optimiser ``name`` with ``options``; unknown names or options are usage errors."""
-    from catsim.optimizers import create_optimizer
+def check_optimizer(name: str, options: Mapping[str, Any]) -> OptimizerChoice:
+    """The optimiser ``name`` with ``options``, validated once (an
+    :class:`~catsim.optimizers.OptimizerChoice`); a bad name or option is a usage error."""
+    from catsim.optimizers import resolve_optimizer
 
     try:
-        return create_optimizer(name, options)
+        return resolve_optimizer(name, options)
     except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
 
@@ -96,16 +96,6 @@ def check_scenario_optimizer(scenario: Any) -> Any:
         if key is not None:  # an option the plugin does not declare, spelled otherwise
             raise ScenarioError(scenario.source, "optimizer.options", reason) from None
         raise ScenarioError(scenario.source, "optimizer.name", reason, spec.name) from None
-
-
-def out_dir(args: argparse.Namespace, scenario_name: str) -> Path:
-    """The results folder of a run: ``--out`` or ``results/<name>-<timestamp>``."""
-    from catsim.io import default_out_dir
-
-    out = Path(args.out) if args.out else default_out_dir(scenario_name)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {str(out)!r}: exists and is not a folder")
-    return out
 
 
 def load_results(folder: str) -> RunResults:

@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from catsim.cli.common import EXIT_INTERRUPTED, UsageError, load_scenario
+from catsim.cli.common import EXIT_INTERRUPTED, UsageError, check_optimizer, load_scenario
 
 if TYPE_CHECKING:
     from catsim.optimizers import OptimizerChoice
@@ -27,7 +27,6 @@ __all__ = [
     "EXIT_WORKER_LOST",
     "RunSettings",
     "add_folder_options",
-    "resolve",
     "stop_status",
 ]
 
@@ -99,9 +98,9 @@ class RunSettings:
         (merged over the scenario's), else those of the resumed run."""
         if self.stored is not None and self.args.optimizer is None and not cli_options:
             stored = self.stored["optimizer"]
-            return resolve(stored["name"], stored["options"])
+            return check_optimizer(stored["name"], stored["options"])
         name = self.args.optimizer or self.scenario.optimizer.name
-        return resolve(name, {**dict(self.scenario.optimizer.options), **cli_options})
+        return check_optimizer(name, {**dict(self.scenario.optimizer.options), **cli_options})
 
     def folder(self, default_name: str) -> Path:
         from catsim.io import default_out_dir
@@ -109,16 +108,6 @@ class RunSettings:
         if self.args.resume is not None:
             return Path(self.args.resume)
         return Path(self.args.out) if self.args.out else default_out_dir(default_name)
-
-
-def resolve(name: str, options: Mapping[str, Any]) -> OptimizerChoice:
-    """The optimiser ``name`` with ``options``; a bad name or option is a usage error."""
-    from catsim.optimizers import resolve_optimizer
-
-    try:
-        return resolve_optimizer(name, options)
-    except (ValueError, TypeError) as exc:
-        raise UsageError(str(exc)) from None
 
 
 def stop_status(stopped_by: str | None) -> int | None:

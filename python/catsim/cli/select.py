@@ -4,16 +4,18 @@ summary table and the selected design, save the results folder."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
 from catsim.cli import render
 from catsim.cli.args import (
+    actuators_arg,
     add_command,
     add_run_options,
-    parse_actuators,
+    cap_workers,
     parse_options,
-    positive_int,
+    workers_arg,
 )
 from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, note
 from catsim.cli.runs import EXIT_WORKER_LOST, RunSettings, add_folder_options, stop_status
@@ -59,6 +61,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--actuators",
+        type=actuators_arg,
         metavar="COUNTS",
         help="actuator counts: a range 1-4, a count 2 or a list 1,3,4; default: the scenario's",
     )
@@ -66,7 +69,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_folder_options(p)
     p.add_argument(
         "--workers",
-        type=positive_int,
+        type=workers_arg,
         metavar="N",
         help="worker processes (default: the number of cores; 1 = no pool)",
     )
@@ -89,7 +92,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     settings = RunSettings(args, args.tree)
     scenario = settings.scenario
     counts = settings.setting(
-        parse_actuators(args.actuators) if args.actuators else None,
+        args.actuators,
         "actuator_counts",
         tuple(scenario.catheter.actuator_counts),
     )
@@ -102,6 +105,10 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     )
     out = settings.folder(scenario.name)
     n_branches = len(scenario.vessel.branches)
+    # More workers than cores or than units that can run at once would only wait.
+    workers, capped = cap_workers(args.workers, os.cpu_count(), n_branches * len(counts))
+    if capped is not None:
+        note(args, capped)
     show = not args.quiet and render.is_tty(sys.stderr)
     with RunFolder.open(
         out, header, resume=args.resume is not None, overwrite=args.overwrite
@@ -126,7 +133,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 actuator_counts=counts,
                 optimizer=choice,
                 seed=seed,
-                workers=args.workers,
+                workers=workers,
                 shared_prefixes=shared,
                 on_progress=advance,
                 on_unit=store,
