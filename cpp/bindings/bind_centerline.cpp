@@ -3,9 +3,31 @@
 #include "catsim/centerline.hpp"
 #include "checks.hpp"
 
+namespace catsim::detail {
+extern int g_ablate;  // TEMPORARY
+}
+
 namespace catsim::bindings {
 
 void bind_centerline(py::module_& m) {
+    m.def("_set_ablation", [](int mask) { detail::g_ablate = mask; });  // TEMPORARY
+    m.def(
+        "set_distance_mode",
+        [](const py::object& mode) {
+            if (!py::isinstance<py::str>(mode))
+                throw py::type_error("mode must be a str, 'certified' or 'hierarchy', got " +
+                                     std::string(py::str(py::type::of(mode).attr("__name__"))));
+            const std::string name = mode.cast<std::string>();
+            if (name == "certified") set_distance_mode(DistanceMode::Certified);
+            else if (name == "hierarchy") set_distance_mode(DistanceMode::Hierarchy);
+            else throw py::value_error("mode must be 'certified' or 'hierarchy', got '" + name + "'");
+        },
+        py::arg("mode"),
+        "Diagnostic: how dense distance queries are answered, process-wide (same values either way).");
+    m.def(
+        "distance_mode",
+        [] { return distance_mode() == DistanceMode::Certified ? "certified" : "hierarchy"; },
+        "The current distance mode, 'certified' (default) or 'hierarchy'.");
     py::class_<Polyline, std::shared_ptr<Polyline>>(m, "Polyline",
                                                      "Planar polyline with arc-length queries, in metres.")
         .def(py::init([](const py::object& vertices) {
@@ -19,6 +41,8 @@ void bind_centerline(py::module_& m) {
              }),
              py::arg("vertices"))
         .def_property_readonly("length", &Polyline::length)
+        .def_property_readonly("has_clearance_index", &Polyline::has_clearance_index,
+                               "Whether the clearance index was built (lazily, on the first dense query).")
         .def_property_readonly("n_vertices", &Polyline::n_vertices)
         .def_property_readonly("vertices", [](const Polyline& p) { return Points2d(p.vertices()); })
         .def_property_readonly("arc_lengths", [](const Polyline& p) { return Eigen::VectorXd(p.arc_lengths()); })

@@ -1,10 +1,13 @@
 #include "catsim/centerline.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
+
+#include "clearance_index.hpp"
 
 namespace catsim {
 
@@ -57,46 +60,56 @@ Polyline::Polyline(Points2d vertices) : vertices_(std::move(vertices)) {
         directions_.row(i) = (d / len).transpose();
         arc_lengths_[i + 1] = arc_lengths_[i] + len;
     }
-    segments_.resize(static_cast<std::size_t>(n - 1));
-    for (Eigen::Index i = 0; i + 1 < n; ++i) {
-        Segment& g = segments_[static_cast<std::size_t>(i)];
-        g.x = vertices_(i, 0);
-        g.y = vertices_(i, 1);
-        g.dx = directions_(i, 0);
-        g.dy = directions_(i, 1);
-        g.length = segment_lengths_[i];
-        g.inv_length = static_cast<float>(1.0 / segment_lengths_[i]);
-        g.clear_left = g.clear_right = g.clear_corner = 0.0f;
-        g.bend = 0.0f;
-        // Turn at each end (sin > 0: to the left) and whether it stays below 60 degrees.
-        auto turn = [&](Eigen::Index a, double* sin_turn) {  // from segment a to a + 1
-            const Vec2 u = directions_.row(a).transpose(), w = directions_.row(a + 1).transpose();
-            *sin_turn = u.x() * w.y() - u.y() * w.x();
-            // Turns below 1e-9 rad count as straight: a point well inside the
-            // segment (see certify_slab()) is still nearer to it than to either neighbour.
-            if (std::abs(*sin_turn) < 1e-9) *sin_turn = 0.0;
-            return u.dot(w) > 0.5;  // below 60 degrees
-        };
-        bool left = true, right = true;  // convex on that side so far
-        double sin_turn;
-        if (i >= 1) {
-            const bool acute = turn(i - 1, &sin_turn);
-            left = left && acute && sin_turn <= 0.0;
-            right = right && acute && sin_turn >= 0.0;
-        }
-        if (i + 2 < n) {
-            const bool acute = turn(i, &sin_turn);
-            left = left && acute && sin_turn <= 0.0;
-            right = right && acute && sin_turn >= 0.0;
-            g.bend = static_cast<float>(sin_turn / (0.5 * (g.length + segment_lengths_[i + 1])));
-        }
-        g.flags = (left ? kConvexLeft : 0u) | (right ? kConvexRight : 0u);
-    }
     nodes_.reserve(static_cast<std::size_t>(2 * (n / kLeafSize + 1)));
     leaf_of_.assign(static_cast<std::size_t>(n - 1), 0);
     build(0, static_cast<std::int32_t>(n - 1));
-    // Short polylines are scanned whole (distances()); only dense ones need certificates.
-    if (n - 1 > kScanSegments) build_clearances();
+    // Short polylines are scanned whole (distances()); only dense ones need
+    // buckets and, on their first dense query, the clearance index.
+    if (n - 1 > kScanSegments) {
+        build_buckets();
+        clearance_ = std::make_unique<detail::LazyClearance>();
+    }
+}
+
+Polyline::~Polyline() = default;
+Polyline::Polyline(Polyline&&) noexcept = default;
+Polyline& Polyline::operator=(Polyline&&) noexcept = default;
+
+namespace {
+std::atomic<DistanceMode> g_distance_mode{DistanceMode::Certified};
+}  // namespace
+
+void set_distance_mode(DistanceMode mode) { g_distance_mode.store(mode, std::memory_order_relaxed); }
+DistanceMode distance_mode() { return g_distance_mode.load(std::memory_order_relaxed); }
+
+const detail::ClearanceIndex& Polyline::clearance_index() const {
+    detail::LazyClearance& lazy = *clearance_;
+    std::call_once(lazy.once, [&] {
+        lazy.index = std::make_unique<const detail::ClearanceIndex>(*this);
+        lazy.built.store(true, std::memory_order_release);
+    });
+    return *lazy.index;
+}
+
+bool Polyline::has_clearance_index() const {
+    return clearance_ && clearance_->built.load(std::memory_order_acquire);
+}
+
+void Polyline::build_buckets() {
+    // Buckets of equal arc length, one per segment, for jumping to the segment
+    // an arc length falls in. Bucket b starts at arc length b / scale; its
+    // segment is segment_of()'s binary-search answer, found here in one merge
+    // pass since both the bucket starts and the answers increase.
+    const Eigen::Index ns = n_segments();
+    const double scale = static_cast<double>(ns) / length();
+    bucket_segment_.resize(static_cast<std::size_t>(ns));
+    Eigen::Index k = 0;
+    for (Eigen::Index b = 0; b < ns; ++b) {
+        const double s = static_cast<double>(b) / scale;
+        while (k < ns - 1 && arc_lengths_[k + 1] < s) ++k;  // lower_bound over arc_lengths[1..]
+        bucket_segment_[static_cast<std::size_t>(b)] = static_cast<std::int32_t>(k);
+    }
+    bucket_scale_ = scale;
 }
 
 std::int32_t Polyline::build(std::int32_t first, std::int32_t last) {
@@ -276,14 +289,12 @@ void Polyline::distances(const Prefix& pre, const double* xs, const double* ys, 
                          double* out, Eigen::Index* hint) const {
     if (pre.last_segment + 1 > kScanSegments) {
         const Run run{xs, ys, count, out, hint};
-        dense_distances(pre, &run, 1);
+        distances(pre, &run, 1);
         return;
     }
     for (Eigen::Index j = 0; j < count; ++j) out[j] = std::numeric_limits<double>::infinity();
     for (Eigen::Index i = 0; i <= pre.last_segment; ++i) {
-        const auto k = static_cast<std::size_t>(i);
-        const Segment& g = segments_[k];
-        const double ax = g.x, ay = g.y, dx = g.dx, dy = g.dy;
+        const double ax = vertices_(i, 0), ay = vertices_(i, 1), dx = directions_(i, 0), dy = directions_(i, 1);
         const double usable = i == pre.last_segment ? pre.last_length : segment_lengths_[i];
         // Same arithmetic as segment_distance2, so the minimum is the same number.
         for (Eigen::Index j = 0; j < count; ++j) {
@@ -302,10 +313,54 @@ void Polyline::distances(const Prefix& pre, const double* xs, const double* ys, 
 void Polyline::distances(const Prefix& pre, const Run* runs, int n_runs) const {
     if (n_runs < 0 || n_runs > kMaxRuns) throw std::invalid_argument("distances: 0 to kMaxRuns runs");
     if (pre.last_segment + 1 > kScanSegments) {
-        dense_distances(pre, runs, n_runs);
+        if (distance_mode() == DistanceMode::Certified) {
+            clearance_index().distances(*this, pre, runs, n_runs);
+            return;
+        }
+        // The hierarchy alone, each point's answer the next one's hint.
+        for (int r = 0; r < n_runs; ++r) {
+            const Run& run = runs[r];
+            Eigen::Index h = run.hint ? *run.hint : -1;
+            for (Eigen::Index j = 0; j < run.count; ++j) {
+                const NearestPoint np = nearest(Vec2(run.xs[j], run.ys[j]), pre.s_max, h);
+                run.out[j] = np.distance;
+                if (j == 0 && run.hint) *run.hint = np.segment;
+                h = np.segment;
+            }
+        }
         return;
     }
     for (int r = 0; r < n_runs; ++r) distances(pre, runs[r].xs, runs[r].ys, runs[r].count, runs[r].out, runs[r].hint);
+}
+
+Polyline::Prefix Polyline::prepare(double s_max) const {
+    Prefix pre = prefix(s_max);
+    if (clearance_ && pre.last_segment + 1 > kScanSegments && distance_mode() == DistanceMode::Certified)
+        pre.end_clearance = clearance_index().end_clearance(*this, pre);
+    return pre;
+}
+
+bool Polyline::certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const {
+    if (!clearance_ || *hint < 0) return false;
+    const detail::ClearanceIndex& index = clearance_index();
+    Prefix pre = prefix(s_max);
+    pre.end_clearance = index.end_clearance(*this, pre);
+    double d2;
+    if (!index.certified(*this, p, pre, hint, &d2)) return false;
+    *distance = std::sqrt(d2);
+    return true;
+}
+
+double Polyline::segment_clearance(Eigen::Index i, int side) const {
+    return clearance_ ? clearance_index().segment_clearance(i, side) : 0.0;
+}
+
+double Polyline::wide_segment_clearance(Eigen::Index i, int side) const {
+    return clearance_ ? clearance_index().wide_segment_clearance(i, side) : 0.0;
+}
+
+double Polyline::vertex_clearance(Eigen::Index i) const {
+    return clearance_ ? clearance_index().vertex_clearance(i) : 0.0;
 }
 
 double Polyline::distance(const Vec2& p, double s_max, Eigen::Index* hint) const {

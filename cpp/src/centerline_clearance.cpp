@@ -51,9 +51,10 @@
 #include <emmintrin.h>
 #endif
 
-#include "catsim/centerline.hpp"
+#include "clearance_index.hpp"
 
-namespace catsim {
+namespace catsim::detail {
+int g_ablate = 0;  // TEMPORARY ablation switch
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -152,19 +153,23 @@ double tangent_disk_box_bound(double L, double u_lo, double u_hi, double n_lo, d
 }
 }  // namespace
 
-std::array<double, 4> Polyline::segment_clearances(Eigen::Index j, double cap, std::int32_t* rival) const {
+std::array<double, 4> ClearanceIndex::segment_clearances(const Polyline& path, Eigen::Index j, double cap,
+                                                         std::int32_t* rival) const {
+    const auto& vertices_ = path.vertices_;
+    const auto& directions_ = path.directions_;
+    const auto& nodes_ = path.nodes_;
     // One search for the four clearances of segment j: left and right, each
     // with the narrow and the wide window. A subtree is opened while any of
     // them still needs it; bounds are shared since the sides only flip n.
     const Frame f{vertices_(j, 0), vertices_(j, 1), directions_(j, 0), directions_(j, 1), 1.0};
-    const double L = segment_lengths_[j];
+    const double L = path.segment_lengths_[j];
     std::array<double, 4> best{cap, cap, cap, cap}, pruned{kInf, kInf, kInf, kInf};
     rival[0] = rival[1] = -1;
     std::int32_t stack[128];
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
-        const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
+        const Polyline::Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
         if (node.first >= j - kWindow && node.last - 1 <= j + kWindow) continue;  // inside both windows
         const bool narrow_only = node.first >= j - kWideWindow && node.last - 1 <= j + kWideWindow;
         double u_lo = kInf, u_hi = -kInf, n_lo = kInf, n_hi = -kInf;
@@ -231,8 +236,10 @@ std::array<double, 4> Polyline::segment_clearances(Eigen::Index j, double cap, s
 }
 
 
-double Polyline::cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, Eigen::Index lo,
-                             Eigen::Index hi, double limit) const {
+double ClearanceIndex::cone_search(const Polyline& path, const Vec2& apex, const Vec2& a1, const Vec2& a2,
+                                   Eigen::Index lo, Eigen::Index hi, double limit) {
+    const auto& vertices_ = path.vertices_;
+    const auto& nodes_ = path.nodes_;
     // Least |x - apex| / 2 over points x of segments outside [lo, hi] inside the
     // cone {(x - apex).a1 >= 0, (x - apex).a2 >= 0}, or a lower bound of it
     // below `limit` (the result is at most `limit`).
@@ -244,7 +251,7 @@ double Polyline::cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, E
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
-        const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
+        const Polyline::Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
         if (node.first >= lo && node.last - 1 <= hi) continue;
         bool any1 = false, any2 = false;
         for (double x : {node.min_x, node.max_x}) {
@@ -295,8 +302,56 @@ double Polyline::cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, E
     return std::min(best, pruned);
 }
 
-void Polyline::build_clearances() {
-    const Eigen::Index ns = n_segments();
+ClearanceIndex::ClearanceIndex(const Polyline& path) {
+    build_segments(path);
+    build_clearances(path);
+}
+
+void ClearanceIndex::build_segments(const Polyline& path) {
+    const auto& directions_ = path.directions_;
+    const auto& segment_lengths_ = path.segment_lengths_;
+    const Eigen::Index n = path.n_vertices();
+    segments_.resize(static_cast<std::size_t>(n - 1));
+    for (Eigen::Index i = 0; i + 1 < n; ++i) {
+        Segment& g = segments_[static_cast<std::size_t>(i)];
+        g.x = path.vertices_(i, 0);
+        g.y = path.vertices_(i, 1);
+        g.dx = directions_(i, 0);
+        g.dy = directions_(i, 1);
+        g.length = segment_lengths_[i];
+        g.inv_length = static_cast<float>(1.0 / segment_lengths_[i]);
+        g.clear_left = g.clear_right = g.clear_corner = 0.0f;
+        g.bend = 0.0f;
+        // Turn at each end (sin > 0: to the left) and whether it stays below 60 degrees.
+        auto turn = [&](Eigen::Index a, double* sin_turn) {  // from segment a to a + 1
+            const Vec2 u = directions_.row(a).transpose(), w = directions_.row(a + 1).transpose();
+            *sin_turn = u.x() * w.y() - u.y() * w.x();
+            // Turns below 1e-9 rad count as straight: a point well inside the
+            // segment (see certify_slab()) is still nearer to it than to either neighbour.
+            if (std::abs(*sin_turn) < 1e-9) *sin_turn = 0.0;
+            return u.dot(w) > 0.5;  // below 60 degrees
+        };
+        bool left = true, right = true;  // convex on that side so far
+        double sin_turn;
+        if (i >= 1) {
+            const bool acute = turn(i - 1, &sin_turn);
+            left = left && acute && sin_turn <= 0.0;
+            right = right && acute && sin_turn >= 0.0;
+        }
+        if (i + 2 < n) {
+            const bool acute = turn(i, &sin_turn);
+            left = left && acute && sin_turn <= 0.0;
+            right = right && acute && sin_turn >= 0.0;
+            g.bend = static_cast<float>(sin_turn / (0.5 * (g.length + segment_lengths_[i + 1])));
+        }
+        g.flags = (left ? kConvexLeft : 0u) | (right ? kConvexRight : 0u);
+    }
+}
+
+void ClearanceIndex::build_clearances(const Polyline& path) {
+    const auto& vertices_ = path.vertices_;
+    const auto& directions_ = path.directions_;
+    const Eigen::Index ns = path.n_segments();
     // Beyond this radius no certificate is sought: such points are far from the
     // whole path and take the hierarchy.
     const double width = vertices_.col(0).maxCoeff() - vertices_.col(0).minCoeff();
@@ -304,12 +359,12 @@ void Polyline::build_clearances() {
     const double cap = std::hypot(width, height);
     clearance_left_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_right_.assign(static_cast<std::size_t>(ns), 0.0);
-    clearance_vertex_.assign(static_cast<std::size_t>(n_vertices()), 0.0);
+    clearance_vertex_.assign(static_cast<std::size_t>(path.n_vertices()), 0.0);
     std::vector<double> wide(static_cast<std::size_t>(2 * ns));
     rival_.assign(static_cast<std::size_t>(2 * ns), -1);
     for (Eigen::Index j = 0; j < ns; ++j) {
         const auto i = static_cast<std::size_t>(j);
-        const std::array<double, 4> c = segment_clearances(j, cap, &rival_[2 * i]);
+        const std::array<double, 4> c = segment_clearances(path, j, cap, &rival_[2 * i]);
         clearance_left_[i] = c[0];
         clearance_right_[i] = c[1];
         // A wider window can only allow more.
@@ -326,7 +381,7 @@ void Polyline::build_clearances() {
         // The wedge: past the end of segment v - 1 and before the start of segment v.
         const Vec2 t1 = directions_.row(v - 1).transpose(), t2 = directions_.row(v).transpose();
         clearance_vertex_[static_cast<std::size_t>(v)] =
-            cone_search(vertices_.row(v).transpose(), t1, -t2, v - 1 - kWindow, v + kWindow, limit);
+            cone_search(path, vertices_.row(v).transpose(), t1, -t2, v - 1 - kWindow, v + kWindow, limit);
     }
     for (auto* c : {&clearance_left_, &clearance_right_, &clearance_vertex_})
         for (double& x : *c) x *= kMargin;
@@ -343,38 +398,28 @@ void Polyline::build_clearances() {
         segments_[i].clear_corner = down(clearance_vertex_[i]);
     }
 
-    // Buckets of equal arc length, about one per segment, for jumping to the
-    // segment a projection points at.
-    const Eigen::Index nb = ns;
-    const double scale = static_cast<double>(nb) / length();
-    std::vector<std::int32_t> buckets(static_cast<std::size_t>(nb));
-    for (Eigen::Index b = 0; b < nb; ++b)  // (segment_of still takes the binary search here)
-        buckets[static_cast<std::size_t>(b)] = static_cast<std::int32_t>(segment_of(static_cast<double>(b) / scale));
-    bucket_scale_ = scale;
-    bucket_segment_ = std::move(buckets);
 }
 
-Eigen::Index Polyline::segment_near(double s, Eigen::Index lo, Eigen::Index hi) const {
-    const double fb = std::clamp(s * bucket_scale_, 0.0, static_cast<double>(bucket_segment_.size() - 1));
-    Eigen::Index k = bucket_segment_[static_cast<std::size_t>(fb)];
+Eigen::Index ClearanceIndex::segment_near(const Polyline& path, double s, Eigen::Index lo, Eigen::Index hi) const {
+    const auto& arc_lengths_ = path.arc_lengths_;
+    const auto& buckets = path.bucket_segment_;
+    const double fb = std::clamp(s * path.bucket_scale_, 0.0, static_cast<double>(buckets.size() - 1));
+    Eigen::Index k = buckets[static_cast<std::size_t>(fb)];
     const Eigen::Index stop = std::min(hi, k + 64);  // a bounded walk: the caller re-checks anyway
     while (k < stop && arc_lengths_[k + 1] < s) ++k;
     return std::clamp(k, lo, hi);
 }
 
-Polyline::Prefix Polyline::prepare(double s_max) const {
-    Prefix pre = prefix(s_max);
-    if (clearance_left_.empty()) return pre;
+double ClearanceIndex::end_clearance(const Polyline& path, const Prefix& pre) const {
     // The end point e of the prefix: a point past it is nearest to e among the
     // window [m - kWindow, m]; the certificate is the corner one with the wedge
     // widened to the half-plane ahead of e and only prefix segments counted.
     const Eigen::Index m = pre.last_segment;
     const auto i = static_cast<std::size_t>(m);
     const double limit = std::min(clearance_left_[i], clearance_right_[i]);  // already shrunk
-    const Vec2 t = directions_.row(m).transpose();
-    const Vec2 e = vertices_.row(m).transpose() + pre.last_length * t;
-    pre.end_clearance = kMargin * cone_search(e, t, t, m - kWindow, n_segments(), limit);
-    return pre;
+    const Vec2 t = path.directions_.row(m).transpose();
+    const Vec2 e = path.vertices_.row(m).transpose() + pre.last_length * t;
+    return kMargin * cone_search(path, e, t, t, m - kWindow, path.n_segments(), limit);
 }
 
 namespace {
@@ -389,7 +434,7 @@ inline double segment_d2(double px, double py, double ax, double ay, double dx, 
 }  // namespace
 
 // Least squared distance from p to segments first..last of the prefix (clipped to it).
-inline double Polyline::window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const {
+inline double ClearanceIndex::window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const {
     const Eigen::Index m = pre.last_segment;
     first = std::max<Eigen::Index>(first, 0);
     last = std::min(last, m);
@@ -406,7 +451,7 @@ static_assert(Polyline::kWindow == 1, "certify_slab scans one neighbour on each 
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
-inline bool Polyline::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const {
+inline bool ClearanceIndex::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const {
     const Eigen::Index m = pre.last_segment;
     const Segment* seg = segments_.data();
     const Segment& g = seg[k];
@@ -444,6 +489,7 @@ inline bool Polyline::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Inde
         *d2 = best;
         return true;
     }
+    if (g_ablate & 1) return false;
     const double wide = wide_clearance_[2 * static_cast<std::size_t>(k) + (n > 0.0 ? 0 : 1)];
     if (!(std::abs(n) <= wide)) return false;
     *d2 = window_d2(p, pre, k - kWideWindow, k + kWideWindow);
@@ -452,7 +498,7 @@ inline bool Polyline::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Inde
 
 // The wedge of corner v (past the end of segment v - 1, before the start of v):
 // certified when p is within the corner's clearance of the vertex.
-inline bool Polyline::certify_corner(const Vec2& p, const Prefix& pre, Eigen::Index v, double* d2) const {
+inline bool ClearanceIndex::certify_corner(const Vec2& p, const Prefix& pre, Eigen::Index v, double* d2) const {
     const Segment& corner = segments_[static_cast<std::size_t>(v)];
     const double qx = p.x() - corner.x, qy = p.y() - corner.y;
     const double r = corner.clear_corner;
@@ -465,7 +511,9 @@ inline bool Polyline::certify_corner(const Vec2& p, const Prefix& pre, Eigen::In
 #if defined(__GNUC__)
 __attribute__((noinline))
 #endif
-bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const {
+bool ClearanceIndex::certified(const Polyline& path, const Vec2& p, const Prefix& pre, Eigen::Index* hint,
+                               double* d2) const {
+    const auto& arc_lengths_ = path.arc_lengths_;
     const Eigen::Index m = pre.last_segment;
     const Segment* seg = segments_.data();
     // Arc length from the start of segment g to the foot of a point projecting
@@ -492,7 +540,7 @@ bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, d
                 from = k;
                 came = -1;
                 k = step < 4 ? std::max<Eigen::Index>(0, k - 1 + static_cast<Eigen::Index>(ahead(g, t, px, py)))
-                              : std::min(k - 1, segment_near(arc_lengths_[k] + t, 0, m));
+                              : std::min(k - 1, segment_near(path, arc_lengths_[k] + t, 0, m));
                 continue;
             }
             ok = certify_corner(p, pre, k, d2);  // past the end of k - 1 and before the start of k
@@ -508,7 +556,7 @@ bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, d
                 from = k;
                 came = +1;
                 k = step < 4 ? std::min(m, k + static_cast<Eigen::Index>(ahead(g, t, px, py)))
-                              : std::max(k + 1, segment_near(arc_lengths_[k] + t, 0, m));
+                              : std::max(k + 1, segment_near(path, arc_lengths_[k] + t, 0, m));
                 continue;
             }
         } else {
@@ -520,10 +568,9 @@ bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, d
     return false;
 }
 
-void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) const {
+void ClearanceIndex::distances(const Polyline& path, const Prefix& pre, const Run* runs, int n_runs) const {
     // Certified window first; the hierarchy where the certificate does not hold.
     // Either way the value is the minimum over the same nearest segment.
-    const bool certify = !clearance_left_.empty();
     const Eigen::Index m = pre.last_segment;
     const Segment* seg = segments_.data();
     // One chain of nearby points. h: the segment found for the previous point;
@@ -552,7 +599,7 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
         bool done = false;
         const Eigen::Index h = chain.h;
         Eigen::Index guess = h < 0 ? -1 : std::clamp<Eigen::Index>(h + chain.step, 0, m);
-        if (certify && guess >= 1 && guess < m) {
+        if (guess >= 1 && guess < m) {
             // The guess is off by one about as often as it is right: when the point
             // projects off it, take the neighbour on that side, without a branch
             // since the next point's guess waits for this one.
@@ -571,24 +618,24 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
                 guess = std::max(k, guess);
                 done = certify_corner(p, pre, guess, &d2);
             } else {
-                done = certified(p, pre, &guess, &d2);  // farther off
+                done = certified(path, p, pre, &guess, &d2);  // farther off
             }
-        } else if (certify && guess >= 0) {  // at either end of the prefix
-            done = certified(p, pre, &guess, &d2);
+        } else if (guess >= 0) {  // at either end of the prefix
+            done = certified(path, p, pre, &guess, &d2);
         }
-        if (!done && certify && guess >= 0 && guess <= m) {
+        if (!done && !(g_ablate & 2) && guess >= 0 && guess <= m) {
             // Too far out for the clearances here: perhaps near enough to the part
             // of the path that limits them (the other arm of a corner) to be
             // certified there. The chain stays where it was.
             const Segment& g = seg[guess];
             const double side = (p.y() - g.y) * g.dx - (p.x() - g.x) * g.dy;
             Eigen::Index r = rival_[2 * static_cast<std::size_t>(guess) + (side > 0.0 ? 0 : 1)];
-            if (r >= 0 && r <= m) done = certified(p, pre, &r, &d2);
+            if (r >= 0 && r <= m) done = certified(path, p, pre, &r, &d2);
         }
         if (done) {
             run.out[j] = d2;
         } else {
-            const NearestPoint np = nearest(p, pre.s_max, h);
+            const NearestPoint np = path.nearest(p, pre.s_max, h);
             run.out[j] = np.distance2;
             guess = np.segment;
         }
@@ -601,7 +648,7 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
     };
     // Several runs are searched in lockstep: their chains are independent, so
     // the processor overlaps them instead of waiting on one.
-    Chain chains[kMaxRuns];
+    Chain chains[Polyline::kMaxRuns];
     Eigen::Index longest = 0;
     for (int r = 0; r < n_runs; ++r) {
         chains[r] = {runs[r].hint ? *runs[r].hint : -1, 0, -1};
@@ -615,7 +662,7 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
     // both points are well inside on a side their neighbours turn away from).
     // The arithmetic is the scalar path's, operation for operation, so the
     // values are the same bits. Anything else takes the scalar path, for both.
-    const bool pair = certify && n_runs == 2 && runs[0].count == runs[1].count && m >= 2;
+    const bool pair = !(g_ablate & 4) && n_runs == 2 && runs[0].count == runs[1].count && m >= 2;
 #else
     const bool pair = false;
 #endif
@@ -712,27 +759,19 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
     }
 }
 
-bool Polyline::certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const {
-    if (clearance_left_.empty() || *hint < 0) return false;
-    double d2;
-    if (!certified(p, prepare(s_max), hint, &d2)) return false;
-    *distance = std::sqrt(d2);
-    return true;
-}
-
-double Polyline::segment_clearance(Eigen::Index i, int side) const {
-    if (clearance_left_.empty() || i < 0 || i >= n_segments()) return 0.0;
+double ClearanceIndex::segment_clearance(Eigen::Index i, int side) const {
+    if (i < 0 || i >= static_cast<Eigen::Index>(segments_.size())) return 0.0;
     return (side > 0 ? clearance_left_ : clearance_right_)[static_cast<std::size_t>(i)];
 }
 
-double Polyline::wide_segment_clearance(Eigen::Index i, int side) const {
-    if (wide_clearance_.empty() || i < 0 || i >= n_segments()) return 0.0;
+double ClearanceIndex::wide_segment_clearance(Eigen::Index i, int side) const {
+    if (i < 0 || i >= static_cast<Eigen::Index>(segments_.size())) return 0.0;
     return wide_clearance_[2 * static_cast<std::size_t>(i) + (side > 0 ? 0 : 1)];
 }
 
-double Polyline::vertex_clearance(Eigen::Index i) const {
-    if (clearance_vertex_.empty() || i < 0 || i >= n_vertices()) return 0.0;
+double ClearanceIndex::vertex_clearance(Eigen::Index i) const {
+    if (i < 0 || i >= static_cast<Eigen::Index>(clearance_vertex_.size())) return 0.0;
     return clearance_vertex_[static_cast<std::size_t>(i)];
 }
 
-}  // namespace catsim
+}  // namespace catsim::detail

@@ -95,6 +95,142 @@ StepEvaluator::StepEvaluator(ArcChain chain, std::shared_ptr<const Polyline> pat
     if (!std::isfinite(gamma_) || gamma_ < 0.0) throw std::invalid_argument("gamma must be finite and >= 0");
 }
 
+namespace {
+
+// What every candidate of one evaluate() call shares.
+struct StepInputs {
+    const ArcChain& chain;
+    const Polyline& path;
+    const StepState& state;
+    double target_arc;
+    const Eigen::Ref<const RowMatrixXd>& actions;
+    BaseMotion motion;
+    double gamma;
+    SampleLayout layout;
+    Vec2 target;             // the target point on the path
+    double inv_ei;           // 1 / EI
+    double inv_s;            // 1 / S
+    Polyline::Prefix prefix;  // the prefix [0, target_arc], prepared once for every candidate
+};
+
+// The three steps of evaluate() for a block of up to kBodies candidates at a
+// time: bodies (shapes at the body samples), distances (of every sample to the
+// prefix, the block's searches interleaved: see Polyline::Run), reduce (the
+// four outputs). Each worker thread owns one; every value is the same as one
+// candidate at a time, in any block or thread split.
+class CandidateBlock {
+public:
+    static constexpr int kBodies = 2;
+
+    explicit CandidateBlock(const StepInputs& in)
+        : in_(in),
+          samples_(in.layout.sigma.size()),
+          moments_(static_cast<std::size_t>(in.chain.n_sections())),
+          poses_(static_cast<std::size_t>(in.chain.n_sections()) + 1),
+          xs_(kBodies * samples_),
+          ys_(kBodies * samples_),
+          dist_(kBodies * samples_) {}
+
+    // Candidates [first, first + count), count <= kBodies, into `out`.
+    void evaluate(Eigen::Index first, int count, StepEvaluation& out) {
+        for (int r = 0; r < count; ++r) build_body(first + r, r);
+        distances(count);
+        for (int r = 0; r < count; ++r) reduce(first + r, r, out);
+    }
+
+private:
+    // Step 1: the shape of candidate k at the body samples, into slot r; its tip
+    // and a hint for the distance search.
+    void build_body(Eigen::Index k, int r) {
+        const int n = in_.chain.n_sections();
+        const auto& actions = in_.actions;
+        for (int i = 0; i < n; ++i) moments_[static_cast<std::size_t>(i)] = in_.state.moments[i] + actions(k, i);
+        const Pose base = advance_base(in_.path, in_.state, actions(k, n), in_.target_arc, in_.motion);
+        in_.chain.section_poses(moments_.data(), base, poses_.data());
+
+        double* bx = xs_.data() + r * samples_;
+        double* by = ys_.data() + r * samples_;
+        std::size_t j = 0;
+        for (const auto& run : in_.layout.runs) {
+            const Pose& start = poses_[static_cast<std::size_t>(run.section)];
+            const double kappa = moments_[static_cast<std::size_t>(run.section)] * in_.inv_ei;
+            // First sample of the run directly (sinc form), then chord steps.
+            Vec2 p = arc_point(start.point, start.heading, kappa, run.first_sigma);
+            double heading = start.heading + kappa * run.first_sigma;
+            double step_c = 0.0, step_s = 0.0, chord = 0.0;
+            if (run.uniform && run.count > 1) {
+                step_c = std::cos(kappa * run.gap);
+                step_s = std::sin(kappa * run.gap);
+                chord = run.gap * sinc(0.5 * kappa * run.gap);
+            }
+            // Unit vector of the chord from one sample to the next.
+            double ux = 0.0, uy = 0.0;
+            for (Eigen::Index q = 0; q < run.count; ++q) {
+                if (q > 0) {
+                    if (run.uniform) {
+                        p.x() += chord * ux;
+                        p.y() += chord * uy;
+                        const double nx = ux * step_c - uy * step_s;
+                        uy = ux * step_s + uy * step_c;
+                        ux = nx;
+                    } else {
+                        const double gap = in_.layout.gaps[static_cast<std::size_t>(run.first + q)];
+                        p = arc_point(p, heading, kappa, gap);
+                        heading += kappa * gap;
+                    }
+                } else if (run.uniform && run.count > 1) {
+                    const double mid = heading + 0.5 * kappa * run.gap;
+                    ux = std::cos(mid);
+                    uy = std::sin(mid);
+                }
+                bx[j] = p.x();
+                by[j] = p.y();
+                ++j;
+            }
+        }
+        tips_[r] = poses_.back().point;
+        // A body lying along the path has its first sample near arc length
+        // depth + sigma: start the search there (a hint: values unchanged).
+        hints_[r] = in_.path.segment_of(in_.state.depth + actions(k, n) + in_.layout.sigma.front());
+    }
+
+    // Step 2: distances of the block's body samples to the prefix, searched together.
+    void distances(int count) {
+        Polyline::Run runs[kBodies];
+        const auto S = static_cast<Eigen::Index>(samples_);
+        for (int r = 0; r < count; ++r)
+            runs[r] = {xs_.data() + r * samples_, ys_.data() + r * samples_, S, dist_.data() + r * samples_,
+                       &hints_[r]};
+        in_.path.distances(in_.prefix, runs, count);
+    }
+
+    // Step 3: the outputs of candidate k from slot r.
+    void reduce(Eigen::Index k, int r, StepEvaluation& out) const {
+        const double* d = dist_.data() + r * samples_;
+        double sum = 0.0, worst = 0.0;
+        for (std::size_t q = 0; q < samples_; ++q) {
+            sum += d[q];
+            worst = std::max(worst, d[q]);
+        }
+        const double tip = (tips_[r] - in_.target).norm();
+        const double mean = sum * in_.inv_s;
+        out.tip_distance[k] = tip;
+        out.body_mean[k] = mean;
+        out.body_max[k] = worst;
+        out.objective[k] = tip + in_.gamma * mean;
+    }
+
+    const StepInputs& in_;
+    std::size_t samples_;
+    std::vector<double> moments_;
+    std::vector<Pose> poses_;
+    std::vector<double> xs_, ys_, dist_;  // kBodies slots of S samples each
+    Eigen::Index hints_[kBodies] = {};
+    Vec2 tips_[kBodies];
+};
+
+}  // namespace
+
 StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc,
                                        const Eigen::Ref<const Eigen::VectorXd>& body_samples,
                                        const Eigen::Ref<const RowMatrixXd>& actions, int n_threads) const {
@@ -105,100 +241,25 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
 
     const Eigen::Index K = actions.rows();
     StepEvaluation out{Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K)};
-    const SampleLayout layout = layout_samples(chain_, body_samples);
-    const Vec2 target = path_->point(target_arc);
-    const double inv_ei = 1.0 / chain_.bending_stiffness();
-    const double inv_s = 1.0 / static_cast<double>(body_samples.size());
-    const Polyline& path = *path_;
-    const Polyline::Prefix reference = path.prepare(target_arc);  // once: every candidate shares it
+    // Preparing the prefix builds the path's clearance index on its first
+    // dense query (once, std::call_once), here, before any worker thread starts.
+    const StepInputs in{chain_,
+                        *path_,
+                        state,
+                        target_arc,
+                        actions,
+                        motion_,
+                        gamma_,
+                        layout_samples(chain_, body_samples),
+                        path_->point(target_arc),
+                        1.0 / chain_.bending_stiffness(),
+                        1.0 / static_cast<double>(body_samples.size()),
+                        path_->prepare(target_arc)};
 
     auto run_chunk = [&](Eigen::Index begin, Eigen::Index end) {
-        // Bodies are built kBodies at a time and their distances searched
-        // together (see Polyline::Run): on dense centerlines the searches
-        // interleave. Every value is the same as one body at a time.
-        constexpr int kBodies = 2;
-        std::vector<double> moments(static_cast<std::size_t>(n));
-        std::vector<Pose> poses(static_cast<std::size_t>(n) + 1);
-        const std::size_t S = layout.sigma.size();
-        std::vector<double> xs(kBodies * S), ys(kBodies * S), dist(kBodies * S);
-        Eigen::Index hints[kBodies];
-        Vec2 tips[kBodies];
-        // Shape of candidate k at the body samples, into (bx, by); returns its tip.
-        auto body = [&](Eigen::Index k, double* bx, double* by) {
-            for (int i = 0; i < n; ++i) moments[static_cast<std::size_t>(i)] = state.moments[i] + actions(k, i);
-            const Pose base = advance_base(path, state, actions(k, n), target_arc, motion_);
-            chain_.section_poses(moments.data(), base, poses.data());
-
-            std::size_t j = 0;
-            for (const auto& run : layout.runs) {
-                const Pose& start = poses[static_cast<std::size_t>(run.section)];
-                const double kappa = moments[static_cast<std::size_t>(run.section)] * inv_ei;
-                // First sample of the run directly (sinc form), then chord steps.
-                Vec2 p = arc_point(start.point, start.heading, kappa, run.first_sigma);
-                double heading = start.heading + kappa * run.first_sigma;
-                double step_c = 0.0, step_s = 0.0, chord = 0.0;
-                if (run.uniform && run.count > 1) {
-                    step_c = std::cos(kappa * run.gap);
-                    step_s = std::sin(kappa * run.gap);
-                    chord = run.gap * sinc(0.5 * kappa * run.gap);
-                }
-                // Unit vector of the chord from one sample to the next.
-                double ux = 0.0, uy = 0.0;
-                for (Eigen::Index q = 0; q < run.count; ++q) {
-                    if (q > 0) {
-                        if (run.uniform) {
-                            p.x() += chord * ux;
-                            p.y() += chord * uy;
-                            const double nx = ux * step_c - uy * step_s;
-                            uy = ux * step_s + uy * step_c;
-                            ux = nx;
-                        } else {
-                            const double gap = layout.gaps[static_cast<std::size_t>(run.first + q)];
-                            p = arc_point(p, heading, kappa, gap);
-                            heading += kappa * gap;
-                        }
-                    } else if (run.uniform && run.count > 1) {
-                        const double mid = heading + 0.5 * kappa * run.gap;
-                        ux = std::cos(mid);
-                        uy = std::sin(mid);
-                    }
-                    bx[j] = p.x();
-                    by[j] = p.y();
-                    ++j;
-                }
-            }
-            return poses.back().point;
-        };
-        for (Eigen::Index k0 = begin; k0 < end; k0 += kBodies) {
-            const int count = static_cast<int>(std::min<Eigen::Index>(kBodies, end - k0));
-            Polyline::Run runs[kBodies];
-            for (int r = 0; r < count; ++r) {
-                const Eigen::Index k = k0 + r;
-                double* bx = xs.data() + r * S;
-                double* by = ys.data() + r * S;
-                tips[r] = body(k, bx, by);
-                // A body lying along the path has its first sample near arc length
-                // depth + sigma: start the search there (a hint: values unchanged).
-                hints[r] = path.segment_of(state.depth + actions(k, n) + layout.sigma.front());
-                runs[r] = {bx, by, static_cast<Eigen::Index>(S), dist.data() + r * S, &hints[r]};
-            }
-            path.distances(reference, runs, count);
-            for (int r = 0; r < count; ++r) {
-                const Eigen::Index k = k0 + r;
-                const double* d = dist.data() + r * S;
-                double sum = 0.0, worst = 0.0;
-                for (std::size_t q = 0; q < S; ++q) {
-                    sum += d[q];
-                    worst = std::max(worst, d[q]);
-                }
-                const double tip = (tips[r] - target).norm();
-                const double mean = sum * inv_s;
-                out.tip_distance[k] = tip;
-                out.body_mean[k] = mean;
-                out.body_max[k] = worst;
-                out.objective[k] = tip + gamma_ * mean;
-            }
-        }
+        CandidateBlock block(in);
+        for (Eigen::Index k = begin; k < end; k += CandidateBlock::kBodies)
+            block.evaluate(k, static_cast<int>(std::min<Eigen::Index>(CandidateBlock::kBodies, end - k)), out);
     };
 
     const Eigen::Index threads = std::clamp<Eigen::Index>(n_threads, 1, std::max<Eigen::Index>(1, K / 64));

@@ -74,6 +74,14 @@ class Polyline:
     def length(self) -> float:
         """Total arc length in m."""
     @property
+    def has_clearance_index(self) -> bool:
+        """Whether the clearance index of a dense polyline has been built.
+
+        It is built lazily, once, on the first distance query to a prefix of more
+        than 16 segments in the ``"certified"`` distance mode; a polyline that never
+        answers one never builds it.
+        """
+    @property
     def n_vertices(self) -> int:
         """Number of vertices N."""
     @property
@@ -179,6 +187,19 @@ class StepEvaluator:
         dict
             ``"objective"``, ``"d_tip"``, ``"d_body_mean"``, ``"d_body_max"``, each (K,).
         """
+
+def set_distance_mode(mode: Literal["certified", "hierarchy"]) -> None:
+    """Diagnostic: how dense distance queries are answered, process-wide.
+
+    ``"certified"`` (the default): the clearance index, with the bounding-volume
+    hierarchy where no certificate holds. ``"hierarchy"``: the hierarchy alone (no
+    clearance index is built). Both give the same values, bit for bit; the switch
+    exists for benchmarks (``benchmarks/bench_dense_select.py``) and tests; it is not meant
+    to be switched while a select runs (it is safe, but then timings mix both modes).
+    """
+
+def distance_mode() -> Literal["certified", "hierarchy"]:
+    """The current distance mode, ``"certified"`` or ``"hierarchy"``."""
 
 def action_bounds(
     moments: _F64,

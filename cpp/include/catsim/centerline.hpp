@@ -8,17 +8,22 @@
 // node is pruned only when its box is at least as far as the best segment found.
 //
 // Dense polylines (more than kScanSegments segments) also get a certified fast
-// path for runs of nearby query points (centerline_clearance.cpp): each segment
-// and corner stores a clearance, the radius up to which a point that projects
-// onto it cannot be nearer to any segment outside a window of kWindow
-// neighbours on each side. A query then costs a projection or two and one to
-// three segment distances; when the certificate does not hold it falls back to
-// the hierarchy. Both give the same numbers, to the bit. Building the
-// clearances costs about 0.1-0.3 s per 10^4 vertices, once per polyline.
+// path for runs of nearby query points, through an internal clearance index
+// (cpp/src/clearance_index.hpp, centerline_clearance.cpp): each segment and
+// corner stores a clearance, the radius up to which a point that projects onto
+// it cannot be nearer to any segment outside a window of one neighbour on each
+// side. A query then costs a projection or two and one to three segment
+// distances; when the certificate does not hold it falls back to the
+// hierarchy. Both give the same numbers, to the bit.
+//
+// The index is built lazily, on the first dense distance query of a polyline
+// (std::call_once, so concurrent first queries from several threads build it
+// once): a polyline that never answers one, such as a centerline before its
+// access segment is added, never pays for it.
 #pragma once
 
-#include <array>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "catsim/types.hpp"
@@ -33,10 +38,30 @@ struct NearestPoint {
     Eigen::Index segment = 0;
 };
 
+namespace detail {
+class ClearanceIndex;  // cpp/src/clearance_index.hpp
+struct LazyClearance;
+}  // namespace detail
+
+// How dense distance queries are answered, process-wide. Certified (the
+// default): the clearance index, then the hierarchy where no certificate
+// holds. Hierarchy: the hierarchy alone, and no index is ever built. Both give
+// the same values, to the bit; the switch is a diagnostic for benchmarks and
+// tests (catsim._core.set_distance_mode).
+enum class DistanceMode { Certified, Hierarchy };
+void set_distance_mode(DistanceMode mode);
+DistanceMode distance_mode();
+
 class Polyline {
 public:
-    // vertices: (N, 2), N >= 2, finite, no two consecutive vertices equal.
+    // vertices: (N, 2), N >= 2, finite, no two consecutive vertices equal, and
+    // every segment length and the total length finite.
     explicit Polyline(Points2d vertices);
+    ~Polyline();
+    Polyline(Polyline&&) noexcept;
+    Polyline& operator=(Polyline&&) noexcept;
+    Polyline(const Polyline&) = delete;
+    Polyline& operator=(const Polyline&) = delete;
 
     Eigen::Index n_vertices() const { return vertices_.rows(); }
     Eigen::Index n_segments() const { return vertices_.rows() - 1; }
@@ -102,19 +127,23 @@ public:
     static constexpr int kMaxRuns = 4;
     void distances(const Prefix& prefix, const Run* runs, int n_runs) const;
 
-    // The certified fast path on its own, for tests and diagnostics: true and
-    // the distance in *distance when the clearance certificate holds for p
-    // (searching from segment *hint, which is updated), false when the caller
-    // must fall back to nearest(). Always false for polylines of at most
-    // kScanSegments segments, which have no clearances.
+    // Diagnostics of the clearance index, for tests (each builds the index if
+    // it was not built yet, whatever the distance mode).
+    // The certified fast path on its own: true and the distance in *distance
+    // when the clearance certificate holds for p (searching from segment *hint,
+    // which is updated), false when the caller must fall back to nearest().
+    // Always false for polylines of at most kScanSegments segments, which have
+    // no clearances.
     bool certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const;
-
     // Clearance of segment i on its left (side = +1) or right (side = -1), and
     // of the outer side of interior vertex i (1 <= i < n_vertices - 1): see
     // centerline_clearance.cpp. Zero when none was computed.
     double segment_clearance(Eigen::Index i, int side) const;
     double wide_segment_clearance(Eigen::Index i, int side) const;
     double vertex_clearance(Eigen::Index i) const;
+    // Whether the clearance index has been built (it is, lazily, on the first
+    // dense distance query in the certified mode).
+    bool has_clearance_index() const;
 
     // Prefixes with at most this many segments are scanned without the hierarchy.
     static constexpr Eigen::Index kScanSegments = 16;
@@ -128,6 +157,7 @@ public:
     std::size_t n_nodes() const { return nodes_.size(); }
 
 private:
+    friend class detail::ClearanceIndex;
     // A node bounds its run of segments twice: by an axis-aligned box and by a
     // capsule (the chord from its first to its last vertex, inflated by the
     // largest distance of its vertices from that chord). The capsule is tight
@@ -139,54 +169,25 @@ private:
         std::int32_t left, right;  // children, -1 for a leaf
         std::int32_t parent;       // -1 for the root
     };
-    // One cache line per segment for the certified queries, which visit few
-    // segments each but in no order the prefetcher could guess from one array.
-    struct alignas(64) Segment {
-        double x, y, dx, dy;  // start vertex and unit direction
-        double length;
-        float clear_left, clear_right, clear_corner;  // clearances, rounded down; corner = start vertex
-        float bend;        // turning per length into the next segment (> 0 to the left)
-        float inv_length;  // (bend and inv_length only steer the search)
-        // kConvexLeft / kConvexRight: both neighbours turn away from that side (or
-        // go straight on) by less than 60 degrees, so neither is nearer than this
-        // segment to a point on that side that projects well inside it.
-        std::uint32_t flags;
-    };
-    static constexpr std::uint32_t kConvexLeft = 1, kConvexRight = 2;
 
     Prefix prefix(double s_max) const;  // without the end clearance
     std::int32_t build(std::int32_t first, std::int32_t last);
-    void build_clearances();
-    std::array<double, 4> segment_clearances(Eigen::Index j, double cap, std::int32_t* rival) const;
-    double cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, Eigen::Index lo, Eigen::Index hi,
-                       double limit) const;
-    Eigen::Index segment_near(double s, Eigen::Index lo, Eigen::Index hi) const;
-    bool certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const;
-    bool certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const;
-    bool certify_corner(const Vec2& p, const Prefix& pre, Eigen::Index v, double* d2) const;
-    double window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const;
-    void dense_distances(const Prefix& pre, const Run* runs, int n_runs) const;
+    void build_buckets();
+    // The clearance index, built on the first call (thread-safe).
+    const detail::ClearanceIndex& clearance_index() const;
     // Squared distance from p to segment i limited to length `usable`; t = position along it.
     double segment_distance2(const Vec2& p, Eigen::Index i, double usable, double* t) const;
 
     Points2d vertices_;
     Points2d directions_;  // unit direction of each segment
-    std::vector<Segment> segments_;
     Eigen::VectorXd segment_lengths_;
     Eigen::VectorXd arc_lengths_;
     std::vector<Node> nodes_;
     std::vector<std::int32_t> leaf_of_;  // leaf node holding each segment
-    // Clearances (empty for short polylines): per segment, left and right; per
-    // vertex, the outer side of the corner (0 at the two ends). In full precision;
-    // segments_ holds them rounded down to float.
-    std::vector<double> clearance_left_, clearance_right_, clearance_vertex_;
-    // Clearances for the wide window, per segment: left and right, rounded down.
-    std::vector<float> wide_clearance_;
-    // Per segment and side, the segment that limits the wide clearance (-1: none).
-    std::vector<std::int32_t> rival_;
-    // Arc-length buckets: bucket b starts in segment bucket_segment_[b].
+    // Arc-length buckets of dense polylines: bucket b starts in segment bucket_segment_[b].
     std::vector<std::int32_t> bucket_segment_;
     double bucket_scale_ = 0.0;  // buckets per metre
+    std::unique_ptr<detail::LazyClearance> clearance_;  // dense polylines only
 };
 
 }  // namespace catsim
