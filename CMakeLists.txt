@@ -10,7 +10,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(CATSIM_BUILD_TESTS "Build the C++ tests (ctest)" OFF)
-option(CATSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(CATSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (with float-cast-overflow and float-divide-by-zero)" OFF)
 if(DEFINED SKBUILD)
   set(_catsim_python_default ON)
 else()
@@ -37,8 +37,12 @@ message(STATUS "catsim: Eigen ${Eigen3_VERSION} from ${Eigen3_DIR}")
 if(CATSIM_SANITIZE)
   # -O1 as the sanitizer documentation recommends: unoptimised code would make
   # the dense-centerline tests take minutes instead of seconds.
-  add_compile_options(-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
-  add_link_options(-fsanitize=address,undefined)
+  # float-cast-overflow and float-divide-by-zero are not part of "undefined":
+  # named here so that a float converted out of range, or a division by zero,
+  # fails the tests too.
+  set(_catsim_sanitizers address,undefined,float-cast-overflow,float-divide-by-zero)
+  add_compile_options(-O1 -fsanitize=${_catsim_sanitizers} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${_catsim_sanitizers})
 endif()
 
 # --- The numeric core: its own library, linked by the extension and the tests.

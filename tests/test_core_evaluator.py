@@ -492,3 +492,167 @@ def test_reference_rejects_bad_input(change, exc, match, batched):
     fn = ref.reference_evaluate_batched if batched else ref.reference_evaluate
     with pytest.raises(exc, match=match):
         fn(**{**good, **change})
+
+
+# ---------------------------------------------------------------- distance modes
+
+
+@pytest.fixture
+def hierarchy_mode():
+    """Switch the core to the hierarchy-only distance mode for one test."""
+    assert _core.distance_mode() == "certified"
+    _core.set_distance_mode("hierarchy")
+    try:
+        yield
+    finally:
+        _core.set_distance_mode("certified")
+
+
+@pytest.mark.parametrize("n", [1, 3])
+def test_distance_modes_give_bit_identical_evaluations(n):
+    # The certified dense path and the hierarchy alone: the same values, to the
+    # bit, on a dense centerline where most body samples are certified.
+    rng = np.random.default_rng([n, 77])
+    vertices = dense_s_curve()
+    lengths, depth, base, heading, moments, d_tn = step_state(vertices, n, 0.045, rng)
+    body = samples("grid", 100, n, rng)
+    actions = random_actions(moments, d_tn, 200, rng)
+    args = (moments, depth, base, heading, 0.045, body, actions)
+    chain = _core.ArcChain(lengths, EI)
+    certified = _core.StepEvaluator(chain, _core.Polyline(vertices), 0.7).evaluate(*args)
+    _core.set_distance_mode("hierarchy")
+    try:
+        path = _core.Polyline(vertices)
+        plain = _core.StepEvaluator(chain, path, 0.7).evaluate(*args, n_threads=2)
+        assert not path.has_clearance_index  # the hierarchy mode never builds it
+    finally:
+        _core.set_distance_mode("certified")
+    for key in KEYS:
+        np.testing.assert_array_equal(plain[key], certified[key], err_msg=key)
+
+
+def test_clearance_index_is_built_lazily_on_the_first_dense_query():
+    path = _core.Polyline(dense_s_curve())
+    pts = np.array([[0.001, 0.002], [-0.01, 0.01]])
+    assert not path.has_clearance_index
+    path.points_at(np.array([0.01]))
+    path.tangents_at(np.array([0.01]))
+    path.nearest_arc_length(pts, path.length)
+    path.distance(pts, 0.0005)  # a prefix of a few segments is scanned
+    assert not path.has_clearance_index
+    path.distance(pts, path.length)
+    assert path.has_clearance_index
+    # The evaluator builds it before its threads start, once.
+    other = _core.Polyline(dense_s_curve())
+    rng = np.random.default_rng(5)
+    lengths, depth, base, heading, moments, d_tn = step_state(dense_s_curve(), 2, 0.045, rng)
+    ev = _core.StepEvaluator(_core.ArcChain(lengths, EI), other)
+    ev.evaluate(moments, depth, base, heading, 0.045, samples("grid", 20, 2, rng),
+                random_actions(moments, d_tn, 300, rng), n_threads=3)  # fmt: skip
+    assert other.has_clearance_index
+
+
+def test_hierarchy_mode_distances_equal_certified_ones(hierarchy_mode):
+    rng = np.random.default_rng(3)
+    vertices = dense_s_curve()
+    pts = vertices[rng.integers(0, len(vertices), 500)] + rng.normal(0, 0.002, (500, 2))
+    plain = _core.Polyline(vertices).distance(pts, 0.04)
+    _core.set_distance_mode("certified")
+    certified = _core.Polyline(vertices).distance(pts, 0.04)
+    np.testing.assert_array_equal(plain, certified)
+
+
+@pytest.mark.parametrize(
+    ("mode", "exc", "match"),
+    [
+        ("fast", ValueError, "mode must be 'certified' or 'hierarchy', got 'fast'"),
+        (b"hierarchy", TypeError, "mode must be a str, 'certified' or 'hierarchy', got bytes"),
+        (1, TypeError, "mode must be a str"),
+    ],
+)
+def test_set_distance_mode_rejects_bad_modes(mode, exc, match):
+    with pytest.raises(exc, match=match):
+        _core.set_distance_mode(mode)
+    assert _core.distance_mode() == "certified"
+
+
+# ---------------------------------------------------------------- strict scalars, finite results
+
+
+def test_evaluator_takes_ints_and_numpy_numbers_as_numbers(evaluator):
+    good = {**GOOD, "depth": 0, "heading": np.float32(math.pi / 2), "target_arc": np.float64(0.03)}
+    got = evaluator.evaluate(**good, n_threads=np.int64(2))
+    want = evaluator.evaluate(**GOOD)
+    for key in KEYS:
+        np.testing.assert_array_equal(got[key], want[key])
+    chain = _core.ArcChain(np.full(2, 0.01), EI)
+    assert _core.StepEvaluator(chain, _core.Polyline(curved()), 1).gamma == 1.0
+
+
+BAD_SCALARS = [
+    ({"depth": True}, "depth must be a real number \\(int or float\\), got bool"),
+    ({"heading": 1 + 2j}, "heading must be a real number \\(int or float\\), got complex"),
+    ({"heading": np.complex128(1.0)}, "heading must be a real number .* got complex128"),
+    ({"target_arc": "0.03"}, "target_arc must be a real number .* got str"),
+    ({"target_arc": np.bool_(True)}, "target_arc must be a real number .* got bool"),
+    ({"n_threads": True}, "n_threads must be an int, got bool"),
+    ({"n_threads": 2.0}, "n_threads must be an int, got float"),
+]
+
+
+@pytest.mark.parametrize(("change", "match"), BAD_SCALARS)
+def test_evaluate_rejects_bool_complex_and_str_numbers(evaluator, change, match):
+    with pytest.raises(TypeError, match=match):
+        evaluator.evaluate(**{**GOOD, **change})
+
+
+def test_scalar_type_errors_name_the_argument_everywhere(evaluator):
+    chain = _core.ArcChain(np.full(2, 0.01), EI)
+    path = _core.Polyline(curved())
+    with pytest.raises(
+        TypeError, match="base_motion must be a str, 'rail' or 'straight', got bytes"
+    ):
+        _core.StepEvaluator(chain, path, 1.0, b"rail")
+    with pytest.raises(TypeError, match=r"gamma must be a real number .* got bool"):
+        _core.StepEvaluator(chain, path, True)
+    with pytest.raises(TypeError, match=r"bending_stiffness must be a real number .* got bool"):
+        _core.ArcChain(np.full(2, 0.01), True)
+    with pytest.raises(TypeError, match=r"heading must be a real number .* got complex"):
+        chain.tip(np.zeros(2), np.zeros(2), 1j)
+    with pytest.raises(TypeError, match=r"s_max must be a real number .* got bool"):
+        path.distance(np.zeros((1, 2)), True)
+    with pytest.raises(TypeError, match=r"s_max must be a real number .* got complex"):
+        path.nearest_arc_length(np.zeros((1, 2)), 1j)
+    with pytest.raises(TypeError, match=r"tip_to_target must be a real number .* got complex128"):
+        _core.action_bounds(np.zeros(2), np.complex128(0.01), 1.0)
+    with pytest.raises(TypeError, match=r"moment_limit must be a real number .* got bool"):
+        _core.action_bounds(np.zeros(2), 0.01, 1.0, True)
+    with pytest.raises(TypeError, match=r"dd must be a real number .* got str"):
+        evaluator.base_after(np.zeros(2), 0.0, np.zeros(2), 0.0, "1", 0.03)
+
+
+def test_polyline_rejects_non_finite_lengths():
+    # The length of [0, 0] -> [1e200, 0] overflows: refused, not inf.
+    with pytest.raises(ValueError, match="vertices 0 and 1 are too far apart"):
+        _core.Polyline(np.array([[0.0, 0.0], [1e200, 0.0]]))
+    with pytest.raises(ValueError, match="vertices 1 and 2 are too close"):
+        _core.Polyline(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1e-170]]))
+    with pytest.raises(ValueError, match="vertices span too large a range"):
+        _core.Polyline(np.array([[-1e154, 0.0], [0.0, 0.0], [1e154, 0.0]]))
+
+
+def test_arc_chain_rejects_a_stiffness_whose_inverse_overflows():
+    with pytest.raises(ValueError, match="bending_stiffness is too small"):
+        _core.ArcChain(np.full(2, 0.01), 5e-324)
+
+
+def test_huge_moments_are_refused_not_nan(evaluator):
+    bad = {**GOOD, "moments": np.array([1e308, 0.0]), "actions": np.array([[1e308, 0.0, 0.0]])}
+    with pytest.raises(ValueError, match=r"moments \+ actions\[0\] too large"):
+        evaluator.evaluate(**bad)
+    # Large but finite turning is fine: the shape wraps around, finite.
+    big = {**GOOD, "moments": np.array([1e12, 0.0])}
+    got = evaluator.evaluate(**big)
+    assert all(np.isfinite(got[key]).all() for key in KEYS)
+    with pytest.raises(ValueError, match="not finite"):
+        _core.action_bounds(np.array([1e308]), 1e308, 1.7e308, 1.7e308)

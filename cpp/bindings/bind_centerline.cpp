@@ -3,21 +3,13 @@
 #include "catsim/centerline.hpp"
 #include "checks.hpp"
 
-namespace catsim::detail {
-extern int g_ablate;  // TEMPORARY
-}
-
 namespace catsim::bindings {
 
 void bind_centerline(py::module_& m) {
-    m.def("_set_ablation", [](int mask) { detail::g_ablate = mask; });  // TEMPORARY
     m.def(
         "set_distance_mode",
         [](const py::object& mode) {
-            if (!py::isinstance<py::str>(mode))
-                throw py::type_error("mode must be a str, 'certified' or 'hierarchy', got " +
-                                     std::string(py::str(py::type::of(mode).attr("__name__"))));
-            const std::string name = mode.cast<std::string>();
+            const std::string name = enum_name(mode, "mode", "'certified' or 'hierarchy'");
             if (name == "certified") set_distance_mode(DistanceMode::Certified);
             else if (name == "hierarchy") set_distance_mode(DistanceMode::Hierarchy);
             else throw py::value_error("mode must be 'certified' or 'hierarchy', got '" + name + "'");
@@ -52,6 +44,7 @@ void bind_centerline(py::module_& m) {
                 const auto a = checked_array(s, "s", 1);
                 Points2d out(a.size(), 2);
                 for (py::ssize_t i = 0; i < a.size(); ++i) out.row(i) = p.point(a.data()[i]).transpose();
+                if (!out.allFinite()) throw py::value_error("s is too large: the points are not finite");
                 return out;
             },
             py::arg("s"), "Points (len(s), 2) at arc lengths s; the end segments extend beyond [0, length].")
@@ -66,9 +59,9 @@ void bind_centerline(py::module_& m) {
             py::arg("s"), "Unit tangents (len(s), 2) at arc lengths s.")
         .def(
             "distance",
-            [](const Polyline& p, const py::object& points, double s_max) {
+            [](const Polyline& p, const py::object& points, const py::object& s_limit) {
                 const auto q = checked_array(points, "points", 2, 2);
-                checked_scalar(s_max, "s_max");
+                const double s_max = checked_scalar(s_limit, "s_max");
                 const auto Q = as_matrix(q);
                 // Split the interleaved (K, 2) rows into coordinate arrays for the scan.
                 const Eigen::VectorXd xs = Q.col(0), ys = Q.col(1);
@@ -79,14 +72,15 @@ void bind_centerline(py::module_& m) {
                     py::gil_scoped_release release;
                     p.distances(xs.data(), ys.data(), Q.rows(), s_max, out.data());
                 }
+                if (!out.allFinite()) throw py::value_error("points are too far away: the distances are not finite");
                 return out;
             },
             py::arg("points"), py::arg("s_max"), "Distance from each point (K, 2) to the prefix [0, s_max].")
         .def(
             "nearest_arc_length",
-            [](const Polyline& p, const py::object& points, double s_max) {
+            [](const Polyline& p, const py::object& points, const py::object& s_limit) {
                 const auto q = checked_array(points, "points", 2, 2);
-                checked_scalar(s_max, "s_max");
+                const double s_max = checked_scalar(s_limit, "s_max");
                 const auto Q = as_matrix(q);
                 Eigen::VectorXd out(Q.rows());
                 for (Eigen::Index i = 0; i < Q.rows(); ++i) out[i] = p.nearest(Q.row(i).transpose(), s_max).arc_length;

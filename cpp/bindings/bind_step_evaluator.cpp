@@ -7,25 +7,49 @@
 namespace catsim::bindings {
 
 namespace {
-BaseMotion parse_motion(const std::string& name) {
+BaseMotion parse_motion(const py::handle& obj) {
+    const std::string name = enum_name(obj, "base_motion", "'rail' or 'straight'");
     if (name == "rail") return BaseMotion::Rail;
     if (name == "straight") return BaseMotion::Straight;
     throw py::value_error("base_motion must be 'rail' or 'straight', got '" + name + "'");
 }
+// Every candidate's moments M_i + dM_i and its total turning sum |M_i| l_i / EI
+// must be finite, or its shape is NaN: refused with the row named.
+void check_candidate_moments(const ArcChain& chain, const py::array_t<double>& moments,
+                             const py::array_t<double>& actions) {
+    const int n = chain.n_sections();
+    const auto A = as_matrix(actions);
+    const double inv_ei = 1.0 / chain.bending_stiffness();
+    for (Eigen::Index k = 0; k < A.rows(); ++k) {
+        double turning = 0.0;
+        for (int i = 0; i < n; ++i) {
+            const double m = moments.data()[i] + A(k, i);
+            turning += std::abs(m) * inv_ei * chain.section_lengths()[static_cast<std::size_t>(i)];
+        }
+        if (!std::isfinite(turning))
+            throw py::value_error("moments + actions[" + std::to_string(k) +
+                                  "] too large: the catheter's turning M l / EI is not finite");
+    }
+}
+
 const char* motion_name(BaseMotion m) { return m == BaseMotion::Rail ? "rail" : "straight"; }
 }  // namespace
 
 void bind_step_evaluator(py::module_& m) {
     m.def(
         "action_bounds",
-        [](const py::object& moments, double tip_to_target, double moment_step_max, double moment_limit) {
+        [](const py::object& moments, const py::object& tip_distance, const py::object& step_max,
+           const py::object& limit) {
             const auto mom = checked_array(moments, "moments", 1);
-            checked_scalar(tip_to_target, "tip_to_target");
+            const double tip_to_target = checked_scalar(tip_distance, "tip_to_target");
             if (tip_to_target < 0) throw py::value_error("tip_to_target must be >= 0");
-            checked_scalar(moment_step_max, "moment_step_max", true);
+            const double moment_step_max = checked_scalar(step_max, "moment_step_max", true);
+            const double moment_limit = real_number(limit, "moment_limit");
             if (std::isnan(moment_limit) || !(moment_limit > 0))
                 throw py::value_error("moment_limit must be positive (inf for no limit)");
             const ActionBounds b = action_bounds(as_vector(mom), tip_to_target, moment_step_max, moment_limit);
+            if (!(b.lower.allFinite() && b.upper.allFinite()))
+                throw py::value_error("moments, tip_to_target or moment_step_max too large: the bounds are not finite");
             return py::make_tuple(b.lower, b.upper);
         },
         py::arg("moments"), py::arg("tip_to_target"), py::arg("moment_step_max"),
@@ -33,9 +57,10 @@ void bind_step_evaluator(py::module_& m) {
         "Action bounds (lower, upper) of method.md section 3, each of length n + 1.");
 
     py::class_<StepEvaluator>(m, "StepEvaluator", "Batch objective and constraints of one tracking step (SI units).")
-        .def(py::init([](const ArcChain& chain, std::shared_ptr<Polyline> path, double gamma,
-                         const std::string& base_motion) {
+        .def(py::init([](const ArcChain& chain, std::shared_ptr<Polyline> path, const py::object& weight,
+                         const py::object& base_motion) {
                  if (!path) throw py::type_error("path must be a Polyline");
+                 const double gamma = real_number(weight, "gamma");
                  if (!std::isfinite(gamma) || gamma < 0) throw py::value_error("gamma must be finite and >= 0");
                  return StepEvaluator(chain, std::move(path), gamma, parse_motion(base_motion));
              }),
@@ -45,20 +70,23 @@ void bind_step_evaluator(py::module_& m) {
         .def_property_readonly("n_actuators", [](const StepEvaluator& e) { return e.chain().n_sections(); })
         .def(
             "base_after",
-            [](const StepEvaluator& e, const py::object& moments, double depth, const py::object& base, double heading,
-               double dd, double target_arc) {
+            [](const StepEvaluator& e, const py::object& moments, const py::object& depth, const py::object& base,
+               const py::object& heading, const py::object& dd, const py::object& target_arc) {
                 const auto mom = checked_array(moments, "moments", 1, e.chain().n_sections());
                 StepState st{as_vector(mom), checked_scalar(depth, "depth"), checked_pose(base, heading)};
                 const Pose p = advance_base(e.path(), st, checked_scalar(dd, "dd"), checked_scalar(target_arc, "target_arc"),
                                             e.base_motion());
+                if (!(p.point.allFinite() && std::isfinite(p.heading)))
+                    throw py::value_error("depth, base or dd too large: the base pose is not finite");
                 return py::make_tuple(p.point, p.heading);
             },
             py::arg("moments"), py::arg("depth"), py::arg("base"), py::arg("heading"), py::arg("dd"),
             py::arg("target_arc"), "Base point and heading after pushing by dd.")
         .def(
             "evaluate",
-            [](const StepEvaluator& e, const py::object& moments, double depth, const py::object& base, double heading,
-               double target_arc, const py::object& body_samples, const py::object& actions, int n_threads) {
+            [](const StepEvaluator& e, const py::object& moments, const py::object& depth, const py::object& base,
+               const py::object& heading, const py::object& target, const py::object& body_samples,
+               const py::object& actions, const py::object& threads) {
                 const int n = e.chain().n_sections();
                 const auto mom = checked_array(moments, "moments", 1, n);
                 const auto samples = checked_array(body_samples, "body_samples", 1);
@@ -71,9 +99,12 @@ void bind_step_evaluator(py::module_& m) {
                                               std::to_string(i) + "] = " + std::to_string(s));
                 }
                 const auto acts = checked_array(actions, "actions", 2, n + 1);
-                if (n_threads < 1) throw py::value_error("n_threads must be >= 1");
+                const long long thread_count = integer(threads, "n_threads");
+                if (thread_count < 1) throw py::value_error("n_threads must be >= 1");
+                const int n_threads = static_cast<int>(std::min<long long>(thread_count, 1 << 16));
                 StepState st{as_vector(mom), checked_scalar(depth, "depth"), checked_pose(base, heading)};
-                checked_scalar(target_arc, "target_arc");
+                const double target_arc = checked_scalar(target, "target_arc");
+                check_candidate_moments(e.chain(), mom, acts);
                 StepEvaluation r;
                 {
                     // Safe: the evaluator and path are immutable, and the numpy
@@ -82,6 +113,10 @@ void bind_step_evaluator(py::module_& m) {
                     py::gil_scoped_release release;
                     r = e.evaluate(st, target_arc, as_vector(samples), as_matrix(acts), n_threads);
                 }
+                for (Eigen::Index k = 0; k < r.objective.size(); ++k)
+                    if (!std::isfinite(r.objective[k]) || !std::isfinite(r.body_max[k]))
+                        throw py::value_error("the objective of candidate " + std::to_string(k) +
+                                              " (actions row) is not finite: depth, base or actions too large");
                 py::dict out;
                 out["objective"] = std::move(r.objective);
                 out["d_tip"] = std::move(r.tip_distance);

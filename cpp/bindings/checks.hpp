@@ -68,6 +68,52 @@ inline Eigen::Map<const RowMatrixXd> as_matrix(const py::array_t<double>& a) {
 
 inline Eigen::Map<const Eigen::VectorXd> as_vector(const py::array_t<double>& a) { return {a.data(), a.size()}; }
 
+inline std::string type_name(const py::handle& obj) {
+    return std::string(py::str(py::type::of(obj).attr("__name__")));
+}
+
+// A real number from Python: int or float (numpy's included), never bool,
+// complex or str. The TypeError keeps pybind11's "incompatible function
+// arguments" wording, which callers match, and names the argument.
+inline double real_number(const py::handle& obj, const char* name) {
+    static const py::object np_bool = py::module_::import("numpy").attr("bool_");
+    static const py::object np_integer = py::module_::import("numpy").attr("integer");
+    static const py::object np_floating = py::module_::import("numpy").attr("floating");
+    const bool boolean = PyBool_Check(obj.ptr()) || py::isinstance(obj, np_bool);
+    const bool real = PyFloat_Check(obj.ptr()) || PyLong_Check(obj.ptr()) || py::isinstance(obj, np_integer) ||
+                      py::isinstance(obj, np_floating);
+    if (boolean || !real)
+        throw py::type_error("incompatible function arguments: " + std::string(name) +
+                             " must be a real number (int or float), got " + type_name(obj));
+    const double value = PyFloat_AsDouble(obj.ptr());
+    if (value == -1.0 && PyErr_Occurred()) {
+        PyErr_Clear();  // an int beyond the float range
+        throw py::value_error(std::string(name) + " must be finite, got an int too large for a float");
+    }
+    return value;
+}
+
+// An int from Python (numpy's included), never bool or float.
+inline long long integer(const py::handle& obj, const char* name) {
+    static const py::object np_integer = py::module_::import("numpy").attr("integer");
+    if (PyBool_Check(obj.ptr()) || !(PyLong_Check(obj.ptr()) || py::isinstance(obj, np_integer)))
+        throw py::type_error("incompatible function arguments: " + std::string(name) + " must be an int, got " +
+                             type_name(obj));
+    const long long value = PyLong_AsLongLong(py::int_(py::reinterpret_borrow<py::object>(obj)).ptr());
+    if (value == -1 && PyErr_Occurred()) {
+        PyErr_Clear();
+        throw py::value_error(std::string(name) + " is out of range");
+    }
+    return value;
+}
+
+// An enum name from Python: a str (not bytes).
+inline std::string enum_name(const py::handle& obj, const char* name, const char* choices) {
+    if (!PyUnicode_Check(obj.ptr()))
+        throw py::type_error(std::string(name) + " must be a str, " + choices + ", got " + type_name(obj));
+    return obj.cast<std::string>();
+}
+
 inline double checked_scalar(double value, const char* name, bool positive = false) {
     if (!std::isfinite(value)) throw py::value_error(std::string(name) + " must be finite, got " + std::to_string(value));
     if (positive && !(value > 0.0))
@@ -75,10 +121,13 @@ inline double checked_scalar(double value, const char* name, bool positive = fal
     return value;
 }
 
-inline Pose checked_pose(const py::handle& base, double heading, const char* name = "base") {
+inline double checked_scalar(const py::handle& obj, const char* name, bool positive = false) {
+    return checked_scalar(real_number(obj, name), name, positive);
+}
+
+inline Pose checked_pose(const py::handle& base, const py::handle& heading, const char* name = "base") {
     const auto b = checked_array(base, name, 1, 2);
-    checked_scalar(heading, "heading");
-    return {Vec2(b.data()[0], b.data()[1]), heading};
+    return {Vec2(b.data()[0], b.data()[1]), checked_scalar(heading, "heading")};
 }
 
 }  // namespace catsim::bindings

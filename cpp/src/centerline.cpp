@@ -53,12 +53,26 @@ Polyline::Polyline(Points2d vertices) : vertices_(std::move(vertices)) {
     for (Eigen::Index i = 0; i + 1 < n; ++i) {
         const Vec2 d = (vertices_.row(i + 1) - vertices_.row(i)).transpose();
         const double len = d.norm();
-        if (!(len > 0.0))
+        if (d.x() == 0.0 && d.y() == 0.0)
             throw std::invalid_argument("polyline vertices " + std::to_string(i) + " and " +
                                         std::to_string(i + 1) + " coincide");
+        // Distances are compared squared: a segment whose squared length
+        // overflows or underflows would give infinite or zero bounds.
+        if (!std::isfinite(len * len) || !(len * len > 0.0))
+            throw std::invalid_argument("vertices " + std::to_string(i) + " and " + std::to_string(i + 1) +
+                                        " are too " + (len > 1.0 ? "far apart" : "close") +
+                                        ": the squared segment length is not a positive finite number");
         segment_lengths_[i] = len;
         directions_.row(i) = (d / len).transpose();
         arc_lengths_[i + 1] = arc_lengths_[i] + len;
+        if (!std::isfinite(arc_lengths_[i + 1]))
+            throw std::invalid_argument("vertices: the total length is not finite (the polyline is too long)");
+    }
+    {
+        const double w = vertices_.col(0).maxCoeff() - vertices_.col(0).minCoeff();
+        const double h = vertices_.col(1).maxCoeff() - vertices_.col(1).minCoeff();
+        if (!std::isfinite(w * w + h * h))
+            throw std::invalid_argument("vertices span too large a range: squared distances would overflow");
     }
     nodes_.reserve(static_cast<std::size_t>(2 * (n / kLeafSize + 1)));
     leaf_of_.assign(static_cast<std::size_t>(n - 1), 0);
@@ -353,10 +367,6 @@ bool Polyline::certified_distance(const Vec2& p, double s_max, Eigen::Index* hin
 
 double Polyline::segment_clearance(Eigen::Index i, int side) const {
     return clearance_ ? clearance_index().segment_clearance(i, side) : 0.0;
-}
-
-double Polyline::wide_segment_clearance(Eigen::Index i, int side) const {
-    return clearance_ ? clearance_index().wide_segment_clearance(i, side) : 0.0;
 }
 
 double Polyline::vertex_clearance(Eigen::Index i) const {

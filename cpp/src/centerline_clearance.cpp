@@ -14,8 +14,9 @@
 // of radius R sampled densely, rho_j is about R w / (w + 1) on the inner side and
 // limited only by far parts of the path on the outer side, so almost every
 // point of a catheter body near a vessel centerline is certified. Each segment
-// keeps rho for w = kWindow (1) and for w = kWideWindow (5, for points farther
-// out on the inner side of a bend), on both sides.
+// keeps rho for w = kWindow (1) on both sides. (A second, wider window of five
+// neighbours, for points farther out on the inner side of bends, measured no
+// end-to-end gain and was removed: benchmarks/README.md.)
 //
 // A point that projects onto no segment lies in the outer wedge of a corner v,
 // between the outer normals of its two segments. There d = |p - v| and, writing
@@ -35,13 +36,14 @@
 // than the window's minimum. The window's minimum uses the very arithmetic of
 // the hierarchy's segment distance, so both give the same bits.
 //
-// Queries (dense_distances()) follow the points of a run, such as a catheter
+// Queries (ClearanceIndex::distances()) follow the points of a run, such as a catheter
 // body, along the path: each point's segment is guessed from the previous
 // point's and the step between them, corrected by one segment either way
 // without a branch, and certified there; two runs (two candidate bodies) share
-// SIMD lanes for the common case. Points the certificate does not cover take a
-// stepwise search, then the segment that limits the clearance (the other arm of
-// a corner), then the hierarchy.
+// SIMD lanes for the common case (two runs of equal length). Points the
+// certificate does not cover take a stepwise search, then the hierarchy. (A
+// retry at the segment that limits a failed clearance, the other arm of a
+// corner, measured no end-to-end gain and was removed: benchmarks/README.md.)
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -54,7 +56,6 @@
 #include "clearance_index.hpp"
 
 namespace catsim::detail {
-int g_ablate = 0;  // TEMPORARY ablation switch
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -67,6 +68,20 @@ constexpr double kPrune = 0.9;
 constexpr double kMargin = 1.0 - 1e-4;
 // Projection steps a certified query may take before it gives up.
 constexpr int kMaxSteps = 8;
+
+// A double for a float field that only steers searches, clamped to the float range.
+float to_float(double x) {
+    const double big = std::numeric_limits<float>::max();
+    return static_cast<float>(std::clamp(x, -big, big));
+}
+
+// A step of `ahead` segments (truncated toward zero) from a search at a prefix
+// ending in segment m: steps beyond the prefix are cut to just beyond it, which
+// the caller's clamp to [0, m] makes the same answer, without a cast out of range.
+Eigen::Index segments_ahead(double ahead, Eigen::Index m) {
+    const double most = static_cast<double>(m) + 2.0;
+    return static_cast<Eigen::Index>(std::clamp(ahead, -most, most));
+}
 
 // Radius of the smallest disk tangent on side n > 0 to the line of a segment
 // [0, L] at a point of the segment that contains the point (u, n) in its
@@ -153,25 +168,23 @@ double tangent_disk_box_bound(double L, double u_lo, double u_hi, double n_lo, d
 }
 }  // namespace
 
-std::array<double, 4> ClearanceIndex::segment_clearances(const Polyline& path, Eigen::Index j, double cap,
-                                                         std::int32_t* rival) const {
+std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, Eigen::Index j,
+                                                         double cap) const {
     const auto& vertices_ = path.vertices_;
     const auto& directions_ = path.directions_;
     const auto& nodes_ = path.nodes_;
-    // One search for the four clearances of segment j: left and right, each
-    // with the narrow and the wide window. A subtree is opened while any of
-    // them still needs it; bounds are shared since the sides only flip n.
+    // One search for both clearances of segment j, left and right. A subtree is
+    // opened while either still needs it; bounds are shared since the sides
+    // only flip n.
     const Frame f{vertices_(j, 0), vertices_(j, 1), directions_(j, 0), directions_(j, 1), 1.0};
     const double L = path.segment_lengths_[j];
-    std::array<double, 4> best{cap, cap, cap, cap}, pruned{kInf, kInf, kInf, kInf};
-    rival[0] = rival[1] = -1;
+    std::array<double, 2> best{cap, cap}, pruned{kInf, kInf};
     std::int32_t stack[128];
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
         const Polyline::Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
-        if (node.first >= j - kWindow && node.last - 1 <= j + kWindow) continue;  // inside both windows
-        const bool narrow_only = node.first >= j - kWideWindow && node.last - 1 <= j + kWideWindow;
+        if (node.first >= j - kWindow && node.last - 1 <= j + kWindow) continue;  // inside the window
         double u_lo = kInf, u_hi = -kInf, n_lo = kInf, n_hi = -kInf;
         for (double x : {node.min_x, node.max_x}) {
             for (double y : {node.min_y, node.max_y}) {
@@ -199,9 +212,8 @@ std::array<double, 4> ClearanceIndex::segment_clearances(const Polyline& path, E
             side_bound[1] = std::max(side_bound[1], tangent_disk_bound(L, ua, -na + r, ub, -nb + r) - r);
         }
         bool open = false;
-        for (std::size_t i = 0; i < 4; ++i) {
-            if (i >= 2 && narrow_only) continue;
-            const double b = side_bound[i % 2];
+        for (std::size_t i = 0; i < 2; ++i) {
+            const double b = side_bound[i];
             if (b >= kPrune * best[i]) pruned[i] = std::min(pruned[i], b);
             else open = true;
         }
@@ -221,17 +233,9 @@ std::array<double, 4> ClearanceIndex::segment_clearances(const Polyline& path, E
             const double right = tangent_disk_bound(L, u0, -n0, u1, -n1);
             best[0] = std::min(best[0], left);
             best[1] = std::min(best[1], right);
-            if (gap > kWideWindow) {
-                // The segment that limits the wide clearance: where a point that
-                // fails it is likely nearer (the other arm of a sharp corner).
-                if (left < best[2]) rival[0] = static_cast<std::int32_t>(k);
-                if (right < best[3]) rival[1] = static_cast<std::int32_t>(k);
-                best[2] = std::min(best[2], left);
-                best[3] = std::min(best[3], right);
-            }
         }
     }
-    for (std::size_t i = 0; i < 4; ++i) best[i] = std::min(best[i], pruned[i]);
+    for (std::size_t i = 0; i < 2; ++i) best[i] = std::min(best[i], pruned[i]);
     return best;
 }
 
@@ -319,7 +323,7 @@ void ClearanceIndex::build_segments(const Polyline& path) {
         g.dx = directions_(i, 0);
         g.dy = directions_(i, 1);
         g.length = segment_lengths_[i];
-        g.inv_length = static_cast<float>(1.0 / segment_lengths_[i]);
+        g.inv_length = to_float(1.0 / segment_lengths_[i]);
         g.clear_left = g.clear_right = g.clear_corner = 0.0f;
         g.bend = 0.0f;
         // Turn at each end (sin > 0: to the left) and whether it stays below 60 degrees.
@@ -342,7 +346,7 @@ void ClearanceIndex::build_segments(const Polyline& path) {
             const bool acute = turn(i, &sin_turn);
             left = left && acute && sin_turn <= 0.0;
             right = right && acute && sin_turn >= 0.0;
-            g.bend = static_cast<float>(sin_turn / (0.5 * (g.length + segment_lengths_[i + 1])));
+            g.bend = to_float(sin_turn / (0.5 * (g.length + segment_lengths_[i + 1])));
         }
         g.flags = (left ? kConvexLeft : 0u) | (right ? kConvexRight : 0u);
     }
@@ -360,16 +364,11 @@ void ClearanceIndex::build_clearances(const Polyline& path) {
     clearance_left_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_right_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_vertex_.assign(static_cast<std::size_t>(path.n_vertices()), 0.0);
-    std::vector<double> wide(static_cast<std::size_t>(2 * ns));
-    rival_.assign(static_cast<std::size_t>(2 * ns), -1);
     for (Eigen::Index j = 0; j < ns; ++j) {
         const auto i = static_cast<std::size_t>(j);
-        const std::array<double, 4> c = segment_clearances(path, j, cap, &rival_[2 * i]);
+        const std::array<double, 2> c = segment_clearances(path, j, cap);
         clearance_left_[i] = c[0];
         clearance_right_[i] = c[1];
-        // A wider window can only allow more.
-        wide[2 * i] = kMargin * std::max(c[0], c[2]);
-        wide[2 * i + 1] = kMargin * std::max(c[1], c[3]);
     }
     for (Eigen::Index v = 1; v < ns; ++v) {
         const double cross = directions_(v - 1, 0) * directions_(v, 1) - directions_(v - 1, 1) * directions_(v, 0);
@@ -386,11 +385,10 @@ void ClearanceIndex::build_clearances(const Polyline& path) {
     for (auto* c : {&clearance_left_, &clearance_right_, &clearance_vertex_})
         for (double& x : *c) x *= kMargin;
     auto down = [](double x) {  // float no larger than x
+        if (x >= static_cast<double>(std::numeric_limits<float>::max())) return std::numeric_limits<float>::max();
         float f = static_cast<float>(x);
         return static_cast<double>(f) > x ? std::nextafter(f, 0.0f) : f;
     };
-    wide_clearance_.resize(static_cast<std::size_t>(2 * ns));
-    for (std::size_t i = 0; i < wide.size(); ++i) wide_clearance_[i] = down(wide[i]);
     for (Eigen::Index j = 0; j < ns; ++j) {
         const auto i = static_cast<std::size_t>(j);
         segments_[i].clear_left = down(clearance_left_[i]);
@@ -489,11 +487,7 @@ inline bool ClearanceIndex::certify_slab(const Vec2& p, const Prefix& pre, Eigen
         *d2 = best;
         return true;
     }
-    if (g_ablate & 1) return false;
-    const double wide = wide_clearance_[2 * static_cast<std::size_t>(k) + (n > 0.0 ? 0 : 1)];
-    if (!(std::abs(n) <= wide)) return false;
-    *d2 = window_d2(p, pre, k - kWideWindow, k + kWideWindow);
-    return true;
+    return false;
 }
 
 // The wedge of corner v (past the end of segment v - 1, before the start of v):
@@ -539,7 +533,7 @@ bool ClearanceIndex::certified(const Polyline& path, const Vec2& p, const Prefix
             if (!(from == k - 1 && came > 0)) {
                 from = k;
                 came = -1;
-                k = step < 4 ? std::max<Eigen::Index>(0, k - 1 + static_cast<Eigen::Index>(ahead(g, t, px, py)))
+                k = step < 4 ? std::max<Eigen::Index>(0, k - 1 + segments_ahead(ahead(g, t, px, py), m))
                               : std::min(k - 1, segment_near(path, arc_lengths_[k] + t, 0, m));
                 continue;
             }
@@ -555,7 +549,7 @@ bool ClearanceIndex::certified(const Polyline& path, const Vec2& p, const Prefix
             } else {
                 from = k;
                 came = +1;
-                k = step < 4 ? std::min(m, k + static_cast<Eigen::Index>(ahead(g, t, px, py)))
+                k = step < 4 ? std::min(m, k + segments_ahead(ahead(g, t, px, py), m))
                               : std::max(k + 1, segment_near(path, arc_lengths_[k] + t, 0, m));
                 continue;
             }
@@ -623,15 +617,6 @@ void ClearanceIndex::distances(const Polyline& path, const Prefix& pre, const Ru
         } else if (guess >= 0) {  // at either end of the prefix
             done = certified(path, p, pre, &guess, &d2);
         }
-        if (!done && !(g_ablate & 2) && guess >= 0 && guess <= m) {
-            // Too far out for the clearances here: perhaps near enough to the part
-            // of the path that limits them (the other arm of a corner) to be
-            // certified there. The chain stays where it was.
-            const Segment& g = seg[guess];
-            const double side = (p.y() - g.y) * g.dx - (p.x() - g.x) * g.dy;
-            Eigen::Index r = rival_[2 * static_cast<std::size_t>(guess) + (side > 0.0 ? 0 : 1)];
-            if (r >= 0 && r <= m) done = certified(path, p, pre, &r, &d2);
-        }
         if (done) {
             run.out[j] = d2;
         } else {
@@ -662,7 +647,7 @@ void ClearanceIndex::distances(const Polyline& path, const Prefix& pre, const Ru
     // both points are well inside on a side their neighbours turn away from).
     // The arithmetic is the scalar path's, operation for operation, so the
     // values are the same bits. Anything else takes the scalar path, for both.
-    const bool pair = !(g_ablate & 4) && n_runs == 2 && runs[0].count == runs[1].count && m >= 2;
+    const bool pair = n_runs == 2 && runs[0].count == runs[1].count && m >= 2;
 #else
     const bool pair = false;
 #endif
@@ -762,11 +747,6 @@ void ClearanceIndex::distances(const Polyline& path, const Prefix& pre, const Ru
 double ClearanceIndex::segment_clearance(Eigen::Index i, int side) const {
     if (i < 0 || i >= static_cast<Eigen::Index>(segments_.size())) return 0.0;
     return (side > 0 ? clearance_left_ : clearance_right_)[static_cast<std::size_t>(i)];
-}
-
-double ClearanceIndex::wide_segment_clearance(Eigen::Index i, int side) const {
-    if (i < 0 || i >= static_cast<Eigen::Index>(segments_.size())) return 0.0;
-    return wide_clearance_[2 * static_cast<std::size_t>(i) + (side > 0 ? 0 : 1)];
 }
 
 double ClearanceIndex::vertex_clearance(Eigen::Index i) const {

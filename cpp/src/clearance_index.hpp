@@ -33,7 +33,6 @@ public:
     bool certified(const Polyline& path, const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const;
 
     double segment_clearance(Eigen::Index i, int side) const;
-    double wide_segment_clearance(Eigen::Index i, int side) const;
     double vertex_clearance(Eigen::Index i) const;
 
 private:
@@ -52,12 +51,10 @@ private:
     };
     static constexpr std::uint32_t kConvexLeft = 1, kConvexRight = 2;
     static constexpr Eigen::Index kWindow = Polyline::kWindow;
-    static constexpr Eigen::Index kWideWindow = Polyline::kWideWindow;
 
     void build_segments(const Polyline& path);
     void build_clearances(const Polyline& path);
-    std::array<double, 4> segment_clearances(const Polyline& path, Eigen::Index j, double cap,
-                                             std::int32_t* rival) const;
+    std::array<double, 2> segment_clearances(const Polyline& path, Eigen::Index j, double cap) const;
     static double cone_search(const Polyline& path, const Vec2& apex, const Vec2& a1, const Vec2& a2,
                               Eigen::Index lo, Eigen::Index hi, double limit);
     Eigen::Index segment_near(const Polyline& path, double s, Eigen::Index lo, Eigen::Index hi) const;
@@ -69,10 +66,6 @@ private:
     // Per segment, left and right; per vertex, the outer side of the corner (0
     // at the two ends). In full precision; segments_ holds them rounded down to float.
     std::vector<double> clearance_left_, clearance_right_, clearance_vertex_;
-    // Clearances for the wide window, per segment: left and right, rounded down.
-    std::vector<float> wide_clearance_;
-    // Per segment and side, the segment that limits the wide clearance (-1: none).
-    std::vector<std::int32_t> rival_;
 };
 
 // The lazily built index of one polyline.

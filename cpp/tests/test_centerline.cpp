@@ -196,18 +196,6 @@ TEST(clearances_are_about_the_radius_on_a_dense_arc) {
         CHECK(inside >= 0.75 * expect_inside);
         CHECK(path.segment_clearance(j, -1) > 0.75 * 0.5 * R);  // the far side of the 3/4 circle
         CHECK(path.vertex_clearance(j) > 0.0);
-        // The wide window (5 neighbours): the first excluded vertex is 5 chords
-        // past the segment's end, at e = c sum cos(i a), n = c sum sin(i a), i = 1..5.
-        double e = 0, nn = 0;
-        for (int i = 1; i <= static_cast<int>(Polyline::kWideWindow); ++i) {
-            e += c * std::cos(i * a);
-            nn += c * std::sin(i * a);
-        }
-        const double expect_wide = (e * e + nn * nn) / (2 * nn);  // about 5 R / 6
-        const double wide = path.wide_segment_clearance(j, +1);
-        CHECK(wide <= expect_wide * (1 + 1e-9));
-        CHECK(wide >= 0.8 * expect_wide);
-        CHECK(wide >= inside);
     }
 }
 
@@ -375,6 +363,61 @@ TEST(rejects_degenerate_polylines) {
     Points2d bad(2, 2);
     bad << 0, 0, std::nan(""), 1;
     CHECK_THROWS(Polyline{bad});
+}
+
+TEST(clearance_index_is_built_on_the_first_dense_query_only) {
+    const Points2d v = dense_arcs(3000);
+    Polyline path(v);
+    CHECK(!path.has_clearance_index());
+    (void)path.point(1.0);
+    (void)path.nearest(Vec2(0.1, 0.2), path.length());  // the hierarchy: no index
+    std::vector<double> xs{0.1, 0.2}, ys{0.0, 0.1}, out(2);
+    path.distances(xs.data(), ys.data(), 2, path.arc_lengths()[5], out.data());  // a short prefix is scanned
+    CHECK(!path.has_clearance_index());
+    path.distances(xs.data(), ys.data(), 2, path.length(), out.data());
+    CHECK(path.has_clearance_index());
+    // Moving a polyline moves its index with it.
+    Polyline moved(std::move(path));
+    CHECK(moved.has_clearance_index());
+    double d;
+    Eigen::Index hint = moved.nearest(Vec2(xs[0], ys[0]), moved.length()).segment;
+    if (moved.certified_distance(Vec2(xs[0], ys[0]), moved.length(), &hint, &d)) CHECK(d == out[0]);
+}
+
+TEST(hierarchy_mode_gives_the_certified_values_and_builds_no_index) {
+    std::mt19937_64 rng(41);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    const Points2d v = dense_arcs(5000);
+    Polyline certified(v);
+    catsim::set_distance_mode(catsim::DistanceMode::Hierarchy);
+    Polyline plain(v);
+    for (int body = 0; body < 20; ++body) {
+        std::vector<double> xs, ys;
+        const double s0 = u01(rng) * (plain.length() - 2.5);
+        body_near(rng, plain, s0, body % 3 == 0 ? 0.3 : 0.05, 100, xs, ys);
+        const double s_max = body % 4 == 0 ? s0 + 1.0 : plain.length();
+        std::vector<double> a(100), b(100);
+        catsim::set_distance_mode(catsim::DistanceMode::Hierarchy);
+        plain.distances(xs.data(), ys.data(), 100, s_max, a.data());
+        catsim::set_distance_mode(catsim::DistanceMode::Certified);
+        certified.distances(xs.data(), ys.data(), 100, s_max, b.data());
+        for (int j = 0; j < 100; ++j) CHECK(a[j] == b[j]);
+    }
+    CHECK(!plain.has_clearance_index());
+    CHECK(certified.has_clearance_index());
+    CHECK(catsim::distance_mode() == catsim::DistanceMode::Certified);
+}
+
+TEST(rejects_polylines_with_non_finite_lengths) {
+    Points2d far(2, 2);
+    far << 0, 0, 1e200, 0;  // length 1e200, but its square overflows
+    CHECK_THROWS(Polyline{far});
+    Points2d close(3, 2);
+    close << 0, 0, 1, 0, 1, 1e-170;
+    CHECK_THROWS(Polyline{close});
+    Points2d wide(3, 2);
+    wide << -1e154, 0, 0, 0, 1e154, 0;
+    CHECK_THROWS(Polyline{wide});
 }
 
 TEST_MAIN()

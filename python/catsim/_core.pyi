@@ -8,7 +8,13 @@ Every array argument must be a ``numpy.ndarray`` of dtype float64 (native byte
 order), C-contiguous, of the stated shape, with finite values; anything else
 raises ``TypeError`` (not an array, wrong dtype) or ``ValueError`` (shape,
 layout, NaN / inf, out of range) naming the argument. Nothing is silently cast
-or copied.
+or copied. Scalar arguments must be real numbers: int or float, numpy's
+included, never bool, complex or str (``TypeError`` naming the argument); counts
+(``n_threads``) must be ints; enum arguments (``base_motion``, ``mode``) must be
+``str``, not bytes. Inputs whose derived quantities overflow (a segment length or
+the polyline's extent whose square is not finite, ``1 / bending_stiffness``, a
+candidate's turning ``M l / EI``) raise ``ValueError``: results are finite or
+refused.
 """
 
 from typing import Literal

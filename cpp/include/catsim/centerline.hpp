@@ -139,7 +139,6 @@ public:
     // of the outer side of interior vertex i (1 <= i < n_vertices - 1): see
     // centerline_clearance.cpp. Zero when none was computed.
     double segment_clearance(Eigen::Index i, int side) const;
-    double wide_segment_clearance(Eigen::Index i, int side) const;
     double vertex_clearance(Eigen::Index i) const;
     // Whether the clearance index has been built (it is, lazily, on the first
     // dense distance query in the certified mode).
@@ -147,11 +146,8 @@ public:
 
     // Prefixes with at most this many segments are scanned without the hierarchy.
     static constexpr Eigen::Index kScanSegments = 16;
-    // Neighbours on each side that a clearance certificate leaves to be checked,
-    // and the wider window of the second certificate tried before the hierarchy
-    // (a point farther out on the inner side of a bend).
+    // Neighbours on each side that a clearance certificate leaves to be checked.
     static constexpr Eigen::Index kWindow = 1;
-    static constexpr Eigen::Index kWideWindow = 5;
 
     // Number of BVH nodes (for tests and diagnostics).
     std::size_t n_nodes() const { return nodes_.size(); }
