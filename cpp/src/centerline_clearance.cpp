@@ -66,6 +66,8 @@ constexpr double kPrune = 0.9;
 // Clearances are shrunk by this factor so that no excluded segment can round
 // below the window's minimum (the gap it leaves is many orders above rounding).
 constexpr double kMargin = 1.0 - 1e-4;
+// Polylines of at most this many segments search clearances up to their whole extent.
+constexpr Eigen::Index kFullCapSegments = 256;
 // Projection steps a certified query may take before it gives up.
 constexpr int kMaxSteps = 8;
 
@@ -356,11 +358,15 @@ void ClearanceIndex::build_clearances(const Polyline& path) {
     const auto& vertices_ = path.vertices_;
     const auto& directions_ = path.directions_;
     const Eigen::Index ns = path.n_segments();
-    // Beyond this radius no certificate is sought: such points are far from the
-    // whole path and take the hierarchy.
+    // Beyond this radius no certificate is sought: such points take the
+    // hierarchy. A quarter of the polyline's extent on dense polylines (catheter
+    // bodies lie far closer to the path than that, and the searches, which must
+    // rule out every far part of the path inside a disk of this radius, cost
+    // half as much as with the whole extent: benchmarks/README.md); the whole
+    // extent on polylines of up to kFullCapSegments segments, whose searches are cheap.
     const double width = vertices_.col(0).maxCoeff() - vertices_.col(0).minCoeff();
     const double height = vertices_.col(1).maxCoeff() - vertices_.col(1).minCoeff();
-    const double cap = std::hypot(width, height);
+    const double cap = std::hypot(width, height) / (ns > kFullCapSegments ? 4.0 : 1.0);
     clearance_left_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_right_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_vertex_.assign(static_cast<std::size_t>(path.n_vertices()), 0.0);
