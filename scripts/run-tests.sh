@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # Runs both test suites: the C++ tests (ctest, plain and with ASan + UBSan)
+# (UBSan with float-cast-overflow and float-divide-by-zero, see CMakeLists.txt)
 # and the Python tests (pytest) against a fresh install of the package.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,7 +16,7 @@ cmake -S . -B build/ctest -G Ninja -DCMAKE_BUILD_TYPE=Release -DCATSIM_BUILD_TES
 cmake --build build/ctest -j "$JOBS"
 ctest --test-dir build/ctest --output-on-failure
 
-echo "== C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer"
+echo "== C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer (with float-cast-overflow, float-divide-by-zero)"
 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCATSIM_BUILD_TESTS=ON -DCATSIM_SANITIZE=ON \
   -DPython_EXECUTABLE="$(command -v "$PYTHON")"
 cmake --build build/asan -j "$JOBS"
