@@ -170,8 +170,8 @@ double tangent_disk_box_bound(double L, double u_lo, double u_hi, double n_lo, d
 }
 }  // namespace
 
-std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, Eigen::Index j,
-                                                         double cap) const {
+std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, Eigen::Index j, double cap,
+                                                         std::int32_t* limiter) const {
     const auto& vertices_ = path.vertices_;
     const auto& directions_ = path.directions_;
     const auto& nodes_ = path.nodes_;
@@ -181,6 +181,28 @@ std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, E
     const Frame f{vertices_(j, 0), vertices_(j, 1), directions_(j, 0), directions_(j, 1), 1.0};
     const double L = path.segment_lengths_[j];
     std::array<double, 2> best{cap, cap}, pruned{kInf, kInf};
+    auto bound = [&](Eigen::Index k, double sign) {  // exact infimum over segment k, one side
+        const double u0 = f.u(vertices_(k, 0), vertices_(k, 1)), n0 = f.n(vertices_(k, 0), vertices_(k, 1));
+        const double u1 = f.u(vertices_(k + 1, 0), vertices_(k + 1, 1));
+        const double n1 = f.n(vertices_(k + 1, 0), vertices_(k + 1, 1));
+        return tangent_disk_bound(L, u0, sign * n0, u1, sign * n1);
+    };
+    // Start from the segments that limited the previous segment's clearances
+    // (and their neighbours): the limit of segment j is usually found there,
+    // and a tight start prunes most of the search. They are segments outside
+    // the window, so the result is the same lower bound of the infimum.
+    const Eigen::Index ns = path.n_segments();
+    for (std::size_t i = 0; i < 2; ++i) {
+        if (limiter[i] < 0) continue;
+        for (Eigen::Index k = limiter[i] - 1; k <= limiter[i] + 2; ++k) {
+            if (k < 0 || k >= ns || (k > j ? k - j : j - k) <= kWindow) continue;
+            const double b = bound(k, i == 0 ? 1.0 : -1.0);
+            if (b < best[i]) {
+                best[i] = b;
+                limiter[i] = static_cast<std::int32_t>(k);
+            }
+        }
+    }
     std::int32_t stack[128];
     int top = 0;
     stack[top++] = 0;
@@ -228,13 +250,15 @@ std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, E
         for (Eigen::Index k = node.first; k < node.last; ++k) {
             const Eigen::Index gap = k > j ? k - j : j - k;
             if (gap <= kWindow) continue;
-            const double u0 = f.u(vertices_(k, 0), vertices_(k, 1)), n0 = f.n(vertices_(k, 0), vertices_(k, 1));
-            const double u1 = f.u(vertices_(k + 1, 0), vertices_(k + 1, 1));
-            const double n1 = f.n(vertices_(k + 1, 0), vertices_(k + 1, 1));
-            const double left = tangent_disk_bound(L, u0, n0, u1, n1);
-            const double right = tangent_disk_bound(L, u0, -n0, u1, -n1);
-            best[0] = std::min(best[0], left);
-            best[1] = std::min(best[1], right);
+            const double left = bound(k, 1.0), right = bound(k, -1.0);
+            if (left < best[0]) {
+                best[0] = left;
+                limiter[0] = static_cast<std::int32_t>(k);
+            }
+            if (right < best[1]) {
+                best[1] = right;
+                limiter[1] = static_cast<std::int32_t>(k);
+            }
         }
     }
     for (std::size_t i = 0; i < 2; ++i) best[i] = std::min(best[i], pruned[i]);
@@ -370,9 +394,10 @@ void ClearanceIndex::build_clearances(const Polyline& path) {
     clearance_left_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_right_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_vertex_.assign(static_cast<std::size_t>(path.n_vertices()), 0.0);
+    std::int32_t limiter[2] = {-1, -1};  // per side, the segment that limited the last clearance
     for (Eigen::Index j = 0; j < ns; ++j) {
         const auto i = static_cast<std::size_t>(j);
-        const std::array<double, 2> c = segment_clearances(path, j, cap);
+        const std::array<double, 2> c = segment_clearances(path, j, cap, limiter);
         clearance_left_[i] = c[0];
         clearance_right_[i] = c[1];
     }

@@ -54,7 +54,8 @@ private:
 
     void build_segments(const Polyline& path);
     void build_clearances(const Polyline& path);
-    std::array<double, 2> segment_clearances(const Polyline& path, Eigen::Index j, double cap) const;
+    std::array<double, 2> segment_clearances(const Polyline& path, Eigen::Index j, double cap,
+                                             std::int32_t* limiter) const;
     static double cone_search(const Polyline& path, const Vec2& apex, const Vec2& a1, const Vec2& a2,
                               Eigen::Index lo, Eigen::Index hi, double limit);
     Eigen::Index segment_near(const Polyline& path, double s, Eigen::Index lo, Eigen::Index hi) const;
