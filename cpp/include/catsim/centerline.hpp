@@ -54,8 +54,9 @@ DistanceMode distance_mode();
 
 class Polyline {
 public:
-    // vertices: (N, 2), N >= 2, finite, no two consecutive vertices equal, and
-    // every segment length and the total length finite.
+    // vertices: (N, 2), N >= 2, finite, no two consecutive vertices equal; every
+    // squared segment length positive and finite, and the squared extent finite
+    // (distances are compared squared). Otherwise std::invalid_argument.
     explicit Polyline(Points2d vertices);
     ~Polyline();
     Polyline(Polyline&&) noexcept;
