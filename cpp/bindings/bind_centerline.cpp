@@ -6,6 +6,20 @@
 namespace catsim::bindings {
 
 void bind_centerline(py::module_& m) {
+    m.def(
+        "set_distance_mode",
+        [](const py::object& mode) {
+            const std::string name = enum_name(mode, "mode", "'certified' or 'hierarchy'");
+            if (name == "certified") set_distance_mode(DistanceMode::Certified);
+            else if (name == "hierarchy") set_distance_mode(DistanceMode::Hierarchy);
+            else throw py::value_error("mode must be 'certified' or 'hierarchy', got '" + name + "'");
+        },
+        py::arg("mode"),
+        "Diagnostic: how dense distance queries are answered, process-wide (same values either way).");
+    m.def(
+        "distance_mode",
+        [] { return distance_mode() == DistanceMode::Certified ? "certified" : "hierarchy"; },
+        "The current distance mode, 'certified' (default) or 'hierarchy'.");
     py::class_<Polyline, std::shared_ptr<Polyline>>(m, "Polyline",
                                                      "Planar polyline with arc-length queries, in metres.")
         .def(py::init([](const py::object& vertices) {
@@ -19,6 +33,8 @@ void bind_centerline(py::module_& m) {
              }),
              py::arg("vertices"))
         .def_property_readonly("length", &Polyline::length)
+        .def_property_readonly("has_clearance_index", &Polyline::has_clearance_index,
+                               "Whether the clearance index was built (lazily, on the first dense query).")
         .def_property_readonly("n_vertices", &Polyline::n_vertices)
         .def_property_readonly("vertices", [](const Polyline& p) { return Points2d(p.vertices()); })
         .def_property_readonly("arc_lengths", [](const Polyline& p) { return Eigen::VectorXd(p.arc_lengths()); })
@@ -28,6 +44,7 @@ void bind_centerline(py::module_& m) {
                 const auto a = checked_array(s, "s", 1);
                 Points2d out(a.size(), 2);
                 for (py::ssize_t i = 0; i < a.size(); ++i) out.row(i) = p.point(a.data()[i]).transpose();
+                if (!out.allFinite()) throw py::value_error("s is too large: the points are not finite");
                 return out;
             },
             py::arg("s"), "Points (len(s), 2) at arc lengths s; the end segments extend beyond [0, length].")
@@ -42,9 +59,9 @@ void bind_centerline(py::module_& m) {
             py::arg("s"), "Unit tangents (len(s), 2) at arc lengths s.")
         .def(
             "distance",
-            [](const Polyline& p, const py::object& points, double s_max) {
+            [](const Polyline& p, const py::object& points, const py::object& s_limit) {
                 const auto q = checked_array(points, "points", 2, 2);
-                checked_scalar(s_max, "s_max");
+                const double s_max = checked_scalar(s_limit, "s_max");
                 const auto Q = as_matrix(q);
                 // Split the interleaved (K, 2) rows into coordinate arrays for the scan.
                 const Eigen::VectorXd xs = Q.col(0), ys = Q.col(1);
@@ -55,14 +72,15 @@ void bind_centerline(py::module_& m) {
                     py::gil_scoped_release release;
                     p.distances(xs.data(), ys.data(), Q.rows(), s_max, out.data());
                 }
+                if (!out.allFinite()) throw py::value_error("points are too far away: the distances are not finite");
                 return out;
             },
             py::arg("points"), py::arg("s_max"), "Distance from each point (K, 2) to the prefix [0, s_max].")
         .def(
             "nearest_arc_length",
-            [](const Polyline& p, const py::object& points, double s_max) {
+            [](const Polyline& p, const py::object& points, const py::object& s_limit) {
                 const auto q = checked_array(points, "points", 2, 2);
-                checked_scalar(s_max, "s_max");
+                const double s_max = checked_scalar(s_limit, "s_max");
                 const auto Q = as_matrix(q);
                 Eigen::VectorXd out(Q.rows());
                 for (Eigen::Index i = 0; i < Q.rows(); ++i) out[i] = p.nearest(Q.row(i).transpose(), s_max).arc_length;

@@ -14,8 +14,9 @@
 // of radius R sampled densely, rho_j is about R w / (w + 1) on the inner side and
 // limited only by far parts of the path on the outer side, so almost every
 // point of a catheter body near a vessel centerline is certified. Each segment
-// keeps rho for w = kWindow (1) and for w = kWideWindow (5, for points farther
-// out on the inner side of a bend), on both sides.
+// keeps rho for w = kWindow (1) on both sides. (A second, wider window of five
+// neighbours, for points farther out on the inner side of bends, measured no
+// end-to-end gain and was removed: benchmarks/README.md.)
 //
 // A point that projects onto no segment lies in the outer wedge of a corner v,
 // between the outer normals of its two segments. There d = |p - v| and, writing
@@ -35,13 +36,14 @@
 // than the window's minimum. The window's minimum uses the very arithmetic of
 // the hierarchy's segment distance, so both give the same bits.
 //
-// Queries (dense_distances()) follow the points of a run, such as a catheter
+// Queries (ClearanceIndex::distances()) follow the points of a run, such as a catheter
 // body, along the path: each point's segment is guessed from the previous
 // point's and the step between them, corrected by one segment either way
 // without a branch, and certified there; two runs (two candidate bodies) share
-// SIMD lanes for the common case. Points the certificate does not cover take a
-// stepwise search, then the segment that limits the clearance (the other arm of
-// a corner), then the hierarchy.
+// SIMD lanes for the common case (two runs of equal length). Points the
+// certificate does not cover take a stepwise search, then the hierarchy. (A
+// retry at the segment that limits a failed clearance, the other arm of a
+// corner, measured no end-to-end gain and was removed: benchmarks/README.md.)
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -51,9 +53,9 @@
 #include <emmintrin.h>
 #endif
 
-#include "catsim/centerline.hpp"
+#include "clearance_index.hpp"
 
-namespace catsim {
+namespace catsim::detail {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -64,8 +66,24 @@ constexpr double kPrune = 0.9;
 // Clearances are shrunk by this factor so that no excluded segment can round
 // below the window's minimum (the gap it leaves is many orders above rounding).
 constexpr double kMargin = 1.0 - 1e-4;
+// Polylines of at most this many segments search clearances up to their whole extent.
+constexpr Eigen::Index kFullCapSegments = 256;
 // Projection steps a certified query may take before it gives up.
 constexpr int kMaxSteps = 8;
+
+// A double for a float field that only steers searches, clamped to the float range.
+float to_float(double x) {
+    const double big = std::numeric_limits<float>::max();
+    return static_cast<float>(std::clamp(x, -big, big));
+}
+
+// A step of `ahead` segments (truncated toward zero) from a search at a prefix
+// ending in segment m: steps beyond the prefix are cut to just beyond it, which
+// the caller's clamp to [0, m] makes the same answer, without a cast out of range.
+Eigen::Index segments_ahead(double ahead, Eigen::Index m) {
+    const double most = static_cast<double>(m) + 2.0;
+    return static_cast<Eigen::Index>(std::clamp(ahead, -most, most));
+}
 
 // Radius of the smallest disk tangent on side n > 0 to the line of a segment
 // [0, L] at a point of the segment that contains the point (u, n) in its
@@ -152,21 +170,45 @@ double tangent_disk_box_bound(double L, double u_lo, double u_hi, double n_lo, d
 }
 }  // namespace
 
-std::array<double, 4> Polyline::segment_clearances(Eigen::Index j, double cap, std::int32_t* rival) const {
-    // One search for the four clearances of segment j: left and right, each
-    // with the narrow and the wide window. A subtree is opened while any of
-    // them still needs it; bounds are shared since the sides only flip n.
+std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, Eigen::Index j, double cap,
+                                                         std::int32_t* limiter) const {
+    const auto& vertices_ = path.vertices_;
+    const auto& directions_ = path.directions_;
+    const auto& nodes_ = path.nodes_;
+    // One search for both clearances of segment j, left and right. A subtree is
+    // opened while either still needs it; bounds are shared since the sides
+    // only flip n.
     const Frame f{vertices_(j, 0), vertices_(j, 1), directions_(j, 0), directions_(j, 1), 1.0};
-    const double L = segment_lengths_[j];
-    std::array<double, 4> best{cap, cap, cap, cap}, pruned{kInf, kInf, kInf, kInf};
-    rival[0] = rival[1] = -1;
+    const double L = path.segment_lengths_[j];
+    std::array<double, 2> best{cap, cap}, pruned{kInf, kInf};
+    auto bound = [&](Eigen::Index k, double sign) {  // exact infimum over segment k, one side
+        const double u0 = f.u(vertices_(k, 0), vertices_(k, 1)), n0 = f.n(vertices_(k, 0), vertices_(k, 1));
+        const double u1 = f.u(vertices_(k + 1, 0), vertices_(k + 1, 1));
+        const double n1 = f.n(vertices_(k + 1, 0), vertices_(k + 1, 1));
+        return tangent_disk_bound(L, u0, sign * n0, u1, sign * n1);
+    };
+    // Start from the segments that limited the previous segment's clearances
+    // (and their neighbours): the limit of segment j is usually found there,
+    // and a tight start prunes most of the search. They are segments outside
+    // the window, so the result is the same lower bound of the infimum.
+    const Eigen::Index ns = path.n_segments();
+    for (std::size_t i = 0; i < 2; ++i) {
+        if (limiter[i] < 0) continue;
+        for (Eigen::Index k = limiter[i] - 1; k <= limiter[i] + 2; ++k) {
+            if (k < 0 || k >= ns || (k > j ? k - j : j - k) <= kWindow) continue;
+            const double b = bound(k, i == 0 ? 1.0 : -1.0);
+            if (b < best[i]) {
+                best[i] = b;
+                limiter[i] = static_cast<std::int32_t>(k);
+            }
+        }
+    }
     std::int32_t stack[128];
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
-        const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
-        if (node.first >= j - kWindow && node.last - 1 <= j + kWindow) continue;  // inside both windows
-        const bool narrow_only = node.first >= j - kWideWindow && node.last - 1 <= j + kWideWindow;
+        const Polyline::Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
+        if (node.first >= j - kWindow && node.last - 1 <= j + kWindow) continue;  // inside the window
         double u_lo = kInf, u_hi = -kInf, n_lo = kInf, n_hi = -kInf;
         for (double x : {node.min_x, node.max_x}) {
             for (double y : {node.min_y, node.max_y}) {
@@ -194,9 +236,8 @@ std::array<double, 4> Polyline::segment_clearances(Eigen::Index j, double cap, s
             side_bound[1] = std::max(side_bound[1], tangent_disk_bound(L, ua, -na + r, ub, -nb + r) - r);
         }
         bool open = false;
-        for (std::size_t i = 0; i < 4; ++i) {
-            if (i >= 2 && narrow_only) continue;
-            const double b = side_bound[i % 2];
+        for (std::size_t i = 0; i < 2; ++i) {
+            const double b = side_bound[i];
             if (b >= kPrune * best[i]) pruned[i] = std::min(pruned[i], b);
             else open = true;
         }
@@ -209,30 +250,26 @@ std::array<double, 4> Polyline::segment_clearances(Eigen::Index j, double cap, s
         for (Eigen::Index k = node.first; k < node.last; ++k) {
             const Eigen::Index gap = k > j ? k - j : j - k;
             if (gap <= kWindow) continue;
-            const double u0 = f.u(vertices_(k, 0), vertices_(k, 1)), n0 = f.n(vertices_(k, 0), vertices_(k, 1));
-            const double u1 = f.u(vertices_(k + 1, 0), vertices_(k + 1, 1));
-            const double n1 = f.n(vertices_(k + 1, 0), vertices_(k + 1, 1));
-            const double left = tangent_disk_bound(L, u0, n0, u1, n1);
-            const double right = tangent_disk_bound(L, u0, -n0, u1, -n1);
-            best[0] = std::min(best[0], left);
-            best[1] = std::min(best[1], right);
-            if (gap > kWideWindow) {
-                // The segment that limits the wide clearance: where a point that
-                // fails it is likely nearer (the other arm of a sharp corner).
-                if (left < best[2]) rival[0] = static_cast<std::int32_t>(k);
-                if (right < best[3]) rival[1] = static_cast<std::int32_t>(k);
-                best[2] = std::min(best[2], left);
-                best[3] = std::min(best[3], right);
+            const double left = bound(k, 1.0), right = bound(k, -1.0);
+            if (left < best[0]) {
+                best[0] = left;
+                limiter[0] = static_cast<std::int32_t>(k);
+            }
+            if (right < best[1]) {
+                best[1] = right;
+                limiter[1] = static_cast<std::int32_t>(k);
             }
         }
     }
-    for (std::size_t i = 0; i < 4; ++i) best[i] = std::min(best[i], pruned[i]);
+    for (std::size_t i = 0; i < 2; ++i) best[i] = std::min(best[i], pruned[i]);
     return best;
 }
 
 
-double Polyline::cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, Eigen::Index lo,
-                             Eigen::Index hi, double limit) const {
+double ClearanceIndex::cone_search(const Polyline& path, const Vec2& apex, const Vec2& a1, const Vec2& a2,
+                                   Eigen::Index lo, Eigen::Index hi, double limit) {
+    const auto& vertices_ = path.vertices_;
+    const auto& nodes_ = path.nodes_;
     // Least |x - apex| / 2 over points x of segments outside [lo, hi] inside the
     // cone {(x - apex).a1 >= 0, (x - apex).a2 >= 0}, or a lower bound of it
     // below `limit` (the result is at most `limit`).
@@ -244,7 +281,7 @@ double Polyline::cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, E
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
-        const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
+        const Polyline::Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
         if (node.first >= lo && node.last - 1 <= hi) continue;
         bool any1 = false, any2 = false;
         for (double x : {node.min_x, node.max_x}) {
@@ -295,26 +332,74 @@ double Polyline::cone_search(const Vec2& apex, const Vec2& a1, const Vec2& a2, E
     return std::min(best, pruned);
 }
 
-void Polyline::build_clearances() {
-    const Eigen::Index ns = n_segments();
-    // Beyond this radius no certificate is sought: such points are far from the
-    // whole path and take the hierarchy.
+ClearanceIndex::ClearanceIndex(const Polyline& path) {
+    build_segments(path);
+    build_clearances(path);
+}
+
+void ClearanceIndex::build_segments(const Polyline& path) {
+    const auto& directions_ = path.directions_;
+    const auto& segment_lengths_ = path.segment_lengths_;
+    const Eigen::Index n = path.n_vertices();
+    segments_.resize(static_cast<std::size_t>(n - 1));
+    for (Eigen::Index i = 0; i + 1 < n; ++i) {
+        Segment& g = segments_[static_cast<std::size_t>(i)];
+        g.x = path.vertices_(i, 0);
+        g.y = path.vertices_(i, 1);
+        g.dx = directions_(i, 0);
+        g.dy = directions_(i, 1);
+        g.length = segment_lengths_[i];
+        g.inv_length = to_float(1.0 / segment_lengths_[i]);
+        g.clear_left = g.clear_right = g.clear_corner = 0.0f;
+        g.bend = 0.0f;
+        // Turn at each end (sin > 0: to the left) and whether it stays below 60 degrees.
+        auto turn = [&](Eigen::Index a, double* sin_turn) {  // from segment a to a + 1
+            const Vec2 u = directions_.row(a).transpose(), w = directions_.row(a + 1).transpose();
+            *sin_turn = u.x() * w.y() - u.y() * w.x();
+            // Turns below 1e-9 rad count as straight: a point well inside the
+            // segment (see certify_slab()) is still nearer to it than to either neighbour.
+            if (std::abs(*sin_turn) < 1e-9) *sin_turn = 0.0;
+            return u.dot(w) > 0.5;  // below 60 degrees
+        };
+        bool left = true, right = true;  // convex on that side so far
+        double sin_turn;
+        if (i >= 1) {
+            const bool acute = turn(i - 1, &sin_turn);
+            left = left && acute && sin_turn <= 0.0;
+            right = right && acute && sin_turn >= 0.0;
+        }
+        if (i + 2 < n) {
+            const bool acute = turn(i, &sin_turn);
+            left = left && acute && sin_turn <= 0.0;
+            right = right && acute && sin_turn >= 0.0;
+            g.bend = to_float(sin_turn / (0.5 * (g.length + segment_lengths_[i + 1])));
+        }
+        g.flags = (left ? kConvexLeft : 0u) | (right ? kConvexRight : 0u);
+    }
+}
+
+void ClearanceIndex::build_clearances(const Polyline& path) {
+    const auto& vertices_ = path.vertices_;
+    const auto& directions_ = path.directions_;
+    const Eigen::Index ns = path.n_segments();
+    // Beyond this radius no certificate is sought: such points take the
+    // hierarchy. A quarter of the polyline's extent on dense polylines (catheter
+    // bodies lie far closer to the path than that, and the searches, which must
+    // rule out every far part of the path inside a disk of this radius, cost
+    // half as much as with the whole extent: benchmarks/README.md); the whole
+    // extent on polylines of up to kFullCapSegments segments, whose searches are cheap.
     const double width = vertices_.col(0).maxCoeff() - vertices_.col(0).minCoeff();
     const double height = vertices_.col(1).maxCoeff() - vertices_.col(1).minCoeff();
-    const double cap = std::hypot(width, height);
+    const double cap = std::hypot(width, height) / (ns > kFullCapSegments ? 4.0 : 1.0);
     clearance_left_.assign(static_cast<std::size_t>(ns), 0.0);
     clearance_right_.assign(static_cast<std::size_t>(ns), 0.0);
-    clearance_vertex_.assign(static_cast<std::size_t>(n_vertices()), 0.0);
-    std::vector<double> wide(static_cast<std::size_t>(2 * ns));
-    rival_.assign(static_cast<std::size_t>(2 * ns), -1);
+    clearance_vertex_.assign(static_cast<std::size_t>(path.n_vertices()), 0.0);
+    std::int32_t limiter[2] = {-1, -1};  // per side, the segment that limited the last clearance
     for (Eigen::Index j = 0; j < ns; ++j) {
         const auto i = static_cast<std::size_t>(j);
-        const std::array<double, 4> c = segment_clearances(j, cap, &rival_[2 * i]);
+        const std::array<double, 2> c = segment_clearances(path, j, cap, limiter);
         clearance_left_[i] = c[0];
         clearance_right_[i] = c[1];
-        // A wider window can only allow more.
-        wide[2 * i] = kMargin * std::max(c[0], c[2]);
-        wide[2 * i + 1] = kMargin * std::max(c[1], c[3]);
     }
     for (Eigen::Index v = 1; v < ns; ++v) {
         const double cross = directions_(v - 1, 0) * directions_(v, 1) - directions_(v - 1, 1) * directions_(v, 0);
@@ -326,16 +411,15 @@ void Polyline::build_clearances() {
         // The wedge: past the end of segment v - 1 and before the start of segment v.
         const Vec2 t1 = directions_.row(v - 1).transpose(), t2 = directions_.row(v).transpose();
         clearance_vertex_[static_cast<std::size_t>(v)] =
-            cone_search(vertices_.row(v).transpose(), t1, -t2, v - 1 - kWindow, v + kWindow, limit);
+            cone_search(path, vertices_.row(v).transpose(), t1, -t2, v - 1 - kWindow, v + kWindow, limit);
     }
     for (auto* c : {&clearance_left_, &clearance_right_, &clearance_vertex_})
         for (double& x : *c) x *= kMargin;
     auto down = [](double x) {  // float no larger than x
+        if (x >= static_cast<double>(std::numeric_limits<float>::max())) return std::numeric_limits<float>::max();
         float f = static_cast<float>(x);
         return static_cast<double>(f) > x ? std::nextafter(f, 0.0f) : f;
     };
-    wide_clearance_.resize(static_cast<std::size_t>(2 * ns));
-    for (std::size_t i = 0; i < wide.size(); ++i) wide_clearance_[i] = down(wide[i]);
     for (Eigen::Index j = 0; j < ns; ++j) {
         const auto i = static_cast<std::size_t>(j);
         segments_[i].clear_left = down(clearance_left_[i]);
@@ -343,38 +427,28 @@ void Polyline::build_clearances() {
         segments_[i].clear_corner = down(clearance_vertex_[i]);
     }
 
-    // Buckets of equal arc length, about one per segment, for jumping to the
-    // segment a projection points at.
-    const Eigen::Index nb = ns;
-    const double scale = static_cast<double>(nb) / length();
-    std::vector<std::int32_t> buckets(static_cast<std::size_t>(nb));
-    for (Eigen::Index b = 0; b < nb; ++b)  // (segment_of still takes the binary search here)
-        buckets[static_cast<std::size_t>(b)] = static_cast<std::int32_t>(segment_of(static_cast<double>(b) / scale));
-    bucket_scale_ = scale;
-    bucket_segment_ = std::move(buckets);
 }
 
-Eigen::Index Polyline::segment_near(double s, Eigen::Index lo, Eigen::Index hi) const {
-    const double fb = std::clamp(s * bucket_scale_, 0.0, static_cast<double>(bucket_segment_.size() - 1));
-    Eigen::Index k = bucket_segment_[static_cast<std::size_t>(fb)];
+Eigen::Index ClearanceIndex::segment_near(const Polyline& path, double s, Eigen::Index lo, Eigen::Index hi) const {
+    const auto& arc_lengths_ = path.arc_lengths_;
+    const auto& buckets = path.bucket_segment_;
+    const double fb = std::clamp(s * path.bucket_scale_, 0.0, static_cast<double>(buckets.size() - 1));
+    Eigen::Index k = buckets[static_cast<std::size_t>(fb)];
     const Eigen::Index stop = std::min(hi, k + 64);  // a bounded walk: the caller re-checks anyway
     while (k < stop && arc_lengths_[k + 1] < s) ++k;
     return std::clamp(k, lo, hi);
 }
 
-Polyline::Prefix Polyline::prepare(double s_max) const {
-    Prefix pre = prefix(s_max);
-    if (clearance_left_.empty()) return pre;
+double ClearanceIndex::end_clearance(const Polyline& path, const Prefix& pre) const {
     // The end point e of the prefix: a point past it is nearest to e among the
     // window [m - kWindow, m]; the certificate is the corner one with the wedge
     // widened to the half-plane ahead of e and only prefix segments counted.
     const Eigen::Index m = pre.last_segment;
     const auto i = static_cast<std::size_t>(m);
     const double limit = std::min(clearance_left_[i], clearance_right_[i]);  // already shrunk
-    const Vec2 t = directions_.row(m).transpose();
-    const Vec2 e = vertices_.row(m).transpose() + pre.last_length * t;
-    pre.end_clearance = kMargin * cone_search(e, t, t, m - kWindow, n_segments(), limit);
-    return pre;
+    const Vec2 t = path.directions_.row(m).transpose();
+    const Vec2 e = path.vertices_.row(m).transpose() + pre.last_length * t;
+    return kMargin * cone_search(path, e, t, t, m - kWindow, path.n_segments(), limit);
 }
 
 namespace {
@@ -389,7 +463,7 @@ inline double segment_d2(double px, double py, double ax, double ay, double dx, 
 }  // namespace
 
 // Least squared distance from p to segments first..last of the prefix (clipped to it).
-inline double Polyline::window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const {
+inline double ClearanceIndex::window_d2(const Vec2& p, const Prefix& pre, Eigen::Index first, Eigen::Index last) const {
     const Eigen::Index m = pre.last_segment;
     first = std::max<Eigen::Index>(first, 0);
     last = std::min(last, m);
@@ -406,7 +480,7 @@ static_assert(Polyline::kWindow == 1, "certify_slab scans one neighbour on each 
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
-inline bool Polyline::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const {
+inline bool ClearanceIndex::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Index k, double t, double* d2) const {
     const Eigen::Index m = pre.last_segment;
     const Segment* seg = segments_.data();
     const Segment& g = seg[k];
@@ -444,15 +518,12 @@ inline bool Polyline::certify_slab(const Vec2& p, const Prefix& pre, Eigen::Inde
         *d2 = best;
         return true;
     }
-    const double wide = wide_clearance_[2 * static_cast<std::size_t>(k) + (n > 0.0 ? 0 : 1)];
-    if (!(std::abs(n) <= wide)) return false;
-    *d2 = window_d2(p, pre, k - kWideWindow, k + kWideWindow);
-    return true;
+    return false;
 }
 
 // The wedge of corner v (past the end of segment v - 1, before the start of v):
 // certified when p is within the corner's clearance of the vertex.
-inline bool Polyline::certify_corner(const Vec2& p, const Prefix& pre, Eigen::Index v, double* d2) const {
+inline bool ClearanceIndex::certify_corner(const Vec2& p, const Prefix& pre, Eigen::Index v, double* d2) const {
     const Segment& corner = segments_[static_cast<std::size_t>(v)];
     const double qx = p.x() - corner.x, qy = p.y() - corner.y;
     const double r = corner.clear_corner;
@@ -465,7 +536,9 @@ inline bool Polyline::certify_corner(const Vec2& p, const Prefix& pre, Eigen::In
 #if defined(__GNUC__)
 __attribute__((noinline))
 #endif
-bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, double* d2) const {
+bool ClearanceIndex::certified(const Polyline& path, const Vec2& p, const Prefix& pre, Eigen::Index* hint,
+                               double* d2) const {
+    const auto& arc_lengths_ = path.arc_lengths_;
     const Eigen::Index m = pre.last_segment;
     const Segment* seg = segments_.data();
     // Arc length from the start of segment g to the foot of a point projecting
@@ -491,8 +564,8 @@ bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, d
             if (!(from == k - 1 && came > 0)) {
                 from = k;
                 came = -1;
-                k = step < 4 ? std::max<Eigen::Index>(0, k - 1 + static_cast<Eigen::Index>(ahead(g, t, px, py)))
-                              : std::min(k - 1, segment_near(arc_lengths_[k] + t, 0, m));
+                k = step < 4 ? std::max<Eigen::Index>(0, k - 1 + segments_ahead(ahead(g, t, px, py), m))
+                              : std::min(k - 1, segment_near(path, arc_lengths_[k] + t, 0, m));
                 continue;
             }
             ok = certify_corner(p, pre, k, d2);  // past the end of k - 1 and before the start of k
@@ -507,8 +580,8 @@ bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, d
             } else {
                 from = k;
                 came = +1;
-                k = step < 4 ? std::min(m, k + static_cast<Eigen::Index>(ahead(g, t, px, py)))
-                              : std::max(k + 1, segment_near(arc_lengths_[k] + t, 0, m));
+                k = step < 4 ? std::min(m, k + segments_ahead(ahead(g, t, px, py), m))
+                              : std::max(k + 1, segment_near(path, arc_lengths_[k] + t, 0, m));
                 continue;
             }
         } else {
@@ -520,10 +593,9 @@ bool Polyline::certified(const Vec2& p, const Prefix& pre, Eigen::Index* hint, d
     return false;
 }
 
-void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) const {
+void ClearanceIndex::distances(const Polyline& path, const Prefix& pre, const Run* runs, int n_runs) const {
     // Certified window first; the hierarchy where the certificate does not hold.
     // Either way the value is the minimum over the same nearest segment.
-    const bool certify = !clearance_left_.empty();
     const Eigen::Index m = pre.last_segment;
     const Segment* seg = segments_.data();
     // One chain of nearby points. h: the segment found for the previous point;
@@ -552,7 +624,7 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
         bool done = false;
         const Eigen::Index h = chain.h;
         Eigen::Index guess = h < 0 ? -1 : std::clamp<Eigen::Index>(h + chain.step, 0, m);
-        if (certify && guess >= 1 && guess < m) {
+        if (guess >= 1 && guess < m) {
             // The guess is off by one about as often as it is right: when the point
             // projects off it, take the neighbour on that side, without a branch
             // since the next point's guess waits for this one.
@@ -571,24 +643,15 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
                 guess = std::max(k, guess);
                 done = certify_corner(p, pre, guess, &d2);
             } else {
-                done = certified(p, pre, &guess, &d2);  // farther off
+                done = certified(path, p, pre, &guess, &d2);  // farther off
             }
-        } else if (certify && guess >= 0) {  // at either end of the prefix
-            done = certified(p, pre, &guess, &d2);
-        }
-        if (!done && certify && guess >= 0 && guess <= m) {
-            // Too far out for the clearances here: perhaps near enough to the part
-            // of the path that limits them (the other arm of a corner) to be
-            // certified there. The chain stays where it was.
-            const Segment& g = seg[guess];
-            const double side = (p.y() - g.y) * g.dx - (p.x() - g.x) * g.dy;
-            Eigen::Index r = rival_[2 * static_cast<std::size_t>(guess) + (side > 0.0 ? 0 : 1)];
-            if (r >= 0 && r <= m) done = certified(p, pre, &r, &d2);
+        } else if (guess >= 0) {  // at either end of the prefix
+            done = certified(path, p, pre, &guess, &d2);
         }
         if (done) {
             run.out[j] = d2;
         } else {
-            const NearestPoint np = nearest(p, pre.s_max, h);
+            const NearestPoint np = path.nearest(p, pre.s_max, h);
             run.out[j] = np.distance2;
             guess = np.segment;
         }
@@ -601,7 +664,7 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
     };
     // Several runs are searched in lockstep: their chains are independent, so
     // the processor overlaps them instead of waiting on one.
-    Chain chains[kMaxRuns];
+    Chain chains[Polyline::kMaxRuns];
     Eigen::Index longest = 0;
     for (int r = 0; r < n_runs; ++r) {
         chains[r] = {runs[r].hint ? *runs[r].hint : -1, 0, -1};
@@ -615,7 +678,7 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
     // both points are well inside on a side their neighbours turn away from).
     // The arithmetic is the scalar path's, operation for operation, so the
     // values are the same bits. Anything else takes the scalar path, for both.
-    const bool pair = certify && n_runs == 2 && runs[0].count == runs[1].count && m >= 2;
+    const bool pair = n_runs == 2 && runs[0].count == runs[1].count && m >= 2;
 #else
     const bool pair = false;
 #endif
@@ -712,27 +775,14 @@ void Polyline::dense_distances(const Prefix& pre, const Run* runs, int n_runs) c
     }
 }
 
-bool Polyline::certified_distance(const Vec2& p, double s_max, Eigen::Index* hint, double* distance) const {
-    if (clearance_left_.empty() || *hint < 0) return false;
-    double d2;
-    if (!certified(p, prepare(s_max), hint, &d2)) return false;
-    *distance = std::sqrt(d2);
-    return true;
-}
-
-double Polyline::segment_clearance(Eigen::Index i, int side) const {
-    if (clearance_left_.empty() || i < 0 || i >= n_segments()) return 0.0;
+double ClearanceIndex::segment_clearance(Eigen::Index i, int side) const {
+    if (i < 0 || i >= static_cast<Eigen::Index>(segments_.size())) return 0.0;
     return (side > 0 ? clearance_left_ : clearance_right_)[static_cast<std::size_t>(i)];
 }
 
-double Polyline::wide_segment_clearance(Eigen::Index i, int side) const {
-    if (wide_clearance_.empty() || i < 0 || i >= n_segments()) return 0.0;
-    return wide_clearance_[2 * static_cast<std::size_t>(i) + (side > 0 ? 0 : 1)];
-}
-
-double Polyline::vertex_clearance(Eigen::Index i) const {
-    if (clearance_vertex_.empty() || i < 0 || i >= n_vertices()) return 0.0;
+double ClearanceIndex::vertex_clearance(Eigen::Index i) const {
+    if (i < 0 || i >= static_cast<Eigen::Index>(clearance_vertex_.size())) return 0.0;
     return clearance_vertex_[static_cast<std::size_t>(i)];
 }
 
-}  // namespace catsim
+}  // namespace catsim::detail
