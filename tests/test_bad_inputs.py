@@ -585,9 +585,10 @@ def catheter() -> Catheter:
             "base must be an array of numbers, got booleans",
         ),
         (
+            # The core refuses a pose that is not finite, at the binding boundary.
             lambda c: c.tip([1e308, 1e308]),
             ValueError,
-            "are too large for this catheter (EI = 0.0201062 N·m²)",
+            "moments, base or heading too large: the tip pose is not finite",
         ),
     ],
 )
@@ -638,9 +639,9 @@ def test_catheter_constructor_is_strict(
             "points must be an array of numbers, got strings",
         ),
         (
-            lambda: Centerline([[0, 0], [1e200, 0]]),
+            lambda: Centerline([[0, 0], [1e200, 0]]),  # refused by the core's binding
             ValueError,
-            "the centerline's length is not finite",
+            "vertices 0 and 1 are too far apart",
         ),
         (
             lambda: Centerline([[0, 0], [1, 0]]).point(0.5j),

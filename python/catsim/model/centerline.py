@@ -21,15 +21,9 @@ from catsim.units import cm_to_m, m_to_cm
 
 
 def _check_arc_lengths(arc_cm: NDArray[np.float64], pts: NDArray[np.float64]) -> None:
-    """The arc lengths the core computed: finite (coordinates whose distances
-    overflow give inf) and strictly increasing (a segment too short to change the
-    arc length next to the coordinates' magnitude would give a zero step)."""
-    if not np.all(np.isfinite(arc_cm)):
-        raise ValueError(
-            f"points: the centerline's length is not finite (coordinates up to "
-            f"{float(np.max(np.abs(pts))):.3g} cm); use coordinates whose distances a "
-            f"float can hold"
-        )
+    """The arc lengths the core computed strictly increase: a segment too short to
+    change the arc length next to the coordinates' magnitude would give a zero step.
+    (The core itself refuses lengths that overflow, at the binding boundary.)"""
     steps = np.diff(arc_cm)
     flat = np.flatnonzero(steps <= 0.0)
     if flat.size:
