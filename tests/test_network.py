@@ -15,11 +15,12 @@ import pytest
 from catsim.errors import CatsimError
 from catsim.vessels.network import NetworkError, end_points, network_tree
 from catsim.vessels.readers import CenterlineLines, read_centerline_lines
-from test_network_readers import (
+from network_oracle import (
     AORTA,
     ARCH,
     MALFORMED,
     NETWORKS,
+    expected_second_branch,
     polyline_length,
     shared_data,
     vtk_lines_mm,
@@ -27,31 +28,6 @@ from test_network_readers import (
 )
 
 OUTLETS = ["LCCA", "RCCA", "LVA", "RVA"]
-
-
-def nearest_on_polyline(a: np.ndarray, q: np.ndarray) -> tuple[float, int, float]:
-    """Brute force over every segment: (distance, segment, t)."""
-    best = (np.inf, 0, 0.0)
-    for s in range(len(a) - 1):
-        d = a[s + 1] - a[s]
-        dd = float(d @ d)
-        t = 0.0 if dd == 0.0 else min(1.0, max(0.0, float((q - a[s]) @ d) / dd))
-        dist = float(np.linalg.norm(a[s] + t * d - q))
-        if dist < best[0]:
-            best = (dist, s, t)
-    return best
-
-
-def expected_second_branch(a, ra, b, rb):
-    """The rule of method.md section 8, written out: b shares a's vertices until it leaves a."""
-    for i in range(len(b)):
-        dist, s, t = nearest_on_polyline(a, b[i])
-        tol = 0.5 * min(rb[i], ra[s] + t * (ra[s + 1] - ra[s]))
-        if dist > tol:
-            _, s_prev, t_prev = nearest_on_polyline(a, b[i - 1])
-            j = s_prev + (1 if t_prev >= 1.0 - 1e-9 else 0)
-            return np.vstack([a[: j + 1], b[i:]]), np.concatenate([ra[: j + 1], rb[i:]]), j
-    raise AssertionError("b never leaves a")
 
 
 # ----------------------------------------------------------------------------- VMTK aorta

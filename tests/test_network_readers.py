@@ -10,15 +10,11 @@ from __future__ import annotations
 import json
 import pickle
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 # vtk is in the test extra (pip install catsim[test]): a missing vtk fails, never skips.
-from vtkmodules.util.numpy_support import vtk_to_numpy
-from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
-
 from catsim.errors import CatsimError
 from catsim.vessels.readers import (
     ImplausibleSizeWarning,
@@ -28,56 +24,16 @@ from catsim.vessels.readers import (
     read_slicer_lines,
     read_vtk_lines,
 )
-
-NETWORKS = Path(__file__).parent / "data" / "networks"
-MALFORMED = NETWORKS / "malformed"
-
-
-def shared_data() -> Path:
-    """``<repo>/../shared/data`` (CI), else ``/work/shared/data``; fail loudly if neither."""
-    for candidate in (
-        Path(__file__).resolve().parents[2] / "shared" / "data",
-        Path("/work/shared/data"),
-    ):
-        if candidate.is_dir():
-            return candidate
-    pytest.fail("the shared test data (../shared/data beside the repository) is missing")
-
-
-AORTA = shared_data() / "vmtk-aorta" / "aorta-centerline.vtp"
-ARCH = shared_data() / "steve-aortic-arch"
-
-
-def vtk_lines_mm(path: Path) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Lines and radii of a .vtp, read with vtk directly (mm, float64)."""
-    reader = vtkXMLPolyDataReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    data = reader.GetOutput()
-    xyz = vtk_to_numpy(data.GetPoints().GetData()).astype(np.float64)
-    rad = vtk_to_numpy(data.GetPointData().GetArray("MaximumInscribedSphereRadius")).astype(float)
-    lines, radii = [], []
-    for c in range(data.GetNumberOfCells()):
-        ids = data.GetCell(c).GetPointIds()
-        index = [ids.GetId(k) for k in range(ids.GetNumberOfIds())]
-        lines.append(xyz[index])
-        radii.append(rad[index])
-    return lines, radii
-
-
-def polyline_length(p: np.ndarray) -> float:
-    return float(np.sum(np.sqrt(np.sum(np.diff(p, axis=0) ** 2, axis=1))))
-
-
-def write_vmtk_csv(path: Path, lines, radii, *, line_ids=None, delimiter=",", header=None) -> None:
-    names = header or ["X", "Y", "Z", "MaximumInscribedSphereRadius"]
-    rows = [delimiter.join((["line_id"] if line_ids else []) + names)]
-    for k, (line, rad) in enumerate(zip(lines, radii, strict=True)):
-        for p, r in zip(line, rad, strict=True):
-            values = [repr(float(v)) for v in (*p, r)]
-            rows.append(delimiter.join(([line_ids[k]] if line_ids else []) + values))
-    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
-
+from network_oracle import (
+    AORTA,
+    ARCH,
+    MALFORMED,
+    NETWORKS,
+    polyline_length,
+    shared_data,
+    vtk_lines_mm,
+    write_vmtk_csv,
+)
 
 # ----------------------------------------------------------------------------- real data
 

@@ -32,8 +32,7 @@ from catsim.scenario import (
     load_scenario,
     scenario_from_dict,
 )
-from test_network import expected_second_branch
-from test_network_readers import AORTA, ARCH, polyline_length, vtk_lines_mm
+from network_oracle import AORTA, ARCH, expected_second_branch, polyline_length, vtk_lines_mm
 
 OUTLETS = ["LCCA", "RCCA", "LVA", "RVA"]
 

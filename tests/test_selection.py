@@ -9,7 +9,6 @@ import pytest
 from catsim.planning.selection import SelectionResult, select
 from catsim.scenario import load_scenario
 from catsim.vessels.tree import Vessel
-from conftest import small_tree_toml
 
 
 def plan(result: SelectionResult) -> dict:
@@ -95,13 +94,13 @@ def test_twice_the_actuators_never_do_worse(tree_a, n: int) -> None:
 
 
 @pytest.mark.parametrize("motion", ["rail", "straight"])
-def test_mc_samples_and_straight_motion_share_prefixes_exactly(tmp_path, motion: str) -> None:
+def test_mc_samples_and_straight_motion_share_prefixes_exactly(
+    small_tree_file, motion: str
+) -> None:
     # Monte Carlo body samples are drawn per step from (seed, n, step) and the
     # straight base motion looks up the nearest prefix point: both must still give
     # identical numbers shared or alone, with one worker or two.
-    path = tmp_path / "tree.toml"
-    path.write_text(small_tree_toml(base_motion=motion, sample_scheme="mc"), encoding="utf-8")
-    scenario = load_scenario(path)
+    scenario = load_scenario(small_tree_file(base_motion=motion, sample_scheme="mc"))
     shared = select(scenario, workers=1)
     alone = select(scenario, workers=2, shared_prefixes=False)
     assert len(plan(shared)) == 2 * 4
