@@ -1,5 +1,9 @@
 """Pure-NumPy reference of the catsim step evaluator, from the paper's equations.
 
+(About 600 lines, on purpose: the oracle is one self-contained module that shares no
+code with the package it checks, so its shapes, paths, distances, base motion and
+step evaluator stand together.)
+
 This module re-derives what the C++ core computes (method.md sections 1-3) in
 the most direct way, for tests and for the evaluator benchmark. It shares no code
 with ``catsim._core`` and deliberately uses different formulas:

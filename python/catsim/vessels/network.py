@@ -1,5 +1,8 @@
 """Centerline networks as rooted trees (method.md section 8).
 
+(A little over 400 lines: the three stages below share their records; the graph of
+pieces is already in :mod:`.network_graph`.)
+
 Several lines from one inlet (VMTK writes one line per outlet, all from the inlet)
 or pieces that meet at end points (3D Slicer curves, some drawn against the
 direction of insertion) become one tree:
