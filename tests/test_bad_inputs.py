@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from catsim.cli import main
-from catsim.cli.args import MAX_WORKERS, actuators_arg, cap_workers, workers_arg
+from catsim.cli.args import MAX_WORKERS, cap_workers, workers_arg
 from catsim.model import Catheter, Centerline
 from catsim.planning.selection import select
 from catsim.scenario import ScenarioError, load_scenario
@@ -387,10 +387,11 @@ def test_cap_workers() -> None:
         cap_workers(0, 4, 4)
 
 
-def test_actuators_arg_refuses_empty() -> None:
-    assert actuators_arg("1-2,4") == (1, 2, 4)
-    with pytest.raises(argparse.ArgumentTypeError, match="expected a count"):
-        actuators_arg("")
+def test_empty_actuators_is_refused_not_read_as_the_default(capsys) -> None:
+    from catsim.cli import main
+
+    assert main(["select", "--tree", "tree_a", "--actuators", "", "--quiet"]) == 2
+    assert "--actuators '': expected a count" in capsys.readouterr().err
 
 
 # ------------------------------------------------------- corrupted results.json

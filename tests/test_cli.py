@@ -341,7 +341,7 @@ def test_select_bad_scenario_exits_2(
     [
         (["select"], "--tree"),
         (["track", "--scenario", "x", "--actuators", "zero"], "expected an integer"),
-        (["select", "--tree", "x", "--workers", "0"], "must be >= 1"),
+        (["select", "--tree", "x", "--workers", "0"], "must be from 1 to 1024, got 0"),
         (["select", "--tree", "x", "--seed", "-3"], "--seed"),
     ],
 )

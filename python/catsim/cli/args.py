@@ -15,7 +15,6 @@ __all__ = [
     "HELP_FORMATTER",
     "MAX_ACTUATORS",
     "MAX_WORKERS",
-    "actuators_arg",
     "add_command",
     "add_run_options",
     "cap_workers",
@@ -173,17 +172,6 @@ def workers_arg(text: str) -> int:
             f"must be from 1 to {MAX_WORKERS}, got {_shown(text, value)}"
         )
     return value
-
-
-def actuators_arg(text: str) -> tuple[int, ...]:
-    """``--actuators`` as an argparse type: :func:`parse_actuators`, so that an empty
-    or malformed value is a usage error (exit 2), never "the default counts"."""
-    try:
-        return parse_actuators(text)
-    except UsageError as exc:
-        raise argparse.ArgumentTypeError(
-            exc.reason.removeprefix(f"--actuators {text!r}: ")
-        ) from None
 
 
 def cap_workers(requested: int | None, cores: int | None, units: int) -> tuple[int, str | None]:

@@ -10,10 +10,10 @@ from collections.abc import Sequence
 
 from catsim.cli import render
 from catsim.cli.args import (
-    actuators_arg,
     add_command,
     add_run_options,
     cap_workers,
+    parse_actuators,
     parse_options,
     workers_arg,
 )
@@ -61,7 +61,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--actuators",
-        type=actuators_arg,
         metavar="COUNTS",
         help="actuator counts: a range 1-4, a count 2 or a list 1,3,4; default: the scenario's",
     )
@@ -92,7 +91,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     settings = RunSettings(args, args.tree)
     scenario = settings.scenario
     counts = settings.setting(
-        args.actuators,
+        # '' is a bad value like any other, never "the default counts".
+        None if args.actuators is None else parse_actuators(args.actuators),
         "actuator_counts",
         tuple(scenario.catheter.actuator_counts),
     )
