@@ -187,6 +187,34 @@ std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, E
         const double n1 = f.n(vertices_(k + 1, 0), vertices_(k + 1, 1));
         return tangent_disk_bound(L, u0, sign * n0, u1, sign * n1);
     };
+    // Lowers best[i] to segment k's infimum on side i where that is smaller. The
+    // segment's frame box bounds the infimum from below in a few operations (the
+    // box over its end points, tangent_disk_box_bound()), and the exact bound is
+    // computed only when that is below best[i], with room for the rounding of
+    // either and for the touch tolerance of tangent_disk_bound(), so the result
+    // is that of computing every exact bound.
+    const double room = 1e-9 * L;
+    auto improve = [&](Eigen::Index k) {
+        const double u0 = f.u(vertices_(k, 0), vertices_(k, 1)), n0 = f.n(vertices_(k, 0), vertices_(k, 1));
+        const double u1 = f.u(vertices_(k + 1, 0), vertices_(k + 1, 1));
+        const double n1 = f.n(vertices_(k + 1, 0), vertices_(k + 1, 1));
+        const double u_lo = std::min(u0, u1), u_hi = std::max(u0, u1);
+        const double n_lo = std::min(n0, n1), n_hi = std::max(n0, n1);
+        if (tangent_disk_box_bound(L, u_lo, u_hi, n_lo, n_hi) < best[0] * (1.0 + 1e-9) + room) {
+            const double b = tangent_disk_bound(L, u0, n0, u1, n1);
+            if (b < best[0]) {
+                best[0] = b;
+                limiter[0] = static_cast<std::int32_t>(k);
+            }
+        }
+        if (tangent_disk_box_bound(L, u_lo, u_hi, -n_hi, -n_lo) < best[1] * (1.0 + 1e-9) + room) {
+            const double b = tangent_disk_bound(L, u0, -n0, u1, -n1);
+            if (b < best[1]) {
+                best[1] = b;
+                limiter[1] = static_cast<std::int32_t>(k);
+            }
+        }
+    };
     // Start from the segments that limited the previous segment's clearances
     // (and their neighbours): the limit of segment j is usually found there,
     // and a tight start prunes most of the search. They are segments outside
@@ -221,6 +249,10 @@ std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, E
         }
         double side_bound[2] = {tangent_disk_box_bound(L, u_lo, u_hi, n_lo, n_hi),
                                 tangent_disk_box_bound(L, u_lo, u_hi, -n_hi, -n_lo)};
+        // A side whose box bound already reaches best needs nothing more: the
+        // node can neither improve it nor, kept as a pruned bound, lower it.
+        const bool need[2] = {side_bound[0] < best[0], side_bound[1] < best[1]};
+        if (!need[0] && !need[1]) continue;
         {
             // The node's capsule (its chord inflated by r) bounds it exactly: a
             // point within r of the chord lies in the tangent disk of radius rho
@@ -232,11 +264,12 @@ std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, E
             const double ua = f.u(node.chord_x, node.chord_y), na = f.n(node.chord_x, node.chord_y);
             const double ub = f.u(ex, ey), nb = f.n(ex, ey);
             const double r = node.radius * (1.0 + 1e-9) + 1e-12 * (node.chord_len + L);  // rounding room
-            side_bound[0] = std::max(side_bound[0], tangent_disk_bound(L, ua, na + r, ub, nb + r) - r);
-            side_bound[1] = std::max(side_bound[1], tangent_disk_bound(L, ua, -na + r, ub, -nb + r) - r);
+            if (need[0]) side_bound[0] = std::max(side_bound[0], tangent_disk_bound(L, ua, na + r, ub, nb + r) - r);
+            if (need[1]) side_bound[1] = std::max(side_bound[1], tangent_disk_bound(L, ua, -na + r, ub, -nb + r) - r);
         }
         bool open = false;
         for (std::size_t i = 0; i < 2; ++i) {
+            if (!need[i]) continue;
             const double b = side_bound[i];
             if (b >= kPrune * best[i]) pruned[i] = std::min(pruned[i], b);
             else open = true;
@@ -250,15 +283,7 @@ std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, E
         for (Eigen::Index k = node.first; k < node.last; ++k) {
             const Eigen::Index gap = k > j ? k - j : j - k;
             if (gap <= kWindow) continue;
-            const double left = bound(k, 1.0), right = bound(k, -1.0);
-            if (left < best[0]) {
-                best[0] = left;
-                limiter[0] = static_cast<std::int32_t>(k);
-            }
-            if (right < best[1]) {
-                best[1] = right;
-                limiter[1] = static_cast<std::int32_t>(k);
-            }
+            improve(k);
         }
     }
     for (std::size_t i = 0; i < 2; ++i) best[i] = std::min(best[i], pruned[i]);
