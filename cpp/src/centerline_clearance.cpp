@@ -237,44 +237,51 @@ std::array<double, 2> ClearanceIndex::segment_clearances(const Polyline& path, E
     while (top > 0) {
         const Polyline::Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
         if (node.first >= j - kWindow && node.last - 1 <= j + kWindow) continue;  // inside the window
-        double u_lo = kInf, u_hi = -kInf, n_lo = kInf, n_hi = -kInf;
-        for (double x : {node.min_x, node.max_x}) {
-            for (double y : {node.min_y, node.max_y}) {
-                const double u = f.u(x, y), n = f.n(x, y);
-                u_lo = std::min(u_lo, u);
-                u_hi = std::max(u_hi, u);
-                n_lo = std::min(n_lo, n);
-                n_hi = std::max(n_hi, n);
+        // A node that holds segment j itself (an ancestor of its leaf) is opened
+        // without a bound: its box holds segment j, so the box bound is zero,
+        // and its capsule holds the window's neighbours, which touch segment j,
+        // so the capsule bound is about as small. Opening a node only refines
+        // the search (the result is a lower bound of the infimum either way).
+        if (!(node.first <= j && j < node.last)) {
+            double u_lo = kInf, u_hi = -kInf, n_lo = kInf, n_hi = -kInf;
+            for (double x : {node.min_x, node.max_x}) {
+                for (double y : {node.min_y, node.max_y}) {
+                    const double u = f.u(x, y), n = f.n(x, y);
+                    u_lo = std::min(u_lo, u);
+                    u_hi = std::max(u_hi, u);
+                    n_lo = std::min(n_lo, n);
+                    n_hi = std::max(n_hi, n);
+                }
             }
+            double side_bound[2] = {tangent_disk_box_bound(L, u_lo, u_hi, n_lo, n_hi),
+                                    tangent_disk_box_bound(L, u_lo, u_hi, -n_hi, -n_lo)};
+            // A side whose box bound already reaches best needs nothing more: the
+            // node can neither improve it nor, kept as a pruned bound, lower it.
+            const bool need[2] = {side_bound[0] < best[0], side_bound[1] < best[1]};
+            if (!need[0] && !need[1]) continue;
+            {
+                // The node's capsule (its chord inflated by r) bounds it exactly: a
+                // point within r of the chord lies in the tangent disk of radius rho
+                // only if a chord point lies in the disk of radius rho + r about the
+                // same centre, which works out to G(u, n + r) - r < rho. Tight for
+                // the straight or gently bent runs where the box is loose.
+                const double ex = node.chord_x + node.chord_len * node.chord_ux;
+                const double ey = node.chord_y + node.chord_len * node.chord_uy;
+                const double ua = f.u(node.chord_x, node.chord_y), na = f.n(node.chord_x, node.chord_y);
+                const double ub = f.u(ex, ey), nb = f.n(ex, ey);
+                const double r = node.radius * (1.0 + 1e-9) + 1e-12 * (node.chord_len + L);  // rounding room
+                if (need[0]) side_bound[0] = std::max(side_bound[0], tangent_disk_bound(L, ua, na + r, ub, nb + r) - r);
+                if (need[1]) side_bound[1] = std::max(side_bound[1], tangent_disk_bound(L, ua, -na + r, ub, -nb + r) - r);
+            }
+            bool open = false;
+            for (std::size_t i = 0; i < 2; ++i) {
+                if (!need[i]) continue;
+                const double b = side_bound[i];
+                if (b >= kPrune * best[i]) pruned[i] = std::min(pruned[i], b);
+                else open = true;
+            }
+            if (!open) continue;
         }
-        double side_bound[2] = {tangent_disk_box_bound(L, u_lo, u_hi, n_lo, n_hi),
-                                tangent_disk_box_bound(L, u_lo, u_hi, -n_hi, -n_lo)};
-        // A side whose box bound already reaches best needs nothing more: the
-        // node can neither improve it nor, kept as a pruned bound, lower it.
-        const bool need[2] = {side_bound[0] < best[0], side_bound[1] < best[1]};
-        if (!need[0] && !need[1]) continue;
-        {
-            // The node's capsule (its chord inflated by r) bounds it exactly: a
-            // point within r of the chord lies in the tangent disk of radius rho
-            // only if a chord point lies in the disk of radius rho + r about the
-            // same centre, which works out to G(u, n + r) - r < rho. Tight for
-            // the straight or gently bent runs where the box is loose.
-            const double ex = node.chord_x + node.chord_len * node.chord_ux;
-            const double ey = node.chord_y + node.chord_len * node.chord_uy;
-            const double ua = f.u(node.chord_x, node.chord_y), na = f.n(node.chord_x, node.chord_y);
-            const double ub = f.u(ex, ey), nb = f.n(ex, ey);
-            const double r = node.radius * (1.0 + 1e-9) + 1e-12 * (node.chord_len + L);  // rounding room
-            if (need[0]) side_bound[0] = std::max(side_bound[0], tangent_disk_bound(L, ua, na + r, ub, nb + r) - r);
-            if (need[1]) side_bound[1] = std::max(side_bound[1], tangent_disk_bound(L, ua, -na + r, ub, -nb + r) - r);
-        }
-        bool open = false;
-        for (std::size_t i = 0; i < 2; ++i) {
-            if (!need[i]) continue;
-            const double b = side_bound[i];
-            if (b >= kPrune * best[i]) pruned[i] = std::min(pruned[i], b);
-            else open = true;
-        }
-        if (!open) continue;
         if (node.left >= 0) {
             stack[top++] = node.right;
             stack[top++] = node.left;
