@@ -199,6 +199,78 @@ TEST(clearances_are_about_the_radius_on_a_dense_arc) {
     }
 }
 
+TEST(clearances_across_a_hairpin_are_half_the_gap) {
+    // Two straight legs 0.1 apart (x = 0 going up, x = 0.1 coming down), 1000
+    // segments each. Hand calculation: a disk tangent to a leg on the side of
+    // the other leg reaches it first straight across, at diameter 0.1, so the
+    // clearance there is at most 0.05 and, with the search's pruning factor of
+    // 0.9, at least 0.9 * 0.05 (both shrunk by the margin 1 - 1e-4). On the
+    // outer side nothing lies in any tangent disk: the clearance is the cap, a
+    // quarter of the extent hypot(0.1, 5), within the same factor.
+    Points2d pin(2001, 2);
+    for (int i = 0; i <= 1000; ++i) pin.row(i) << 0.0, 0.005 * i;
+    for (int i = 1; i <= 1000; ++i) pin.row(1000 + i) << 0.1, 5.0 - 0.005 * i;
+    Polyline path(pin);
+    const double cap = std::hypot(0.1, 5.0) / 4.0;
+    for (int j : {200, 500, 800, 1200, 1500, 1800}) {
+        const double across = path.segment_clearance(j, -1);  // both legs have the other on their right
+        CHECK(across <= 0.05);
+        CHECK(across >= 0.9 * 0.05 * (1 - 1e-4));
+        const double outside = path.segment_clearance(j, +1);
+        CHECK(outside <= cap);
+        CHECK(outside >= 0.9 * cap * (1 - 1e-4));
+    }
+}
+
+TEST(clearances_are_proven_by_brute_force) {
+    // What a clearance certifies, checked over every segment: a point on either
+    // side of segment j, projecting inside it, no farther from it than the
+    // clearance, is no nearer to any segment outside the window j - 1 .. j + 1
+    // than to segment j. Paths: dense arcs, a wandering walk that comes back
+    // near itself, and a hairpin.
+    std::mt19937_64 rng(31);
+    std::normal_distribution<double> g(0.0, 1.0);
+    Points2d walk(1500, 2);
+    walk.row(0) << 0, 0;
+    double heading = 0;
+    for (int i = 1; i < 1500; ++i) {
+        heading += 0.004 + 0.02 * g(rng);
+        walk.row(i) << walk(i - 1, 0) + 0.004 * std::cos(heading), walk(i - 1, 1) + 0.004 * std::sin(heading);
+    }
+    Points2d pin(801, 2);
+    for (int i = 0; i <= 400; ++i) pin.row(i) << 0.0, 0.01 * i;
+    for (int i = 1; i <= 400; ++i) pin.row(400 + i) << 0.05, 4.0 - 0.01 * i;
+    const Points2d paths[] = {dense_arcs(1200), walk, pin};
+    for (const Points2d& v : paths) {
+        Polyline path(v);
+        const Eigen::Index ns = path.n_segments();
+        int checked = 0;
+        for (Eigen::Index j = 0; j < ns; j += 7) {
+            const Vec2 a = v.row(j).transpose(), b = v.row(j + 1).transpose();
+            const Vec2 t = (b - a).normalized(), left(-t.y(), t.x());
+            for (int side : {+1, -1}) {
+                const double c = path.segment_clearance(j, side);
+                CHECK(c >= 0.0);
+                if (!(c > 0.0)) continue;
+                for (double along : {0.1, 0.5, 0.9}) {
+                    const Vec2 p = a + along * (b - a) + (side * 0.999 * c) * left;
+                    const double own = (p - (a + along * (b - a))).norm();
+                    double far = std::numeric_limits<double>::infinity();
+                    for (Eigen::Index k = 0; k < ns; ++k) {
+                        if (k >= j - 1 && k <= j + 1) continue;
+                        const Vec2 ka = v.row(k).transpose(), kb = v.row(k + 1).transpose();
+                        const double s = std::clamp((p - ka).dot(kb - ka) / (kb - ka).squaredNorm(), 0.0, 1.0);
+                        far = std::min(far, (p - (ka + s * (kb - ka))).norm());
+                    }
+                    CHECK(far >= own * (1 - 1e-12));
+                    ++checked;
+                }
+            }
+        }
+        CHECK(checked > 3 * ns / 7);
+    }
+}
+
 TEST(certified_distances_equal_brute_force_and_hierarchy) {
     std::mt19937_64 rng(23);
     std::uniform_real_distribution<double> u01(0.0, 1.0);
