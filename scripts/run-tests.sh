@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs both test suites: the C++ tests (ctest, plain and with ASan + UBSan)
-# (UBSan with float-cast-overflow and float-divide-by-zero, see CMakeLists.txt)
+# (UBSan with float-cast-overflow and float-divide-by-zero, see CMakeLists.txt),
+# the property tests against the sanitized extension (scripts/asan-pytest.sh)
 # and the Python tests (pytest) against a fresh install of the package.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,6 +22,10 @@ cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCATSIM_BUILD_TESTS=
   -DPython_EXECUTABLE="$(command -v "$PYTHON")"
 cmake --build build/asan -j "$JOBS"
 ctest --test-dir build/asan --output-on-failure
+
+echo "== property tests (hypothesis) against the sanitized extension (same build, with catsim._core)"
+"$PYTHON" -m pip install --quiet "hypothesis>=6.100" "pytest>=7"
+CATSIM_ASAN_BUILD_DIR=build/asan PYTHON="$PYTHON" JOBS="$JOBS" scripts/asan-pytest.sh
 
 echo "== install catsim and run pytest"
 "$PYTHON" -m pip install --quiet ".[test]"
