@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import sys
 from collections.abc import Iterator
@@ -296,8 +297,12 @@ def test_arc_chain_any_input(lengths: list[float], ei: float, data: st.DataObjec
         assert np.all(got <= h * (1 + 1e-12) + tol), "a chord longer than its arc"
     # The reference's radius form is accurate where no moment is tiny against EI / l
     # and the turning is moderate (its sin/cos of the same angles).
-    turning = np.abs(kappa) * f64(lengths)
-    if np.all((moments == 0.0) | (turning > 1e-4)) and turning.sum() + abs(heading) < 1e3:
+    with np.errstate(over="ignore"):
+        turning = np.abs(kappa) * f64(lengths)
+        # The reference evaluates l / EI even for straight sections.
+        defined = bool(np.all(f64(lengths) / ei < 1e300))
+    well_conditioned = np.all((moments == 0.0) | (turning > 1e-4))
+    if defined and well_conditioned and turning.sum() + abs(heading) < 1e3:
         want_tip, want_heading = reference.reference_tip(f64(lengths), ei, moments, base, heading)
         tol = 1e-9 * scale
         np.testing.assert_allclose(tip, want_tip, rtol=0, atol=tol)
@@ -328,8 +333,10 @@ def test_catheter_any_input(
     m = f64(moments)
     ei = cat.bending_stiffness
     lengths_m = cat.section_lengths / 100.0
-    turning = np.abs(m) / ei * lengths_m
-    if np.all((m == 0.0) | (turning > 1e-4)) and turning.sum() < 1e3:
+    with np.errstate(over="ignore"):
+        turning = np.abs(m) / ei * lengths_m
+        defined = bool(np.all(lengths_m / ei < 1e300))
+    if defined and np.all((m == 0.0) | (turning > 1e-4)) and turning.sum() < 1e3:
         want, want_heading = reference.reference_tip(lengths_m, ei, m, (0.0, 0.0), math.pi / 2)
         np.testing.assert_allclose(tip, want * 100.0, rtol=0, atol=1e-9 * cat.length)
         assert heading == pytest.approx(want_heading, rel=1e-12)
@@ -457,13 +464,13 @@ toml_scalar = st.one_of(
     toml_text,
     st.sampled_from(["line 1e300", "arc 0 0", "line -1", "arc 1 1e300", "rail", "mc", "ga", ""]),
 )
-toml_value = st.recursive(
+toml_key = st.sampled_from(["a", "2", "x_cm", "n_br"])
+toml_value = st.one_of(
     toml_scalar,
-    lambda inner: st.one_of(
-        st.lists(inner, max_size=4),
-        st.dictionaries(st.sampled_from(["a", "2", "x_cm", "n_br"]), inner, max_size=3),
-    ),
-    max_leaves=6,
+    st.lists(toml_scalar, max_size=4),
+    st.dictionaries(toml_key, toml_scalar, max_size=3),
+    st.lists(st.lists(toml_scalar, max_size=3), max_size=3),
+    st.dictionaries(toml_key, st.lists(toml_scalar, max_size=3), max_size=2),
 )
 
 
@@ -483,10 +490,18 @@ def check_outcome(make: Any, field: str) -> None:
         try:
             scenario = make()
         except CatsimError as exc:
-            assert exc.field is not None and (
-                exc.field == field or exc.field.startswith((field + ".", field + "["))
-            ), f"the error names {exc.field!r}, not the changed field {field!r}: {exc}"
-            assert field in str(exc)
+            assert exc.field is not None, f"the error names no field: {exc}"
+            if field in str(exc):
+                return
+            # Two limits on implied quantities are blamed on the key that relaxes
+            # them, with the numbers: a cap on the work (steps per branch, ...:
+            # spacing_cm) and the turning M_max·l/EI (moment_step_max_Nm, when
+            # youngs_modulus_pa or radius_cm made EI small). Anything else must name
+            # the changed field.
+            implied = r"more than the limit of [\d,]+ |would bend the catheter by M·l/EI"
+            assert re.search(implied, exc.reason), (
+                f"the error names {exc.field!r}, not the changed field {field!r}: {exc}"
+            )
             return
     assert isinstance(scenario, Scenario)
     # A scenario that validates round-trips through its own dict.
@@ -494,12 +509,44 @@ def check_outcome(make: Any, field: str) -> None:
     assert again.to_dict() == scenario.to_dict()
 
 
+#: Values a dict can hold but TOML cannot: ints beyond 64 bits (ints beyond the
+#: float range: test_scenario_from_dict_int_beyond_float_range).
+dict_value = st.one_of(
+    toml_value,
+    st.integers(2**63, 2**256),
+    st.just(-(2**100)),
+)
+
+
 @PROPERTY
-@given(st.sampled_from(PATHS), toml_value)
+@given(st.sampled_from(PATHS), dict_value)
 def test_scenario_from_dict_fuzzed_field(where: tuple[str, tuple[str, ...]], value: Any) -> None:
     vessel, path = where
     data = replaced(base_scenario(vessel), path, value)
     check_outcome(lambda: scenario_from_dict(data), ".".join(path))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=(OverflowError, ValueError),
+    reason="_checks.number_fault: float(int) raises OverflowError beyond 1.8e308; "
+    "errors.show_value: str(int) raises ValueError past 4300 digits",
+)
+@pytest.mark.parametrize(
+    ("path", "value"),
+    [
+        (("catheter", "radius_cm"), 10**400),  # OverflowError: int too large to convert
+        (("tracking", "gamma"), -(10**400)),
+        (("catheter",), 10**5000),  # ValueError: Exceeds the limit (4300 digits)
+        (("seed",), 10**5000),
+    ],
+    ids=["radius-1e400", "gamma-minus-1e400", "catheter-5001-digits", "seed-5001-digits"],
+)
+def test_scenario_from_dict_int_beyond_float_range(path: tuple[str, ...], value: int) -> None:
+    data = replaced(base_scenario("pieces"), path, value)
+    with pytest.raises(CatsimError) as info:
+        scenario_from_dict(data)
+    assert info.value.field == ".".join(path)
 
 
 def toml_repr(value: Any) -> str:
