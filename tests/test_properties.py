@@ -343,6 +343,19 @@ def test_catheter_any_input(
         np.testing.assert_allclose(shape[-1], tip, rtol=0, atol=1e-9 * cat.length)
 
 
+@pytest.mark.xfail(
+    strict=True,
+    raises=OverflowError,
+    reason="_checks.positive: float(int) raises OverflowError beyond 1.8e308",
+)
+@pytest.mark.parametrize("key", ["length", "radius", "youngs_modulus"])
+def test_catheter_int_beyond_float_range(key: str) -> None:
+    kwargs: dict[str, Any] = {"length": 2.0, "radius": 0.4, "youngs_modulus": 1e8}
+    kwargs[key] = 10**400
+    with pytest.raises(ValueError, match=key):
+        Catheter(n_actuators=1, **kwargs)
+
+
 # ------------------------------------------------------------------------ StepEvaluator
 
 PATH = f64([[0.0, -0.05], [0.0, 0.0], [0.0, 0.03], [0.01, 0.05], [0.03, 0.06], [0.05, 0.06]])
