@@ -504,8 +504,9 @@ def check_outcome(make: Any, field: str) -> None:
             scenario = make()
         except CatsimError as exc:
             assert exc.field is not None, f"the error names no field: {exc}"
-            if field in str(exc):
-                return
+            leaf = field.rsplit(".", 1)[-1]
+            if field in str(exc) or re.search(rf"\b{re.escape(leaf)}\b", exc.reason):
+                return  # e.g. "vessel.tree.lambda1 = 0.75: ... (root_length_cm = 1e-06 ...)"
             # Two limits on implied quantities are blamed on the key that relaxes
             # them, with the numbers: a cap on the work (steps per branch, ...:
             # spacing_cm) and the turning M_max·l/EI (moment_step_max_Nm, when
