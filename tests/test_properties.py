@@ -343,11 +343,6 @@ def test_catheter_any_input(
         np.testing.assert_allclose(shape[-1], tip, rtol=0, atol=1e-9 * cat.length)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=OverflowError,
-    reason="_checks.positive: float(int) raises OverflowError beyond 1.8e308",
-)
 @pytest.mark.parametrize("key", ["length", "radius", "youngs_modulus"])
 def test_catheter_int_beyond_float_range(key: str) -> None:
     kwargs: dict[str, Any] = {"length": 2.0, "radius": 0.4, "youngs_modulus": 1e8}
@@ -540,12 +535,6 @@ def test_scenario_from_dict_fuzzed_field(where: tuple[str, tuple[str, ...]], val
     check_outcome(lambda: scenario_from_dict(data), ".".join(path))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(OverflowError, ValueError),
-    reason="_checks.number_fault: float(int) raises OverflowError beyond 1.8e308; "
-    "errors.show_value: str(int) raises ValueError past 4300 digits",
-)
 @pytest.mark.parametrize(
     ("path", "value"),
     [

@@ -14,6 +14,8 @@ from collections.abc import Iterable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from catsim.errors import show_value
+
 #: What :func:`number_fault` accepts for ``sign``.
 SIGNS = ("positive", "nonnegative", "any")
 
@@ -57,7 +59,7 @@ def number_fault(value: object, sign: str = "any", *, numpy_scalars: bool = True
         raise ValueError(f"sign must be one of {SIGNS}, got {sign!r}")
     if not is_number(value, numpy_scalars=numpy_scalars):
         return "type"
-    v = float(value)  # type: ignore[arg-type]
+    v = as_float(value)
     if not math.isfinite(v):
         return "finite"
     if (sign == "positive" and v <= 0.0) or (sign == "nonnegative" and v < 0.0):
@@ -65,14 +67,25 @@ def number_fault(value: object, sign: str = "any", *, numpy_scalars: bool = True
     return None
 
 
+def as_float(value: object) -> float:
+    """``float(value)`` of a number, with an int beyond the float range as +-inf (so
+    that it fails the finiteness check instead of raising OverflowError)."""
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf  # type: ignore[operator]
+
+
 def positive(value: float, name: str, unit: str = "") -> float:
     """Return ``value`` as float, or raise ValueError naming ``name``."""
     if not is_number(value):
         raise TypeError(f"{name} must be a number, got {type(value).__name__}")
-    v = float(value)
+    v = as_float(value)
     if not math.isfinite(v) or v <= 0.0:
         suffix = f" {unit}" if unit else ""
-        raise ValueError(f"{name} must be a positive finite number{suffix}, got {value!r}")
+        raise ValueError(
+            f"{name} must be a positive finite number{suffix}, got {show_value(value)}"
+        )
     return v
 
 
@@ -137,9 +150,9 @@ def finite_scalar(value: object, name: str) -> float:
     """Return ``value`` as a finite float, or raise TypeError / ValueError naming ``name``."""
     if not is_number(value):
         raise TypeError(f"{name} must be a number, got {type(value).__name__}")
-    v = float(value)
+    v = as_float(value)
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise ValueError(f"{name} must be finite, got {show_value(value)}")
     return v
 
 

@@ -53,6 +53,10 @@ def show_value(value: Any, limit: int = 60) -> str:
         text = "{" + ", ".join(f"{k} = {show_value(v, limit)}" for k, v in value.items()) + "}"
     elif isinstance(value, (list, tuple)):
         text = "[" + ", ".join(show_value(v, limit) for v in value) + "]"
+    elif isinstance(value, int) and abs(value).bit_length() > 128:
+        # str() of a huge int is slow and refused past 4300 digits: say its size.
+        digits = int(abs(value).bit_length() * 0.30103) + 1
+        text = f"{'-' if value < 0 else ''}an integer of about {digits} digits"
     else:
         text = str(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
