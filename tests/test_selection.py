@@ -6,20 +6,10 @@ import dataclasses
 
 import pytest
 
-from catsim.planning.selection import SelectionResult, select
+from catsim.planning.selection import select
 from catsim.scenario import load_scenario
 from catsim.vessels.tree import Vessel
-
-
-def plan(result: SelectionResult) -> dict:
-    """Every number of every trajectory except wall-clock times."""
-    out = {}
-    for n, tracks in result.tracks.items():
-        for branch, t in tracks.items():
-            steps = [dataclasses.replace(s, time_s=0.0) for s in t.steps]
-            failure = dataclasses.replace(t.failure, time_s=0.0) if t.failure else None
-            out[(n, branch)] = (steps, failure, t.n_targets)
-    return out
+from plan_numbers import plan
 
 
 def sub_tree(scenario, every: int):

@@ -11,19 +11,9 @@ from pathlib import Path
 import pytest
 
 import catsim.planning.runners as runners
-from catsim.planning.selection import GroupOutcome, SelectionResult, select, unit_key
+from catsim.planning.selection import GroupOutcome, select, unit_key
 from catsim.scenario import load_scenario
-
-
-def plan(result: SelectionResult) -> dict:
-    """Every number of every trajectory except wall-clock times."""
-    out = {}
-    for n, tracks in result.tracks.items():
-        for branch, t in tracks.items():
-            steps = [dataclasses.replace(s, time_s=0.0) for s in t.steps]
-            failure = dataclasses.replace(t.failure, time_s=0.0) if t.failure else None
-            out[(n, branch)] = (steps, failure, t.n_targets)
-    return out
+from plan_numbers import plan
 
 
 @pytest.fixture(scope="module")
