@@ -290,6 +290,10 @@ def test_track_killed_then_resumed_gives_the_uninterrupted_plan(tmp_path) -> Non
     code, _ = kill_at([*args, "--out", str(out)], 0.1, folder=out)
     assert code == -signal.SIGKILL  # 0.1 s into an 18-step plan of ~0.3 s or more
     assert not (out / "results.json").exists()
+    # report on the killed run: exit 2, and it says how to continue.
+    code, err = run_cli("report", str(out))
+    assert code == 2
+    assert f"continue it with 'catsim select --resume {out}'" in err
     code, err = run_cli("track", "--resume", str(out), "--quiet")
     assert code == 0, err
     assert same_but_times(results(whole), results(out)) == []

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 from catsim.io.atomic import atomic_open
 from catsim.io.results import RESULTS_FILE, ResultsError, RunResults
+from catsim.io.store import STORE_FILE
 from catsim.io.tables import write_tables
 
 if TYPE_CHECKING:
@@ -102,6 +103,14 @@ def load_results(out_dir: str | Path) -> RunResults:
     if not path.parent.is_dir():
         raise ResultsError(path.parent, None, "results folder not found")
     if not path.is_file():
+        if (path.parent / STORE_FILE).is_file():  # a run stopped before writing its results
+            raise ResultsError(
+                path,
+                None,
+                "no results.json yet: the run in this folder was stopped before it wrote its "
+                f"results (its finished work is in {STORE_FILE}); continue it with "
+                f"'catsim select --resume {path.parent}' (or 'catsim track --resume ...')",
+            )
         raise ResultsError(path, None, "no results.json here (not a catsim results folder)")
     try:
         data = json.loads(path.read_text(encoding="utf-8"), parse_constant=_reject_constant)
