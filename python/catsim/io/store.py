@@ -24,7 +24,7 @@ import fcntl
 import json
 import os
 import sqlite3
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -264,9 +264,3 @@ def _dumps(value: Any) -> str:
     # NaN and inf are kept (Python's json writes and reads them): the store is read
     # back only by catsim, and a resumed run must see exactly what was computed.
     return json.dumps(value, separators=(",", ":"), ensure_ascii=False)
-
-
-def iter_kinds(store: RunStore) -> Iterator[str]:
-    """The kinds of unit a store holds (for reports and tests)."""
-    for (kind,) in store._db.execute("SELECT DISTINCT kind FROM units ORDER BY kind"):
-        yield kind
