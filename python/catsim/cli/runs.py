@@ -71,10 +71,16 @@ class RunSettings:
         self.scenario = self._scenario(scenario_arg)
 
     def _scenario(self, scenario_arg: str | None) -> Scenario:
+        from catsim.cli.scenario_flags import scenario_from_args, uses_scenario_flags
+
+        if uses_scenario_flags(self.args):
+            return scenario_from_args(self.args, scenario_arg)
         if scenario_arg is not None:
             return load_scenario(scenario_arg)
         if self.stored is None:
-            raise UsageError("name the scenario (--tree / --scenario) or give --resume DIR")
+            raise UsageError(
+                "name the scenario (--tree / --scenario, or --centerline FILE) or give --resume DIR"
+            )
         from catsim.scenario import scenario_from_dict
 
         source = self.stored.get("provenance", {}).get("source")

@@ -19,6 +19,7 @@ from catsim.cli.args import (
 )
 from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, note
 from catsim.cli.runs import EXIT_WORKER_LOST, RunSettings, add_folder_options, stop_status
+from catsim.cli.scenario_flags import add_scenario_flags
 
 EPILOG = """\
 prints one row per actuator count (success rate, mean computation time per branch,
@@ -65,6 +66,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="actuator counts: a range 1-4, a count 2 or a list 1,3,4; default: the scenario's",
     )
     add_run_options(p)
+    add_scenario_flags(p)
     add_folder_options(p)
     p.add_argument(
         "--workers",

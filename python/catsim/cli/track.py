@@ -18,6 +18,7 @@ from catsim.cli import render
 from catsim.cli.args import add_command, add_run_options, count_arg, parse_options
 from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, UsageError, note
 from catsim.cli.runs import EXIT_TERMINATED, RunSettings, add_folder_options
+from catsim.cli.scenario_flags import add_scenario_flags
 
 if TYPE_CHECKING:
     pass
@@ -67,6 +68,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "default: the first branch",
     )
     add_run_options(p)
+    add_scenario_flags(p)
     add_folder_options(p)
 
 
