@@ -50,7 +50,9 @@ add_library(catsim_core STATIC
   cpp/src/arc_chain.cpp
   cpp/src/centerline.cpp
   cpp/src/centerline_clearance.cpp
-  cpp/src/step_evaluator.cpp)
+  cpp/src/step_evaluator.cpp
+  cpp/src/centerline3.cpp
+  cpp/src/step_evaluator3.cpp)
 target_include_directories(catsim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
 target_link_libraries(catsim_core PUBLIC Eigen3::Eigen)
 find_package(Threads REQUIRED)

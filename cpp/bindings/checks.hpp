@@ -4,12 +4,14 @@
 #pragma once
 
 #include <pybind11/eigen.h>
+#include <Eigen/LU>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "catsim/types.hpp"
 
@@ -128,6 +130,53 @@ inline double checked_scalar(const py::handle& obj, const char* name, bool posit
 inline Pose checked_pose(const py::handle& base, const py::handle& heading, const char* name = "base") {
     const auto b = checked_array(base, name, 1, 2);
     return {Vec2(b.data()[0], b.data()[1]), checked_scalar(heading, "heading")};
+}
+
+inline Vec3 checked_vec3(const py::handle& obj, const char* name) {
+    const auto a = checked_array(obj, name, 1, 3);
+    return {a.data()[0], a.data()[1], a.data()[2]};
+}
+
+// A frame: a (3, 3) rotation matrix whose columns are [e1 e2 t], orthonormal
+// and right-handed to 1e-9 (a frame from the core round-trips).
+inline Mat3 checked_frame(const py::handle& obj, const char* name) {
+    const auto a = checked_array(obj, name, 2, 3);
+    if (a.shape(0) != 3)
+        throw py::value_error(std::string(name) + " must have shape (3, 3), got shape " + shape_string(a));
+    Mat3 r;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) r(i, j) = a.data()[3 * i + j];
+    const double off = (r.transpose() * r - Mat3::Identity()).cwiseAbs().maxCoeff();
+    if (!(off <= 1e-9))
+        throw py::value_error(std::string(name) + " must be a rotation matrix (orthonormal columns e1, e2, t): "
+                              "max |R^T R - I| = " + std::to_string(off));
+    if (!(r.determinant() > 0))
+        throw py::value_error(std::string(name) + " must be a rotation matrix: its determinant is negative "
+                              "(a reflection; columns e1, e2, t must be right-handed)");
+    return r;
+}
+
+inline Pose3 checked_pose3(const py::handle& point, const py::handle& frame, const char* point_name = "base_point",
+                           const char* frame_name = "base_frame") {
+    return {checked_vec3(point, point_name), checked_frame(frame, frame_name)};
+}
+
+// Frames as a (k, 3, 3) array, [j, row, column].
+inline py::array_t<double> frames_array(const std::vector<Mat3>& frames) {
+    py::array_t<double> out({static_cast<py::ssize_t>(frames.size()), py::ssize_t{3}, py::ssize_t{3}});
+    double* d = out.mutable_data();
+    for (std::size_t j = 0; j < frames.size(); ++j)
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) d[9 * j + 3 * static_cast<std::size_t>(r) + static_cast<std::size_t>(c)] = frames[j](r, c);
+    return out;
+}
+
+inline py::array_t<double> frame_array(const Mat3& frame) {
+    py::array_t<double> out({py::ssize_t{3}, py::ssize_t{3}});
+    double* d = out.mutable_data();
+    for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) d[3 * r + c] = frame(r, c);
+    return out;
 }
 
 }  // namespace catsim::bindings

@@ -42,15 +42,27 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+# The 3D reference (method.md section 7) lives in its own module; it is part of this one's API.
+from catsim.testing.reference3d import (
+    reference_evaluate3,
+    reference_path_frames3,
+    reference_prefix_distance3,
+    reference_shape3,
+)
+
 __all__ = [
     "reference_base_after",
     "reference_evaluate",
+    "reference_evaluate3",
     "reference_evaluate_batched",
     "reference_nearest_arc_length",
+    "reference_path_frames3",
     "reference_path_heading",
     "reference_path_point",
     "reference_prefix_distance",
+    "reference_prefix_distance3",
     "reference_shape",
+    "reference_shape3",
     "reference_tip",
 ]
 

@@ -1,0 +1,110 @@
+// A polyline in R^3 with arc-length queries, its parallel-transport
+// (rotation-minimising) frame, and exact distances from points to a prefix
+// [0, s_max] of it (method.md sections 3 and 7).
+//
+// Frames: constant along a segment; at a vertex with incoming tangent t_a and
+// outgoing t_b they turn by the smallest rotation taking t_a to t_b (axis
+// t_a x t_b, angle arccos(t_a . t_b)); a reversal (t_b = -t_a) is refused. The
+// start frame has e1 = reference_normal projected orthogonal to the first
+// tangent, or by default the left normal of the best-fit plane of the first
+// vertices (below); for a path in a plane z = const, exactly the planar
+// embedding e1 = (-t_y, t_x, 0), e2 = (0, 0, 1).
+//
+// Distances: a bounding-volume hierarchy (cpp/src/segment_hierarchy.hpp, the
+// planar Polyline's method written for any dimension), short prefixes scanned.
+// A polyline lying in a plane z = const also holds the planar Polyline of its
+// (x, y) and answers runs of points in that plane through it (with its
+// certified clearance index on dense paths): the same values, to the bit, as
+// the hierarchy (the segment distance arithmetic is the same with a zero
+// added), only faster. Points off the plane take the 3D hierarchy.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "catsim/centerline.hpp"
+#include "catsim/types.hpp"
+
+namespace catsim {
+
+namespace detail {
+template <int D>
+class SegmentHierarchy;
+}
+
+class Polyline3 {
+public:
+    // vertices: (N, 3), N >= 2, finite, no zero-length segment, no reversal;
+    // reference_normal, when given, finite and not parallel to the first
+    // tangent. Otherwise std::invalid_argument naming the vertex.
+    explicit Polyline3(Points3d vertices, std::optional<Vec3> reference_normal = std::nullopt);
+    ~Polyline3();
+    // Not movable: the hierarchy points into the polyline's arrays. Shared by pointer.
+    Polyline3(const Polyline3&) = delete;
+    Polyline3& operator=(const Polyline3&) = delete;
+
+    Eigen::Index n_vertices() const { return vertices_.rows(); }
+    Eigen::Index n_segments() const { return vertices_.rows() - 1; }
+    double length() const { return arc_lengths_[n_vertices() - 1]; }
+    const Points3d& vertices() const { return vertices_; }
+    const Eigen::VectorXd& arc_lengths() const { return arc_lengths_; }
+    // Whether every vertex has the same z (the planar fast path is in use).
+    bool is_planar_z() const { return static_cast<bool>(planar_); }
+
+    // As Polyline: arc_lengths[k] < s <= arc_lengths[k+1], clamped to the end segments.
+    Eigen::Index segment_of(double s) const;
+    Vec3 point(double s) const;
+    Vec3 tangent(double s) const;
+    // Parallel-transport frame at s (the segment's; at a vertex the incoming one's).
+    const Mat3& frame(double s) const { return frames_[static_cast<std::size_t>(segment_of(s))]; }
+    const Mat3& segment_frame(Eigen::Index k) const { return frames_[static_cast<std::size_t>(k)]; }
+    Pose3 pose(double s) const;
+
+    NearestPoint nearest(const Vec3& p, double s_max, Eigen::Index hint = -1) const;
+
+    struct Prefix {
+        double s_max;
+        Eigen::Index last_segment;
+        double last_length;
+        Polyline::Prefix planar;  // the planar polyline's prefix (planar paths only)
+    };
+    Prefix prepare(double s_max) const;
+
+    // Distances of runs of nearby points to the prefix (as Polyline::distances):
+    // short prefixes scanned, longer ones searched in the hierarchy with each
+    // point's answer as the next one's hint. `hint` as there; no value depends on it.
+    struct Run {
+        const double* xs;
+        const double* ys;
+        const double* zs;
+        Eigen::Index count;
+        double* out;
+        Eigen::Index* hint;  // may be null
+    };
+    static constexpr int kMaxRuns = Polyline::kMaxRuns;
+    void distances(const Prefix& prefix, const Run* runs, int n_runs) const;
+    void distances(const double* xs, const double* ys, const double* zs, Eigen::Index count, double s_max,
+                   double* out) const {
+        const Run run{xs, ys, zs, count, out, nullptr};
+        distances(prepare(s_max), &run, 1);
+    }
+
+    static constexpr Eigen::Index kScanSegments = Polyline::kScanSegments;
+
+private:
+    void build_frames(const std::optional<Vec3>& reference_normal);
+    Mat3 default_start_frame() const;
+    void scan(const Prefix& pre, const Run& run) const;
+
+    Points3d vertices_;
+    Points3d directions_;
+    Eigen::VectorXd segment_lengths_;
+    Eigen::VectorXd arc_lengths_;
+    std::vector<Mat3> frames_;  // per segment
+    std::unique_ptr<detail::SegmentHierarchy<3>> hierarchy_;
+    std::unique_ptr<Polyline> planar_;  // the (x, y) polyline when every z is equal
+    double plane_z_ = 0.0;
+};
+
+}  // namespace catsim

@@ -1,0 +1,256 @@
+#include "catsim/centerline3.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "segment_hierarchy.hpp"
+
+namespace catsim {
+
+namespace {
+// 1 + t_a . t_b at or below this is a reversal (a turn within about 1.4e-6 rad
+// of 180 degrees, whose rotation axis is not determined).
+constexpr double kReversal = 1e-12;
+// The default start frame fits a plane to the vertices within this arc length
+// past the first vertex off the first segment's line (method.md section 7:
+// "the first centimetres").
+constexpr double kPlaneWindow = 0.02;  // m
+
+Vec3 unit_orthogonal(const Vec3& v, const Vec3& t) {
+    const Vec3 w = v - v.dot(t) * t;
+    return w / w.norm();
+}
+}  // namespace
+
+Polyline3::Polyline3(Points3d vertices, std::optional<Vec3> reference_normal) : vertices_(std::move(vertices)) {
+    const Eigen::Index n = vertices_.rows();
+    if (n < 2) throw std::invalid_argument("a polyline needs at least 2 vertices, got " + std::to_string(n));
+    if (n > std::numeric_limits<std::int32_t>::max() / 4)
+        throw std::invalid_argument("polyline has too many vertices");
+    if (!vertices_.allFinite()) throw std::invalid_argument("polyline vertices must be finite");
+    directions_.resize(n - 1, 3);
+    segment_lengths_.resize(n - 1);
+    arc_lengths_.resize(n);
+    arc_lengths_[0] = 0.0;
+    for (Eigen::Index i = 0; i + 1 < n; ++i) {
+        const Vec3 d = (vertices_.row(i + 1) - vertices_.row(i)).transpose();
+        if (d.x() == 0.0 && d.y() == 0.0 && d.z() == 0.0)
+            throw std::invalid_argument("polyline vertices " + std::to_string(i) + " and " + std::to_string(i + 1) +
+                                        " coincide (a zero-length segment)");
+        // The planar polyline's arithmetic: sqrt(x^2 + y^2) with z^2 added last.
+        const double len2 = d.x() * d.x() + d.y() * d.y() + d.z() * d.z();
+        const double len = std::sqrt(len2);
+        if (!std::isfinite(len2) || !(len2 > 0.0))
+            throw std::invalid_argument("vertices " + std::to_string(i) + " and " + std::to_string(i + 1) +
+                                        " are too " + (len > 1.0 ? "far apart" : "close") +
+                                        ": the squared segment length is not a positive finite number");
+        segment_lengths_[i] = len;
+        directions_.row(i) = (d / len).transpose();
+        arc_lengths_[i + 1] = arc_lengths_[i] + len;
+        if (!std::isfinite(arc_lengths_[i + 1]))
+            throw std::invalid_argument("vertices: the total length is not finite (the polyline is too long)");
+    }
+    {
+        double ext2 = 0.0;
+        for (int c = 0; c < 3; ++c) {
+            const double w = vertices_.col(c).maxCoeff() - vertices_.col(c).minCoeff();
+            ext2 += w * w;
+        }
+        if (!std::isfinite(ext2))
+            throw std::invalid_argument("vertices span too large a range: squared distances would overflow");
+    }
+    for (Eigen::Index k = 1; k + 1 < n; ++k) {
+        const double c = directions_.row(k - 1).dot(directions_.row(k));
+        if (1.0 + c <= kReversal)
+            throw std::invalid_argument("the path reverses at vertex " + std::to_string(k) +
+                                        " (the segments before and after it point in opposite directions)");
+    }
+    build_frames(reference_normal);
+    hierarchy_ = std::make_unique<detail::SegmentHierarchy<3>>();
+    hierarchy_->build(&vertices_, &directions_, &segment_lengths_);
+    plane_z_ = vertices_(0, 2);
+    if ((vertices_.col(2).array() == plane_z_).all()) {
+        Points2d xy = vertices_.leftCols<2>();
+        planar_ = std::make_unique<Polyline>(std::move(xy));
+    }
+}
+
+Polyline3::~Polyline3() = default;
+
+Mat3 Polyline3::default_start_frame() const {
+    const Vec3 t0 = directions_.row(0).transpose();
+    Vec3 normal;
+    const Eigen::Index n = n_vertices();
+    if ((vertices_.col(2).array() == vertices_(0, 2)).all()) {
+        normal = Vec3::UnitZ();  // the planar embedding, exactly
+    } else {
+        // First vertex off the first segment's line (relative tolerance).
+        const Vec3 v0 = vertices_.row(0).transpose();
+        Eigen::Index off = -1;
+        for (Eigen::Index k = 2; k < n && off < 0; ++k) {
+            const Vec3 r = vertices_.row(k).transpose() - v0;
+            if (r.cross(t0).norm() > 1e-9 * r.norm()) off = k;
+        }
+        if (off < 0) {
+            // A straight path: no plane. Take z (or y for a path along z) as the normal.
+            normal = std::abs(t0.z()) < 1.0 - 1e-9 ? Vec3::UnitZ() : Vec3::UnitY();
+        } else {
+            const double window = arc_lengths_[off] + kPlaneWindow;
+            Eigen::Index last = off;
+            while (last + 1 < n && arc_lengths_[last + 1] <= window) ++last;
+            const auto block = vertices_.topRows(last + 1);
+            const Eigen::RowVector3d mean = block.colwise().mean();
+            const Eigen::Matrix<double, Eigen::Dynamic, 3> centred = block.rowwise() - mean;
+            const Mat3 cov = centred.transpose() * centred;
+            const Eigen::SelfAdjointEigenSolver<Mat3> eig(cov);
+            normal = eig.eigenvectors().col(0);  // smallest eigenvalue
+            // A fixed orientation: +z, else +y, else +x.
+            const double key = std::abs(normal.z()) > 1e-12 ? normal.z()
+                               : std::abs(normal.y()) > 1e-12 ? normal.y()
+                                                               : normal.x();
+            if (key < 0) normal = -normal;
+            if (normal.cross(t0).norm() < 1e-9)  // the plane is normal to t0: fall back
+                normal = std::abs(t0.z()) < 1.0 - 1e-9 ? Vec3::UnitZ() : Vec3::UnitY();
+        }
+    }
+    Mat3 f;
+    f.col(2) = t0;
+    if (normal == Vec3::UnitZ() && t0.z() == 0.0) {
+        f.col(0) = Vec3(-t0.y(), t0.x(), 0.0);
+        f.col(1) = Vec3::UnitZ();
+    } else {
+        f.col(1) = unit_orthogonal(normal, t0);
+        f.col(0) = f.col(1).cross(t0);
+    }
+    return f;
+}
+
+void Polyline3::build_frames(const std::optional<Vec3>& reference_normal) {
+    Mat3 f;
+    const Vec3 t0 = directions_.row(0).transpose();
+    if (reference_normal) {
+        const Vec3& r = *reference_normal;
+        if (!r.allFinite()) throw std::invalid_argument("reference_normal must be finite");
+        const Vec3 w = r - r.dot(t0) * t0;
+        if (!(w.norm() > 1e-9 * r.norm()))
+            throw std::invalid_argument("reference_normal is parallel to the first tangent of the path");
+        f.col(2) = t0;
+        f.col(0) = w / w.norm();
+        f.col(1) = t0.cross(f.col(0));
+    } else {
+        f = default_start_frame();
+    }
+    frames_.resize(static_cast<std::size_t>(n_segments()));
+    frames_[0] = f;
+    for (Eigen::Index k = 1; k < n_segments(); ++k) {
+        const Vec3 a = directions_.row(k - 1).transpose(), b = directions_.row(k).transpose();
+        const Mat3& prev = frames_[static_cast<std::size_t>(k - 1)];
+        // The smallest rotation taking a to b, applied to e1:
+        // R x = x + v x x + v x (v x x) / (1 + c), v = a x b, c = a . b.
+        const Vec3 v = a.cross(b);
+        const double c = a.dot(b);
+        const Vec3 x = prev.col(0);
+        const Vec3 vx = v.cross(x);
+        Vec3 e1 = x + vx + v.cross(vx) / (1.0 + c);
+        // Re-orthonormalise against the new tangent (no drift along long paths).
+        e1 = unit_orthogonal(e1, b);
+        Mat3 g;
+        g.col(0) = e1;
+        g.col(1) = b.cross(e1);
+        g.col(2) = b;
+        frames_[static_cast<std::size_t>(k)] = g;
+    }
+}
+
+Eigen::Index Polyline3::segment_of(double s) const {
+    const double* begin = arc_lengths_.data() + 1;
+    const double* end = arc_lengths_.data() + arc_lengths_.size();
+    const auto k = static_cast<Eigen::Index>(std::lower_bound(begin, end, s) - begin);
+    return std::min(k, n_segments() - 1);
+}
+
+Vec3 Polyline3::point(double s) const {
+    const Eigen::Index k = segment_of(s);
+    return vertices_.row(k).transpose() + (s - arc_lengths_[k]) * directions_.row(k).transpose();
+}
+
+Vec3 Polyline3::tangent(double s) const { return directions_.row(segment_of(s)).transpose(); }
+
+Pose3 Polyline3::pose(double s) const {
+    const Eigen::Index k = segment_of(s);
+    return {vertices_.row(k).transpose() + (s - arc_lengths_[k]) * directions_.row(k).transpose(),
+            frames_[static_cast<std::size_t>(k)]};
+}
+
+Polyline3::Prefix Polyline3::prepare(double s_max) const {
+    const double s = std::clamp(s_max, 0.0, length());
+    const Eigen::Index k = segment_of(s);
+    const double usable = std::clamp(s - arc_lengths_[k], 0.0, segment_lengths_[k]);
+    Prefix pre{s, k, usable, {}};
+    if (planar_) pre.planar = planar_->prepare(s_max);
+    return pre;
+}
+
+NearestPoint Polyline3::nearest(const Vec3& p, double s_max, Eigen::Index hint) const {
+    const Prefix pre = prepare(s_max);
+    const auto np = hierarchy_->nearest(p, pre.last_segment, pre.last_length, hint);
+    return {std::sqrt(np.d2), np.d2, arc_lengths_[np.segment] + np.t, np.segment};
+}
+
+void Polyline3::scan(const Prefix& pre, const Run& run) const {
+    const Eigen::Index count = run.count;
+    double* out = run.out;
+    for (Eigen::Index j = 0; j < count; ++j) out[j] = std::numeric_limits<double>::infinity();
+    for (Eigen::Index i = 0; i <= pre.last_segment; ++i) {
+        const double ax = vertices_(i, 0), ay = vertices_(i, 1), az = vertices_(i, 2);
+        const double dx = directions_(i, 0), dy = directions_(i, 1), dz = directions_(i, 2);
+        const double usable = i == pre.last_segment ? pre.last_length : segment_lengths_[i];
+        // SegmentHierarchy::segment_distance2's arithmetic, so the minimum is the same number.
+        for (Eigen::Index j = 0; j < count; ++j) {
+            const double px = run.xs[j] - ax, py = run.ys[j] - ay, pz = run.zs[j] - az;
+            double along = px * dx + py * dy + pz * dz;
+            along = along < 0.0 ? 0.0 : along;
+            along = usable < along ? usable : along;
+            const double ex = px - along * dx, ey = py - along * dy, ez = pz - along * dz;
+            const double d2 = ex * ex + ey * ey + ez * ez;
+            out[j] = d2 < out[j] ? d2 : out[j];
+        }
+    }
+    for (Eigen::Index j = 0; j < count; ++j) out[j] = std::sqrt(out[j]);
+}
+
+void Polyline3::distances(const Prefix& pre, const Run* runs, int n_runs) const {
+    if (n_runs < 0 || n_runs > kMaxRuns) throw std::invalid_argument("distances: 0 to kMaxRuns runs");
+    Polyline::Run flat[kMaxRuns];
+    int n_flat = 0;
+    for (int r = 0; r < n_runs; ++r) {
+        const Run& run = runs[r];
+        if (planar_) {
+            bool in_plane = true;
+            for (Eigen::Index j = 0; j < run.count && in_plane; ++j) in_plane = run.zs[j] == plane_z_;
+            if (in_plane) {
+                flat[n_flat++] = {run.xs, run.ys, run.count, run.out, run.hint};
+                continue;
+            }
+        }
+        if (pre.last_segment + 1 <= kScanSegments) {
+            scan(pre, run);
+            continue;
+        }
+        Eigen::Index h = run.hint ? *run.hint : -1;
+        for (Eigen::Index j = 0; j < run.count; ++j) {
+            const auto np = hierarchy_->nearest(Vec3(run.xs[j], run.ys[j], run.zs[j]), pre.last_segment,
+                                                pre.last_length, h);
+            run.out[j] = std::sqrt(np.d2);
+            if (j == 0 && run.hint) *run.hint = np.segment;
+            h = np.segment;
+        }
+    }
+    if (n_flat > 0) planar_->distances(pre.planar, flat, n_flat);
+}
+
+}  // namespace catsim
