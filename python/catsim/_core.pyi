@@ -33,9 +33,19 @@ class ArcChain:
         Section lengths l_1..l_n in m, n >= 1, each > 0.
     bending_stiffness : float
         EI in N·m², finite and > 0.
+    bending_directions : ndarray of float64, shape (n,), optional
+        Bending direction psi_i of each section in rad (default all 0): section i
+        bends towards b_i = cos(psi_i) e1 + sin(psi_i) e2 of the frame at its start
+        (method.md section 7). Used by the 3D methods only; the planar ones
+        (``points``, ``tip``) are the psi = 0 case.
     """
 
-    def __init__(self, section_lengths: _F64, bending_stiffness: float) -> None: ...
+    def __init__(
+        self,
+        section_lengths: _F64,
+        bending_stiffness: float,
+        bending_directions: _F64 | None = None,
+    ) -> None: ...
     @property
     def n_sections(self) -> int:
         """Number of sections n."""
@@ -65,6 +75,19 @@ class ArcChain:
         """
     def tip(self, moments: _F64, base: _F64, heading: float) -> tuple[_F64, float]:
         """Tip point (2,) and heading."""
+    @property
+    def bending_directions(self) -> _F64:
+        """Copy of the bending directions psi_i, shape (n,), in rad."""
+    def points3(self, moments: _F64, s: _F64, base_point: _F64, base_frame: _F64) -> _F64:
+        """Shape points (len(s), 3) at arc lengths s (m) from the base (method.md 7).
+
+        ``base_frame`` is a (3, 3) rotation whose columns are [e1 e2 t] (orthonormal
+        and right-handed to 1e-9, else ``ValueError``); ``base_point`` (3,) in m.
+        """
+    def frames3(self, moments: _F64, s: _F64, base_point: _F64, base_frame: _F64) -> _F64:
+        """Cross-section frames (len(s), 3, 3), columns [e1 e2 t], at arc lengths s."""
+    def tip3(self, moments: _F64, base_point: _F64, base_frame: _F64) -> tuple[_F64, _F64]:
+        """Tip point (3,) and tip frame (3, 3)."""
 
 class Polyline:
     """Planar polyline with arc-length queries, in metres.
@@ -111,6 +134,126 @@ class Polyline:
         """
     def nearest_arc_length(self, points: _F64, s_max: float) -> _F64:
         """Arc length of the nearest point of the prefix [0, s_max], shape (K,)."""
+
+class Polyline3:
+    """Polyline in R^3 with arc-length queries and parallel-transport frames, in metres.
+
+    Parameters
+    ----------
+    vertices : ndarray of float64, shape (N, 3)
+        N >= 2 finite vertices; no zero-length segment and no reversal (a vertex
+        where the path turns back by 180 degrees): ``ValueError`` naming the vertex.
+    reference_normal : ndarray of float64, shape (3,), optional
+        e1 of the start frame is this vector projected orthogonal to the first
+        tangent. Default: the left normal of the best-fit plane of the first
+        vertices (those within 2 cm past the first vertex off the first segment's
+        line), oriented towards +z (else +y, +x); for a path in a plane z = const
+        exactly the planar embedding e1 = (-t_y, t_x, 0), e2 = (0, 0, 1).
+    """
+
+    def __init__(self, vertices: _F64, reference_normal: _F64 | None = None) -> None: ...
+    @property
+    def length(self) -> float:
+        """Total arc length in m."""
+    @property
+    def n_vertices(self) -> int:
+        """Number of vertices N."""
+    @property
+    def vertices(self) -> _F64:
+        """Copy of the vertices, shape (N, 3)."""
+    @property
+    def arc_lengths(self) -> _F64:
+        """Cumulative arc length of each vertex, shape (N,)."""
+    @property
+    def is_planar_z(self) -> bool:
+        """Whether every vertex has the same z: distances from points in that plane
+        are then answered by the planar index (the same values, to the bit)."""
+    def points_at(self, s: _F64) -> _F64:
+        """Points (len(s), 3) at arc lengths s; the end segments extend beyond [0, length]."""
+    def tangents_at(self, s: _F64) -> _F64:
+        """Unit tangents (len(s), 3); at a vertex the incoming segment's."""
+    def frames_at(self, s: _F64) -> _F64:
+        """Parallel-transport frames (len(s), 3, 3), columns [e1 e2 t].
+
+        Constant along a segment (at a vertex the incoming segment's); at a vertex
+        the frame turns by the smallest rotation taking one tangent to the next.
+        """
+    def distance(self, points: _F64, s_max: float) -> _F64:
+        """Distance from each point (K, 3) to the prefix [0, s_max]. Releases the GIL."""
+    def nearest_arc_length(self, points: _F64, s_max: float) -> _F64:
+        """Arc length of the nearest point of the prefix [0, s_max], shape (K,)."""
+
+class StepEvaluator3:
+    """Batch objective and constraints of one 3D tracking step (SI units, rad).
+
+    Parameters
+    ----------
+    chain : ArcChain
+        The catheter, with its bending directions (copied).
+    path : Polyline3
+        The extended path (shared, not copied).
+    gamma : float
+        Weight of d_body_mean in the objective, finite, >= 0.
+    base_motion : {"rail", "straight"}
+        ``"rail"``: base at the path point at d + dd, frame R_pt(d + dd) Rot(z,
+        roll + droll). ``"straight"``: the base moves by dd along its tangent; its
+        frame is the path's at the nearest point of the prefix, turned by the roll.
+    roll : bool
+        Whether actions carry the roll change droll (an (n + 2)-th column).
+    """
+
+    def __init__(
+        self,
+        chain: ArcChain,
+        path: Polyline3,
+        gamma: float = 1.0,
+        base_motion: Literal["rail", "straight"] = "rail",
+        roll: bool = False,
+    ) -> None: ...
+    @property
+    def gamma(self) -> float: ...
+    @property
+    def base_motion(self) -> Literal["rail", "straight"]: ...
+    @property
+    def n_actuators(self) -> int:
+        """Number of catheter sections n."""
+    @property
+    def n_variables(self) -> int:
+        """Columns of an action: n + 1, or n + 2 with roll."""
+    @property
+    def roll(self) -> bool: ...
+    def base_after(
+        self,
+        moments: _F64,
+        depth: float,
+        roll_angle: float,
+        base_point: _F64,
+        base_frame: _F64,
+        dd: float,
+        droll: float,
+        target_arc: float,
+    ) -> tuple[_F64, _F64]:
+        """Base point (3,) and frame (3, 3) after pushing by dd and rolling by droll
+        (droll must be 0 without roll)."""
+    def evaluate(
+        self,
+        moments: _F64,
+        depth: float,
+        roll_angle: float,
+        base_point: _F64,
+        base_frame: _F64,
+        target_arc: float,
+        body_samples: _F64,
+        actions: _F64,
+        n_threads: int = 1,
+    ) -> dict[str, _F64]:
+        """Evaluate K candidate actions (K, n_variables): dM_1..dM_n, dd[, droll].
+
+        ``roll_angle`` is the accumulated roll alpha_t (rad); ``base_frame`` the
+        frame at step t, roll included. Returns ``"objective"``, ``"d_tip"``,
+        ``"d_body_mean"``, ``"d_body_max"``, each (K,). Results do not depend on
+        ``n_threads``. Releases the GIL.
+        """
 
 class StepEvaluator:
     """Batch objective and constraints of one tracking step (SI units).
@@ -212,8 +355,11 @@ def action_bounds(
     tip_to_target: float,
     moment_step_max: float,
     moment_limit: float = ...,
+    roll_step_max: float | None = None,
 ) -> tuple[_F64, _F64]:
-    """Action bounds (lower, upper) of method.md section 3, each of length n + 1.
+    """Action bounds (lower, upper) of method.md section 3, each of length n + 1,
+    or n + 2 when ``roll_step_max`` (rad, >= 0) is given: droll in
+    [-roll_step_max, roll_step_max].
 
     dM_i in [min(-M_max, -|M_i|), max(M_max, |M_i|)], intersected with
     |M_i + dM_i| <= moment_limit when that is finite (default inf: no limit);

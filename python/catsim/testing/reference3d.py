@@ -9,7 +9,7 @@ no code with ``catsim._core`` and uses different formulas where it can:
   axis-angle rotation ``R = R0 exp(x [a]_x)`` (Rodrigues' matrix) about the
   section's axis ``a = (-sin psi, cos psi, 0)`` in its own coordinates.
 * The path's parallel-transport frame turns at each vertex by Rodrigues'
-  rotation about the unit axis ``t_a x t_b / |t_a x t_b|`` by
+  rotation about the unit axis ``t_a x t_b / |t_a x t_b|`` by the angle
   ``arccos(t_a . t_b)`` (no re-orthonormalisation); the start frame is given.
 * Distances to a path prefix are brute force over every segment of the prefix.
 
@@ -125,7 +125,9 @@ def reference_path_frames3(vertices: ArrayLike, start_e1: ArrayLike) -> FloatArr
         if sin == 0.0:
             frames[k] = frames[k - 1]
             continue
-        angle = np.arccos(np.clip(t[k - 1] @ t[k], -1.0, 1.0))
+        # arccos(t_a . t_b), computed as atan2(|t_a x t_b|, t_a . t_b): arccos
+        # itself loses half the digits for nearly collinear segments.
+        angle = np.arctan2(sin, t[k - 1] @ t[k])
         frames[k] = _rodrigues(axis / sin, angle) @ frames[k - 1]
     return frames
 
