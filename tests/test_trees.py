@@ -193,7 +193,7 @@ def test_single_centerline_vessel():
     [
         ([[0.0, 0.0]], "at least 2 points"),
         ([[0.0, 0.0], [0.0, 0.0]], "two distinct points"),
-        ([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], r"shape \(N, 2\)"),
+        ([[0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]], r"shape \(N, 2\) or \(N, 3\)"),
         ([[0.0, 0.0], [np.nan, 1.0]], "finite"),
     ],
 )

@@ -18,18 +18,63 @@ from numpy.typing import ArrayLike, NDArray
 
 from catsim.vessels.polyline import polyline_length
 
-__all__ = ["Branch", "TreeSegment", "Vessel"]
+__all__ = ["PARALLEL_SINE", "Branch", "TreeSegment", "Vessel", "check_reference_normal"]
+
+#: A reference normal whose angle to the first tangent has a sine below this is
+#: parallel to it (its projection orthogonal to the tangent is not a direction).
+PARALLEL_SINE = 1e-6
 
 
 def _readonly_points(points: ArrayLike, what: str, *, min_points: int) -> NDArray[np.float64]:
-    """Copy ``points`` to a read-only (N, 2) float64 array, checking shape and finiteness."""
+    """Copy ``points`` to a read-only (N, 2) or (N, 3) float64 array, checking shape
+    and finiteness."""
     arr = np.array(points, dtype=np.float64)  # a copy: callers may not mutate ours
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ValueError(f"{what}: points must have shape (N, 2), got {arr.shape}")
+    if arr.ndim != 2 or arr.shape[1] not in (2, 3):
+        raise ValueError(f"{what}: points must have shape (N, 2) or (N, 3), got {arr.shape}")
     if arr.shape[0] < min_points:
         raise ValueError(f"{what}: needs at least {min_points} points, got {arr.shape[0]}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{what}: points must be finite (no NaN or inf)")
+    arr.flags.writeable = False
+    return arr
+
+
+def first_tangent(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit tangent (3,) of the first non-zero segment (z = 0 for planar points)."""
+    steps = np.diff(points, axis=0)
+    norms = np.linalg.norm(steps, axis=1)
+    k = int(np.flatnonzero(norms > 0.0)[0])
+    t = steps[k] / norms[k]
+    return t if t.shape[0] == 3 else np.array([t[0], t[1], 0.0])
+
+
+def check_reference_normal(normal: ArrayLike, vessel: Vessel) -> NDArray[np.float64]:
+    """``normal`` as a read-only (3,) array, after checking it against ``vessel``.
+
+    Raises
+    ------
+    ValueError
+        Not three finite numbers, zero, or parallel to the first tangent of a
+        branch (the message names the branch and the tangent).
+    """
+    arr = np.array(normal, dtype=np.float64)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(
+            f"vessel {vessel.name!r}: reference_normal must be three finite numbers "
+            f"[x, y, z], got {np.asarray(normal).tolist()!r}"
+        )
+    size = float(np.linalg.norm(arr))
+    if size == 0.0:
+        raise ValueError(f"vessel {vessel.name!r}: reference_normal must not be zero")
+    for b in vessel.branches:
+        t = first_tangent(b.points)
+        sine = float(np.linalg.norm(np.cross(arr / size, t)))
+        if sine < PARALLEL_SINE:
+            raise ValueError(
+                f"vessel {vessel.name!r}: reference_normal {arr.tolist()} is parallel to "
+                f"the first tangent {np.round(t, 12).tolist()} of branch {b.id!r}; it must "
+                f"have a component orthogonal to it (e1 of the start frame)"
+            )
     arr.flags.writeable = False
     return arr
 
@@ -49,8 +94,9 @@ class Branch:
     id : str
         Left/right choices from the root (``"0"`` = φ1 child), e.g. ``"01101"``;
         single-centerline vessels use ``"main"``.
-    points : ndarray of shape (N, 2)
+    points : ndarray of shape (N, 2) or (N, 3)
         Vertices in cm, first point = vessel start. Stored as a read-only float64 copy.
+        (N, 3) for a 3-D vessel (method.md section 7).
     radius_cm : ndarray of shape (N,), optional
         Vessel radius at each vertex in cm, when known (centerline files).
     """
@@ -83,6 +129,11 @@ class Branch:
         """Polyline length in cm."""
         return polyline_length(self.points)
 
+    @property
+    def dim(self) -> int:
+        """2 for a planar branch, 3 for a 3-D one."""
+        return int(self.points.shape[1])
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Branch):
             return NotImplemented
@@ -103,7 +154,7 @@ class TreeSegment:
     ----------
     id : str
         ``""`` for the root, else the choices to reach it, e.g. ``"0"``, ``"01"``.
-    points : ndarray of shape (m, 2)
+    points : ndarray of shape (m, 2) or (m, 3)
         Vertices in cm, both end vertices included (m = 2 for tree segments).
     depth : int
         1 for the root, up to n_br for leaves.
@@ -156,11 +207,19 @@ class Vessel:
         In id order (``"000..0"`` first); ``("main",)`` for a single centerline.
     segments : tuple of TreeSegment
         The tree for plotting; a single centerline has one segment with id ``""``.
+    reference_normal : ndarray of shape (3,), optional
+        The scenario's ``vessel.reference_normal`` (method.md section 7): e1 of the
+        start frame is it projected orthogonal to the first tangent. Checked here:
+        three finite numbers, not parallel to the first tangent of any branch (a
+        planar branch's tangent is taken in the plane z = 0). Stored read-only.
+
+    All branches and segments have the same dimension: 2 (planar) or 3.
     """
 
     name: str
     branches: tuple[Branch, ...]
     segments: tuple[TreeSegment, ...]
+    reference_normal: NDArray[np.float64] | None = None
     _by_id: dict[str, Branch] = field(init=False, repr=False)
     _segments_by_id: dict[str, TreeSegment] = field(init=False, repr=False)
 
@@ -175,12 +234,24 @@ class Vessel:
         seg_by_id = {s.id: s for s in self.segments}
         if len(seg_by_id) != len(self.segments):
             raise ValueError(f"vessel {self.name!r}: segment ids must be unique")
+        dims = {b.dim for b in self.branches} | {s.points.shape[1] for s in self.segments}
+        if len(dims) != 1:
+            raise ValueError(f"vessel {self.name!r}: branches and segments mix 2-D and 3-D points")
         object.__setattr__(self, "_by_id", by_id)
         object.__setattr__(self, "_segments_by_id", seg_by_id)
+        if self.reference_normal is not None:
+            object.__setattr__(
+                self, "reference_normal", check_reference_normal(self.reference_normal, self)
+            )
 
     @classmethod
     def from_centerline(
-        cls, name: str, points: ArrayLike | Branch, *, radius_cm: ArrayLike | None = None
+        cls,
+        name: str,
+        points: ArrayLike | Branch,
+        *,
+        radius_cm: ArrayLike | None = None,
+        reference_normal: ArrayLike | None = None,
     ) -> Vessel:
         """A single-centerline vessel: one branch ``"main"`` and one segment ``""``.
 
@@ -188,12 +259,14 @@ class Vessel:
         ----------
         name : str
             Display name.
-        points : array_like of shape (N, 2), or Branch
+        points : array_like of shape (N, 2) or (N, 3), or Branch
             Centerline vertices in cm, N >= 2 with at least two distinct points; or a
             branch (e.g. what :func:`catsim.vessels.files.load_centerline` returns),
             whose points and radius are used.
         radius_cm : array_like of shape (N,), optional
             Vessel radius at each vertex in cm (default: the branch's, if any).
+        reference_normal : array_like of shape (3,), optional
+            See the class.
         """
         if isinstance(points, Branch):
             if radius_cm is None:
@@ -204,7 +277,17 @@ class Vessel:
             np.asarray(points, dtype=np.float64),
             None if radius_cm is None else np.asarray(radius_cm, dtype=np.float64),
         )
-        return cls(name, (branch,), (TreeSegment("", branch.points, 1, ()),))
+        return cls(
+            name,
+            (branch,),
+            (TreeSegment("", branch.points, 1, ()),),
+            None if reference_normal is None else np.asarray(reference_normal, dtype=np.float64),
+        )
+
+    @property
+    def dim(self) -> int:
+        """2 for a planar vessel, 3 for a 3-D one."""
+        return self.branches[0].dim
 
     @property
     def branch_ids(self) -> tuple[str, ...]:
@@ -264,6 +347,7 @@ class Vessel:
             self.name == other.name
             and self.branches == other.branches
             and self.segments == other.segments
+            and _same_array(self.reference_normal, other.reference_normal)
         )
 
     __hash__ = None  # type: ignore[assignment]
