@@ -249,7 +249,7 @@ def test_validate_refuses_what_cannot_be_computed(
 CENTERLINE_CASES = [
     pytest.param(
         "x,y\n0,0\n1e301,0\n2e301,1\n",
-        {},
+        {"units": "cm"},
         "vessel.centerline.file",
         "data row 2: the point [1e+301, 0.0] cm lies beyond ±1e+06 cm",
         id="csv-1e301",
@@ -270,7 +270,7 @@ CENTERLINE_CASES = [
     ),
     pytest.param(
         "x,y\n0,0\n1e-9,0\n5,0\n",
-        {},
+        {"units": "cm"},
         "vessel.centerline.file",
         "the segment from vertex 0 to 1 is 1e-09 cm long",
         id="csv-tiny-segment",

@@ -1,4 +1,4 @@
-"""Centerline files: CSV / .npy reading, planar projection, clean-up, resampling."""
+"""Centerline files: CSV / .npy reading, 3-D or projected, clean-up, resampling, units."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ def pairwise(points):
 def test_circle_csv_length(tmp_path, header):
     radius = 2.5
     path = write_csv(tmp_path / "circle.csv", circle(radius), header)
-    data = load_centerline(path)
+    data = load_centerline(path, units="cm")
     assert data.points.shape == (1000, 2)
     # 999 chords of a circle: length 2πR to within (π/999)²/6 ≈ 2e-6 relative.
     assert data.length_cm == pytest.approx(2.0 * math.pi * radius, rel=1e-4)
@@ -81,7 +81,9 @@ def test_tilted_planar_curve(tmp_path):
     t = np.linspace(0.0, 10.0, 400)
     spiral = np.column_stack((t * np.cos(t), t * np.sin(t))) * 0.3
     path = write_csv(tmp_path / "tilted.csv", tilted(spiral), ("x", "y", "z"))
-    data = load_centerline(path, warn_above_cm=1e-6)  # planar: must not warn
+    data = load_centerline(
+        path, warn_above_cm=1e-6, units="cm", projection="best_fit_plane"
+    )  # planar: must not warn
     assert data.is_3d
     assert data.out_of_plane_cm < 1e-9
     # The projection is a rigid motion of the original plane: all distances are kept.
@@ -91,7 +93,8 @@ def test_tilted_planar_curve(tmp_path):
 def test_curve_in_a_horizontal_plane_keeps_its_xy(tmp_path):
     t = np.linspace(0.0, 3.0, 50)
     xyz = np.column_stack((t, np.sin(t), np.full_like(t, 4.0)))
-    data = load_centerline(write_csv(tmp_path / "flat.csv", xyz, ("x", "y", "z")))
+    path = write_csv(tmp_path / "flat.csv", xyz, ("x", "y", "z"))
+    data = load_centerline(path, units="cm", projection="best_fit_plane")
     np.testing.assert_allclose(data.points, xyz[:, :2], atol=1e-12)
     np.testing.assert_allclose(np.abs(data.plane_normal), [0.0, 0.0, 1.0], atol=1e-12)
 
@@ -123,11 +126,11 @@ def test_helix_reports_its_out_of_plane_distance(tmp_path):
     expected = helix_expected_out_of_plane(radius, pitch, t)
     assert 0.2 < expected < 0.4  # sanity: a real out-of-plane excursion
     with pytest.warns(PlanarApproximationWarning, match=r"helix\.npy.*best-fit plane"):
-        data = load_centerline(path, warn_above_cm=0.2)
+        data = load_centerline(path, warn_above_cm=0.2, units="cm", projection="best_fit_plane")
     assert data.out_of_plane_cm == pytest.approx(expected, rel=1e-5)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        quiet = load_centerline(path, warn_above_cm=1.0)
+        quiet = load_centerline(path, warn_above_cm=1.0, units="cm", projection="best_fit_plane")
     assert quiet.out_of_plane_cm == pytest.approx(expected, rel=1e-5)
 
 
@@ -140,7 +143,7 @@ def test_projection_of_few_points():
 
 def test_consecutive_duplicates_removed(tmp_path):
     rows = [[0, 0, 1], [0, 0, 1], [1, 0, 2], [1, 0, 2], [1, 0, 2], [2, 0, 3], [0, 0, 4]]
-    data = load_centerline(write_csv(tmp_path / "dup.csv", rows, ("x", "y", "r")))
+    data = load_centerline(write_csv(tmp_path / "dup.csv", rows, ("x", "y", "r")), units="cm")
     np.testing.assert_array_equal(data.points, [[0, 0], [1, 0], [2, 0], [0, 0]])
     np.testing.assert_array_equal(data.radius_cm, [1, 2, 3, 4])  # first of each run kept
     assert data.duplicates_removed == 3
@@ -151,7 +154,7 @@ def test_consecutive_duplicates_removed(tmp_path):
 def test_resampling_by_hand(tmp_path):
     # L shape, length 2: with spacing 0.5 the vertices are every 0.5 of arc length.
     rows = [[0.0, 0.0], [0.3, 0.0], [1.0, 0.0], [1.0, 1.0]]
-    data = load_centerline(write_csv(tmp_path / "l.csv", rows), resample_spacing_cm=0.5)
+    data = load_centerline(write_csv(tmp_path / "l.csv", rows), resample_spacing_cm=0.5, units="cm")
     np.testing.assert_allclose(
         data.points, [[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 1]], atol=1e-15
     )
@@ -166,11 +169,11 @@ def test_delimiters_comments_and_bom(tmp_path):
     text = "\ufeff# my vessel\n\n  x ; y ; radius\n0;0;0.1\n# a comment row\n0;1;0.1\n"
     semi = tmp_path / "semi.txt"
     semi.write_text(text, encoding="utf-8")
-    data = load_centerline(semi)
+    data = load_centerline(semi, units="cm")
     np.testing.assert_array_equal(data.points, [[0, 0], [0, 1]])
     ws = tmp_path / "ws.tsv"
     ws.write_text("0\t0\n0\t2\n3 2\n")
-    assert load_centerline(ws).length_cm == pytest.approx(5.0)
+    assert load_centerline(ws, units="cm").length_cm == pytest.approx(5.0)
 
 
 def test_structured_npy(tmp_path):
@@ -178,7 +181,7 @@ def test_structured_npy(tmp_path):
     arr["X"], arr["y"], arr["radius"] = [0, 3, 3], [0, 0, 4], [0.5, 0.5, 0.25]
     path = tmp_path / "s.npy"
     np.save(path, arr)
-    data = load_centerline(path)
+    data = load_centerline(path, units="cm")
     assert data.length_cm == pytest.approx(7.0)
     np.testing.assert_allclose(data.radius_cm, [0.5, 0.5, 0.25])
 
@@ -205,7 +208,7 @@ def test_bad_text_files(tmp_path, name, text, match):
     path = tmp_path / name
     path.write_text(text)
     with pytest.raises(CenterlineFileError, match=match) as info:
-        load_centerline(path)
+        load_centerline(path, units="cm")
     assert info.value.file == path
     assert name in str(info.value)
     again = pickle.loads(pickle.dumps(info.value))
@@ -214,11 +217,11 @@ def test_bad_text_files(tmp_path, name, text, match):
 
 def test_missing_file_and_bad_binary(tmp_path):
     with pytest.raises(CenterlineFileError, match=r"nope\.csv: file not found"):
-        load_centerline(tmp_path / "nope.csv")
+        load_centerline(tmp_path / "nope.csv", units="cm")
     binary = tmp_path / "bin.csv"
     binary.write_bytes(b"\xff\xfe\x00x")
     with pytest.raises(CenterlineFileError, match="not a UTF-8"):
-        load_centerline(binary)
+        load_centerline(binary, units="cm")
 
 
 @pytest.mark.parametrize(
@@ -235,7 +238,7 @@ def test_bad_npy_files(tmp_path, array, match):
     path = tmp_path / "bad.npy"
     np.save(path, array, allow_pickle=True)
     with pytest.raises(CenterlineFileError, match=match):
-        load_centerline(path)
+        load_centerline(path, units="cm")
 
 
 @pytest.mark.parametrize(
@@ -253,7 +256,7 @@ def test_bad_processing_arguments(kwargs, match):
 
 def test_loaded_centerline_is_a_branch(tmp_path):
     path = write_csv(tmp_path / "l.csv", [[0, 0, 1], [0, 2, 1], [1, 2, 2]], ("x", "y", "r"))
-    data = load_centerline(path)
+    data = load_centerline(path, units="cm")
     assert isinstance(data, Branch) and isinstance(data, LoadedCenterline)
     assert data.id == "main" and data.length_cm == pytest.approx(3.0)
     assert data == Branch("main", [[0, 0], [0, 2], [1, 2]], [1, 1, 2])
@@ -267,10 +270,45 @@ def test_file_errors_are_catsim_errors(tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("x,y\n0,0\n1,oops\n")
     with pytest.raises(CenterlineFileError) as info:
-        load_centerline(path)
+        load_centerline(path, units="cm")
     err = info.value
     assert isinstance(err, CatsimError)
     assert str(err) == f"{path}:3: column 'y': 'oops' is not a number"
     assert (err.file, err.line, err.reason) == (path, 3, "column 'y': 'oops' is not a number")
     bare = CenterlineFileError("no file here")
     assert str(bare) == "no file here" and bare.file is None and bare.line is None
+
+
+def test_a_unit_is_required():
+    with pytest.raises(TypeError, match="units"):
+        load_centerline("any.csv")  # type: ignore[call-arg]
+
+
+def test_3d_file_stays_3d_without_projection(tmp_path):
+    # A helix: (cos t, sin t, 0.1 t); kept as read, in cm, with its planarity measured.
+    t = np.linspace(0.0, 2 * math.pi, 200)
+    xyz = np.column_stack((np.cos(t), np.sin(t), 0.1 * t))
+    path = tmp_path / "helix.npy"
+    np.save(path, xyz * 10.0)  # mm
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no projection: no planar warning
+        data = load_centerline(path, units="mm", warn_above_cm=1e-6)
+    assert data.is_3d and not data.projected and data.points.shape == (200, 3)
+    np.testing.assert_allclose(data.points, xyz, rtol=1e-15)
+    # Length of the helix chords against the closed form sqrt(1 + 0.01) * 2 pi.
+    assert data.length_cm == pytest.approx(math.sqrt(1.01) * 2 * math.pi, rel=1e-4)
+    assert data.out_of_plane_cm > 0.1
+
+
+def test_resampling_a_3d_line_by_hand(tmp_path):
+    path = write_csv(tmp_path / "l.csv", [[0, 0, 0], [0, 0, 1], [0, 2, 1]], ("x", "y", "z"))
+    data = load_centerline(path, units="cm", resample_spacing_cm=0.5)
+    expected = [[0, 0, 0], [0, 0, 0.5], [0, 0, 1], [0, 0.5, 1], [0, 1, 1], [0, 1.5, 1], [0, 2, 1]]
+    np.testing.assert_allclose(data.points, expected, atol=1e-15)
+
+
+def test_bad_projection_and_four_wide_points():
+    with pytest.raises(CenterlineFileError, match="projection must be one of none, best_fit_plane"):
+        centerline_from_points([[0, 0], [1, 1]], projection="flat")
+    with pytest.raises(CenterlineFileError, match=r"shape \(N, 2\) \(x, y\) or \(N, 3\)"):
+        centerline_from_points(np.zeros((3, 4)))

@@ -233,13 +233,37 @@ def test_missing_units_is_an_error_that_suggests_mm(tmp_path):
     assert 'units = "mm"' in str(info.value) and "net.toml" in str(info.value)
 
 
-def test_a_network_without_projection_says_3d_tracking_is_not_available(tmp_path):
+def test_a_network_without_projection_is_3d_and_shares_its_trunk(tmp_path, aorta_expected):
     path = scenario_file(tmp_path, f'files = "{AORTA}"\nunits = "mm"\n')
+    s = load_scenario(path)  # 3-D: no planar warning
+    v = s.vessel
+    assert v.dim == 3 and v.branch_ids == ("0", "1")
+    exp = aorta_expected
+    for branch, pts in zip(v.branches, exp["points"], strict=True):
+        np.testing.assert_allclose(branch.points, without_repeats(pts), rtol=0, atol=1e-12)
+        assert branch.length_cm == pytest.approx(polyline_length(pts), rel=1e-12)
+    trunk = without_repeats(exp["points"][0][: exp["fork"] + 1]).shape[0]
+    b0, b1 = (b.points for b in v.branches)
+    assert np.array_equal(b0[:trunk], b1[:trunk]) and not np.array_equal(b0[trunk], b1[trunk])
+    assert s.vessel_spec["network"]["source"]["projection"] == "none"
+    # The record reloads to the same 3-D vessel.
+    again = scenario_from_dict(json.loads(json.dumps(s.to_dict())))
+    assert again.vessel == v
+
+
+def test_vessel_projection_applies_to_a_network_and_must_agree(tmp_path):
+    path = tmp_path / "net.toml"
+    body = f'{CATHETER}\n[vessel]\nprojection = "best_fit_plane"\n[vessel.network]\n'
+    path.write_text(f'{body}files = "{AORTA}"\nunits = "mm"\n{TRACKING}', encoding="utf-8")
+    assert load_scenario(path).vessel.dim == 2
+    path.write_text(
+        f'{body}files = "{AORTA}"\nunits = "mm"\nprojection = "none"\n{TRACKING}',
+        encoding="utf-8",
+    )
     with pytest.raises(ScenarioError) as info:
         load_scenario(path)
     assert info.value.field == "vessel.network.projection"
-    assert "3-D tracking is not available yet" in str(info.value)
-    assert 'projection = "best_fit_plane"' in str(info.value)
+    assert "differs from vessel.projection = 'best_fit_plane'" in str(info.value)
 
 
 @pytest.mark.parametrize(
@@ -249,7 +273,11 @@ def test_a_network_without_projection_says_3d_tracking_is_not_available(tmp_path
         ('files = "nope.vtp"\nunits = "mm"\nprojection = "best_fit_plane"', "files", "no such"),
         ("files = []\nunits = 'mm'\nprojection = 'best_fit_plane'", "files", "non-empty"),
         (f'files = "{AORTA}"\nunits = "inch"\nprojection = "best_fit_plane"', "units", "one of"),
-        (f'files = "{AORTA}"\nunits = "mm"\nprojection = "flat"', "projection", "best_fit_plane"),
+        (
+            f'files = "{AORTA}"\nunits = "mm"\nprojection = "flat"',
+            "projection",
+            '"none" | "best_fit_plane"',
+        ),
         (
             f'files = "{AORTA}"\nunits = "mm"\nprojection = "best_fit_plane"\ninlet = "first"',
             "inlet",

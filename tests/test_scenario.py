@@ -160,8 +160,11 @@ length_cm = 2.0
 radius_cm = 0.4
 youngs_modulus_pa = 1.0e8
 
+[vessel]
+projection = "best_fit_plane"
 [vessel.centerline]
 file = "{file}"
+units = "cm"
 
 [tracking]
 tip_threshold_cm = 0.1
@@ -189,14 +192,16 @@ def test_3d_centerline_warns_above_body_threshold(tmp_path, body, warns):
     else:
         s = load_scenario(path)  # warnings are errors in this suite
     assert s.vessel_spec["source_file"]["is_3d"] is True
+    assert s.vessel_spec["source_file"]["projection"] == "best_fit_plane"
     assert s.vessel_spec["source_file"]["out_of_plane_cm"] > 0.2
+    assert s.vessel.dim == 2
 
 
 def test_inline_points_vessel(tmp_path):
     path = tmp_path / "inline.toml"
     path.write_text(
         HELIX_SCENARIO.replace(
-            '[vessel.centerline]\nfile = "{file}"',
+            '[vessel]\nprojection = "best_fit_plane"\n[vessel.centerline]\nfile = "{file}"\nunits = "cm"',
             "[vessel]\nname = 'L'\npoints_cm = [[0, 0], [0, 1], "
             "[0, 1], [1, 1]]\nradius_cm = [0.3, 0.3, 0.3, 0.2]",
         ).format(body=0.2)

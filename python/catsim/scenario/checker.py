@@ -254,6 +254,12 @@ def _check_string(ctx: Context, name: str, value: Any, f: Field) -> str:
     return value
 
 
+def _check_boolean(ctx: Context, name: str, value: Any, f: Field) -> bool:
+    if not isinstance(value, bool):
+        raise ctx.error(name, f"must be true or false, got {kind_of(value)}", value)
+    return value
+
+
 def _check_table(ctx: Context, name: str, value: Any, f: Field) -> dict[str, Any]:
     if not isinstance(value, Mapping):
         raise ctx.error(name, f"must be a table ([{name}]), got {kind_of(value)}", value)
@@ -265,6 +271,7 @@ _CHECKERS = {
     "integer": _check_integer,
     "choice": _check_choice,
     "string": _check_string,
+    "boolean": _check_boolean,
     "table": _check_table,
     "value": lambda ctx, name, value, f: value,
 }

@@ -36,7 +36,9 @@ __all__ = [
     "NETWORK",
     "OMIT",
     "OPTIMIZER",
+    "PROJECTIONS",
     "REQUIRED",
+    "TARGET",
     "TOP",
     "TRACKING",
     "TREE",
@@ -71,7 +73,7 @@ class Field:
     key : str
         The key as written in the file.
     kind : str
-        ``"number"``, ``"integer"``, ``"choice"``, ``"string"``, ``"table"`` or
+        ``"number"``, ``"integer"``, ``"choice"``, ``"string"``, ``"boolean"``, ``"table"`` or
         ``"value"`` (any TOML value; its parser checks it).
     help : str
         What the key holds, shown for missing and unknown keys.
@@ -124,6 +126,9 @@ LENGTH_SPAN = {
     "span_why": "10 nm to 10 km, the lengths catsim computes with",
 }
 
+#: What is done with 3-D centerline points (method.md section 7).
+PROJECTIONS = ("none", "best_fit_plane")
+
 # ------------------------------------------------------------------------------ tables
 
 TOP: Schema = (
@@ -163,6 +168,18 @@ CATHETER: Schema = (
         "table: actuator count -> section lengths in cm",
         default=None,
     ),
+    Field(
+        "bending_directions_deg",
+        "table",
+        "table: actuator count -> bending direction of each section in degrees (3-D)",
+        default=None,
+    ),
+    Field(
+        "bending_patterns",
+        "value",
+        'bending-direction patterns to compare: "planar" (default), "alternating", "helical"',
+        default=None,
+    ),
 )
 VESSEL: Schema = (
     Field("name", "string", "display name", nonempty=True),
@@ -182,6 +199,26 @@ VESSEL: Schema = (
     Field("network", "table", "table: a centerline network (VTK, Slicer, CSV files)"),
     Field("radius_cm", "value", "vessel radius per inline point in cm"),
     Field("source_file", "value", "record of the file an inline centerline came from"),
+    Field(
+        "reference_normal",
+        "value",
+        "[x, y, z]: e1 of the start frame (3-D), projected orthogonal to the first tangent",
+        default=None,
+    ),
+    Field(
+        "projection",
+        "choice",
+        '3-D centerlines: "none" (default: tracked in 3-D) or "best_fit_plane"',
+        choices=PROJECTIONS,
+        default=None,
+    ),
+    Field(
+        "target",
+        "table",
+        "table: where each branch starts and stops (stop_at_arc_cm, stop_near_cm, "
+        "start_offset_cm, reverse)",
+        default=None,
+    ),
 )
 #: The keys of [vessel] that each make a vessel; exactly one must be given.
 VESSEL_FORMS = ("tree", "pieces", "centerline", "points_cm", "network")
@@ -219,6 +256,14 @@ TREE: Schema = (
         sign="any",
         default=90.0,
     ),
+    Field(
+        "twist_deg",
+        "number",
+        "turn of each bifurcation plane about its parent segment in degrees (3-D tree)",
+        unit="degrees",
+        sign="any",
+        default=None,
+    ),
 )
 CENTERLINE: Schema = (
     Field(
@@ -230,9 +275,9 @@ CENTERLINE: Schema = (
     Field(
         "units",
         "choice",
-        'units of the file: "mm", "cm" (default) or "m"',
+        'length unit of the file; give units = "mm" for imaging data (VMTK, 3D Slicer), '
+        '"cm" or "m"; catsim never guesses it',
         choices=tuple(LENGTH_UNITS_TO_CM),
-        default="cm",
     ),
     Field(
         "resample_spacing_cm",
@@ -243,8 +288,8 @@ CENTERLINE: Schema = (
         default=None,
     ),
 )
-#: Projections of a 3-D network onto the planar tracker (3-D tracking: method.md 7).
-NETWORK_PROJECTIONS = ("best_fit_plane",)
+#: Projections of a 3-D network (the same as [vessel] projection).
+NETWORK_PROJECTIONS = PROJECTIONS
 NETWORK: Schema = (
     Field(
         "files",
@@ -293,14 +338,14 @@ NETWORK: Schema = (
     Field(
         "projection",
         "choice",
-        '"best_fit_plane": track the projection onto one plane (required: the tracker is planar)',
+        '"none" (default: tracked in 3-D) or "best_fit_plane" (the projection onto one plane)',
         choices=NETWORK_PROJECTIONS,
         default=None,
     ),
     Field(
         "branches",
         "value",
-        "inline planar branches [{id, points_cm, radius_cm}, ...] (as results record them)",
+        "inline branches [{id, points_cm, radius_cm}, ...] (as results record them)",
         default=None,
     ),
     Field("source", "value", "record of the files an inline network came from", default=None),
@@ -384,6 +429,56 @@ TRACKING: Schema = (
         '"rail" (default) or "straight"',
         choices=BASE_MOTIONS,
         default=OMIT,
+    ),
+    Field(
+        "roll",
+        "boolean",
+        "true: each step may also roll the catheter about its axis (3-D; default false)",
+        default=OMIT,
+    ),
+    Field(
+        "roll_step_max_deg",
+        "number",
+        "bound on each step's roll in degrees (default 45)",
+        unit="degrees",
+        span=(0.0, 180.0),
+        span_why="a roll beyond half a turn is the opposite roll",
+        default=OMIT,
+    ),
+)
+TARGET: Schema = (
+    Field(
+        "start_offset_cm",
+        "number",
+        "arc length of the centerline where tracking starts (default 0)",
+        unit="cm",
+        sign="nonnegative",
+        default=0.0,
+    ),
+    Field(
+        "reverse",
+        "boolean",
+        "true: track the centerline from its end to its start (single centerlines)",
+        default=False,
+    ),
+    Field(
+        "stop_at_arc_cm",
+        "number",
+        "stop at this arc length of the branch (cm from its start, before any offset)",
+        unit="cm",
+        default=None,
+    ),
+    Field(
+        "stop_near_cm",
+        "value",
+        "stop at the centerline point nearest this landmark [x, y(, z)] in cm",
+        default=None,
+    ),
+    Field(
+        "branch",
+        "table",
+        "table: per branch id, its own stop_at_arc_cm or stop_near_cm",
+        default=None,
     ),
 )
 OPTIMIZER: Schema = (

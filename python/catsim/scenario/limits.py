@@ -25,13 +25,14 @@ Pure Python + numpy: this module does not need the compiled core.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from catsim.errors import NO_VALUE
-from catsim.scenario.checker import Context, join
+from catsim.scenario.checker import Context, caller_stacklevel, join
 from catsim.scenario.spec import (
     MAX_BRANCHES,
     MAX_LENGTH_CM,
@@ -60,6 +61,7 @@ __all__ = [
     "check_vessel",
     "check_work",
     "limits_text",
+    "warn_implausible_sizes",
 ]
 
 
@@ -264,7 +266,7 @@ def check_vessel(ctx: Context, vessel: Vessel, field: str, value: Any = NO_VALUE
                 f"(10 km) of the origin",
                 value,
             )
-        seg = np.hypot(*np.diff(pts, axis=0).T)
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         short = np.flatnonzero(~(seg >= MIN_LENGTH_CM))
         if short.size:
             i = int(short[0])
@@ -275,6 +277,41 @@ def check_vessel(ctx: Context, vessel: Vessel, field: str, value: Any = NO_VALUE
                 value,
             )
         _too_long(ctx, field, f"{name} is", float(np.sum(seg)), value)
+
+
+def warn_implausible_sizes(ctx: Context, vessel: Vessel, field: str) -> None:
+    """Warn (:class:`~catsim.vessels.planar.ImplausibleSizeWarning`) when a vessel read
+    from data has a lumen radius above 2 cm or a branch longer than 2 m, with the
+    numbers: usually a unit slip (a file in mm read as cm)."""
+    from catsim.vessels.planar import (
+        PLAUSIBLE_PATH_CM,
+        PLAUSIBLE_RADIUS_CM,
+        ImplausibleSizeWarning,
+    )
+
+    found = []
+    longest = max(vessel.branches, key=lambda b: b.length_cm)
+    if longest.length_cm > PLAUSIBLE_PATH_CM:
+        name = "the path" if len(vessel.branches) == 1 else f"branch {longest.id!r}"
+        found.append(
+            f"{name} is {longest.length_cm:.4g} cm long (more than {PLAUSIBLE_PATH_CM:g} cm)"
+        )
+    radii = [(float(b.radius_cm.max()), b.id) for b in vessel.branches if b.radius_cm is not None]
+    if radii:
+        widest, which = max(radii)
+        if widest > PLAUSIBLE_RADIUS_CM:
+            name = "" if len(vessel.branches) == 1 else f" (branch {which!r})"
+            found.append(
+                f"a lumen radius reaches {widest:.4g} cm{name} (more than "
+                f"{PLAUSIBLE_RADIUS_CM:g} cm)"
+            )
+    if found:
+        warnings.warn(
+            f"{ctx.display}: {field}: {'; '.join(found)}: implausible for a blood vessel; "
+            'check the unit (imaging data are usually in mm: units = "mm")',
+            ImplausibleSizeWarning,
+            stacklevel=caller_stacklevel(),
+        )
 
 
 def check_work(ctx: Context, vessel: Vessel, tracking: TrackingSettings) -> None:

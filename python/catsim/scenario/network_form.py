@@ -1,8 +1,8 @@
 """The ``[vessel.network]`` form: centerline network files (VTK, Slicer markups,
-VMTK-style CSV) as a rooted tree of branches, projected onto one best-fit plane
-(the tracker is planar until the 3D model lands), and its inline, reloadable
-spelling (``branches = [...]`` with a ``source`` record) that ``Scenario.to_dict``
-writes.
+VMTK-style CSV) as a rooted tree of branches, in 3-D (``projection = "none"``, the
+default) or projected onto one best-fit plane (``"best_fit_plane"``), and its
+inline, reloadable spelling (``branches = [...]`` with a ``source`` record) that
+``Scenario.to_dict`` writes.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from catsim.scenario.checker import (
 )
 from catsim.scenario.fields import (
     NETWORK,
+    VESSEL,
     field_of,
 )
 from catsim.scenario.form_tools import VesselSpec, form_table, is_finite_row
@@ -83,13 +84,14 @@ def network_form(
         NETWORK,
         ("units", "inlet", "merge_tolerance_cm", "join_tolerance_cm", "projection"),
     )
-    if values["projection"] is None:
+    outer = read_field(ctx, t, p, field_of(VESSEL, "projection"))
+    if outer is not None and values["projection"] not in (None, outer):
         raise ctx.error(
             join(np_, "projection"),
-            "missing: a network is 3-D and 3-D tracking is not available yet (catsim's "
-            'tracker is planar); give projection = "best_fit_plane" to track the network '
-            "projected onto one best-fit plane (the out-of-plane distance is reported)",
+            f"differs from vessel.projection = {outer!r}; give the projection once",
+            values["projection"],
         )
+    values["projection"] = values["projection"] or outer or "none"
     paths = _network_paths(ctx, nt["files"], join(np_, "files"))
     outlets = _outlets(ctx, nt.get("outlets"), join(np_, "outlets"))
     radius_array = _radius_array(ctx, nt, np_)
@@ -108,12 +110,13 @@ def network_form(
             join_tolerance_cm=values["join_tolerance_cm"],
             merge_tolerance_cm=values["merge_tolerance_cm"],
         )
-        projected = project_network(tree, name)
+        projected = project_network(tree, name, project=values["projection"] != "none")
     except CatsimError as exc:
         raise _network_error(ctx, np_, exc, nt["files"]) from None
     except ValueError as exc:  # a projected branch the vessel rejects
         raise ctx.error(join(np_, "files"), str(exc), nt["files"]) from None
-    _warn_network_planar(ctx, projected, tracking, join(np_, "files"))
+    if values["projection"] != "none":
+        _warn_network_planar(ctx, projected, tracking, join(np_, "files"))
     source: dict[str, Any] = {
         "files": [str(f) for f in dict.fromkeys(lines.files)],
         "units": values["units"],
@@ -243,6 +246,7 @@ def inline_network_form(
             field, "must be a non-empty array of tables {id, points_cm, radius_cm}", raw
         )
     ids: list[str] = []
+    width: int | None = None  # 2 or 3, the same for every point of every branch
     points: list[np.ndarray] = []
     radii: list[np.ndarray | None] = []
     for i, row in enumerate(raw):
@@ -261,10 +265,16 @@ def inline_network_form(
         pts = row.get("points_cm")
         pf = join(bf, "points_cm")
         if not isinstance(pts, list) or len(pts) < 2:
-            raise ctx.error(pf, "must be an array of at least two points [x, y] (cm)", pts)
+            raise ctx.error(
+                pf, "must be an array of at least two points [x, y] or [x, y, z] (cm)", pts
+            )
         for k, xy in enumerate(pts):
-            if not is_finite_row(xy) or len(xy) != 2:
-                raise ctx.error(f"{pf}[{k}]", "must be [x, y]: two finite numbers (cm)", xy)
+            width = width or (len(xy) if isinstance(xy, list) else None)
+            if not is_finite_row(xy) or len(xy) != width:
+                want = "[x, y]: two" if width == 2 else "[x, y, z]: three"
+                if width not in (2, 3):
+                    want = "[x, y] or [x, y, z]: two or three"
+                raise ctx.error(f"{pf}[{k}]", f"must be {want} finite numbers (cm)", xy)
         rad = row.get("radius_cm")
         if rad is not None:
             rf = join(bf, "radius_cm")

@@ -13,7 +13,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from catsim._checks import is_integer, number_fault
+from catsim._checks import did_you_mean, is_integer, number_fault
+from catsim.scenario.bending import BENDING_PATTERNS
 from catsim.scenario.checker import (
     Context,
     check_keys,
@@ -89,20 +90,7 @@ def _section_lengths(
     sp = join(p, "section_lengths_cm")
     for key, value in table.items():
         field = join(sp, str(key))
-        try:
-            n = int(key)
-        except ValueError:
-            n = 0
-        if n < 1 or str(n) != str(key).strip():
-            raise ctx.error(
-                field, f"key must be an actuator count (an integer such as 2), got {key!r}", value
-            )
-        if n not in counts:
-            raise ctx.error(
-                field,
-                f"actuator count {n} is not among the scenario's actuator counts {list(counts)}",
-                value,
-            )
+        n = _count_key(ctx, field, key, value, counts)
         if not isinstance(value, list) or len(value) != n:
             got = f"{len(value)} values" if isinstance(value, list) else kind_of(value)
             raise ctx.error(
@@ -133,6 +121,88 @@ def _section_lengths(
     return sections
 
 
+def _count_key(ctx: Context, field: str, key: Any, value: Any, counts: tuple[int, ...]) -> int:
+    """An actuator count written as a table key ("3"), among the scenario's counts."""
+    try:
+        n = int(key)
+    except ValueError:
+        n = 0
+    if n < 1 or str(n) != str(key).strip():
+        raise ctx.error(
+            field, f"key must be an actuator count (an integer such as 2), got {key!r}", value
+        )
+    if n not in counts:
+        raise ctx.error(
+            field,
+            f"actuator count {n} is not among the scenario's actuator counts {list(counts)}",
+            value,
+        )
+    return n
+
+
+def _bending_directions(
+    ctx: Context, t: Mapping[str, Any], p: str, counts: tuple[int, ...]
+) -> dict[int, tuple[float, ...]] | None:
+    table = read_table(ctx, t, p, CATHETER, "bending_directions_deg")
+    if table is None:
+        return None
+    bp = join(p, "bending_directions_deg")
+    out: dict[int, tuple[float, ...]] = {}
+    for key, value in table.items():
+        field = join(bp, str(key))
+        n = _count_key(ctx, field, key, value, counts)
+        if not isinstance(value, list) or len(value) != n:
+            got = f"{len(value)} values" if isinstance(value, list) else kind_of(value)
+            raise ctx.error(
+                field,
+                f"must be an array of {n} bending directions in degrees (one per actuator), "
+                f"got {got}",
+                value,
+            )
+        for i, x in enumerate(value):
+            fault = number_fault(x, "any", numpy_scalars=False)
+            if fault == "type":
+                raise ctx.error(f"{field}[{i}]", f"must be a number (degrees), got {kind_of(x)}", x)
+            if fault is not None:
+                raise ctx.error(
+                    f"{field}[{i}]",
+                    "must be a finite number (degrees); NaN and inf are not allowed",
+                    x,
+                )
+        out[n] = tuple(float(x) for x in value)
+    return out or None
+
+
+def _bending_patterns(ctx: Context, t: Mapping[str, Any], p: str) -> tuple[str, ...]:
+    raw = read_field(ctx, t, p, field_of(CATHETER, "bending_patterns"))
+    if raw is None:
+        return ("planar",)
+    field = join(p, "bending_patterns")
+    allowed = ", ".join(f'"{n}"' for n in BENDING_PATTERNS)
+    if isinstance(raw, str):
+        raw = [raw]
+    if not isinstance(raw, list) or not raw:
+        raise ctx.error(field, f"must be a non-empty array of pattern names ({allowed})", raw)
+    for i, name in enumerate(raw):
+        where = f"{field}[{i}]"
+        if isinstance(name, list):
+            raise ctx.error(
+                where,
+                "explicit directions go in [catheter.bending_directions_deg], per actuator "
+                f"count (e.g. 3 = [0, 90, 0]); bending_patterns takes names: {allowed}",
+                name,
+            )
+        if name not in BENDING_PATTERNS:
+            close = (
+                did_you_mean(name, BENDING_PATTERNS, cutoff=0.5) if isinstance(name, str) else None
+            )
+            hint = f"did you mean {close!r}? " if close else ""
+            raise ctx.error(where, f"unknown bending pattern; {hint}allowed: {allowed}", name)
+        if name in raw[:i]:
+            raise ctx.error(where, "is listed twice", name)
+    return tuple(raw)
+
+
 def parse_catheter(ctx: Context, data: Mapping[str, Any]) -> CatheterSpec:
     """The ``[catheter]`` table."""
     p = "catheter"
@@ -142,7 +212,15 @@ def parse_catheter(ctx: Context, data: Mapping[str, Any]) -> CatheterSpec:
     size = read_fields(ctx, t, p, CATHETER, ("length_cm", "radius_cm", "youngs_modulus_pa"))
     counts = _actuator_counts(ctx, t, p)
     sections = _section_lengths(ctx, t, p, counts, size["length_cm"])
-    return CatheterSpec(**size, actuator_counts=counts, section_lengths_cm=sections)
+    directions = _bending_directions(ctx, t, p, counts)
+    patterns = _bending_patterns(ctx, t, p)
+    return CatheterSpec(
+        **size,
+        actuator_counts=counts,
+        section_lengths_cm=sections,
+        bending_directions_deg=directions,
+        bending_patterns=patterns,
+    )
 
 
 def parse_tracking(ctx: Context, data: Mapping[str, Any]) -> TrackingSettings:

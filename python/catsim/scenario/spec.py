@@ -4,7 +4,7 @@ the choices of the tracking settings and the nominal-point rule.
 These are plain validated values in scenario units (cm, Pa, N·m, degrees); the
 file schema that fills them is :mod:`catsim.scenario.fields`.
 
-A little over 400 lines: the four records, their ``to_dict`` (which
+About 500 lines: the four records, their ``to_dict`` (which
 ``Scenario.to_dict`` composes) and the nominal-point rule they use belong together.
 
 Pure Python + numpy: this module does not need the compiled core.
@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from catsim._checks import is_integer, number_fault
+from catsim.scenario.bending import BENDING_PATTERNS, CUSTOM_PATTERN, pattern_directions
 from catsim.units import bending_stiffness
 
 if TYPE_CHECKING:
@@ -31,7 +32,9 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BASE_MOTIONS",
+    "BENDING_PATTERNS",
     "BODY_METRICS",
+    "DEFAULT_ROLL_STEP_MAX_DEG",
     "MAX_ACTUATORS",
     "MAX_BODY_SAMPLES",
     "MAX_BRANCHES",
@@ -83,6 +86,10 @@ MAX_STIFFNESS_NM2 = 1e30
 MAX_STEP_BEND_RAD = 1e6
 #: Relative tolerance for explicit section lengths summing to the catheter length.
 SECTION_SUM_RTOL = 1e-6
+#: Default bound on each step's roll (method.md section 7), degrees.
+DEFAULT_ROLL_STEP_MAX_DEG = 45.0
+#: Tracking keys that ``to_dict`` leaves out at their default (the 3-D additions).
+_LEFT_OUT_AT_DEFAULT = {"roll": False, "roll_step_max_deg": DEFAULT_ROLL_STEP_MAX_DEG}
 
 
 class _Choice(str, Enum):
@@ -172,6 +179,15 @@ class CatheterSpec:
         Actuator counts to consider, increasing, e.g. ``(1, 2, 3, 4)``.
     section_lengths_cm : Mapping[int, tuple of float]
         Explicit section lengths (cm) for some counts; other counts get equal sections.
+    bending_directions_deg : Mapping[int, tuple of float] or None
+        Explicit bending directions ψ (degrees, one per section) for some counts:
+        for such a count they are its only design, pattern ``"custom"`` (as explicit
+        section lengths replace equal ones). None: no count has explicit directions.
+    bending_patterns : tuple of str
+        Named patterns (:data:`~catsim.scenario.bending.BENDING_PATTERNS`) tried for
+        every other count; default ``("planar",)``, today's 2-D designs.
+
+    A design is ``(count, pattern)``; :meth:`designs` lists them.
     """
 
     length_cm: float
@@ -181,10 +197,59 @@ class CatheterSpec:
     section_lengths_cm: Mapping[int, tuple[float, ...]] = field(
         default_factory=lambda: FrozenMapping({})
     )
+    bending_directions_deg: Mapping[int, tuple[float, ...]] | None = None
+    bending_patterns: tuple[str, ...] = ("planar",)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "actuator_counts", tuple(int(n) for n in self.actuator_counts))
         object.__setattr__(self, "section_lengths_cm", _frozen_sections(self.section_lengths_cm))
+        patterns = tuple(self.bending_patterns)
+        if not patterns or len(set(patterns)) != len(patterns):
+            raise ValueError(f"bending_patterns must be distinct names, got {patterns!r}")
+        for name in patterns:
+            if name not in BENDING_PATTERNS:
+                pattern_directions(name, 1)  # raises, naming the closest pattern
+        object.__setattr__(self, "bending_patterns", patterns)
+        if self.bending_directions_deg is not None:
+            given = _frozen_sections(self.bending_directions_deg)
+            for n, psi in given.items():
+                if len(psi) != n or not all(math.isfinite(x) for x in psi):
+                    raise ValueError(
+                        f"bending_directions_deg[{n}] must be {n} finite angles, got {psi!r}"
+                    )
+            object.__setattr__(self, "bending_directions_deg", given or None)
+
+    def designs(self) -> tuple[tuple[int, str], ...]:
+        """The designs ``(count, pattern)``, by count, patterns in their given order."""
+        out: list[tuple[int, str]] = []
+        for n in self.actuator_counts:
+            if self.bending_directions_deg is not None and n in self.bending_directions_deg:
+                out.append((n, CUSTOM_PATTERN))
+            else:
+                out.extend((n, p) for p in self.bending_patterns)
+        return tuple(out)
+
+    def directions_for(self, n: int, pattern: str = "planar") -> tuple[float, ...]:
+        """Bending directions ψ (degrees) of the design ``(n, pattern)``.
+
+        Raises
+        ------
+        ValueError
+            ``"custom"`` for a count without explicit directions, or an unknown name.
+        """
+        if pattern == CUSTOM_PATTERN:
+            given = (self.bending_directions_deg or {}).get(int(n))
+            if given is None:
+                raise ValueError(
+                    f"catheter.bending_directions_deg gives no directions for {n} actuators"
+                )
+            return given
+        return pattern_directions(pattern, int(n))
+
+    @property
+    def is_planar(self) -> bool:
+        """Whether every design bends in one plane (all ψ = 0)."""
+        return all(not any(self.directions_for(n, p)) for n, p in self.designs())
 
     @property
     def bending_stiffness_nm2(self) -> float:
@@ -225,6 +290,12 @@ class CatheterSpec:
             out["section_lengths_cm"] = {
                 str(n): list(v) for n, v in self.section_lengths_cm.items()
             }
+        if self.bending_directions_deg:
+            out["bending_directions_deg"] = {
+                str(n): list(v) for n, v in self.bending_directions_deg.items()
+            }
+        if self.bending_patterns != ("planar",):  # the default stays out: 2-D output unchanged
+            out["bending_patterns"] = list(self.bending_patterns)
         return out
 
 
@@ -324,6 +395,11 @@ class TrackingSettings:
         ``"max"`` or ``"mean"``: which body distance is constrained.
     base_motion : BaseMotion
         ``"rail"`` or ``"straight"``.
+    roll : bool
+        Whether each step may roll the catheter about its axis at the base (the
+        action gains Δα; method.md section 7). Default False.
+    roll_step_max_deg : float
+        Bound on each step's |Δα| in degrees, in (0, 180]; default 45.
     """
 
     tip_threshold_cm: float
@@ -337,8 +413,18 @@ class TrackingSettings:
     sample_scheme: SampleScheme = SampleScheme.GRID
     body_metric: BodyMetric = BodyMetric.MAX
     base_motion: BaseMotion = BaseMotion.RAIL
+    roll: bool = False
+    roll_step_max_deg: float = DEFAULT_ROLL_STEP_MAX_DEG
 
     def __post_init__(self) -> None:
+        if not isinstance(self.roll, (bool, np.bool_)):
+            raise ValueError(f"TrackingSettings: roll must be True or False, got {self.roll!r}")
+        object.__setattr__(self, "roll", bool(self.roll))
+        step = self.roll_step_max_deg
+        if number_fault(step, "positive") is not None or not step <= 180.0:
+            raise ValueError(
+                f"TrackingSettings: roll_step_max_deg must be > 0 and <= 180 degrees, got {step!r}"
+            )
         if (self.spacing_cm is None) == (self.n_points is None):
             raise ValueError("TrackingSettings: give exactly one of spacing_cm and n_points")
         # The one place the choices are validated (files check them earlier only
@@ -373,6 +459,8 @@ class TrackingSettings:
             value = getattr(self, key)
             if value is None:  # TOML has no null
                 continue
+            if key in _LEFT_OUT_AT_DEFAULT and value == _LEFT_OUT_AT_DEFAULT[key]:
+                continue  # 2-D scenarios keep today's record
             out[key] = value.value if isinstance(value, Enum) else value
         return out
 

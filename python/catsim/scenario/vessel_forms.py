@@ -44,9 +44,11 @@ from catsim.scenario.limits import (
     check_resampling,
     check_tree,
     check_vessel,
+    warn_implausible_sizes,
 )
 from catsim.scenario.network_form import network_form
 from catsim.scenario.spec import MAX_VERTICES, TrackingSettings
+from catsim.scenario.target_form import apply_target_table
 from catsim.units import LENGTH_UNITS_TO_CM
 from catsim.vessels.files import (
     CenterlineFileError,
@@ -72,6 +74,8 @@ _FORM_OF_KEY = {
     "radius_cm": "points_cm",
     "source_file": "points_cm",
 }
+#: Keys of [vessel] that only some forms take.
+_FORMS_OF_KEY = {"projection": ("centerline", "points_cm", "network")}
 
 
 def shortest_branch(vessel: Vessel) -> tuple[float, str]:
@@ -98,6 +102,8 @@ def _tree(
         )
     n_br = read_field(ctx, tt, tp, field_of(TREE, "n_br").but(maximum=depth))
     values = read_fields(ctx, tt, tp, TREE, [f.key for f in TREE if f.key != "n_br"])
+    if values["twist_deg"] is None:
+        del values["twist_deg"]  # a 2-D tree (TOML has no null)
     check_tree(ctx, tp, n_br, values)
     params = FractalTreeParams(n_br=n_br, **values)
     spec: VesselSpec = {"name": name, "tree": {"n_br": params.n_br, **values}}
@@ -143,16 +149,32 @@ def _pieces(
 def _warn_planar(
     ctx: Context, loaded: LoadedCenterline, tracking: TrackingSettings, field: str
 ) -> None:
-    if loaded.out_of_plane_cm > tracking.body_threshold_cm:
+    """A projected centerline farther from its plane than its narrowest lumen (or,
+    without radii, than the body threshold) is only approximated by the projection."""
+    if not loaded.projected:
+        return
+    if loaded.radius_cm is not None:
+        limit = float(loaded.radius_cm.min())
+        what = f"its narrowest lumen radius {limit:.4g} cm"
+    else:
+        limit = tracking.body_threshold_cm
+        what = f"tracking.body_threshold_cm = {limit:g}"
+    if loaded.out_of_plane_cm > limit:
         where = f" ({loaded.source})" if loaded.source is not None else ""
         warnings.warn(
             f"{ctx.display}: {field}{where}: the 3-D centerline lies up to "
             f"{loaded.out_of_plane_cm:.4g} cm from its best-fit plane, more than "
-            f"tracking.body_threshold_cm = {tracking.body_threshold_cm:g}: the planar "
-            f"catheter model is only an approximation for this vessel",
+            f"{what}: the planar projection is only an approximation of this vessel "
+            '(projection = "none" tracks it in 3-D)',
             PlanarApproximationWarning,
             stacklevel=caller_stacklevel(),
         )
+
+
+def _projection(ctx: Context, t: Mapping[str, Any], p: str) -> str:
+    """``vessel.projection``: "none" (default: 3-D points are tracked in 3-D)."""
+    value = read_field(ctx, t, p, field_of(VESSEL, "projection"))
+    return "none" if value is None else str(value)
 
 
 def _points_spec(name: str, loaded: LoadedCenterline) -> VesselSpec:
@@ -163,7 +185,7 @@ def _points_spec(name: str, loaded: LoadedCenterline) -> VesselSpec:
 
 
 def _load_checked(
-    ctx: Context, field: str, file_text: str, path: Path, units: str
+    ctx: Context, field: str, file_text: str, path: Path, units: str, projection: str
 ) -> LoadedCenterline:
     """A centerline file read, its size and coordinates checked before anything is
     computed from them, then cleaned (not resampled)."""
@@ -173,20 +195,23 @@ def _load_checked(
     scale = LENGTH_UNITS_TO_CM.get(units, 1.0)
     with np.errstate(over="ignore"):
         check_centerline_rows(ctx, field, raw * scale, file_text, inline=False)
-    return centerline_from_points(raw, radius=columns.get("radius"), units=units, source=path)
+    return centerline_from_points(
+        raw, radius=columns.get("radius"), units=units, source=path, projection=projection
+    )
 
 
 def _centerline_file(
     ctx: Context, t: Mapping[str, Any], p: str, name: str, tracking: TrackingSettings
 ) -> tuple[Vessel, VesselSpec]:
     cp, ct = form_table(ctx, t, p, "centerline", CENTERLINE)
+    projection = _projection(ctx, t, p)
     values = read_fields(ctx, ct, cp, CENTERLINE, ("file", "units", "resample_spacing_cm"))
     file_text, units, resample = values["file"], values["units"], values["resample_spacing_cm"]
     path = Path(file_text).expanduser()
     if not path.is_absolute():
         path = (ctx.base_dir / path).resolve()  # relative to the scenario file, not cwd
     try:
-        loaded = _load_checked(ctx, join(cp, "file"), file_text, path, units)
+        loaded = _load_checked(ctx, join(cp, "file"), file_text, path, units, projection)
         if resample is not None:
             field = join(cp, "resample_spacing_cm")
             check_resampling(ctx, field, loaded.length_cm, resample)
@@ -205,6 +230,7 @@ def _centerline_file(
         "units": units,
         "resample_spacing_cm": resample,
         "is_3d": loaded.is_3d,
+        "projection": projection if loaded.is_3d else None,
         "out_of_plane_cm": loaded.out_of_plane_cm,
         "duplicates_removed": loaded.duplicates_removed,
     }
@@ -248,8 +274,11 @@ def _inline_points(
             raise ctx.error(join(p, "source_file"), "must be a table", t["source_file"])
         source_file = json_ready(ctx, t["source_file"], join(p, "source_file"))
     check_centerline_rows(ctx, field, np.array(raw, dtype=np.float64), raw, inline=True)
+    projection = _projection(ctx, t, p)
     try:
-        loaded = centerline_from_points(np.array(raw, dtype=np.float64), radius=radius)
+        loaded = centerline_from_points(
+            np.array(raw, dtype=np.float64), radius=radius, projection=projection
+        )
     except CenterlineFileError as exc:
         raise ctx.error(field, exc.reason) from None
     _warn_planar(ctx, loaded, tracking, field)
@@ -268,6 +297,31 @@ FORM_PARSERS: dict[str, FormParser] = {
     "network": network_form,
 }
 assert tuple(FORM_PARSERS) == VESSEL_FORMS
+
+
+def _source_field(p: str, form: str) -> str:
+    return join(p, {"centerline": "centerline.file", "network": "network.files"}.get(form, form))
+
+
+def _reference_normal(
+    ctx: Context, t: Mapping[str, Any], p: str, vessel: Vessel, spec: VesselSpec
+) -> tuple[Vessel, VesselSpec]:
+    """``vessel.reference_normal``: three finite numbers, checked against the vessel."""
+    raw = read_field(ctx, t, p, field_of(VESSEL, "reference_normal"))
+    if raw is None:
+        return vessel, spec
+    field = join(p, "reference_normal")
+    if not isinstance(raw, list) or len(raw) != 3:
+        raise ctx.error(field, "must be an array of three numbers [x, y, z]", raw)
+    for i, x in enumerate(raw):
+        if number_fault(x, "any", numpy_scalars=False) is not None:
+            raise ctx.error(f"{field}[{i}]", "must be a finite number", x)
+    try:
+        vessel = dataclasses.replace(vessel, reference_normal=np.array(raw, dtype=np.float64))
+    except ValueError as exc:
+        reason = str(exc).removeprefix(f"vessel {vessel.name!r}: reference_normal ")
+        raise ctx.error(field, reason, raw) from None
+    return vessel, {**spec, "reference_normal": [float(x) for x in raw]}
 
 
 def parse_vessel(
@@ -300,12 +354,22 @@ def parse_vessel(
     for key, owner in _FORM_OF_KEY.items():
         if key in t and form != owner:
             raise ctx.error(join(p, key), f"only allowed with vessel.{owner}", t[key])
+    for key, owners in _FORMS_OF_KEY.items():
+        if key in t and form not in owners:
+            allowed = ", ".join(f"vessel.{o}" for o in owners)
+            raise ctx.error(join(p, key), f"only allowed with {allowed}", t[key])
     vessel_name = read_field(ctx, t, p, field_of(VESSEL, "name").but(default=name))
     vessel, spec = FORM_PARSERS[form](ctx, t, p, vessel_name, tracking)
     if form == "centerline":
         check_vessel(ctx, vessel, join(p, "centerline.file"), t["centerline"]["file"])
     else:
         check_vessel(ctx, vessel, join(p, form))
+    if form in ("centerline", "points_cm", "network"):
+        warn_implausible_sizes(ctx, vessel, _source_field(p, form))
+    vessel, spec = _reference_normal(ctx, t, p, vessel, spec)
+    vessel, target = apply_target_table(ctx, t, p, vessel, form)
+    if target is not None:
+        spec["target"] = target
 
     # A nominal spacing longer than a branch would leave a single, oversized step.
     if tracking.spacing_cm is not None:

@@ -15,9 +15,10 @@ NumPy (``.npy``)
 All lengths in the file (coordinates and radius) are in the file's ``units``
 (``"mm"``, ``"cm"`` or ``"m"``) and are converted to cm on reading.
 
-The points read are made planar and clean by
-:func:`catsim.vessels.planar.centerline_from_points` (projection, duplicates,
-resampling); :func:`load_centerline` returns its :class:`LoadedCenterline`.
+The points read are cleaned by :func:`catsim.vessels.planar.centerline_from_points`
+(optional projection, duplicates, resampling); :func:`load_centerline` returns its
+:class:`LoadedCenterline`. A file with z is a 3-D centerline (method.md section 7)
+unless ``projection = "best_fit_plane"``.
 
 Pure Python + numpy: this module does not need the compiled core.
 """
@@ -239,23 +240,27 @@ def read_centerline_columns(path: str | Path) -> dict[str, NDArray[np.float64]]:
 def load_centerline(
     path: str | Path,
     *,
-    units: str = "cm",
+    units: str,
     resample_spacing_cm: float | None = None,
     warn_above_cm: float | None = None,
+    projection: str = "none",
 ) -> LoadedCenterline:
-    """Read a centerline file (CSV or ``.npy``) into a clean planar centerline in cm.
+    """Read a centerline file (CSV or ``.npy``) into a clean centerline in cm.
 
     Parameters
     ----------
     path : str or Path
         The file; see the module docstring for the formats.
-    units : {"mm", "cm", "m"}, optional
-        Units of the coordinates and radius in the file (default cm).
+    units : {"mm", "cm", "m"}
+        Unit of the coordinates and radius in the file: required, catsim never
+        guesses it ("mm" for imaging data).
     resample_spacing_cm : float, optional
         Resample to uniform arc length with at most this spacing (cm).
     warn_above_cm : float, optional
-        Warn (:class:`PlanarApproximationWarning`) when a 3-D centerline lies farther
-        than this from its best-fit plane.
+        Warn (:class:`PlanarApproximationWarning`) when a projected 3-D centerline
+        lies farther than this from its best-fit plane.
+    projection : {"none", "best_fit_plane"}, optional
+        What is done with a z column: kept (default, a 3-D centerline) or projected.
 
     Returns
     -------
@@ -277,4 +282,5 @@ def load_centerline(
         resample_spacing_cm=resample_spacing_cm,
         warn_above_cm=warn_above_cm,
         source=path,
+        projection=projection,
     )

@@ -1,10 +1,10 @@
-"""A centerline network as a planar :class:`~catsim.vessels.tree.Vessel` (method.md 5, 8).
+"""A centerline network as a :class:`~catsim.vessels.tree.Vessel` (method.md 5, 7, 8).
 
-catsim's tracker is planar until 3-D tracking lands (method.md section 7): a
-network (:class:`~catsim.vessels.network.NetworkTree`, 3-D, cm) is tracked as its
-projection onto ONE best-fit plane of the whole network. Every vertex is projected
-once and each branch is assembled from the projected vertices of its segments, so
-branches keep their common prefix bit for bit after the projection: that is what
+A network (:class:`~catsim.vessels.network.NetworkTree`, 3-D, cm) is tracked in 3-D
+(``projection = "none"``, the default) or as its projection onto ONE best-fit plane
+of the whole network. Every vertex is taken (or projected) once and each branch is
+assembled from those vertices of its segments, so branches keep their common
+prefix bit for bit: that is what
 lets ``select`` share the steps of a trunk (:mod:`catsim.planning.walk` groups
 branches by bitwise-equal leading vertices).
 
@@ -77,7 +77,7 @@ class ProjectedNetwork:
     duplicates_removed: int
 
 
-def project_network(tree: NetworkTree, name: str) -> ProjectedNetwork:
+def project_network(tree: NetworkTree, name: str, *, project: bool = True) -> ProjectedNetwork:
     """Project ``tree`` onto the best-fit plane of all its vertices, each vertex once.
 
     Parameters
@@ -86,6 +86,9 @@ def project_network(tree: NetworkTree, name: str) -> ProjectedNetwork:
         From :func:`catsim.vessels.network.network_tree`.
     name : str
         The vessel's display name.
+    project : bool, optional
+        False: keep the vertices in 3-D (``projection = "none"``, method.md section
+        7); the distances from the best-fit plane are still measured and reported.
     """
     # Number every distinct vertex once: a child segment starts at its parent's last
     # vertex, and the first segments all start at the inlet.
@@ -111,6 +114,8 @@ def project_network(tree: NetworkTree, name: str) -> ProjectedNetwork:
     vertices = np.vstack(xyz)
     radius = np.concatenate(rad) if tree.has_radius else None
     flat, out_of_plane, origin, normal = project_to_best_fit_plane(vertices)
+    if not project:
+        flat = vertices
     distance = np.abs((vertices - origin) @ normal)
 
     names: list[str] = []
@@ -167,7 +172,7 @@ def network_vessel(
     points: Sequence[NDArray[np.float64]],
     radii: Sequence[NDArray[np.float64] | None],
 ) -> tuple[Vessel, int]:
-    """The :class:`Vessel` of planar branches that all start at one inlet.
+    """The :class:`Vessel` of branches (all 2-D or all 3-D) that start at one inlet.
 
     Repeated vertices are dropped (see :data:`DUPLICATE_TOLERANCE_CM`); the segments
     are the runs of vertices shared bit for bit by the same branches.

@@ -1,12 +1,14 @@
-"""From raw centerline points to a clean planar centerline: projection onto the
+"""From raw centerline points to a clean centerline: optional projection onto the
 best-fit plane, clean-up, resampling; the result is a :class:`LoadedCenterline`,
 a :class:`~catsim.vessels.tree.Branch` that remembers where it came from.
 
-Processing, in order: unit conversion; a 3-D centerline is projected onto its
-best-fit plane (SVD) and the largest out-of-plane distance is recorded (with a
-:class:`PlanarApproximationWarning` when it exceeds ``warn_above_cm``);
-consecutive duplicate points are removed; optionally the polyline is resampled to
-uniform arc length. The file readers are :mod:`catsim.vessels.files`.
+Processing, in order: unit conversion; the largest distance of a 3-D centerline
+from its best-fit plane (SVD) is recorded, and with ``projection =
+"best_fit_plane"`` the points are projected onto that plane (with a
+:class:`PlanarApproximationWarning` when the distance exceeds ``warn_above_cm``);
+with ``projection = "none"`` (the default) 3-D points stay 3-D (method.md section
+7); consecutive duplicate points are removed; optionally the polyline is resampled
+to uniform arc length. The file readers are :mod:`catsim.vessels.files`.
 
 Pure Python + numpy: this module does not need the compiled core.
 """
@@ -28,7 +30,11 @@ from catsim.vessels.polyline import cumulative_lengths
 from catsim.vessels.tree import Branch
 
 __all__ = [
+    "PLAUSIBLE_PATH_CM",
+    "PLAUSIBLE_RADIUS_CM",
+    "PROJECTIONS",
     "CenterlineFileError",
+    "ImplausibleSizeWarning",
     "LoadedCenterline",
     "PlanarApproximationWarning",
     "centerline_from_points",
@@ -38,12 +44,27 @@ __all__ = [
 ]
 
 
+#: What :func:`centerline_from_points` does with 3-D points.
+PROJECTIONS = ("none", "best_fit_plane")
+
+
 class PlanarApproximationWarning(UserWarning):
     """A 3-D centerline lies farther from its best-fit plane than the body threshold.
 
     catsim's catheter model is planar; such a vessel is only approximated by its
     projection onto the plane.
     """
+
+
+class ImplausibleSizeWarning(UserWarning):
+    """A vessel read from data is larger than any human vessel: a lumen radius above
+    :data:`PLAUSIBLE_RADIUS_CM` or a path longer than :data:`PLAUSIBLE_PATH_CM`,
+    usually a file in mm read as cm (method.md section 8)."""
+
+
+#: The widest lumen radius (cm) and the longest path (cm) plausible for a vessel.
+PLAUSIBLE_RADIUS_CM = 2.0
+PLAUSIBLE_PATH_CM = 200.0
 
 
 class CenterlineFileError(CatsimError):
@@ -70,16 +91,17 @@ class CenterlineFileError(CatsimError):
 
 @dataclass(frozen=True, eq=False)
 class LoadedCenterline(Branch):
-    """A planar centerline read from a file or an array: a :class:`Branch` (id
-    ``"main"``, points and radius in cm) that also says where it came from.
+    """A centerline read from a file or an array: a :class:`Branch` (id ``"main"``,
+    points and radius in cm) that also says where it came from.
 
     Compares equal to a plain :class:`Branch` with the same id, points and radius;
     ``Vessel.from_centerline(name, loaded)`` takes it as it is.
 
     Attributes
     ----------
-    points : ndarray of shape (N, 2)
-        Vertices in cm (read-only), no two consecutive ones equal.
+    points : ndarray of shape (N, 2) or (N, 3)
+        Vertices in cm (read-only), no two consecutive ones equal; (N, 3) for 3-D
+        input that was not projected.
     radius_cm : ndarray of shape (N,) or None
         Vessel radius per vertex in cm, when the input had a radius column.
     source : Path or None
@@ -87,7 +109,9 @@ class LoadedCenterline(Branch):
     units : str
         Units of the input (``"mm"``, ``"cm"`` or ``"m"``).
     is_3d : bool
-        Whether the input had a z column (and was projected).
+        Whether the input had a z column.
+    projected : bool
+        Whether 3-D input was projected onto its best-fit plane.
     out_of_plane_cm : float
         Largest distance of an input point from the best-fit plane (0 for 2-D input).
     plane_origin_cm, plane_normal : ndarray of shape (3,) or None
@@ -102,6 +126,7 @@ class LoadedCenterline(Branch):
     source: Path | None = None
     units: str = "cm"
     is_3d: bool = False
+    projected: bool = False
     out_of_plane_cm: float = 0.0
     plane_origin_cm: NDArray[np.float64] | None = None
     plane_normal: NDArray[np.float64] | None = None
@@ -147,12 +172,20 @@ def project_to_best_fit_plane(
     if normal[2] < 0.0 or (normal[2] == 0.0 and normal[np.flatnonzero(normal)[0]] < 0.0):
         normal = -normal
     out_of_plane = float(np.max(np.abs(centred @ normal)))
+    points_2d = (pts @ plane_rotation(normal).T)[:, :2]
+    return np.ascontiguousarray(points_2d), out_of_plane, origin, normal
+
+
+def plane_rotation(normal: ArrayLike) -> NDArray[np.float64]:
+    """The smallest rotation taking the unit ``normal`` (z >= 0) to +z, as a 3x3 matrix.
+
+    :func:`project_to_best_fit_plane` maps a point p to ``(R @ p)[:2]``.
+    """
+    normal = np.asarray(normal, dtype=np.float64)
     # Rodrigues: rotation taking `normal` to e_z; well conditioned since normal_z >= 0.
     v = np.array([normal[1], -normal[0], 0.0])  # normal x e_z
     k = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    rotation = np.eye(3) + k + (k @ k) / (1.0 + normal[2])
-    points_2d = (pts @ rotation.T)[:, :2]
-    return np.ascontiguousarray(points_2d), out_of_plane, origin, normal
+    return np.eye(3) + k + (k @ k) / (1.0 + normal[2])
 
 
 def remove_consecutive_duplicates(
@@ -213,8 +246,9 @@ def centerline_from_points(
     resample_spacing_cm: float | None = None,
     warn_above_cm: float | None = None,
     source: str | Path | None = None,
+    projection: str = "none",
 ) -> LoadedCenterline:
-    """Turn raw 2-D or 3-D centerline points into a clean planar centerline in cm.
+    """Turn raw 2-D or 3-D centerline points into a clean centerline in cm.
 
     Parameters
     ----------
@@ -227,10 +261,13 @@ def centerline_from_points(
     resample_spacing_cm : float, optional
         If given, resample to uniform arc length with at most this spacing (cm).
     warn_above_cm : float, optional
-        Emit a :class:`PlanarApproximationWarning` when 3-D input lies farther than
-        this from its best-fit plane (the scenario passes its body threshold).
+        Emit a :class:`PlanarApproximationWarning` when projected 3-D input lies
+        farther than this from its best-fit plane.
     source : str or Path, optional
         File the points came from, for messages.
+    projection : {"none", "best_fit_plane"}, optional
+        ``"none"`` (default): 3-D points stay 3-D. ``"best_fit_plane"``: 3-D points
+        are projected onto their best-fit plane (2-D input is never changed).
 
     Returns
     -------
@@ -243,6 +280,10 @@ def centerline_from_points(
         two distinct points.
     """
     src = None if source is None else Path(source)
+    if projection not in PROJECTIONS:
+        raise CenterlineFileError(
+            f"projection must be one of {', '.join(PROJECTIONS)}, got {projection!r}", file=src
+        )
     if units not in LENGTH_UNITS_TO_CM:
         raise CenterlineFileError(
             f"units must be one of {', '.join(LENGTH_UNITS_TO_CM)}, got {units!r}", file=src
@@ -250,7 +291,8 @@ def centerline_from_points(
     pts = np.array(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] not in (2, 3):
         raise CenterlineFileError(
-            f"points must have shape (N, 2) or (N, 3), got {pts.shape}", file=src
+            f"points must have shape (N, 2) (x, y) or (N, 3) (x, y, z), got {pts.shape}",
+            file=src,
         )
     if not np.all(np.isfinite(pts)):
         raise CenterlineFileError("points contain NaN or inf", file=src)
@@ -273,9 +315,12 @@ def centerline_from_points(
         rad = rad * scale
 
     is_3d = pts.shape[1] == 3
+    projected = is_3d and projection == "best_fit_plane"
     out_of_plane, origin, normal = 0.0, None, None
     if is_3d:
-        pts, out_of_plane, origin, normal = project_to_best_fit_plane(pts)
+        flat, out_of_plane, origin, normal = project_to_best_fit_plane(pts)
+        if projected:
+            pts = flat
 
     pts, rad, n_removed = remove_consecutive_duplicates(pts, rad)
     if pts.shape[0] < 2:
@@ -294,7 +339,7 @@ def centerline_from_points(
         pts, rad = resample_uniform(pts, resample_spacing_cm, rad)
         resampled = True
 
-    if warn_above_cm is not None and out_of_plane > warn_above_cm:
+    if projected and warn_above_cm is not None and out_of_plane > warn_above_cm:
         where = f"{src}: " if src is not None else ""
         warnings.warn(
             f"{where}the 3-D centerline lies up to {out_of_plane:.4g} cm from its best-fit "
@@ -311,6 +356,7 @@ def centerline_from_points(
         source=src,
         units=units,
         is_3d=is_3d,
+        projected=projected,
         out_of_plane_cm=out_of_plane,
         plane_origin_cm=origin,
         plane_normal=normal,
