@@ -75,6 +75,42 @@ def _network_lines(s: Scenario, source: dict) -> list[str]:
     return out + ["           " + w for w in warn]
 
 
+def _bending_lines(s: Scenario) -> list[str]:
+    """The bending designs, when they are not just today's planar catheters."""
+    c = s.catheter
+    if c.bending_patterns == ("planar",) and not c.bending_directions_deg:
+        return []
+    text = "           bending patterns " + ", ".join(c.bending_patterns)
+    if c.bending_directions_deg:
+        custom = "; ".join(
+            f"n={n}: [{', '.join(_g(x) for x in psi)}]°"
+            for n, psi in c.bending_directions_deg.items()
+        )
+        text += f"; custom {custom}"
+    return [text, f"           {len(c.designs())} designs (count, pattern)"]
+
+
+def _target_text(target: dict) -> str:
+    parts = []
+    if target.get("reverse"):
+        parts.append("reversed")
+    if target.get("start_offset_cm"):
+        parts.append(f"start at s = {_g(target['start_offset_cm'])} cm")
+    if target.get("stop_at_arc_cm") is not None:
+        parts.append(f"stop at s = {_g(target['stop_at_arc_cm'])} cm")
+    if target.get("stop_near_cm") is not None:
+        near = ", ".join(_g(x) for x in target["stop_near_cm"])
+        parts.append(f"stop nearest [{near}] cm")
+    for branch, stop in (target.get("branch") or {}).items():
+        what = (
+            f"s = {_g(stop['stop_at_arc_cm'])} cm"
+            if "stop_at_arc_cm" in stop
+            else f"nearest [{', '.join(_g(x) for x in stop['stop_near_cm'])}] cm"
+        )
+        parts.append(f"{branch} stops at {what}")
+    return "target     " + ("; ".join(parts) if parts else "each branch start to outlet")
+
+
 def describe(scenario: Scenario) -> str:
     """A one-screen human summary of a scenario.
 
@@ -112,6 +148,7 @@ def describe(scenario: Scenario) -> str:
         f"           actuators {count_text}; sections equal (l/n)"
         + (f" except {explicit} cm" if explicit else "")
     )
+    lines.extend(_bending_lines(s))
 
     spec = dict(s.vessel_spec or {})
     lengths = np.array([b.length_cm for b in v.branches])
@@ -122,24 +159,35 @@ def describe(scenario: Scenario) -> str:
             f"λ = {_g(tr['lambda1'])} / {_g(tr['lambda2'])}, "
             f"φ = {_g(tr['phi1_deg'])}° / {_g(tr['phi2_deg'])}°"
         )
+        if tr.get("twist_deg") is not None:
+            kind += f", twist β = {_g(tr['twist_deg'])}° (3-D)"
     elif "pieces" in spec:
         kind = f"{len(spec['pieces'])} pieces: " + ", ".join(spec["pieces"])
     elif "network" in spec:
         source = spec["network"].get("source") or {}
         files = source.get("files") or []
+        projected = source.get("projection", "best_fit_plane") == "best_fit_plane"
         kind = "centerline network" + (
             f": {files[0] if len(files) == 1 else f'{len(files)} files'} "
-            f"({source.get('units', '?')}), projected onto its best-fit plane"
+            f"({source.get('units', '?')}), "
+            + ("projected onto its best-fit plane" if projected else "in 3-D")
             if files
-            else " (inline planar branches)"
+            else f" (inline {'3-D' if v.dim == 3 else 'planar'} branches)"
         )
     elif "source_file" in spec and "file" in spec["source_file"]:
         sf = spec["source_file"]
         kind = f"centerline file {sf['file']} ({sf.get('units', 'cm')})"
         if sf.get("is_3d"):
-            kind += f", 3-D, out of plane {sf['out_of_plane_cm']:.3g} cm"
+            how = "projected onto its best-fit plane" if v.dim == 2 else "tracked in 3-D"
+            kind += f", 3-D, {how}, out of plane {sf['out_of_plane_cm']:.3g} cm"
+            radius = v.branches[0].radius_cm
+            if v.dim == 2 and radius is not None:
+                narrow = float(radius.min())
+                kind += f" (narrowest lumen {narrow:.3g} cm)"
+                if sf["out_of_plane_cm"] > narrow:
+                    kind += ": warning, more than the lumen"
     else:
-        kind = "inline centerline"
+        kind = "inline centerline" + (" (3-D)" if v.dim == 3 else "")
     # Long piece lists and file paths wrap; three lines at most keep it to one screen.
     wrapped = textwrap.wrap(f"{v.name}: {kind}", width=78, break_long_words=True)
     if len(wrapped) > 3:
@@ -163,6 +211,13 @@ def describe(scenario: Scenario) -> str:
 
     if "network" in spec:
         lines.extend(_network_lines(s, dict(spec["network"].get("source") or {})))
+    if v.reference_normal is not None:
+        lines.append(
+            "           reference normal "
+            f"[{', '.join(_g(float(x)) for x in v.reference_normal)}] (e1 of the start frame)"
+        )
+    if "target" in spec:
+        lines.append("           " + _target_text(dict(spec["target"])))
 
     n_nominal = [t.nominal_arc_lengths(float(x)).size for x in lengths]
     nominal = (
@@ -184,6 +239,11 @@ def describe(scenario: Scenario) -> str:
         f"           S = {t.body_samples} body samples ({t.sample_scheme}), "
         f"γ = {_g(t.gamma)}, base motion {t.base_motion}"
     )
+    if t.roll or v.dim == 3 or not c.is_planar:
+        lines.append(
+            f"           roll {'on' if t.roll else 'off'}"
+            + (f", |Δα| <= {_g(t.roll_step_max_deg)}° per step" if t.roll else "")
+        )
     options = ", ".join(f"{k} = {show_value(val, 30)}" for k, val in s.optimizer.options.items())
     lines.append(
         f"Optimiser  {s.optimizer.name}" + (f" ({options})" if options else " (default options)")
