@@ -201,7 +201,8 @@ def test_inline_points_vessel(tmp_path):
     path = tmp_path / "inline.toml"
     path.write_text(
         HELIX_SCENARIO.replace(
-            '[vessel]\nprojection = "best_fit_plane"\n[vessel.centerline]\nfile = "{file}"\nunits = "cm"',
+            '[vessel]\nprojection = "best_fit_plane"\n'
+            '[vessel.centerline]\nfile = "{file}"\nunits = "cm"',
             "[vessel]\nname = 'L'\npoints_cm = [[0, 0], [0, 1], "
             "[0, 1], [1, 1]]\nradius_cm = [0.3, 0.3, 0.3, 0.2]",
         ).format(body=0.2)
@@ -329,7 +330,9 @@ def test_error_format_from_the_contract(tmp_path):
 
 
 def test_unknown_name_lists_builtins():
-    with pytest.raises(ScenarioError, match=r"tree_a, tree_b.*did you mean 'tree_a'") as info:
+    with pytest.raises(
+        ScenarioError, match=r"tree_a, tree_a_3d, tree_b, tree_b_3d.*did you mean 'tree_a'"
+    ) as info:
         load_scenario("tre_a")
     assert info.value.field is None
 

@@ -151,6 +151,7 @@ def describe(scenario: Scenario) -> str:
     lines.extend(_bending_lines(s))
 
     spec = dict(s.vessel_spec or {})
+    planarity = None
     lengths = np.array([b.length_cm for b in v.branches])
     if "tree" in spec:
         tr = spec["tree"]
@@ -178,14 +179,18 @@ def describe(scenario: Scenario) -> str:
         sf = spec["source_file"]
         kind = f"centerline file {sf['file']} ({sf.get('units', 'cm')})"
         if sf.get("is_3d"):
-            how = "projected onto its best-fit plane" if v.dim == 2 else "tracked in 3-D"
-            kind += f", 3-D, {how}, out of plane {sf['out_of_plane_cm']:.3g} cm"
+            kind += ", 3-D, " + (
+                "projected onto its best-fit plane" if v.dim == 2 else "tracked in 3-D"
+            )
+            planarity = f"Planarity  up to {sf['out_of_plane_cm']:.4g} cm off the best-fit plane"
             radius = v.branches[0].radius_cm
-            if v.dim == 2 and radius is not None:
+            if radius is not None:
                 narrow = float(radius.min())
-                kind += f" (narrowest lumen {narrow:.3g} cm)"
-                if sf["out_of_plane_cm"] > narrow:
-                    kind += ": warning, more than the lumen"
+                planarity += f"; narrowest lumen {narrow:.4g} cm"
+                if v.dim == 2 and sf["out_of_plane_cm"] > narrow:
+                    planarity += (
+                        "\n           warning: the projection moves the path farther than the lumen"
+                    )
     else:
         kind = "inline centerline" + (" (3-D)" if v.dim == 3 else "")
     # Long piece lists and file paths wrap; three lines at most keep it to one screen.
@@ -211,6 +216,8 @@ def describe(scenario: Scenario) -> str:
 
     if "network" in spec:
         lines.extend(_network_lines(s, dict(spec["network"].get("source") or {})))
+    if planarity is not None:
+        lines.append(planarity)
     if v.reference_normal is not None:
         lines.append(
             "           reference normal "

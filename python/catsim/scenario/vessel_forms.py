@@ -364,7 +364,7 @@ def parse_vessel(
         check_vessel(ctx, vessel, join(p, "centerline.file"), t["centerline"]["file"])
     else:
         check_vessel(ctx, vessel, join(p, form))
-    if form in ("centerline", "points_cm", "network"):
+    if form in ("centerline", "points_cm"):  # network readers warn per line themselves
         warn_implausible_sizes(ctx, vessel, _source_field(p, form))
     vessel, spec = _reference_normal(ctx, t, p, vessel, spec)
     vessel, target = apply_target_table(ctx, t, p, vessel, form)

@@ -57,9 +57,11 @@ class PlanarApproximationWarning(UserWarning):
 
 
 class ImplausibleSizeWarning(UserWarning):
-    """A vessel read from data is larger than any human vessel: a lumen radius above
-    :data:`PLAUSIBLE_RADIUS_CM` or a path longer than :data:`PLAUSIBLE_PATH_CM`,
-    usually a file in mm read as cm (method.md section 8)."""
+    """A vessel read from data is larger than any human vessel in the stated unit: a
+    lumen radius above :data:`PLAUSIBLE_RADIUS_CM` or a path longer than
+    :data:`PLAUSIBLE_PATH_CM`, usually a file in mm read as cm (method.md section 8).
+    The network readers (:mod:`catsim.vessels.readers`) warn per line; a centerline
+    file or inline points warn once they are loaded."""
 
 
 #: The widest lumen radius (cm) and the longest path (cm) plausible for a vessel.

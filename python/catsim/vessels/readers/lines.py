@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from catsim.errors import NO_VALUE, CatsimError
 from catsim.vessels.files import LENGTH_UNITS_TO_CM as UNITS_TO_CM  # cm per file unit
+from catsim.vessels.planar import PLAUSIBLE_PATH_CM, PLAUSIBLE_RADIUS_CM, ImplausibleSizeWarning
 
 __all__ = [
     "MAX_PLAUSIBLE_PATH_CM",
@@ -38,18 +39,14 @@ __all__ = [
 
 
 #: A lumen radius above this (cm) is implausible for a vessel: a unit slip is likely.
-MAX_PLAUSIBLE_RADIUS_CM = 2.0
+MAX_PLAUSIBLE_RADIUS_CM = PLAUSIBLE_RADIUS_CM
 
 #: A line longer than this (cm) is implausible for a vessel path.
-MAX_PLAUSIBLE_PATH_CM = 200.0
+MAX_PLAUSIBLE_PATH_CM = PLAUSIBLE_PATH_CM
 
 
 class NetworkFileError(CatsimError):
     """A centerline-network file (VTK, Slicer markups, CSV) that cannot be used."""
-
-
-class ImplausibleSizeWarning(UserWarning):
-    """A line or radius is implausibly large for a vessel in the stated unit."""
 
 
 def read_text(path: Path) -> str:
