@@ -14,15 +14,27 @@ modulus in Pa, moments in N·m, written ``_Nm``, angles in degrees)::
     actuator_count_max = 4       # optional (default 4)
     [catheter.section_lengths_cm]   # optional: explicit sections for some counts
     2 = [0.8, 1.2]               # missing counts get equal sections l/n
+    # bending_patterns = ["planar", "alternating", "helical"]  # 3-D designs (default
+    #                            # ["planar"]); a design is (count, pattern)
+    # [catheter.bending_directions_deg]   # explicit ψ per section (degrees) for a count:
+    # 3 = [0, 90, 0]             # its only design, pattern "custom"
 
-    [vessel]                     # exactly one of: tree, pieces, centerline, points_cm
+    [vessel]                     # exactly one of: tree, pieces, centerline, points_cm,
+    #                            # network
     pieces = ["line 8", "arc 10 +40"]   # with optional start_cm = [0, 0], heading_deg = 90
     # [vessel.tree]  n_br, lambda1, lambda2, phi1_deg, phi2_deg, root_length_cm,
-    #                root_heading_deg (default 90)
-    # [vessel.centerline]  file (relative to this file), units ("mm" | "cm" | "m"),
-    #                      resample_spacing_cm (optional)
-    # points_cm = [[x, y], ...] (+ optional radius_cm = [...]): an inline centerline
+    #                root_heading_deg (default 90), twist_deg (optional: a 3-D tree)
+    # [vessel.centerline]  file (relative to this file), units ("mm" | "cm" | "m",
+    #                      required), resample_spacing_cm (optional)
+    # points_cm = [[x, y], ...] or [[x, y, z], ...] (+ optional radius_cm = [...])
+    # [vessel.network]  files, units (required), inlet, outlets, ... (networks)
     # name = "..."               # optional display name (default: the scenario name)
+    # projection = "none"        # 3-D centerlines and networks: "none" (tracked in
+    #                            # 3-D, the default) | "best_fit_plane"
+    # reference_normal = [0, 0, 1]   # optional: e1 of the start frame (3-D)
+    # [vessel.target]            # optional (centerlines, networks): start_offset_cm,
+    #                            # reverse, stop_at_arc_cm or stop_near_cm = [x, y, z];
+    #                            # [vessel.target.branch.ID] stop_... per branch
 
     [tracking]
     tip_threshold_cm = 0.1
@@ -35,6 +47,8 @@ modulus in Pa, moments in N·m, written ``_Nm``, angles in degrees)::
     sample_scheme = "grid"       # "grid" | "mc"
     body_metric = "max"          # "max" | "mean"
     base_motion = "rail"         # "rail" | "straight"
+    roll = false                 # true: each step may also roll the catheter (3-D)
+    roll_step_max_deg = 45.0     # bound on each step's roll
 
     [optimizer]
     name = "ga"
@@ -54,6 +68,8 @@ scenario recorded in an old results.json).
 Layout: :mod:`.spec` (the records, choices and limits), :mod:`.fields` (the schema
 table and its checker), :mod:`.limits` (the implied quantities), :mod:`.parse`
 (tables to records), :mod:`.vessel_forms` (one parser per vessel form),
+:mod:`.network_form`, :mod:`.target_form` (``[vessel.target]``), :mod:`.bending`
+(bending-direction patterns),
 :mod:`.describe` (the summary); this module finds and loads scenarios.
 
 Pure Python + numpy: this package does not need the compiled core.
@@ -85,6 +101,7 @@ from catsim.scenario.spec import (
     nominal_arc_lengths,
 )
 from catsim.vessels.files import PlanarApproximationWarning
+from catsim.vessels.planar import ImplausibleSizeWarning
 
 try:
     import tomllib
@@ -100,6 +117,7 @@ __all__ = [
     "BodyMetric",
     "CatheterSpec",
     "FrozenMapping",
+    "ImplausibleSizeWarning",
     "OptimizerSpec",
     "PlanarApproximationWarning",
     "SampleScheme",
@@ -161,7 +179,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     Warns
     -----
     PlanarApproximationWarning
-        When a 3-D centerline lies farther from its plane than the body threshold.
+        When a centerline projected onto its best-fit plane (``projection =
+        "best_fit_plane"``) lies farther from it than its lumen radius (or, without
+        radii, than the body threshold).
+    ImplausibleSizeWarning
+        When a vessel read from data has a lumen radius above 2 cm or a path longer
+        than 2 m (a unit slip, usually).
     FutureWarning
         When the file uses an old key name (``moment_step_max_nm``).
     """
