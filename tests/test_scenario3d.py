@@ -370,3 +370,19 @@ def test_a_network_in_mm_read_as_cm_warns():
     d["catheter"]["length_cm"] = 2.0
     with pytest.warns(ImplausibleSizeWarning, match=r"line '[01]' has a lumen radius of 7.578 cm"):
         scenario_from_dict(copy.deepcopy(d))
+
+
+def test_describe_a_3d_network_reports_planarity_without_a_projection_warning():
+    from network_oracle import ARCH
+
+    d = base({"network": {"files": str(ARCH), "units": "mm", "inlet": ["(14)", "end"]}})
+    d["vessel"]["network"]["outlets"] = ["LCCA", "RCCA", "LVA", "RVA"]
+    d["vessel"]["reference_normal"] = [1.0, 0.0, 0.0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # 3-D: no PlanarApproximationWarning
+        s = scenario_from_dict(d)
+    assert s.vessel.dim == 3 and s.vessel.branch_ids == ("LCCA", "RCCA", "LVA", "RVA")
+    text = describe(s)
+    assert "(mm), in 3-D" in text and "Planarity  up to" in text
+    assert "off the plane >" not in text  # the projection warning is for projections
+    assert round_trip(s).vessel == s.vessel

@@ -47,7 +47,9 @@ def _network_lines(s: Scenario, source: dict) -> list[str]:
                 f"           {b.id:<{width}}  {b.length_cm:<9.4g}  {full_text:<6}  "
                 f"{radius:<15}  {off}"
             )
-        if b.id in oop and b.radius_cm is not None and oop[b.id] > float(b.radius_cm.min()):
+        projected = source.get("projection", "best_fit_plane") == "best_fit_plane"
+        narrowest = None if b.radius_cm is None else float(b.radius_cm.min())
+        if projected and b.id in oop and narrowest is not None and oop[b.id] > narrowest:
             warn.append(
                 f"warning: {b.id!r} up to {oop[b.id]:.4g} cm off the plane > "
                 f"narrowest lumen {float(b.radius_cm.min()):.4g} cm"
