@@ -386,3 +386,38 @@ def test_describe_a_3d_network_reports_planarity_without_a_projection_warning():
     assert "(mm), in 3-D" in text and "Planarity  up to" in text
     assert "off the plane >" not in text  # the projection warning is for projections
     assert round_trip(s).vessel == s.vessel
+
+
+@pytest.mark.parametrize(
+    ("vessel", "field", "reason"),
+    [
+        (
+            {"points_cm": [[0, 0, 0], [0, 0, 5], [0, 0, 1]]},
+            "vessel.points_cm",
+            "the centerline: the path turns back on itself at vertex 1 [0.0, 0.0, 5.0] cm",
+        ),
+        (
+            {"points_cm": [[0, 0, 0], [0, 0, 5], [0, 0, 5 + 1e-9], [1, 0, 5]]},
+            "vessel.points_cm",
+            "the segment from vertex 1 to 2 is 1e-09 cm long",
+        ),
+        (
+            {
+                "tree": {
+                    "n_br": 2,
+                    "lambda1": 0.5,
+                    "lambda2": 0.5,
+                    "phi1_deg": 180.0,
+                    "phi2_deg": 30.0,
+                    "root_length_cm": 8.0,
+                    "twist_deg": 90.0,
+                }
+            },
+            "vessel.tree",
+            "branch '0': the path turns back on itself at vertex 1",
+        ),
+    ],
+)
+def test_3d_reversal_and_zero_length_segments_are_rejected(vessel, field, reason):
+    err = error_of(base(vessel))
+    assert err.field == field and reason in err.reason

@@ -5,6 +5,8 @@ few words, what it is for (shown for missing and unknown keys). The tables below
 (:data:`TOP`, :data:`CATHETER`, ...) are the whole schema; the one checker that
 reads them is :mod:`catsim.scenario.checker`.
 
+About 500 lines: it is the whole schema, one table per scenario table.
+
 Pure Python: this module does not need the compiled core.
 """
 

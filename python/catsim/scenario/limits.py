@@ -12,6 +12,7 @@ defines the limits):
 * every vessel segment at least ``MIN_LENGTH_CM`` long, every branch at most
   ``MAX_LENGTH_CM`` long, every coordinate within ±``MAX_LENGTH_CM``;
 * at most ``MAX_BRANCHES`` branches and ``MAX_VERTICES`` vertices;
+* no 180° reversal between consecutive segments of a 3-D vessel;
 * at most ``MAX_STEPS_PER_BRANCH`` nominal points on a branch and
   ``MAX_TOTAL_STEPS`` on all of them.
 
@@ -277,6 +278,29 @@ def check_vessel(ctx: Context, vessel: Vessel, field: str, value: Any = NO_VALUE
                 value,
             )
         _too_long(ctx, field, f"{name} is", float(np.sum(seg)), value)
+        if pts.shape[1] == 3:
+            _check_reversal(ctx, field, name, pts, seg, value)
+
+
+#: Consecutive 3-D segments whose directions t_a, t_b have 1 + t_a·t_b at most this
+#: turn back on themselves: the parallel-transport frame (method.md section 7) is not
+#: defined there.
+REVERSAL_TOLERANCE = 1e-12
+
+
+def _check_reversal(
+    ctx: Context, field: str, name: str, pts: np.ndarray, seg: np.ndarray, value: Any
+) -> None:
+    t = np.diff(pts, axis=0) / seg[:, None]
+    back = np.flatnonzero(1.0 + np.einsum("ij,ij->i", t[:-1], t[1:]) <= REVERSAL_TOLERANCE)
+    if back.size:
+        i = int(back[0]) + 1
+        raise ctx.error(
+            field,
+            f"{name}: the path turns back on itself at vertex {i} {pts[i].tolist()} cm (a "
+            "180° reversal); a 3-D path needs a defined turn at every vertex",
+            value,
+        )
 
 
 def warn_implausible_sizes(ctx: Context, vessel: Vessel, field: str) -> None:
