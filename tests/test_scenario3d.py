@@ -421,3 +421,15 @@ def test_describe_a_3d_network_reports_planarity_without_a_projection_warning():
 def test_3d_reversal_and_zero_length_segments_are_rejected(vessel, field, reason):
     err = error_of(base(vessel))
     assert err.field == field and reason in err.reason
+
+
+def test_2d_scenarios_have_todays_designs_and_pickle():
+    import pickle
+
+    s = load_scenario("tree_a")
+    assert s.catheter.designs() == tuple((n, "planar") for n in (1, 2, 3, 4))
+    assert s.catheter.bending_directions_deg is None and s.catheter.is_planar
+    assert s.vessel.dim == 2 and s.vessel.reference_normal is None
+    s3 = load_scenario("tree_a_3d")
+    again = pickle.loads(pickle.dumps(s3))
+    assert again.vessel == s3.vessel and again.catheter == s3.catheter

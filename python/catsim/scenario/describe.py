@@ -110,7 +110,7 @@ def _target_text(target: dict) -> str:
             else f"nearest [{', '.join(_g(x) for x in stop['stop_near_cm'])}] cm"
         )
         parts.append(f"{branch} stops at {what}")
-    return "target     " + ("; ".join(parts) if parts else "each branch start to outlet")
+    return "Target     " + ("; ".join(parts) if parts else "each branch start to outlet")
 
 
 def describe(scenario: Scenario) -> str:
@@ -226,7 +226,7 @@ def describe(scenario: Scenario) -> str:
             f"[{', '.join(_g(float(x)) for x in v.reference_normal)}] (e1 of the start frame)"
         )
     if "target" in spec:
-        lines.append("           " + _target_text(dict(spec["target"])))
+        lines.append(_target_text(dict(spec["target"])))
 
     n_nominal = [t.nominal_arc_lengths(float(x)).size for x in lengths]
     nominal = (
