@@ -12,6 +12,7 @@ defines the limits):
 * every vessel segment at least ``MIN_LENGTH_CM`` long, every branch at most
   ``MAX_LENGTH_CM`` long, every coordinate within ±``MAX_LENGTH_CM``;
 * at most ``MAX_BRANCHES`` branches and ``MAX_VERTICES`` vertices;
+* no 180° reversal between consecutive segments of a 3-D vessel;
 * at most ``MAX_STEPS_PER_BRANCH`` nominal points on a branch and
   ``MAX_TOTAL_STEPS`` on all of them.
 
@@ -25,13 +26,14 @@ Pure Python + numpy: this module does not need the compiled core.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from catsim.errors import NO_VALUE
-from catsim.scenario.checker import Context, join
+from catsim.scenario.checker import Context, caller_stacklevel, join
 from catsim.scenario.spec import (
     MAX_BRANCHES,
     MAX_LENGTH_CM,
@@ -60,6 +62,7 @@ __all__ = [
     "check_vessel",
     "check_work",
     "limits_text",
+    "warn_implausible_sizes",
 ]
 
 
@@ -264,7 +267,7 @@ def check_vessel(ctx: Context, vessel: Vessel, field: str, value: Any = NO_VALUE
                 f"(10 km) of the origin",
                 value,
             )
-        seg = np.hypot(*np.diff(pts, axis=0).T)
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         short = np.flatnonzero(~(seg >= MIN_LENGTH_CM))
         if short.size:
             i = int(short[0])
@@ -275,6 +278,64 @@ def check_vessel(ctx: Context, vessel: Vessel, field: str, value: Any = NO_VALUE
                 value,
             )
         _too_long(ctx, field, f"{name} is", float(np.sum(seg)), value)
+        if pts.shape[1] == 3:
+            _check_reversal(ctx, field, name, pts, seg, value)
+
+
+#: Consecutive 3-D segments whose directions t_a, t_b have 1 + t_a·t_b at most this
+#: turn back on themselves: the parallel-transport frame (method.md section 7) is not
+#: defined there.
+REVERSAL_TOLERANCE = 1e-12
+
+
+def _check_reversal(
+    ctx: Context, field: str, name: str, pts: np.ndarray, seg: np.ndarray, value: Any
+) -> None:
+    t = np.diff(pts, axis=0) / seg[:, None]
+    back = np.flatnonzero(1.0 + np.einsum("ij,ij->i", t[:-1], t[1:]) <= REVERSAL_TOLERANCE)
+    if back.size:
+        i = int(back[0]) + 1
+        raise ctx.error(
+            field,
+            f"{name}: the path turns back on itself at vertex {i} {pts[i].tolist()} cm (a "
+            "180° reversal); a 3-D path needs a defined turn at every vertex",
+            value,
+        )
+
+
+def warn_implausible_sizes(ctx: Context, vessel: Vessel, field: str) -> None:
+    """Warn (:class:`~catsim.vessels.planar.ImplausibleSizeWarning`) when a vessel read
+    from data has a lumen radius above 2 cm or a branch longer than 2 m, with the
+    numbers: usually a unit slip (a file in mm read as cm)."""
+    from catsim.vessels.planar import (
+        PLAUSIBLE_PATH_CM,
+        PLAUSIBLE_RADIUS_CM,
+        ImplausibleSizeWarning,
+    )
+
+    found = []
+    longest = max(vessel.branches, key=lambda b: b.length_cm)
+    if longest.length_cm > PLAUSIBLE_PATH_CM:
+        name = "the path" if len(vessel.branches) == 1 else f"branch {longest.id!r}"
+        found.append(
+            f"{name} is {longest.length_cm:.4g} cm long (more than {PLAUSIBLE_PATH_CM:g} cm)"
+        )
+    radii = [(float(b.radius_cm.max()), b.id) for b in vessel.branches if b.radius_cm is not None]
+    if radii:
+        widest, which = max(radii)
+        if widest > PLAUSIBLE_RADIUS_CM:
+            name = "" if len(vessel.branches) == 1 else f" (branch {which!r})"
+            found.append(
+                f"a lumen radius reaches {widest:.4g} cm{name} (more than "
+                f"{PLAUSIBLE_RADIUS_CM:g} cm)"
+            )
+    if found:
+        warnings.warn(
+            f"{ctx.display}: {field}: {'; '.join(found)}: implausible for a blood vessel; "
+            'check the unit (imaging data are usually in mm: units = "mm")',
+            ImplausibleSizeWarning,
+            stacklevel=caller_stacklevel(),
+        )
 
 
 def check_work(ctx: Context, vessel: Vessel, tracking: TrackingSettings) -> None:
