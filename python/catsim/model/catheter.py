@@ -1,7 +1,10 @@
-"""The catheter: an arc chain of n actuator sections (method.md section 1).
+"""The catheter: an arc chain of n actuator sections (method.md sections 1 and 7).
 
 Public API in scenario units: lengths in cm, Young's modulus in Pa, moments in
-N·m. The model itself runs in the C++ core in SI units.
+N·m, bending directions in degrees. The model itself runs in the C++ core in SI
+units. A catheter whose bending directions are all 0 is planar: its shape in the
+plane is today's 2D model; any other catheter bends out of the plane and is drawn
+from a 3D base pose (point and frame).
 """
 
 from __future__ import annotations
@@ -9,13 +12,13 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from catsim import _core
-from catsim._checks import finite_array, finite_scalar, integer, positive
+from catsim._checks import did_you_mean, finite_array, finite_scalar, integer, positive
 from catsim.units import bending_stiffness, cm_to_m, m_to_cm
 
 if TYPE_CHECKING:
@@ -24,6 +27,53 @@ if TYPE_CHECKING:
 
 #: Most sections a catheter may have (far above any actuator count in use).
 MAX_SECTIONS = 10_000
+
+#: Named bending-direction patterns (method.md section 7 and issue 10).
+BENDING_PATTERNS = ("planar", "alternating", "helical")
+
+
+def bending_directions(pattern: str | Sequence[float], n: int) -> tuple[float, ...]:
+    """Bending direction (degrees) of each of ``n`` sections for a named pattern.
+
+    Parameters
+    ----------
+    pattern : str or sequence of float
+        ``"planar"`` (0, 0, ...), ``"alternating"`` (0, 90, 0, 90, ...),
+        ``"helical"`` (0, 90, 180, 270, 0, ...), or a sequence of ``n`` degrees.
+    n : int
+        Number of sections (>= 1).
+
+    Examples
+    --------
+    >>> bending_directions("helical", 5)
+    (0.0, 90.0, 180.0, 270.0, 0.0)
+    """
+    count = integer(n, "n", 1, MAX_SECTIONS)
+    if isinstance(pattern, str):
+        if pattern == "planar":
+            return (0.0,) * count
+        if pattern == "alternating":
+            return tuple(90.0 * (i % 2) for i in range(count))
+        if pattern == "helical":
+            return tuple(90.0 * (i % 4) for i in range(count))
+        hint = did_you_mean(pattern, BENDING_PATTERNS)
+        raise ValueError(
+            f"bending pattern {pattern!r} is not one of {', '.join(BENDING_PATTERNS)}"
+            + (f" (did you mean {hint!r}?)" if hint else "")
+            + ", nor a list of degrees"
+        )
+    return _directions(pattern, count)
+
+
+def _directions(value: object, n: int) -> tuple[float, ...]:
+    """``value`` as n finite bending directions in degrees, or an error naming the field."""
+    arr = finite_array(value, "bending_directions_deg", (None,))  # type: ignore[arg-type]
+    if arr.size != n:
+        raise ValueError(
+            f"bending_directions_deg: one direction per actuator section ({n}), "
+            f"got {arr.size}: {arr.tolist()!r}"
+        )
+    return tuple(float(x) for x in arr)
 
 
 def _stiffness(radius_cm: float, youngs_modulus_pa: float) -> float:
@@ -55,11 +105,20 @@ class Catheter:
         Number of equal sections; required unless ``section_lengths`` is given.
     section_lengths : sequence of float, optional
         Lengths l_1..l_n in cm; they must sum to ``length`` (to 1e-9 relative).
+    bending_directions_deg : sequence of float, optional
+        Bending direction psi_i of each section in degrees (method.md section 7):
+        section i bends towards cos(psi_i) e1 + sin(psi_i) e2 of the frame at its
+        start. Default all 0 (a planar catheter); see :func:`bending_directions`.
 
     Examples
     --------
     >>> cat = Catheter(length=2.0, radius=0.4, youngs_modulus=1e8, n_actuators=3)
     >>> tip, heading = cat.tip([1.0, -0.5, 0.2], base=(0.0, 0.0), heading=np.pi / 2)
+
+    Out of the plane: a base point (x, y, z) and frame (columns e1, e2, t):
+
+    >>> bent = Catheter(2.0, 0.4, 1e8, 2, bending_directions_deg=[0, 90])
+    >>> point, frame = bent.tip([1.0, 1.0], base=(0.0, 0.0, 0.0), frame=np.eye(3))
 
     A scenario's design with a given number of actuators:
     :meth:`Catheter.from_spec`.
@@ -72,6 +131,7 @@ class Catheter:
         youngs_modulus: float,
         n_actuators: int | None = None,
         section_lengths: Sequence[float] | None = None,
+        bending_directions_deg: Sequence[float] | None = None,
     ) -> None:
         self.length = positive(length, "length", "(cm)")
         self.radius = positive(radius, "radius", "(cm)")
@@ -113,10 +173,24 @@ class Catheter:
             raise ValueError(
                 f"section lengths {sections.tolist()!r} cm are too small to represent in metres"
             )
-        self._chain = _core.ArcChain(np.asarray(cm_to_m(sections)), self.bending_stiffness)
+        n = int(sections.size)
+        #: Bending direction of each section in degrees.
+        self.bending_directions_deg: tuple[float, ...] = (
+            (0.0,) * n if bending_directions_deg is None else _directions(bending_directions_deg, n)
+        )
+        self._chain = _core.ArcChain(
+            np.asarray(cm_to_m(sections)),
+            self.bending_stiffness,
+            np.radians(np.array(self.bending_directions_deg, dtype=np.float64)),
+        )
 
     @classmethod
-    def from_spec(cls, spec: CatheterSpec, n_actuators: int) -> Catheter:
+    def from_spec(
+        cls,
+        spec: CatheterSpec,
+        n_actuators: int,
+        bending_directions_deg: Sequence[float] | None = None,
+    ) -> Catheter:
         """The catheter of a scenario's design ``spec`` with ``n_actuators`` sections.
 
         Parameters
@@ -125,6 +199,9 @@ class Catheter:
             Length, radius, Young's modulus and section rule (``spec.sections_for``).
         n_actuators : int
             Number of actuator sections.
+        bending_directions_deg : sequence of float, optional
+            The design's bending directions (for example
+            ``bending_directions(pattern, n_actuators)``); default planar.
 
         Examples
         --------
@@ -138,6 +215,7 @@ class Catheter:
             spec.radius_cm,
             spec.youngs_modulus_pa,
             section_lengths=spec.sections_for(n_actuators),
+            bending_directions_deg=bending_directions_deg,
         )
 
     @property
@@ -145,6 +223,11 @@ class Catheter:
         """The core's arc chain of this catheter (SI units: section lengths in m,
         EI in N·m²), for building core objects such as ``_core.StepEvaluator``."""
         return self._chain
+
+    @property
+    def is_planar(self) -> bool:
+        """Whether every bending direction is 0 (the catheter bends in one plane)."""
+        return all(d == 0.0 for d in self.bending_directions_deg)
 
     @property
     def n_actuators(self) -> int:
@@ -162,6 +245,7 @@ class Catheter:
         s: ArrayLike | None = None,
         base: ArrayLike = (0.0, 0.0),
         heading: float = np.pi / 2,
+        frame: ArrayLike | None = None,
     ) -> NDArray[np.float64]:
         """Points of the catheter at arc lengths ``s`` (cm from the base).
 
@@ -171,34 +255,110 @@ class Catheter:
             Actuator moments in N·m.
         s : array_like, shape (k,), optional
             Arc lengths in cm, default 101 points from base to tip.
-        base : array_like, shape (2,)
-            Base point in cm.
+        base : array_like, shape (2,) or (3,)
+            Base point in cm. A 3D point gives 3D output.
         heading : float
-            Base heading in radians from +x, counter-clockwise.
+            Base heading in radians from +x, counter-clockwise (2D; for a 3D base
+            without ``frame``, the frame of this heading in the plane z = const).
+        frame : array_like, shape (3, 3), optional
+            Base frame, columns [e1 e2 t] (roll included); needs a 3D ``base``.
 
         Returns
         -------
-        numpy.ndarray, shape (k, 2)
-            Points in cm.
+        numpy.ndarray, shape (k, 2) or (k, 3)
+            Points in cm: (k, 2) for a 2D base, (k, 3) for a 3D one.
         """
         arc = np.linspace(0.0, self.length, 101) if s is None else finite_array(s, "s", (None,))
         m = self._moments(moments)
-        pts = self._chain.points(
-            m, np.asarray(cm_to_m(arc)), self._base(base), finite_scalar(heading, "heading")
-        )
+        s_m = np.asarray(cm_to_m(arc))
+        pose = self._pose(base, heading, frame)
+        if isinstance(pose, tuple):
+            pts = self._chain.points3(m, s_m, *pose)
+        else:
+            pts = self._chain.points(m, s_m, pose, finite_scalar(heading, "heading"))
         out = np.asarray(m_to_cm(pts))
         self._check_finite(out, m)
         return out
 
-    def tip(
-        self, moments: ArrayLike, base: ArrayLike = (0.0, 0.0), heading: float = np.pi / 2
-    ) -> tuple[NDArray[np.float64], float]:
-        """Tip point (cm) and tip heading (rad) for the given moments and base pose."""
+    def frames(
+        self,
+        moments: ArrayLike,
+        s: ArrayLike | None = None,
+        base: ArrayLike = (0.0, 0.0, 0.0),
+        heading: float = np.pi / 2,
+        frame: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        """Cross-section frames (k, 3, 3), columns [e1 e2 t], at arc lengths ``s`` (cm);
+        the base as :meth:`shape` (a 2D base is taken in the plane z = 0)."""
+        arc = np.linspace(0.0, self.length, 101) if s is None else finite_array(s, "s", (None,))
         m = self._moments(moments)
-        point, tip_heading = self._chain.tip(m, self._base(base), finite_scalar(heading, "heading"))
+        b = finite_array(base, "base", (None,))
+        if b.size == 2:
+            b = np.append(b, 0.0)
+        point, rot = self._pose3(b, heading, frame)
+        out = self._chain.frames3(m, np.asarray(cm_to_m(arc)), point, rot)
+        return np.asarray(out)
+
+    def tip(
+        self,
+        moments: ArrayLike,
+        base: ArrayLike = (0.0, 0.0),
+        heading: float = np.pi / 2,
+        frame: ArrayLike | None = None,
+    ) -> tuple[NDArray[np.float64], Any]:
+        """Tip pose for the given moments and base pose.
+
+        Returns the tip point (2,) in cm and heading (rad) for a 2D base, or the tip
+        point (3,) in cm and frame (3, 3) for a 3D one (see :meth:`shape`).
+        """
+        m = self._moments(moments)
+        pose = self._pose(base, heading, frame)
+        if isinstance(pose, tuple):
+            point, tip_frame = self._chain.tip3(m, *pose)
+            out = np.asarray(m_to_cm(point))
+            self._check_finite(out, m, *np.asarray(tip_frame).ravel())
+            return out, np.asarray(tip_frame)
+        point, tip_heading = self._chain.tip(m, pose, finite_scalar(heading, "heading"))
         out = np.asarray(m_to_cm(point))
         self._check_finite(out, m, float(tip_heading))
         return out, float(tip_heading)
+
+    def _pose(
+        self, base: ArrayLike, heading: float, frame: ArrayLike | None
+    ) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The base in metres: a (2,) point for a planar pose, or (point (3,), frame)."""
+        b = finite_array(base, "base", (None,))
+        if b.size not in (2, 3):
+            raise ValueError(f"base must have shape (2,) or (3,), got {b.shape}")
+        if b.size == 2:
+            if frame is not None:
+                raise ValueError("a base frame needs a 3D base point: give base=(x, y, z)")
+            if not self.is_planar:
+                raise ValueError(
+                    f"this catheter bends out of the plane (bending_directions_deg = "
+                    f"{list(self.bending_directions_deg)!r}): give a 3D base=(x, y, z) and a frame"
+                )
+            return np.asarray(cm_to_m(b))
+        return self._pose3(b, heading, frame)
+
+    @staticmethod
+    def _pose3(
+        b: NDArray[np.float64], heading: float, frame: ArrayLike | None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        if frame is None:
+            h = finite_scalar(heading, "heading")
+            c, s = math.cos(h), math.sin(h)
+            rot = np.array([[-s, 0.0, c], [c, 0.0, s], [0.0, 1.0, 0.0]])
+        else:
+            rot = finite_array(frame, "frame", (3, 3))
+            off = float(np.max(np.abs(rot.T @ rot - np.eye(3))))
+            if not (off <= 1e-9 and np.linalg.det(rot) > 0):
+                raise ValueError(
+                    "frame must be a rotation matrix whose columns e1, e2, t are "
+                    f"orthonormal and right-handed (max |R^T R - I| = {off:.3g}, "
+                    f"det = {np.linalg.det(rot):.6g})"
+                )
+        return np.asarray(cm_to_m(b)), rot
 
     def _check_finite(self, points: NDArray[np.float64], moments: NDArray, *extra: float) -> None:
         """Finite moments whose shape is not finite (M / EI or the points overflow)."""
@@ -211,13 +371,15 @@ class Catheter:
     def _moments(self, moments: ArrayLike) -> NDArray[np.float64]:
         return finite_array(moments, "moments", (self.n_actuators,))
 
-    @staticmethod
-    def _base(base: ArrayLike) -> NDArray[np.float64]:
-        return np.asarray(cm_to_m(finite_array(base, "base", (2,))))
-
     def __repr__(self) -> str:
         return (
             f"Catheter(length={self.length!r}, radius={self.radius!r}, "
             f"youngs_modulus={self.youngs_modulus!r}, "
-            f"section_lengths={self.section_lengths.tolist()!r})"
+            f"section_lengths={self.section_lengths.tolist()!r}"
+            + (
+                ""
+                if self.is_planar
+                else f", bending_directions_deg={list(self.bending_directions_deg)!r}"
+            )
+            + ")"
         )

@@ -1,4 +1,5 @@
-"""The step model of method.md section 3 in scenario units, over the core's StepEvaluator.
+"""The step model of method.md section 3 in scenario units, over the core's StepEvaluator
+(2D) and StepEvaluator3 (3D, section 7).
 
 One catheter on one extended path: the batch objective and distances of
 candidate actions from a state, and the base pose after an applied action.
@@ -12,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from catsim import _core
+from catsim._checks import flag
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.units import CM_PER_METRE, cm_to_m, m_to_cm
@@ -111,3 +113,112 @@ class StepModel:
             float(cm_to_m(target_arc)),
         )
         return np.asarray(m_to_cm(base_m)), float(new_heading)
+
+
+def needs_3d(catheter: Catheter, centerline: Centerline, roll: bool) -> bool:
+    """Whether a run needs the 3D model: a 3D centerline, a catheter that bends out of
+    its plane, or roll."""
+    return centerline.dim == 3 or not catheter.is_planar or bool(roll)
+
+
+class StepModel3:
+    """Evaluates 3D tracking steps of ``catheter`` on the extended path ``path``
+    (method.md sections 3 and 7), in scenario units.
+
+    Parameters
+    ----------
+    catheter : Catheter
+        The catheter design, with its bending directions.
+    path : Centerline
+        The extended path; a 2D one is taken in the plane z = 0 (``as_3d()``).
+    gamma : float
+        Weight of the mean body distance in the objective.
+    base_motion : str
+        ``"rail"`` or ``"straight"``.
+    roll : bool
+        Whether actions carry a roll change droll (rad) as their last column.
+    """
+
+    def __init__(
+        self, catheter: Catheter, path: Centerline, gamma: float, base_motion: str, roll: bool
+    ) -> None:
+        self.n_actuators = catheter.n_actuators
+        self.roll = flag(roll, "roll")
+        self.n_variables = self.n_actuators + (2 if self.roll else 1)
+        self.path = path.as_3d()
+        self._evaluator = _core.StepEvaluator3(
+            catheter.core_chain, self.path.core_polyline, float(gamma), base_motion, self.roll
+        )
+
+    def evaluate(
+        self,
+        moments: NDArray[np.float64],
+        depth: float,
+        roll_angle: float,
+        base_point: ArrayLike,
+        base_frame: ArrayLike,
+        target_arc: float,
+        samples: NDArray[np.float64],
+        actions: ArrayLike,
+    ) -> dict[str, NDArray[np.float64]]:
+        """Objective and distances (cm) of K candidate actions from one state.
+
+        Parameters
+        ----------
+        moments : ndarray, shape (n,)
+            Moments M_t (N·m).
+        depth : float
+            Insertion depth d_t (cm).
+        roll_angle : float
+            Accumulated roll alpha_t (rad).
+        base_point : array_like, shape (3,)
+            Base point (cm).
+        base_frame : array_like, shape (3, 3)
+            Base frame, columns [e1 e2 t], roll included.
+        target_arc : float
+            Target arc length on the extended path (cm).
+        samples : ndarray, shape (S,)
+            Body sample arc lengths (cm from the base).
+        actions : array_like, shape (K, n_variables)
+            dM_1..dM_n (N·m), dd (cm)[, droll (rad)].
+        """
+        u = np.array(actions, dtype=np.float64, order="C", copy=True)
+        if u.ndim != 2 or u.shape[1] != self.n_variables:
+            raise ValueError(f"actions must have shape (K, {self.n_variables}), got {u.shape}")
+        u[:, self.n_actuators] *= 1.0 / CM_PER_METRE
+        r = self._evaluator.evaluate(
+            moments,
+            float(cm_to_m(depth)),
+            float(roll_angle),
+            np.asarray(cm_to_m(np.asarray(base_point, dtype=np.float64))),
+            np.ascontiguousarray(base_frame, dtype=np.float64),
+            float(cm_to_m(target_arc)),
+            np.asarray(cm_to_m(samples)),
+            u,
+        )
+        return {k: v * CM_PER_METRE for k, v in r.items()}
+
+    def base_after(
+        self,
+        moments: NDArray[np.float64],
+        depth: float,
+        roll_angle: float,
+        base_point: ArrayLike,
+        base_frame: ArrayLike,
+        insertion: float,
+        droll: float,
+        target_arc: float,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Base point (cm) and frame after pushing by ``insertion`` cm and rolling by
+        ``droll`` rad from the state towards the target at ``target_arc`` cm."""
+        point, frame = self._evaluator.base_after(
+            moments,
+            float(cm_to_m(depth)),
+            float(roll_angle),
+            np.asarray(cm_to_m(np.asarray(base_point, dtype=np.float64))),
+            np.ascontiguousarray(base_frame, dtype=np.float64),
+            float(cm_to_m(insertion)),
+            float(droll),
+            float(cm_to_m(target_arc)),
+        )
+        return np.asarray(m_to_cm(point)), np.asarray(frame)
