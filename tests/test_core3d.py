@@ -323,3 +323,51 @@ def test_planar_polyline3_distances_equal_the_2d_ones_bit_for_bit() -> None:
         lifted = q + np.array([0.0, 0.0, 1e-3])
         dist, _ = _brute_nearest(three.vertices, lifted, s_max)
         np.testing.assert_allclose(three.distance(lifted, s_max), dist, rtol=1e-12)
+
+
+def _rotated_dense_tree() -> np.ndarray:
+    """The tree_a-like branch of test_core3d_evaluator, resampled to ~10^4 vertices
+    and rotated out of the plane z = 0."""
+    theta, length = math.pi / 2, 0.04
+    corners = [np.array([0.0, -0.02, 0.0]), np.zeros(3)]
+    corners.append(corners[-1] + length * np.array([math.cos(theta), math.sin(theta), 0.0]))
+    for choice in "01101":
+        theta, length = (
+            (theta + 5 * math.pi / 12, 0.75 * length)
+            if choice == "0"
+            else (theta - math.pi / 6, 0.8 * length)
+        )
+        corners.append(corners[-1] + length * np.array([math.cos(theta), math.sin(theta), 0.0]))
+    pts = [corners[0]]
+    for a, b in itertools.pairwise(corners):
+        k = max(1, round(np.linalg.norm(b - a) / 0.16 * 10_000))
+        pts.extend(a + (b - a) * (np.arange(1, k + 1) / k)[:, None])
+    return np.array(pts) @ axis_angle(np.array([1.0, 2.0, 3.0]) / math.sqrt(14), 0.9).T
+
+
+@pytest.mark.parametrize("shape", ["helix", "tree"])
+def test_dense_3d_distances_are_the_same_in_both_distance_modes(shape: str) -> None:
+    # The tube certificate (default mode) and the hierarchy alone give the same
+    # numbers, and both the brute force's; runs of nearby points as catheter bodies.
+    rng = np.random.default_rng(21)
+    if shape == "helix":
+        phi = np.linspace(0, 4 * math.pi, 8000)
+        v = np.column_stack([0.02 * np.cos(phi), 0.02 * np.sin(phi), 0.01 * phi])
+    else:
+        v = _rotated_dense_tree()
+    path = _core.Polyline3(v)
+    assert not path.is_planar_z
+    s0 = rng.uniform(0, path.length - 0.02, 30)
+    body = path.points_at((s0[:, None] + np.linspace(0, 0.02, 50)).ravel())
+    q = body + rng.normal(size=body.shape) * rng.choice([1e-4, 1e-3, 5e-3], size=(len(body), 1))
+    assert _core.distance_mode() == "certified"
+    for s_max in (0.5 * path.length, path.length):
+        certified = path.distance(q, s_max)
+        _core.set_distance_mode("hierarchy")
+        try:
+            hierarchy = path.distance(q, s_max)
+        finally:
+            _core.set_distance_mode("certified")
+        assert np.array_equal(certified, hierarchy)
+        dist, _ = _brute_nearest(v, q, s_max)
+        np.testing.assert_allclose(certified, dist, rtol=1e-12, atol=1e-18)

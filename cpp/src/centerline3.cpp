@@ -3,7 +3,9 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <array>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 
@@ -19,6 +21,8 @@ constexpr double kReversal = 1e-12;
 // past the first vertex off the first segment's line (method.md section 7:
 // "the first centimetres").
 constexpr double kPlaneWindow = 0.02;  // m
+// Largest clearance, in median segment lengths (build_clearances).
+constexpr double kClearanceCap = 256.0;
 
 Vec3 unit_orthogonal(const Vec3& v, const Vec3& t) {
     const Vec3 w = v - v.dot(t) * t;
@@ -192,6 +196,9 @@ Polyline3::Prefix Polyline3::prepare(double s_max) const {
     const double usable = std::clamp(s - arc_lengths_[k], 0.0, segment_lengths_[k]);
     Prefix pre{s, k, usable, {}};
     if (planar_) pre.planar = planar_->prepare(s_max);
+    // A dense prefix builds the clearances here (once), before any worker thread
+    // of an evaluation starts.
+    if (!planar_ && k + 1 > kScanSegments && distance_mode() == DistanceMode::Certified) clearances();
     return pre;
 }
 
@@ -223,6 +230,181 @@ void Polyline3::scan(const Prefix& pre, const Run& run) const {
     for (Eigen::Index j = 0; j < count; ++j) out[j] = std::sqrt(out[j]);
 }
 
+// --------------------------------------------------------------------------- tube certificate
+//
+// Claim. Let p have its foot f on segment k (the projection onto k's line lies
+// inside the segment) at distance delta = |p - f| <= c_k. Then no segment j
+// outside the window |j - k| <= 1 is strictly nearer to p than delta.
+//
+// Proof. With u = (p - f) / delta, the ball B(p, delta) lies inside the ball
+// B(f + c_k u, c_k) (for x in the first, |x - f - c_k u| <= |x - p| + (c_k -
+// delta) < c_k). The union of the balls B(f + c u, c) over all feet f on the
+// segment and unit u orthogonal to it is the set of points x with
+// e(x)^2 + rho(x)^2 < 2 c rho(x), where rho is the distance of x from k's line
+// and e its axial distance beyond the segment's ends (0 alongside it): that is
+// |x - f - c u|^2 = e^2 + (rho - c)^2 < c^2 for the best f and u. So it
+// suffices that every point x of every segment outside the window has
+// g(x) = (e^2 + rho^2) / (2 rho) = D(x)^2 / (2 rho(x)) >= c_k, with D(x) the
+// distance of x from segment k; c_k is therefore the infimum of g over them.
+//
+// Stored bound. For segment j, g >= D_kj^2 / (2 max(rho(a_j), rho(b_j))), with
+// D_kj the segment-to-segment distance (rho is convex along a segment, so its
+// maximum is at an end); collinear continuations (rho = 0) never limit c_k.
+// Since rho <= D, g >= D / 2: a hierarchy node whose box is 2 c away from
+// segment k's box cannot lower c below c, which prunes the search. The stored
+// clearance is this bound rounded down by 1e-6 relative (rounding of D and rho).
+//
+// A certified point's distance is the least of the window's three segment
+// distances, computed with the hierarchy's arithmetic: the hierarchy's value.
+
+namespace {
+// Squared distance between segments [p1, q1] and [p2, q2] (Ericson, Real-Time
+// Collision Detection, 5.1.9), and no more than any endpoint-to-segment distance.
+double segment_segment2(const Vec3& p1, const Vec3& q1, const Vec3& p2, const Vec3& q2) {
+    const Vec3 d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2;
+    const double a = d1.dot(d1), e = d2.dot(d2), f = d2.dot(r);
+    const double c = d1.dot(r), b = d1.dot(d2), denom = a * e - b * b;
+    double s = denom > 0.0 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+    double t = (b * s + f) / e;
+    if (t < 0.0) {
+        t = 0.0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+    } else if (t > 1.0) {
+        t = 1.0;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+    }
+    double best = (p1 + s * d1 - (p2 + t * d2)).squaredNorm();
+    auto point_segment2 = [](const Vec3& x, const Vec3& a0, const Vec3& d, double dd) {
+        const double u = std::clamp((x - a0).dot(d) / dd, 0.0, 1.0);
+        return (x - a0 - u * d).squaredNorm();
+    };
+    best = std::min({best, point_segment2(p1, p2, d2, e), point_segment2(q1, p2, d2, e),
+                     point_segment2(p2, p1, d1, a), point_segment2(q2, p1, d1, a)});
+    return best;
+}
+}  // namespace
+
+void Polyline3::build_clearances() const {
+    const Eigen::Index ns = n_segments();
+    clearance_.assign(static_cast<std::size_t>(ns), 0.0);
+    double extent2 = 0.0;
+    for (int c = 0; c < 3; ++c) {
+        const double w = vertices_.col(c).maxCoeff() - vertices_.col(c).minCoeff();
+        extent2 += w * w;
+    }
+    // Clearances are capped at 256 median segment lengths (and the extent): the
+    // search for c_k visits about c_k / (segment length) segments per nearby
+    // piece of the path, and body samples farther than the cap from the path
+    // take the hierarchy, which is exact too.
+    std::vector<double> lengths(segment_lengths_.data(), segment_lengths_.data() + ns);
+    std::nth_element(lengths.begin(), lengths.begin() + ns / 2, lengths.end());
+    const double cap = std::min(std::sqrt(extent2), kClearanceCap * lengths[static_cast<std::size_t>(ns / 2)]);
+    for (Eigen::Index k = 0; k < ns; ++k) {
+        const Vec3 a = vertices_.row(k).transpose(), b = vertices_.row(k + 1).transpose();
+        const Vec3 d = directions_.row(k).transpose();
+        const Vec3 lo = a.cwiseMin(b), hi = a.cwiseMax(b);
+        double clear = cap;
+        auto rho = [&](const Vec3& x) {
+            const Vec3 r = x - a;
+            return (r - r.dot(d) * d).norm();
+        };
+        auto consider = [&](Eigen::Index j) {
+            if (j >= k - 1 && j <= k + 1) return;
+            const Vec3 aj = vertices_.row(j).transpose(), bj = vertices_.row(j + 1).transpose();
+            const double r = std::max(rho(aj), rho(bj)) * (1.0 + 1e-12);
+            if (r == 0.0) return;  // on segment k's line: never nearer to a footed point
+            clear = std::min(clear, segment_segment2(a, b, aj, bj) / (2.0 * r));
+        };
+        // The nearest neighbours outside the window first: they usually set c_k,
+        // and a small c_k prunes the search below.
+        for (Eigen::Index j : {k - 2, k + 2, k - 3, k + 3})
+            if (j >= 0 && j < ns) consider(j);
+        using Node = detail::SegmentHierarchy<3>::Node;
+        hierarchy_->traverse(
+            [&](const Node& node) {
+                // Lower bound of D over the node: its box's distance from segment k's box.
+                double gap2 = 0.0;
+                for (int c = 0; c < 3; ++c) {
+                    const auto u = static_cast<std::size_t>(c);
+                    const double g = std::max({node.lo[u] - hi[c], 0.0, lo[c] - node.hi[u]});
+                    gap2 += g * g;
+                }
+                if (std::sqrt(gap2) >= 2.0 * clear) return false;  // g >= D / 2
+                // Upper bound of rho over the node: its chord's ends (rho is convex
+                // along the chord) plus the capsule radius.
+                const Vec3 o(node.origin[0], node.origin[1], node.origin[2]);
+                const Vec3 e = o + node.chord_len * Vec3(node.unit[0], node.unit[1], node.unit[2]);
+                const double r = (std::max(rho(o), rho(e)) + node.radius) * (1.0 + 1e-12);
+                return !(gap2 >= 2.0 * r * clear);  // g >= D^2 / (2 rho) >= clear: nothing to lower
+            },
+            consider);
+        clearance_[static_cast<std::size_t>(k)] = clear * (1.0 - 1e-6);
+    }
+}
+
+const std::vector<double>& Polyline3::clearances() const {
+    std::call_once(clearance_once_, [this] { build_clearances(); });
+    return clearance_;
+}
+
+bool Polyline3::certified(const Vec3& p, const Prefix& pre, Eigen::Index* hint, double* d2_out) const {
+    const std::vector<double>& clear = clearances();
+    const Eigen::Index last = pre.last_segment;
+    Eigen::Index k = std::clamp<Eigen::Index>(*hint, 0, last);
+    auto along = [&](Eigen::Index i) {
+        return (p.x() - vertices_(i, 0)) * directions_(i, 0) + (p.y() - vertices_(i, 1)) * directions_(i, 1) +
+               (p.z() - vertices_(i, 2)) * directions_(i, 2);
+    };
+    int stepped = 0;  // direction of the last one-segment step (a reversal: a corner's wedge)
+    bool found = false;
+    for (int it = 0; it < 24 && !found; ++it) {
+        const double t = along(k);
+        const double usable = k == last ? pre.last_length : segment_lengths_[k];
+        if (t < 0.0) {
+            if (k == 0 || stepped > 0) return false;
+            if (t < -4.0 * segment_lengths_[k]) {
+                k = std::min(segment_of(arc_lengths_[k] + t), k - 1);
+                stepped = 0;
+            } else {
+                --k;
+                stepped = -1;
+            }
+        } else if (t > usable) {
+            if (k == last || stepped < 0) return false;
+            if (t > 4.0 * segment_lengths_[k]) {
+                k = std::clamp(segment_of(arc_lengths_[k] + t), k + 1, last);
+                stepped = 0;
+            } else {
+                ++k;
+                stepped = 1;
+            }
+        } else {
+            found = true;
+        }
+    }
+    if (!found) return false;
+    double t;
+    const double usable_k = k == last ? pre.last_length : segment_lengths_[k];
+    const double delta2 = hierarchy_->segment_distance2(p, k, usable_k, &t);
+    const double c = clear[static_cast<std::size_t>(k)];
+    if (!(delta2 <= c * c)) return false;
+    double best = delta2;
+    for (Eigen::Index j = std::max<Eigen::Index>(0, k - 1); j <= std::min(last, k + 1); ++j) {
+        if (j == k) continue;
+        const double usable = j == last ? pre.last_length : segment_lengths_[j];
+        best = std::min(best, hierarchy_->segment_distance2(p, j, usable, &t));
+    }
+    *d2_out = best;
+    *hint = k;
+    return true;
+}
+
+bool Polyline3::certified_distance2(const Vec3& p, double s_max, Eigen::Index* hint, double* d2) const {
+    const Prefix pre = prepare(s_max);
+    if (pre.last_segment + 1 <= kScanSegments) return false;
+    return certified(p, pre, hint, d2);
+}
+
 void Polyline3::distances(const Prefix& pre, const Run* runs, int n_runs) const {
     if (n_runs < 0 || n_runs > kMaxRuns) throw std::invalid_argument("distances: 0 to kMaxRuns runs");
     Polyline::Run flat[kMaxRuns];
@@ -241,13 +423,19 @@ void Polyline3::distances(const Prefix& pre, const Run* runs, int n_runs) const 
             scan(pre, run);
             continue;
         }
+        const bool certify = distance_mode() == DistanceMode::Certified;
         Eigen::Index h = run.hint ? *run.hint : -1;
         for (Eigen::Index j = 0; j < run.count; ++j) {
-            const auto np = hierarchy_->nearest(Vec3(run.xs[j], run.ys[j], run.zs[j]), pre.last_segment,
-                                                pre.last_length, h);
-            run.out[j] = std::sqrt(np.d2);
-            if (j == 0 && run.hint) *run.hint = np.segment;
-            h = np.segment;
+            const Vec3 p(run.xs[j], run.ys[j], run.zs[j]);
+            double d2;
+            if (certify && h >= 0 && certified(p, pre, &h, &d2)) {
+                run.out[j] = std::sqrt(d2);
+            } else {
+                const auto np = hierarchy_->nearest(p, pre.last_segment, pre.last_length, h);
+                run.out[j] = std::sqrt(np.d2);
+                h = np.segment;
+            }
+            if (j == 0 && run.hint) *run.hint = h;
         }
     }
     if (n_flat > 0) planar_->distances(pre.planar, flat, n_flat);

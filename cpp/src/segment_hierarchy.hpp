@@ -38,6 +38,17 @@ public:
         Eigen::Index segment = 0;
     };
 
+    // A node bounds its run of segments by a box and by a capsule: every point of
+    // the run is within `radius` of the chord from `origin` along `unit`.
+    struct Node {
+        std::array<double, D> lo, hi;        // box
+        std::array<double, D> origin, unit;  // chord start and unit direction
+        double chord_len, radius;
+        std::int32_t first, last;  // segment range [first, last)
+        std::int32_t left, right;  // children, -1 for a leaf
+        std::int32_t parent;       // -1 for the root
+    };
+
     SegmentHierarchy() = default;
     // vertices (N, D), directions (N - 1, D) unit, lengths (N - 1): owned by the caller,
     // which must outlive the hierarchy and not move them.
@@ -137,17 +148,28 @@ public:
         return best;
     }
 
+    // Visits every segment of every node that `keep(node)` does not rule out:
+    // leaf(i) for each of its segments.
+    template <class Keep, class Leaf>
+    void traverse(Keep&& keep, Leaf&& leaf) const {
+        std::int32_t stack[128];
+        int top = 0;
+        stack[top++] = 0;
+        while (top > 0) {
+            const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
+            if (!keep(node)) continue;
+            if (node.left < 0) {
+                for (std::int32_t i = node.first; i < node.last; ++i) leaf(static_cast<Eigen::Index>(i));
+                continue;
+            }
+            stack[top++] = node.right;
+            stack[top++] = node.left;
+        }
+    }
+
 private:
     static constexpr std::int32_t kLeafSize = 8;
 
-    struct Node {
-        std::array<double, D> lo, hi;        // box
-        std::array<double, D> origin, unit;  // chord start and unit direction
-        double chord_len, radius;
-        std::int32_t first, last;  // segment range [first, last)
-        std::int32_t left, right;  // children, -1 for a leaf
-        std::int32_t parent;       // -1 for the root
-    };
 
     static double capsule_gap(const Node& n, const Vec& p) {
         double pv[D];

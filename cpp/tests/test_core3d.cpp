@@ -184,6 +184,39 @@ TEST(polyline3_distances_match_brute_force) {
     }
 }
 
+TEST(polyline3_tube_certificate_matches_the_hierarchy) {
+    // A dense helix (smooth, every segment turning): most points near the path
+    // are certified, and every certified distance is the hierarchy's, to the bit.
+    const int n = 6000;
+    Points3d v(n, 3);
+    for (int i = 0; i < n; ++i) {
+        const double phi = 4 * kPi * i / (n - 1);
+        v.row(i) << 0.02 * std::cos(phi), 0.02 * std::sin(phi), 0.01 * phi;
+    }
+    const Polyline3 path(v);
+    std::mt19937_64 rng(17);
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    int certified = 0, total = 0;
+    for (int q = 0; q < 3000; ++q) {
+        const double s_max = path.length() * (0.2 + 0.8 * u(rng));
+        const Vec3 x = path.point(s_max * u(rng)) + 0.003 * Vec3(g(rng), g(rng), g(rng));
+        Eigen::Index hint = path.nearest(x, s_max).segment;
+        hint = std::max<Eigen::Index>(0, hint - 5);
+        double d2;
+        ++total;
+        if (path.certified_distance2(x, s_max, &hint, &d2)) {
+            ++certified;
+            CHECK(d2 == path.nearest(x, s_max).distance2);
+        }
+        CHECK_CLOSE(path.nearest(x, s_max).distance, brute3(v, x, s_max), 1e-12);
+    }
+    CHECK(certified > total / 2);
+    // The clearance of a helix segment is about a quarter of the curvature
+    // radius (a^2 + c^2) / a = 0.025 m, far below the cap, and positive.
+    CHECK(path.segment_clearance(n / 2) > 0.002 && path.segment_clearance(n / 2) < 0.025);
+}
+
 TEST(evaluator3_on_planar_input_equals_the_planar_evaluator) {
     Points2d v2(5, 2);
     v2 << 0, -0.02, 0, 0, 0, 0.03, 0.02, 0.05, 0.015, 0.08;

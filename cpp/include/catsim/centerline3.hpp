@@ -12,14 +12,24 @@
 //
 // Distances: a bounding-volume hierarchy (cpp/src/segment_hierarchy.hpp, the
 // planar Polyline's method written for any dimension), short prefixes scanned.
+// Dense prefixes (more than kScanSegments segments) are first tried with a
+// tube certificate (centerline3.cpp): each segment k stores a clearance c_k
+// such that a point whose foot lies on segment k at distance <= c_k from it is
+// nearer to segment k than to any segment outside the window k-1..k+1; such a
+// point costs a few projections and three segment distances. Where it does
+// not hold (near sharp corners, far from the path) the hierarchy answers. The
+// clearances are built lazily, once (std::call_once), on the first dense
+// query; the distance mode "hierarchy" (set_distance_mode) switches the
+// certificate off, as for the planar polyline.
 // A polyline lying in a plane z = const also holds the planar Polyline of its
 // (x, y) and answers runs of points in that plane through it (with its
 // certified clearance index on dense paths): the same values, to the bit, as
 // the hierarchy (the segment distance arithmetic is the same with a zero
-// added), only faster. Points off the plane take the 3D hierarchy.
+// added), only faster.
 #pragma once
 
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <vector>
 
@@ -92,7 +102,16 @@ public:
 
     static constexpr Eigen::Index kScanSegments = Polyline::kScanSegments;
 
+    // Diagnostics of the tube certificate, for tests (each builds the clearances
+    // if they were not built yet). The certificate alone for one point: true and
+    // the squared distance when it holds (searching from segment *hint, updated).
+    bool certified_distance2(const Vec3& p, double s_max, Eigen::Index* hint, double* d2) const;
+    double segment_clearance(Eigen::Index k) const { return clearances()[static_cast<std::size_t>(k)]; }
+
 private:
+    bool certified(const Vec3& p, const Prefix& pre, Eigen::Index* hint, double* d2) const;
+    const std::vector<double>& clearances() const;
+    void build_clearances() const;
     void build_frames(const std::optional<Vec3>& reference_normal);
     Mat3 default_start_frame() const;
     void scan(const Prefix& pre, const Run& run) const;
@@ -105,6 +124,8 @@ private:
     std::unique_ptr<detail::SegmentHierarchy<3>> hierarchy_;
     std::unique_ptr<Polyline> planar_;  // the (x, y) polyline when every z is equal
     double plane_z_ = 0.0;
+    mutable std::once_flag clearance_once_;
+    mutable std::vector<double> clearance_;  // per segment, rounded down
 };
 
 }  // namespace catsim
