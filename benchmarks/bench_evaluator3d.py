@@ -14,7 +14,8 @@ Geometry and step as ``bench_evaluator.py``: a tree_a-like branch behind a 2 cm
 access segment (8 vertices) and the same geometry resampled to 10^4 vertices;
 l = 2 cm, r = 0.4 cm, E = 1e8 Pa, n = 1..4; S = 100 grid samples; K = 10^4
 candidates within ``_core.action_bounds``. Before timing the script checks that the
-3D evaluators give the 2D numbers (z = 0: 1e-12 relative; rotated: 1e-11 m).
+3D evaluators give the 2D numbers (z = 0: 1e-12 relative + 1e-16 m, a few ulps of
+the coordinates, which matters for distances of a few micrometres; rotated: 1e-11 m).
 
 Usage::
 
@@ -136,12 +137,14 @@ class Case:
             "2d_hierarchy": self.run_2d_hierarchy,
         }
 
-    def check(self) -> tuple[float, float]:
-        """Largest relative difference (z = 0) and absolute difference in m (rotated)."""
+    def check(self) -> tuple[float, float, float]:
+        """Excess of the z = 0 difference over 1e-12 relative + 1e-16 m (<= 0 when
+        within), its largest absolute difference (m), and the rotated one's (m)."""
         a, b, c = self.run_2d(), self.run_3d(), self.run_3d_rotated()
-        rel = max(float(np.max(np.abs(b[k] - a[k]) / np.abs(a[k]))) for k in a)
-        ab = max(float(np.max(np.abs(c[k] - a[k]))) for k in a)
-        return rel, ab
+        excess = max(float(np.max(np.abs(b[k] - a[k]) - 1e-12 * np.abs(a[k]) - 1e-16)) for k in a)
+        ab3 = max(float(np.max(np.abs(b[k] - a[k]))) for k in a)
+        abr = max(float(np.max(np.abs(c[k] - a[k]))) for k in a)
+        return excess, ab3, abr
 
     def seconds(self, name: str) -> float:
         return statistics.median(self.times[name])
@@ -171,15 +174,14 @@ def main(argv: list[str] | None = None) -> int:
         f"step: l = 2 cm, S = {SAMPLES} grid samples, K = {K} candidates, one thread, "
         f"{reps} interleaved repetitions, median reported"
     )
-    worst_rel = worst_abs = 0.0
-    for case in cases:
-        rel, ab = case.check()
-        worst_rel, worst_abs = max(worst_rel, rel), max(worst_abs, ab)
-    assert worst_rel <= 1e-12, f"3D (z = 0) differs from 2D by {worst_rel} relative"
-    assert worst_abs <= 1e-11, f"3D (rotated) differs from 2D by {worst_abs} m"
+    checks = [case.check() for case in cases]
+    excess = max(c[0] for c in checks)
+    flat, rotated = max(c[1] for c in checks), max(c[2] for c in checks)
+    assert excess <= 0.0, "3D (z = 0) differs from 2D by more than 1e-12 relative + 1e-16 m"
+    assert rotated <= 1e-11, f"3D (rotated) differs from 2D by {rotated} m"
     print(
-        f"check: 3D z=0 equals 2D to {worst_rel:.1e} relative; "
-        f"3D rotated to {worst_abs:.1e} m (limits 1e-12, 1e-11 m)"
+        f"check: 3D z=0 equals 2D to 1e-12 relative + 1e-16 m (largest difference "
+        f"{flat:.1e} m); 3D rotated to {rotated:.1e} m (limit 1e-11 m)"
     )
     print()
     for case in cases:  # warm-up (the dense path's clearance index is built here)

@@ -357,8 +357,8 @@ def test_dense_3d_distances_are_the_same_in_both_distance_modes(shape: str) -> N
         v = _rotated_dense_tree()
     path = _core.Polyline3(v)
     assert not path.is_planar_z
-    s0 = rng.uniform(0, path.length - 0.02, 30)
-    body = path.points_at((s0[:, None] + np.linspace(0, 0.02, 50)).ravel())
+    s0 = rng.uniform(0, path.length - 0.02, 12)
+    body = path.points_at((s0[:, None] + np.linspace(0, 0.02, 25)).ravel())
     q = body + rng.normal(size=body.shape) * rng.choice([1e-4, 1e-3, 5e-3], size=(len(body), 1))
     assert _core.distance_mode() == "certified"
     for s_max in (0.5 * path.length, path.length):

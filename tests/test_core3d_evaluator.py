@@ -104,8 +104,10 @@ def test_planar_input_gives_the_2d_evaluators_numbers(geometry: str, motion: str
         b = e3.evaluate(
             moments, depth, 0.0, np.append(base, 0.0), planar_frame(heading), target, samples, u
         )
+        # 1e-12 relative; the 1e-16 m floor (a few ulps of the 0.1 m coordinates)
+        # only matters for bodies lying within micrometres of the path.
         for key in KEYS:
-            np.testing.assert_allclose(b[key], a[key], rtol=1e-12, atol=0, err_msg=key)
+            np.testing.assert_allclose(b[key], a[key], rtol=1e-12, atol=1e-16, err_msg=key)
 
 
 @pytest.mark.parametrize("geometry", ["tree", "dense"])

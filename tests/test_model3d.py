@@ -58,6 +58,9 @@ def test_two_sections_zero_and_ninety_in_cm_by_hand() -> None:
     np.testing.assert_allclose(frame[:, 2], [0, 1, 0], atol=1e-14)
     shape = cat.shape([moment, moment], s=[0.0, 1.0, 2.0], base=(1.0, 2.0, 3.0), frame=np.eye(3))
     np.testing.assert_allclose(shape, [[1, 2, 3], [1 + rho, 2, 3 + rho], tip], rtol=1e-12)
+    # A record's frame: 9 floats, row by row.
+    flat = cat.tip([moment, moment], base=(1.0, 2.0, 3.0), frame=tuple(np.eye(3).ravel()))[0]
+    assert np.array_equal(flat, tip)
     frames = cat.frames([moment, moment], s=[2.0], base=(1.0, 2.0, 3.0), frame=np.eye(3))
     np.testing.assert_allclose(frames[0], frame, atol=1e-14)
 

@@ -231,6 +231,89 @@ def test_polyline_distance_any_query(v: np.ndarray, x: float, y: float, s_max: f
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-10)
 
 
+# ------------------------------------------------------------------------ Polyline3
+
+
+def segment_lengths3(v: np.ndarray) -> list[float]:
+    return [float(np.linalg.norm(v[i + 1] - v[i])) for i in range(len(v) - 1)]
+
+
+def reverses(v: np.ndarray) -> bool:
+    """Whether some vertex turns back by (nearly) 180 degrees (1 + cos <= 1e-9)."""
+    d = np.diff(v, axis=0)
+    n = np.linalg.norm(d, axis=1)
+    if len(d) < 2 or not np.all(n > 0):
+        return False
+    t = d / n[:, None]
+    return bool(np.any(1.0 + np.einsum("ij,ij->i", t[:-1], t[1:]) <= 1e-9))
+
+
+vertex_arrays3 = st.integers(0, 40).flatmap(
+    lambda n: hnp.arrays(np.float64, (n, 3), elements=st.one_of(st.floats(-1e3, 1e3), any_float))
+)
+
+
+@PROPERTY
+@given(vertex_arrays3)
+def test_polyline3_any_vertices(v: np.ndarray) -> None:
+    """A clear refusal, or a finite length and orthonormal right-handed frames."""
+    try:
+        p = _core.Polyline3(v)
+    except ValueError as exc:
+        assert "vert" in str(exc) or "reverses" in str(exc), str(exc)
+        moderate = (
+            bool(np.all(np.isfinite(v)))
+            and len(v) >= 2
+            and float(np.max(np.abs(v))) < 1e150
+            and min(segment_lengths3(v)) > 1e-150
+            and not reverses(v)
+        )
+        assert not moderate, f"moderate polyline refused: {exc}"
+        return
+    assert p.length == pytest.approx(math.fsum(segment_lengths3(v)), rel=1e-12, abs=0.0)
+    frames = p.frames_at(p.arc_lengths)
+    assert np.all(np.isfinite(frames))
+    np.testing.assert_allclose(
+        np.einsum("kji,kjl->kil", frames, frames),
+        np.tile(np.eye(3), (len(frames), 1, 1)),
+        atol=1e-9,
+    )
+    assert np.all(np.linalg.det(frames) > 0)
+
+
+moderate_vertices3 = st.integers(2, 60).flatmap(
+    lambda n: hnp.arrays(np.float64, (n, 3), elements=st.floats(-100.0, 100.0, width=32))
+)
+
+
+@PROPERTY
+@given(
+    moderate_vertices3,
+    hnp.arrays(
+        np.float64, st.tuples(st.integers(0, 20), st.just(3)), elements=st.floats(-300, 300)
+    ),
+    st.floats(-0.2, 1.2),
+    st.sampled_from(["certified", "hierarchy"]),
+)
+def test_polyline3_distance_equals_brute_force(
+    v: np.ndarray, points: np.ndarray, fraction: float, mode: str
+) -> None:
+    """3D distances to random prefixes equal brute force, in both distance modes."""
+    assume(all(length > 0.0 for length in segment_lengths3(v)) and not reverses(v))
+    p = _core.Polyline3(v)
+    s_max = fraction * p.length
+    before = _core.distance_mode()
+    _core.set_distance_mode(mode)
+    try:
+        got = p.distance(points, s_max)
+    finally:
+        _core.set_distance_mode(before)
+    expected = reference.reference_prefix_distance3(v, points, s_max)
+    assert got.shape == (len(points),) and np.all(np.isfinite(got))
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-10)
+    assert np.array_equal(got, p.distance(points, s_max)), "the two modes differ"
+
+
 # ------------------------------------------------------------------------ ArcChain
 
 
@@ -398,6 +481,54 @@ def test_step_evaluator_any_actions(actions: np.ndarray, motion: str, threads: i
     want = reference.reference_evaluate(
         LENGTHS, EI, PATH, MOMENTS, DEPTH, BASE, HEADING, TARGET, SAMPLES, actions[good],
         1.0, motion,
+    )  # fmt: skip
+    for key in keys:
+        np.testing.assert_allclose(out[key][good], want[key], rtol=1e-9, atol=1e-10, err_msg=key)
+
+
+PATH3 = np.column_stack([PATH, np.linspace(0.0, 0.02, len(PATH)) ** 2 * 10.0])
+DIRECTIONS = f64([0.3, 2.0])
+action_batches3 = st.one_of(
+    hnp.arrays(np.float64, st.tuples(st.integers(0, 8), st.just(4)), elements=action_element),
+    hnp.arrays(hnp.scalar_dtypes(), hnp.array_shapes(min_dims=0, max_dims=3, max_side=5)),
+)
+
+
+@PROPERTY
+@given(action_batches3, st.sampled_from(["rail", "straight"]), st.integers(1, 3), st.floats(-4, 4))
+def test_step_evaluator3_any_actions(
+    actions: np.ndarray, motion: str, threads: int, roll: float
+) -> None:
+    """3D with roll: a clear refusal, or finite outputs equal to the 3D reference."""
+    path = _core.Polyline3(PATH3, f64([1.0, 0.0, 0.0]))
+    chain = _core.ArcChain(LENGTHS, EI, DIRECTIONS)
+    ev = _core.StepEvaluator3(chain, path, 1.0, motion, True)
+    point = path.points_at(f64([DEPTH]))[0]
+    c, s = math.cos(roll), math.sin(roll)
+    frame = path.frames_at(f64([DEPTH]))[0] @ f64([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    try:
+        out = ev.evaluate(MOMENTS, DEPTH, roll, point, frame, TARGET, SAMPLES, actions, threads)
+    except TypeError as exc:
+        assert "actions" in str(exc) and actions.dtype != np.float64
+        return
+    except ValueError as exc:
+        assert "actions" in str(exc), str(exc)
+        wellformed = actions.dtype == np.float64 and actions.ndim == 2 and actions.shape[1] == 4
+        assert not (wellformed and np.all(np.abs(actions) < 1e3)), f"refused: {exc}"
+        return
+    assert actions.dtype == np.float64 and actions.shape[1:] == (4,)
+    keys = ("objective", "d_tip", "d_body_mean", "d_body_max")
+    for key in keys:
+        assert out[key].shape == (len(actions),) and np.all(np.isfinite(out[key])), key
+    m = MOMENTS + actions[:, :2]
+    turning = np.abs(m) / EI * LENGTHS
+    good = np.all((m == 0.0) | (turning > 1e-4), axis=1) & (turning.sum(axis=1) < 1e3)
+    good &= (np.abs(actions[:, 2]) < 1.0) & (np.abs(actions[:, 3]) < 1e3)
+    if not np.any(good):
+        return
+    want = reference.reference_evaluate3(
+        LENGTHS, EI, DIRECTIONS, PATH3, f64([1.0, 0.0, 0.0]), MOMENTS, DEPTH, roll, point, frame,
+        TARGET, SAMPLES, actions[good], 1.0, motion, True,
     )  # fmt: skip
     for key in keys:
         np.testing.assert_allclose(out[key][good], want[key], rtol=1e-9, atol=1e-10, err_msg=key)

@@ -21,8 +21,6 @@ constexpr double kReversal = 1e-12;
 // past the first vertex off the first segment's line (method.md section 7:
 // "the first centimetres").
 constexpr double kPlaneWindow = 0.02;  // m
-// Largest clearance, in median segment lengths (build_clearances).
-constexpr double kClearanceCap = 256.0;
 
 Vec3 unit_orthogonal(const Vec3& v, const Vec3& t) {
     const Vec3 w = v - v.dot(t) * t;
@@ -250,9 +248,12 @@ void Polyline3::scan(const Prefix& pre, const Run& run) const {
 // Stored bound. For segment j, g >= D_kj^2 / (2 max(rho(a_j), rho(b_j))), with
 // D_kj the segment-to-segment distance (rho is convex along a segment, so its
 // maximum is at an end); collinear continuations (rho = 0) never limit c_k.
-// Since rho <= D, g >= D / 2: a hierarchy node whose box is 2 c away from
-// segment k's box cannot lower c below c, which prunes the search. The stored
-// clearance is this bound rounded down by 1e-6 relative (rounding of D and rho).
+// The search visits the hierarchy best first, by a lower bound of g over a
+// node (its box's distance from segment k's box bounds D from below; rho at its
+// chord's ends plus its capsule radius bounds rho from above; and g >= D / 2
+// since rho <= D), and stops at the first node that cannot lower c_k. The
+// stored clearance is the bound rounded down by 1e-6 relative (rounding of D
+// and rho), capped at a quarter of the path's extent.
 //
 // A certified point's distance is the least of the window's three segment
 // distances, computed with the hierarchy's arithmetic: the hierarchy's value.
@@ -292,13 +293,9 @@ void Polyline3::build_clearances() const {
         const double w = vertices_.col(c).maxCoeff() - vertices_.col(c).minCoeff();
         extent2 += w * w;
     }
-    // Clearances are capped at 256 median segment lengths (and the extent): the
-    // search for c_k visits about c_k / (segment length) segments per nearby
-    // piece of the path, and body samples farther than the cap from the path
-    // take the hierarchy, which is exact too.
-    std::vector<double> lengths(segment_lengths_.data(), segment_lengths_.data() + ns);
-    std::nth_element(lengths.begin(), lengths.begin() + ns / 2, lengths.end());
-    const double cap = std::min(std::sqrt(extent2), kClearanceCap * lengths[static_cast<std::size_t>(ns / 2)]);
+    // Clearances are capped at a quarter of the extent (as the planar index's):
+    // body samples farther than that from the path take the hierarchy.
+    const double cap = 0.25 * std::sqrt(extent2);
     for (Eigen::Index k = 0; k < ns; ++k) {
         const Vec3 a = vertices_.row(k).transpose(), b = vertices_.row(k + 1).transpose();
         const Vec3 d = directions_.row(k).transpose();
@@ -320,24 +317,23 @@ void Polyline3::build_clearances() const {
         for (Eigen::Index j : {k - 2, k + 2, k - 3, k + 3})
             if (j >= 0 && j < ns) consider(j);
         using Node = detail::SegmentHierarchy<3>::Node;
-        hierarchy_->traverse(
+        hierarchy_->best_first(
             [&](const Node& node) {
-                // Lower bound of D over the node: its box's distance from segment k's box.
+                // Lower bound of g over the node: D >= its box's distance from
+                // segment k's box, rho <= rho at its chord's ends (rho is convex
+                // along the chord) plus the capsule radius, and g >= D / 2.
                 double gap2 = 0.0;
                 for (int c = 0; c < 3; ++c) {
                     const auto u = static_cast<std::size_t>(c);
                     const double g = std::max({node.lo[u] - hi[c], 0.0, lo[c] - node.hi[u]});
                     gap2 += g * g;
                 }
-                if (std::sqrt(gap2) >= 2.0 * clear) return false;  // g >= D / 2
-                // Upper bound of rho over the node: its chord's ends (rho is convex
-                // along the chord) plus the capsule radius.
                 const Vec3 o(node.origin[0], node.origin[1], node.origin[2]);
                 const Vec3 e = o + node.chord_len * Vec3(node.unit[0], node.unit[1], node.unit[2]);
                 const double r = (std::max(rho(o), rho(e)) + node.radius) * (1.0 + 1e-12);
-                return !(gap2 >= 2.0 * r * clear);  // g >= D^2 / (2 rho) >= clear: nothing to lower
+                return std::max(0.5 * std::sqrt(gap2), gap2 / (2.0 * r));
             },
-            consider);
+            consider, clear);
         clearance_[static_cast<std::size_t>(k)] = clear * (1.0 - 1e-6);
     }
 }

@@ -20,6 +20,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -164,6 +165,34 @@ public:
             }
             stack[top++] = node.right;
             stack[top++] = node.left;
+        }
+    }
+
+    // Best first: nodes in increasing order of bound(node) (a lower bound of what
+    // their segments can contribute), leaf(i) for the segments of each leaf,
+    // stopping at the first node whose bound is >= `limit` (which leaf() may lower).
+    template <class Bound, class Leaf>
+    void best_first(Bound&& bound, Leaf&& leaf, const double& limit) const {
+        std::vector<std::pair<double, std::int32_t>> heap;
+        auto later = [](const auto& a, const auto& b) { return a.first > b.first; };
+        heap.emplace_back(bound(nodes_[0]), 0);
+        while (!heap.empty()) {
+            std::pop_heap(heap.begin(), heap.end(), later);
+            const auto [b, index] = heap.back();
+            heap.pop_back();
+            if (!(b < limit)) break;
+            const Node& node = nodes_[static_cast<std::size_t>(index)];
+            if (node.left < 0) {
+                for (std::int32_t i = node.first; i < node.last; ++i) leaf(static_cast<Eigen::Index>(i));
+                continue;
+            }
+            for (const std::int32_t child : {node.left, node.right}) {
+                const double cb = bound(nodes_[static_cast<std::size_t>(child)]);
+                if (cb < limit) {
+                    heap.emplace_back(cb, child);
+                    std::push_heap(heap.begin(), heap.end(), later);
+                }
+            }
         }
     }
 

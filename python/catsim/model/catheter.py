@@ -260,8 +260,9 @@ class Catheter:
         heading : float
             Base heading in radians from +x, counter-clockwise (2D; for a 3D base
             without ``frame``, the frame of this heading in the plane z = const).
-        frame : array_like, shape (3, 3), optional
-            Base frame, columns [e1 e2 t] (roll included); needs a 3D ``base``.
+        frame : array_like, shape (3, 3) or (9,), optional
+            Base frame, columns [e1 e2 t] (roll included), or its 9 entries row by
+            row (``StepRecord.base_frame``); needs a 3D ``base``.
 
         Returns
         -------
@@ -350,6 +351,9 @@ class Catheter:
             c, s = math.cos(h), math.sin(h)
             rot = np.array([[-s, 0.0, c], [c, 0.0, s], [0.0, 1.0, 0.0]])
         else:
+            flat = np.asarray(frame) if isinstance(frame, (list, tuple, np.ndarray)) else frame
+            if np.ndim(flat) == 1 and np.size(flat) == 9:  # a record's row-major 9 floats
+                frame = np.reshape(np.asarray(flat), (3, 3))
             rot = finite_array(frame, "frame", (3, 3))
             off = float(np.max(np.abs(rot.T @ rot - np.eye(3))))
             if not (off <= 1e-9 and np.linalg.det(rot) > 0):
