@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from catsim import _core
-from catsim._checks import did_you_mean, finite_array, finite_scalar, integer, positive
+from catsim._checks import finite_array, finite_scalar, integer, positive
+from catsim.bending import pattern_directions
 from catsim.units import bending_stiffness, cm_to_m, m_to_cm
 
 if TYPE_CHECKING:
@@ -28,12 +29,12 @@ if TYPE_CHECKING:
 #: Most sections a catheter may have (far above any actuator count in use).
 MAX_SECTIONS = 10_000
 
-#: Named bending-direction patterns (method.md section 7 and issue 10).
-BENDING_PATTERNS = ("planar", "alternating", "helical")
-
 
 def bending_directions(pattern: str | Sequence[float], n: int) -> tuple[float, ...]:
     """Bending direction (degrees) of each of ``n`` sections for a named pattern.
+
+    The rule is :func:`catsim.bending.pattern_directions`; this checks ``n`` and, for a
+    list of degrees, that its values are finite.
 
     Parameters
     ----------
@@ -50,18 +51,7 @@ def bending_directions(pattern: str | Sequence[float], n: int) -> tuple[float, .
     """
     count = integer(n, "n", 1, MAX_SECTIONS)
     if isinstance(pattern, str):
-        if pattern == "planar":
-            return (0.0,) * count
-        if pattern == "alternating":
-            return tuple(90.0 * (i % 2) for i in range(count))
-        if pattern == "helical":
-            return tuple(90.0 * (i % 4) for i in range(count))
-        hint = did_you_mean(pattern, BENDING_PATTERNS)
-        raise ValueError(
-            f"bending pattern {pattern!r} is not one of {', '.join(BENDING_PATTERNS)}"
-            + (f" (did you mean {hint!r}?)" if hint else "")
-            + ", nor a list of degrees"
-        )
+        return pattern_directions(pattern, count)
     return _directions(pattern, count)
 
 
