@@ -7,15 +7,21 @@ returns a matplotlib
 canvas directly, without :mod:`matplotlib.pyplot`: no screen, no global state.
 
 * :func:`plot_tree` -- the vessel with each branch coloured by the smallest
-  actuator count that tracks it (grey: none).
+  actuator count that tracks it (grey: none), lumen walls where it has radii.
 * :func:`plot_shapes` -- catheter shapes at every k-th step over the centerline.
 * :func:`plot_plan` -- moments, insertion depth and distances per step, with the
   thresholds.
 * :func:`animate_branch` -- a GIF of the catheter moving along a branch.
 * :func:`make_figures` -- all of the above, as PNG and SVG files.
+* :func:`catsim.plotting.html.write_html` -- one self-contained interactive page
+  (plotly): the vessel in 3D, a slider over the plan, dropdowns for branch and design.
+
+A 2D run draws one x-y panel per geometry figure; a 3D run draws the x-y, x-z and y-z
+projections and a 3D axes view (:mod:`~catsim.plotting.views`).
 
 Modules: :mod:`~catsim.plotting.style`, :mod:`~catsim.plotting.tree`,
 :mod:`~catsim.plotting.geometry` (what a trajectory's figures draw),
+:mod:`~catsim.plotting.views` (2D panel or 3D projections, lumen walls),
 :mod:`~catsim.plotting.shapes`, :mod:`~catsim.plotting.plan`.
 
 Figures draw the records: a catheter shape is the arc chain of a step's recorded
@@ -31,15 +37,19 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from catsim.io.results import RunResults
-from catsim.plotting.geometry import TrajectoryGeometry, trajectory_geometry
+from catsim.plotting.geometry import TrajectoryGeometry, build_geometry, trajectory_geometry
 from catsim.plotting.plan import plot_plan
-from catsim.plotting.shapes import animate_branch, plot_shapes
+from catsim.plotting.shapes import animate_branch, animate_geometry, draw_shapes, plot_shapes
 from catsim.plotting.style import style
-from catsim.plotting.tree import first_success, plot_tree
+from catsim.plotting.tree import draw_tree, first_success, plot_tree
 
 __all__ = [
     "TrajectoryGeometry",
     "animate_branch",
+    "animate_geometry",
+    "build_geometry",
+    "draw_shapes",
+    "draw_tree",
     "first_success",
     "make_figures",
     "plot_plan",

@@ -23,7 +23,9 @@ def plot_plan(data: RunResults, n: int, branch: str) -> Figure:
     Three panels over the step index: the moment of each actuator (N·m); the
     insertion depth (left axis) and the insertion step (right axis), in cm; d_tip,
     d_body_mean and d_body_max (cm) with the tip and body thresholds as horizontal
-    lines. At a failing step the best distances found are marked with crosses.
+    lines. At a failing step the best distances found are marked with crosses. A run
+    with base roll (3D, ``roll_deg`` recorded and not all zero) gets a fourth panel:
+    the accumulated roll and the roll change per step (degrees).
     """
     track = data.track(n, branch)
     tracking = data.scenario["tracking"]
@@ -37,10 +39,17 @@ def plot_plan(data: RunResults, n: int, branch: str) -> Figure:
         [np.zeros((1, int(n))), np.array([s.moments for s in track.steps]).reshape(-1, int(n))]
     )
     depth = np.concatenate([[0.0], [s.depth for s in track.steps]])
+    roll = np.array([float(getattr(s, "roll_deg", 0.0) or 0.0) for s in track.steps])
+    has_roll = bool(np.any(roll != 0.0))
     outside: dict[str, Any] = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "frameon": False}
     with style():
-        fig = figure(figsize=(7.5, 6.5))
-        ax_m, ax_d, ax_e = fig.subplots(3, 1, sharex=True)
+        if has_roll:
+            fig = figure(figsize=(7.5, 8.2))
+            ax_m, ax_d, ax_e, ax_r = fig.subplots(4, 1, sharex=True)
+            _roll_panel(ax_r, steps0, roll, track.steps, outside)
+        else:
+            fig = figure(figsize=(7.5, 6.5))
+            ax_m, ax_d, ax_e = fig.subplots(3, 1, sharex=True)
         colours = matplotlib.colormaps["tab10"]
         for i in range(int(n)):
             ax_m.plot(
@@ -102,13 +111,25 @@ def plot_plan(data: RunResults, n: int, branch: str) -> Figure:
             ax_e.plot(
                 [], [], "x", color="k", ms=7, mew=2, label=f"best found at failing step {f.step}"
             )
-            for ax in (ax_m, ax_d, ax_e):
+            for ax in (ax_m, ax_d, ax_e, *((ax_r,) if has_roll else ())):
                 ax.axvline(f.step, color="crimson", lw=0.8, alpha=0.6)
         ax_e.set_ylim(bottom=0.0)
         ax_e.set_ylabel("distance (cm)")
-        ax_e.set_xlabel("step")
+        (ax_r if has_roll else ax_e).set_xlabel("step")
         ax_e.legend(**outside)
         last = max(track.n_targets, 1)
         ax_e.set_xlim(-0.6, last + 0.6)
         ax_e.xaxis.get_major_locator().set_params(integer=True)
     return fig
+
+
+def _roll_panel(
+    ax: Any, steps0: np.ndarray, roll: np.ndarray, steps: list[Any], outside: dict[str, Any]
+) -> None:
+    """Accumulated roll α (line, step 0: 0) and roll change Δα per step (bars), degrees."""
+    change = [float(getattr(s, "roll_change_deg", 0.0) or 0.0) for s in steps]
+    ax.bar(steps0[1:], change, width=0.6, color="0.75", label="roll change Δα")
+    ax.plot(steps0, np.concatenate([[0.0], roll]), "-o", ms=2.5, lw=1.2, color="C4", label="roll α")
+    ax.axhline(0.0, color="0.3", lw=0.6)
+    ax.set_ylabel("roll (deg)")
+    ax.legend(**outside)
