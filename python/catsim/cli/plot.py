@@ -17,11 +17,18 @@ EPILOG = """\
 writes into DIR/figures (or --out): tree.png/.svg (branches coloured by the first
 actuator count that tracks them), shapes_n<N>_<ID>.png/.svg (catheter shapes over
 the centerline), plan_n<N>_<ID>.png/.svg (moments, depth, distances per step), and
-with --animate animation_n<N>_<ID>.gif.
+with --animate animation_n<N>_<ID>.gif. A 3D run draws each geometry figure as the
+x-y, x-z and y-z projections and a 3D view; lumen walls are drawn where the vessel
+has radii.
+
+--html [OUT] writes instead one self-contained interactive page (default
+DIR/figures/catsim.html; needs plotly: pip install catsim[html]): turn the vessel
+in 3D, step through the plan with a slider, switch branch and design.
 
 examples:
   catsim plot results/a
   catsim plot results/a --branch 01101 --actuators 2 --every 5 --animate 01101
+  catsim plot results/a --html
 """
 
 
@@ -58,6 +65,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="also write a GIF of the catheter moving along this branch",
     )
     p.add_argument("--out", metavar="DIR2", help="figure folder (default DIR/figures)")
+    p.add_argument(
+        "--html",
+        nargs="?",
+        const="",
+        metavar="OUT",
+        help="write one interactive page (plotly) instead of the figures, to OUT "
+        "(default: catsim.html in the figure folder)",
+    )
 
 
 def _default_trajectory(results: RunResults, args: argparse.Namespace) -> tuple[int, str] | None:
@@ -104,6 +119,11 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from catsim import plotting
 
     out = Path(args.out) if args.out else results.folder / "figures"
+    if args.html is not None:
+        from catsim.plotting.html import write_html
+
+        print(write_html(results, Path(args.html) if args.html else out / "catsim.html"))
+        return EXIT_OK
     picked = _default_trajectory(results, args)
     if picked is None:
         written = plotting.save_figure(plotting.plot_tree(results), out / "tree")

@@ -1,0 +1,188 @@
+"""``catsim plot DIR --html``: one self-contained interactive page of a run (plotly).
+
+The page holds the vessel in a 3D scene the user turns with the mouse (a 2D run lies
+in z = 0), a slider over the steps of the plan (catheter shape, tip, target, moments
+and distances at that step) and dropdowns for the branch and the design (actuator
+count, and bending pattern where the run has several). plotly.js is inlined: the page
+works offline. Everything drawn is read from the run's records through
+:func:`~catsim.plotting.geometry.trajectory_geometry`, like the static figures.
+
+plotly is an optional dependency (``pip install catsim[html]``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from catsim.errors import CatsimError
+from catsim.io.results import RunResults
+from catsim.plotting.geometry import TrajectoryGeometry, trajectory_geometry
+from catsim.plotting.tree import design_label
+from catsim.plotting.views import as_dim, tube_surface
+
+__all__ = ["page_data", "write_html"]
+
+#: Significant digits of the coordinates written into the page (cm).
+DIGITS = 6
+
+
+def _plotly() -> Any:
+    try:
+        import plotly.offline
+    except ImportError:
+        raise CatsimError(
+            "the interactive page needs the plotly package: pip install catsim[html] "
+            "(or pip install plotly)",
+            field="--html",
+        ) from None
+    return plotly.offline
+
+
+def _num(x: float) -> float | None:
+    """A JSON number (None for NaN / inf), rounded to :data:`DIGITS` significant digits."""
+    x = float(x)
+    return float(f"{x:.{DIGITS}g}") if math.isfinite(x) else None
+
+
+def _xyz(points: NDArray[np.float64]) -> list[list[float | None]]:
+    """(N, 2 or 3) points as [xs, ys, zs] (z = 0 for 2D), NaN rows as gaps (null)."""
+    pts = as_dim(np.atleast_2d(points), 3)
+    return [[_num(v) for v in pts[:, k]] for k in range(3)]
+
+
+def _gapped(lines: list[NDArray[np.float64]]) -> list[list[float | None]]:
+    """Several polylines as one trace: rows of NaN between them."""
+    parts: list[NDArray[np.float64]] = []
+    for line in lines:
+        parts += [as_dim(line, 3), np.full((1, 3), np.nan)]
+    return _xyz(np.vstack(parts)) if parts else [[], [], []]
+
+
+def _trajectory(geo: TrajectoryGeometry) -> dict[str, Any]:
+    track = geo.track
+    steps = []
+    for t, shape in enumerate(geo.shapes):
+        rec = track.steps[t - 1] if t > 0 else None
+        steps.append(
+            {
+                "shape": _xyz(shape),
+                "tip": _xyz(geo.tips[t]),
+                "base": _xyz(geo.bases[t]),
+                "target": _xyz(geo.targets[t - 1]) if rec is not None else None,
+                "moments": [_num(m) for m in (rec.moments if rec else [0.0] * track.n_actuators)],
+                "depth": _num(rec.depth) if rec else 0.0,
+                "insertion_step": _num(rec.insertion_step) if rec else None,
+                "target_arc": _num(rec.target_arc) if rec else None,
+                "d_tip": _num(rec.d_tip) if rec else None,
+                "d_body_mean": _num(rec.d_body_mean) if rec else None,
+                "d_body_max": _num(rec.d_body_max) if rec else None,
+                "roll_deg": _num(getattr(rec, "roll_deg", 0.0) or 0.0) if rec else 0.0,
+            }
+        )
+    lumen = None
+    if geo.radius is not None:
+        tube = tube_surface(as_dim(geo.centerline, 3), geo.radius, around=16)
+        lumen = [[[_num(v) for v in row] for row in tube[..., k]] for k in range(3)]
+    f = track.failure
+    if track.success:
+        outcome = "success"
+    elif f is not None:
+        outcome = f"failed at step {f.step} (broken: {', '.join(f.broken) or 'none'})"
+    else:
+        outcome = "interrupted" if track.interrupted else "incomplete"
+    failure = geo.failure_point
+    narrow = geo.impassable_point
+    return {
+        "centerline": _xyz(geo.centerline),
+        "access": _xyz(geo.access),
+        "targets": _xyz(geo.targets),
+        "lumen": lumen,
+        "failure": None if failure is None else _xyz(failure),
+        "impassable": None if narrow is None else _xyz(narrow),
+        "narrowest_cm": None if narrow is None else _num(float(geo.radius[geo.narrow].min())),  # type: ignore[index]
+        "n_targets": track.n_targets,
+        "outcome": outcome,
+        "steps": steps,
+    }
+
+
+def _design_key(key: Any) -> str:
+    return "-".join(str(k) for k in key) if isinstance(key, tuple) else str(key)
+
+
+def page_data(data: RunResults, samples: int = 41) -> dict[str, Any]:
+    """Everything the page shows, as JSON-ready data (coordinates in cm, z = 0 in 2D).
+
+    ``trajectories`` maps ``"<design>|<branch>"`` to the trajectory's centerline,
+    lumen tube (or None), targets, outcome and per step (step 0 = the initial state)
+    the catheter shape, tip, base, target, moments, depth and distances.
+    """
+    scenario = data.build_scenario()
+    tracking = scenario.tracking
+    designs = []
+    trajectories: dict[str, Any] = {}
+    dim = 2
+    for key in sorted(data.tracks):
+        dkey = _design_key(key)
+        designs.append({"key": dkey, "label": design_label(key)})
+        n = key[0] if isinstance(key, tuple) else key
+        for branch, track in data.tracks[key].items():
+            geo = trajectory_geometry(data, n, branch, samples=samples, track=track)
+            dim = max(dim, geo.dim)
+            trajectories[f"{dkey}|{branch}"] = _trajectory(geo)
+    default = data.default_actuators
+    return {
+        "title": f"{scenario.name}: {len(scenario.vessel.branches)} branches",
+        "dim": dim,
+        "vessel": _gapped([np.asarray(s.points) for s in scenario.vessel.segments]),
+        "designs": designs,
+        "branches": list(data.branch_ids),
+        "default_design": _design_key(default),
+        "default_branch": data.branch_ids[0],
+        "tip_threshold_cm": _num(tracking.tip_threshold_cm),
+        "body_threshold_cm": _num(tracking.body_threshold_cm),
+        "trajectories": trajectories,
+    }
+
+
+def write_html(data: RunResults, path: str | Path) -> Path:
+    """Write the interactive page of ``data`` to ``path`` (one file, plotly.js inlined).
+
+    Raises
+    ------
+    CatsimError
+        When plotly is not installed (it says how to install it).
+    """
+    offline = _plotly()
+    content = json.dumps(page_data(data), separators=(",", ":"), allow_nan=False)
+    # "</" may not appear inside a <script> element.
+    content = content.replace("</", "<\\/")
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    page = (
+        _template()
+        .replace("@@TITLE@@", _escape(data.build_scenario().name))
+        .replace("@@PLOTLY@@", offline.get_plotlyjs())
+        .replace("@@DATA@@", content)
+    )
+    out.write_text(page, encoding="utf-8")
+    return out
+
+
+def _template() -> str:
+    """The page (``page.html`` next to this module). ``@@TITLE@@``, ``@@PLOTLY@@``
+    (plotly.js) and ``@@DATA@@`` (the JSON of :func:`page_data`) are replaced when the
+    page is written. Its script draws with ``Plotly.react`` on every change of the
+    dropdowns or the slider; ``uirevision`` keeps the user's camera across redraws."""
+    return resources.files("catsim.plotting").joinpath("page.html").read_text(encoding="utf-8")
+
+
+def _escape(text: str) -> str:
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
