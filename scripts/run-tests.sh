@@ -29,4 +29,15 @@ CATSIM_ASAN_BUILD_DIR=build/asan PYTHON="$PYTHON" JOBS="$JOBS" scripts/asan-pyte
 
 echo "== install catsim and run pytest"
 "$PYTHON" -m pip install --quiet ".[test]"
+
+# --- headless browser check (figures helper) -----------------------------------------
+# tests/test_html.py renders the interactive page (catsim plot --html) in headless
+# Chromium via selenium (both from the test extra / .ci/run). Say up front what is
+# missing: under CI=true that test fails without a browser, locally it skips.
+if command -v chromium >/dev/null 2>&1 && [ -x /usr/bin/chromedriver ]; then
+  echo "== headless browser: $(chromium --version 2>/dev/null | head -n 1)"
+else
+  echo "== headless browser: chromium / chromium-driver missing (apt-get install chromium chromium-driver)"
+fi
+# --------------------------------------------------------------------------------------
 "$PYTHON" -m pytest
