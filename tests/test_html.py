@@ -71,6 +71,7 @@ def test_page_data_is_the_records(run: Path, raw: dict[str, Any]) -> None:
     assert data["dim"] == 2 and data["branches"] == raw["branch_ids"]
     assert [d["key"] for d in data["designs"]] == ["1", "2"]
     assert data["default_design"] == "2"  # the selected design
+    assert data["default_branch"] == raw["branch_ids"][0]
     for n in ("1", "2"):
         for b in raw["branch_ids"]:
             steps = raw["tracks"][n][b]["steps"]
@@ -89,6 +90,43 @@ def test_page_data_is_the_records(run: Path, raw: dict[str, Any]) -> None:
                 )
                 assert set(shown["shape"][2]) == {0.0}
                 assert shown["d_tip"] == pytest.approx(rec["d_tip"], rel=1e-5, abs=1e-12)
+
+
+def _page_json(path: Path) -> dict[str, Any]:
+    text = path.read_text(encoding="utf-8")
+    (found,) = re.findall(r'<script id="catsim-data" type="application/json">(.*?)</script>', text)
+    return json.loads(found)
+
+
+def test_page_opens_at_the_asked_trajectory(run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "p.html"
+    assert main(["plot", str(run), "--html", str(out), "--actuators", "1", "--branch", "11"]) == 0
+    content = _page_json(out)
+    assert (content["default_design"], content["default_branch"]) == ("1", "11")
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--every", "3"], "--every = 3: --every applies to the figures; --html writes"),
+        (["--animate", "00"], '--animate = "00": --animate applies to the figures'),
+        (["--branch", "zz"], "no branch 'zz' (branches with 2 actuators: '00', '01', '10', '11')"),
+        (["--actuators", "7"], "no trajectories with 7 actuators (actuator counts here: 1, 2)"),
+    ],
+)
+def test_bad_html_arguments(
+    run: Path, capsys: pytest.CaptureFixture[str], extra: list[str], message: str
+) -> None:
+    assert main(["plot", str(run), "--html", str(run / "bad.html"), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not (run / "bad.html").exists()
+
+
+def test_html_out_that_cannot_be_written(run: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plot", str(run), "--html", str(run)]) == 2
+    assert f'--html = "{run}": is a folder; give the page\'s file name' in capsys.readouterr().err
+    assert main(["plot", str(run), "--html", str(run / "results.json" / "x.html")]) == 2
+    assert "--html: cannot write the page: " in capsys.readouterr().err
 
 
 def test_missing_plotly_is_a_clear_error(
@@ -217,5 +255,48 @@ def test_page_in_headless_chromium(
     assert float(d_tip) == pytest.approx(rec["d_tip"], rel=1e-3, abs=1e-12)
     np.testing.assert_allclose(_catheter_end(browser), [*rec["tip"], 0.0], atol=1e-5)
 
+    errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+    assert errors == [], errors
+
+
+def test_3d_page_in_headless_chromium(browser: Any, tmp_path: Path) -> None:
+    # The page of a 3D trajectory with a lumen (records built as in test_plot3d): the
+    # lumen tube is drawn as a WebGL surface, the roll is shown, nothing errs.
+    from selenium.webdriver.common.by import By
+
+    from catsim.plotting.html import render_page, trajectory_data
+    from test_plot3d import K, _geometry
+
+    geo, _ = _geometry(radius=np.linspace(0.6, 0.15, 8), fail=True)
+    content = {
+        "title": "3D test",
+        "dim": 3,
+        "vessel": [[0.0, 1.0], [0.0, 1.0], [0.0, 1.0]],
+        "designs": [{"key": "2", "label": "2 actuators"}],
+        "branches": ["b3"],
+        "default_design": "2",
+        "default_branch": "b3",
+        "tip_threshold_cm": 0.1,
+        "body_threshold_cm": 0.2,
+        "trajectories": {"2|b3": trajectory_data(geo)},
+    }
+    page = tmp_path / "page3d.html"
+    page.write_text(render_page(content, "3D test"), encoding="utf-8")
+    browser.get_log("browser")
+    browser.get(page.resolve().as_uri())
+    _wait(browser, "return document.querySelector('#plot canvas') !== null")
+    types = browser.execute_script(
+        "return document.getElementById('plot').data.map(d => d.type + ':' + d.name);"
+    )
+    assert "surface:lumen wall" in types and "scatter3d:failed target" in types
+    assert "scatter3d:impassable (lumen 0.150 cm)" in types
+    assert browser.find_element(By.ID, "title").text == "3D test (3D run)"
+    info = browser.find_element(By.ID, "info").text
+    assert "roll = 40.00 deg" in info  # the last step's recorded roll (10 deg per step)
+    assert f"failed at step {K + 1}" in info
+    np.testing.assert_allclose(_catheter_end(browser), geo.tips[-1], atol=1e-5)
+    shot = _pixels(browser.find_element(By.ID, "plot").screenshot_as_png)
+    assert shot.std() > 10.0
+    (tmp_path / "page3d.png").write_bytes(browser.get_screenshot_as_png())
     errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
     assert errors == [], errors

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 from catsim.cli.args import add_command, count_arg, positive_int
 from catsim.cli.common import EXIT_OK, load_results, note
+from catsim.errors import CatsimError
 
 if TYPE_CHECKING:
     from catsim.io.results import RunResults
@@ -120,9 +121,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     out = Path(args.out) if args.out else results.folder / "figures"
     if args.html is not None:
-        from catsim.plotting.html import write_html
-
-        print(write_html(results, Path(args.html) if args.html else out / "catsim.html"))
+        print(_write_page(results, args, out))
         return EXIT_OK
     picked = _default_trajectory(results, args)
     if picked is None:
@@ -132,9 +131,40 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         results.track(n, branch)  # a clear error for a missing trajectory
         if args.animate is not None:
             results.track(n, args.animate)
-        written = plotting.make_figures(
-            results, out, n=n, branch=branch, every=args.every, animate=args.animate
-        )
+        try:
+            written = plotting.make_figures(
+                results, out, n=n, branch=branch, every=args.every, animate=args.animate
+            )
+        except OSError as exc:
+            raise CatsimError(f"cannot write the figures: {exc}", field="--out") from None
     for path in written:
         print(path)
     return EXIT_OK
+
+
+def _write_page(results: RunResults, args: argparse.Namespace, out: Path) -> Path:
+    """``--html``: the interactive page, opened at --actuators / --branch when given."""
+    from catsim.plotting.html import write_html
+
+    for flag, value in (("--every", args.every), ("--animate", args.animate)):
+        if value is not None:
+            raise CatsimError(
+                f"{flag} applies to the figures; --html writes the interactive page only",
+                field=flag,
+                value=value,
+            )
+    if args.branch is not None and args.branch not in results.branch_ids:
+        results.track(results.default_actuators, args.branch)  # names the branches there are
+    if args.actuators is not None and args.actuators not in results.tracks:
+        results.track(args.actuators, args.branch or results.branch_ids[0])
+    path = Path(args.html) if args.html else out / "catsim.html"
+    if path.is_dir():
+        raise CatsimError(
+            "is a folder; give the page's file name, e.g. " + str(path / "catsim.html"),
+            field="--html",
+            value=str(path),
+        )
+    try:
+        return write_html(results, path, design=args.actuators, branch=args.branch)
+    except OSError as exc:
+        raise CatsimError(f"cannot write the page: {exc}", field="--html") from None

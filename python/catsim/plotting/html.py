@@ -27,7 +27,7 @@ from catsim.plotting.geometry import TrajectoryGeometry, trajectory_geometry
 from catsim.plotting.tree import design_label
 from catsim.plotting.views import as_dim, tube_surface
 
-__all__ = ["page_data", "write_html"]
+__all__ = ["page_data", "render_page", "trajectory_data", "write_html"]
 
 #: Significant digits of the coordinates written into the page (cm).
 DIGITS = 6
@@ -65,7 +65,8 @@ def _gapped(lines: list[NDArray[np.float64]]) -> list[list[float | None]]:
     return _xyz(np.vstack(parts)) if parts else [[], [], []]
 
 
-def _trajectory(geo: TrajectoryGeometry) -> dict[str, Any]:
+def trajectory_data(geo: TrajectoryGeometry) -> dict[str, Any]:
+    """One trajectory of the page: centerline, lumen tube, targets, outcome, steps."""
     track = geo.track
     steps = []
     for t, shape in enumerate(geo.shapes):
@@ -117,8 +118,13 @@ def _design_key(key: Any) -> str:
     return "-".join(str(k) for k in key) if isinstance(key, tuple) else str(key)
 
 
-def page_data(data: RunResults, samples: int = 41) -> dict[str, Any]:
+def page_data(
+    data: RunResults, samples: int = 41, design: Any = None, branch: str | None = None
+) -> dict[str, Any]:
     """Everything the page shows, as JSON-ready data (coordinates in cm, z = 0 in 2D).
+
+    The page opens at ``design`` (a key of ``data.tracks``; default the run's default
+    actuator count) and ``branch`` (default the first).
 
     ``trajectories`` maps ``"<design>|<branch>"`` to the trajectory's centerline,
     lumen tube (or None), targets, outcome and per step (step 0 = the initial state)
@@ -133,11 +139,11 @@ def page_data(data: RunResults, samples: int = 41) -> dict[str, Any]:
         dkey = _design_key(key)
         designs.append({"key": dkey, "label": design_label(key)})
         n = key[0] if isinstance(key, tuple) else key
-        for branch, track in data.tracks[key].items():
-            geo = trajectory_geometry(data, n, branch, samples=samples, track=track)
+        for bid, track in data.tracks[key].items():
+            geo = trajectory_geometry(data, n, bid, samples=samples, track=track)
             dim = max(dim, geo.dim)
-            trajectories[f"{dkey}|{branch}"] = _trajectory(geo)
-    default = data.default_actuators
+            trajectories[f"{dkey}|{bid}"] = trajectory_data(geo)
+    default = data.default_actuators if design is None else design
     return {
         "title": f"{scenario.name}: {len(scenario.vessel.branches)} branches",
         "dim": dim,
@@ -145,35 +151,42 @@ def page_data(data: RunResults, samples: int = 41) -> dict[str, Any]:
         "designs": designs,
         "branches": list(data.branch_ids),
         "default_design": _design_key(default),
-        "default_branch": data.branch_ids[0],
+        "default_branch": data.branch_ids[0] if branch is None else branch,
         "tip_threshold_cm": _num(tracking.tip_threshold_cm),
         "body_threshold_cm": _num(tracking.body_threshold_cm),
         "trajectories": trajectories,
     }
 
 
-def write_html(data: RunResults, path: str | Path) -> Path:
-    """Write the interactive page of ``data`` to ``path`` (one file, plotly.js inlined).
+def write_html(
+    data: RunResults, path: str | Path, *, design: Any = None, branch: str | None = None
+) -> Path:
+    """Write the interactive page of ``data`` to ``path`` (one file, plotly.js inlined),
+    opened at ``design`` and ``branch`` (see :func:`page_data`).
 
     Raises
     ------
     CatsimError
         When plotly is not installed (it says how to install it).
     """
-    offline = _plotly()
-    content = json.dumps(page_data(data), separators=(",", ":"), allow_nan=False)
-    # "</" may not appear inside a <script> element.
-    content = content.replace("</", "<\\/")
+    page = render_page(page_data(data, design=design, branch=branch), data.build_scenario().name)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    page = (
-        _template()
-        .replace("@@TITLE@@", _escape(data.build_scenario().name))
-        .replace("@@PLOTLY@@", offline.get_plotlyjs())
-        .replace("@@DATA@@", content)
-    )
     out.write_text(page, encoding="utf-8")
     return out
+
+
+def render_page(content: dict[str, Any], title: str) -> str:
+    """The page's HTML for ``content`` (the dict of :func:`page_data`)."""
+    offline = _plotly()
+    text = json.dumps(content, separators=(",", ":"), allow_nan=False)
+    text = text.replace("</", "<\\/")  # "</" may not appear inside a <script> element
+    return (
+        _template()
+        .replace("@@TITLE@@", _escape(title))
+        .replace("@@PLOTLY@@", offline.get_plotlyjs())
+        .replace("@@DATA@@", text)
+    )
 
 
 def _template() -> str:

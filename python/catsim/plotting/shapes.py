@@ -106,7 +106,9 @@ def draw_shapes(geo: TrajectoryGeometry, every: int | None = None) -> Figure:
         ax.plot([], [], color="0.5", lw=2.0, label="catheter (step 0: initial)")
         ax.plot([], [], "s", color="0.5", ms=3, ls="", label="catheter base")
         sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
-        bar = fig.colorbar(sm, ax=[v.ax for v in views], label="step", shrink=0.8)
+        bar = fig.colorbar(
+            sm, ax=ax if geo.dim == 2 else [v.ax for v in views], label="step", shrink=0.8
+        )
         bar.ax.set_ylim(0, max(k, 1))
         bar.ax.yaxis.get_major_locator().set_params(integer=True)
         zoom(views, geo)
@@ -116,11 +118,17 @@ def draw_shapes(geo: TrajectoryGeometry, every: int | None = None) -> Figure:
             f"{k} / {geo.track.n_targets} steps\n"
             f"catheter shown every {every} step{'s' if every != 1 else ''}"
         )
+        # Below the panels, centred on the figure (a narrow branch has a narrow panel).
+        fig.legend(
+            handles,
+            labels,
+            loc="outside lower center",
+            ncols=2 if geo.dim == 2 else 3,
+            frameon=False,
+        )
         if geo.dim == 2:
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncols=2, frameon=False)
             ax.set_title(title)
         else:
-            fig.legend(handles, labels, loc="outside lower center", ncols=3, frameon=False)
             fig.suptitle(title)
     return fig
 
