@@ -258,7 +258,11 @@ def test_tube_surface_is_at_the_radius() -> None:
     tangent = np.column_stack([-np.sin(u), np.cos(u), np.full_like(u, 0.3)])
     tangent /= np.linalg.norm(tangent, axis=1)[:, None]
     cos = np.einsum("nkd,nd->nk", tube - pts[:, None, :], tangent[:, :])
-    assert np.abs(cos[1:-1]).max() < 0.02 * r.max()  # central differences: nearly normal
+    # The ring's plane is normal to the chord from s - r to s + r, which on a helix is
+    # parallel to the tangent at s (the helix is symmetric about its normal there), up
+    # to the polyline's sampling; within r of an end the chord is one-sided.
+    inner = slice(5, -5)  # vertices 0.066 cm apart, r <= 0.2 cm
+    assert np.abs(cos[inner]).max() < 0.01 * r.max()
 
 
 def test_lumen_wall_and_impassable_mark(tmp_path: Path) -> None:

@@ -144,10 +144,12 @@ def page_data(
             dim = max(dim, geo.dim)
             trajectories[f"{dkey}|{bid}"] = trajectory_data(geo)
     default = data.default_actuators if design is None else design
+    bounds = _bounds(scenario.vessel.segments, trajectories.values())
     return {
         "title": f"{scenario.name}: {len(scenario.vessel.branches)} branches",
         "dim": dim,
         "vessel": _gapped([np.asarray(s.points) for s in scenario.vessel.segments]),
+        "bounds": bounds,
         "designs": designs,
         "branches": list(data.branch_ids),
         "default_design": _design_key(default),
@@ -156,6 +158,22 @@ def page_data(
         "body_threshold_cm": _num(tracking.body_threshold_cm),
         "trajectories": trajectories,
     }
+
+
+def _bounds(segments: Any, trajectories: Any) -> list[list[float | None]]:
+    """[lo, hi] (each x, y, z, cm) of the vessel, the lumen tubes and every catheter shape,
+    with a margin of 5 % of the largest span."""
+    parts = [as_dim(np.asarray(s.points), 3) for s in segments]
+    for traj in trajectories:
+        blocks = [traj["centerline"], traj["access"], *(st["shape"] for st in traj["steps"])]
+        if traj["lumen"] is not None:
+            blocks.append([np.ravel(c) for c in traj["lumen"]])
+        for xyz in blocks:
+            parts.append(np.array(xyz, dtype=np.float64).T)
+    pts = np.vstack(parts)
+    lo, hi = np.nanmin(pts, axis=0), np.nanmax(pts, axis=0)
+    pad = 0.05 * float(np.max(hi - lo)) + 1e-9
+    return [[_num(v) for v in lo - pad], [_num(v) for v in hi + pad]]
 
 
 def write_html(

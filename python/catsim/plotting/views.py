@@ -127,19 +127,19 @@ def fit_views(views: Sequence[View], points: ArrayLike, margin: float = 0.08) ->
             view.ax.set_aspect("equal", adjustable="box")
 
 
-def _unit_tangents(points: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Per vertex: the central difference (one-sided at the ends), unit length; rows
-    where the curve does not move (a projection along the tangent) are NaN."""
-    d = np.empty_like(points)
-    d[1:-1] = points[2:] - points[:-2]
-    d[0] = points[1] - points[0]
-    d[-1] = points[-1] - points[-2]
-    norm = np.linalg.norm(d, axis=1)
-    scale = float(np.ptp(points, axis=0).max()) + 1e-300
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out = d / norm[:, None]
-    out[norm <= 1e-9 * scale] = np.nan
-    return out
+def _smooth_directions(
+    points: NDArray[np.float64], span: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Per vertex: p(s + h) - p(s - h) along the curve (clamped to its ends), h = ``span``
+    (the local radius): the direction of the tube there, steady on a densely sampled,
+    noisy imaging centerline where neighbouring vertices are closer than its radius."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    ahead, behind = np.minimum(s + span, s[-1]), np.maximum(s - span, 0.0)
+    at = [
+        np.column_stack([np.interp(q, s, points[:, k]) for k in range(points.shape[1])])
+        for q in (ahead, behind)
+    ]
+    return at[0] - at[1]
 
 
 def wall_lines(
@@ -147,13 +147,19 @@ def wall_lines(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The two sides of the lumen wall in the projection on ``coords``, each (N, 2).
 
-    The projected centerline offset by ± the radius along its in-view left normal;
-    NaN where the centerline runs along the viewing direction (the wall there is a
-    disc, drawn by its neighbours).
+    The projected centerline offset by ± the radius along the in-view left normal of
+    the tube's direction (the chord from s − ρ to s + ρ, projected); NaN where the
+    centerline runs along the viewing direction (the wall there is a disc, drawn by its
+    neighbours).
     """
-    pts = np.asarray(points, dtype=np.float64)[:, list(coords)]
+    full = np.asarray(points, dtype=np.float64)
     r = np.asarray(radius, dtype=np.float64)
-    t = _unit_tangents(pts)
+    pts = full[:, list(coords)]
+    d = _smooth_directions(full, r)[:, list(coords)]
+    norm = np.linalg.norm(d, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = d / norm[:, None]
+    t[norm <= 1e-9 * (2.0 * r)] = np.nan
     normal = np.column_stack([-t[:, 1], t[:, 0]])
     return pts + r[:, None] * normal, pts - r[:, None] * normal
 
@@ -161,13 +167,15 @@ def wall_lines(
 def tube_surface(points: ArrayLike, radius: ArrayLike, around: int = 16) -> NDArray[np.float64]:
     """The lumen wall as a tube around a 3D centerline: points (N, around, 3).
 
-    The circle at each vertex lies in the plane normal to the centerline, oriented by a
-    normal carried along the centerline by projection (a discrete parallel transport).
+    The circle at each vertex lies in the plane normal to the tube's direction there
+    (the chord from s − ρ to s + ρ), oriented by a normal carried along the centerline
+    by projection (a discrete parallel transport).
     """
     pts = np.asarray(points, dtype=np.float64)
     r = np.asarray(radius, dtype=np.float64)
-    t = _unit_tangents(pts)
-    t = np.where(np.isnan(t), np.array([0.0, 0.0, 1.0]), t)
+    d = _smooth_directions(pts, r)
+    size = np.linalg.norm(d, axis=1)
+    t = np.where(size[:, None] > 0.0, d / np.maximum(size, 1e-300)[:, None], [0.0, 0.0, 1.0])
     seed = np.eye(3)[int(np.argmin(np.abs(t[0])))]
     normal = np.empty_like(pts)
     n = seed - (seed @ t[0]) * t[0]
