@@ -72,6 +72,13 @@ def test_page_data_is_the_records(run: Path, raw: dict[str, Any]) -> None:
     assert [d["key"] for d in data["designs"]] == ["1", "2"]
     assert data["default_design"] == "2"  # the selected design
     assert data["default_branch"] == raw["branch_ids"][0]
+    # The scene's fixed ranges hold every recorded tip and the vessel start.
+    lo, hi = np.array(data["bounds"][0]), np.array(data["bounds"][1])
+    tips = [
+        s["tip"] + [0.0] for t in raw["tracks"].values() for b in t.values() for s in b["steps"]
+    ]
+    assert np.all(lo <= np.array(tips)) and np.all(np.array(tips) <= hi)
+    assert np.all(lo <= 0.0) and np.all(hi >= 0.0)
     for n in ("1", "2"):
         for b in raw["branch_ids"]:
             steps = raw["tracks"][n][b]["steps"]
@@ -264,22 +271,22 @@ def test_3d_page_in_headless_chromium(browser: Any, tmp_path: Path) -> None:
     # lumen tube is drawn as a WebGL surface, the roll is shown, nothing errs.
     from selenium.webdriver.common.by import By
 
-    from catsim.plotting.html import render_page, trajectory_data
+    from catsim.plotting.html import page_content, render_page, trajectory_data
     from test_plot3d import K, _geometry
 
     geo, _ = _geometry(radius=np.linspace(0.6, 0.15, 8), fail=True)
-    content = {
-        "title": "3D test",
-        "dim": 3,
-        "vessel": [[0.0, 1.0], [0.0, 1.0], [0.0, 1.0]],
-        "designs": [{"key": "2", "label": "2 actuators"}],
-        "branches": ["b3"],
-        "default_design": "2",
-        "default_branch": "b3",
-        "tip_threshold_cm": 0.1,
-        "body_threshold_cm": 0.2,
-        "trajectories": {"2|b3": trajectory_data(geo)},
-    }
+    content = page_content(
+        title="3D test",
+        dim=3,
+        vessel=geo.vessel,
+        designs=[{"key": "2", "label": "2 actuators"}],
+        branches=["b3"],
+        default_design="2",
+        default_branch="b3",
+        tip_threshold_cm=0.1,
+        body_threshold_cm=0.2,
+        trajectories={"2|b3": trajectory_data(geo)},
+    )
     page = tmp_path / "page3d.html"
     page.write_text(render_page(content, "3D test"), encoding="utf-8")
     browser.get_log("browser")

@@ -27,7 +27,7 @@ from catsim.plotting.geometry import TrajectoryGeometry, trajectory_geometry
 from catsim.plotting.tree import design_label
 from catsim.plotting.views import as_dim, tube_surface
 
-__all__ = ["page_data", "render_page", "trajectory_data", "write_html"]
+__all__ = ["page_content", "page_data", "render_page", "trajectory_data", "write_html"]
 
 #: Significant digits of the coordinates written into the page (cm).
 DIGITS = 6
@@ -144,26 +144,55 @@ def page_data(
             dim = max(dim, geo.dim)
             trajectories[f"{dkey}|{bid}"] = trajectory_data(geo)
     default = data.default_actuators if design is None else design
-    bounds = _bounds(scenario.vessel.segments, trajectories.values())
+    return page_content(
+        title=f"{scenario.name}: {len(scenario.vessel.branches)} branches",
+        dim=dim,
+        vessel=[np.asarray(s.points) for s in scenario.vessel.segments],
+        designs=designs,
+        branches=list(data.branch_ids),
+        default_design=_design_key(default),
+        default_branch=data.branch_ids[0] if branch is None else branch,
+        tip_threshold_cm=tracking.tip_threshold_cm,
+        body_threshold_cm=tracking.body_threshold_cm,
+        trajectories=trajectories,
+    )
+
+
+def page_content(
+    *,
+    title: str,
+    dim: int,
+    vessel: list[NDArray[np.float64]],
+    designs: list[dict[str, str]],
+    branches: list[str],
+    default_design: str,
+    default_branch: str,
+    tip_threshold_cm: float,
+    body_threshold_cm: float,
+    trajectories: dict[str, dict[str, Any]],
+) -> dict[str, Any]:
+    """The page's data from its parts: ``vessel`` the segment polylines ((m, 2 or 3),
+    cm), ``designs`` ``{"key", "label"}`` entries, ``trajectories`` by
+    ``"<design key>|<branch>"`` (:func:`trajectory_data`). Adds the scene's bounds."""
     return {
-        "title": f"{scenario.name}: {len(scenario.vessel.branches)} branches",
-        "dim": dim,
-        "vessel": _gapped([np.asarray(s.points) for s in scenario.vessel.segments]),
-        "bounds": bounds,
+        "title": title,
+        "dim": int(dim),
+        "vessel": _gapped(vessel),
+        "bounds": _bounds(vessel, trajectories.values()),
         "designs": designs,
-        "branches": list(data.branch_ids),
-        "default_design": _design_key(default),
-        "default_branch": data.branch_ids[0] if branch is None else branch,
-        "tip_threshold_cm": _num(tracking.tip_threshold_cm),
-        "body_threshold_cm": _num(tracking.body_threshold_cm),
+        "branches": branches,
+        "default_design": default_design,
+        "default_branch": default_branch,
+        "tip_threshold_cm": _num(tip_threshold_cm),
+        "body_threshold_cm": _num(body_threshold_cm),
         "trajectories": trajectories,
     }
 
 
-def _bounds(segments: Any, trajectories: Any) -> list[list[float | None]]:
+def _bounds(vessel: list[NDArray[np.float64]], trajectories: Any) -> list[list[float | None]]:
     """[lo, hi] (each x, y, z, cm) of the vessel, the lumen tubes and every catheter shape,
     with a margin of 5 % of the largest span."""
-    parts = [as_dim(np.asarray(s.points), 3) for s in segments]
+    parts = [as_dim(np.asarray(points, dtype=np.float64), 3) for points in vessel]
     for traj in trajectories:
         blocks = [traj["centerline"], traj["access"], *(st["shape"] for st in traj["steps"])]
         if traj["lumen"] is not None:
