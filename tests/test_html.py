@@ -12,6 +12,7 @@ import json
 import os
 import re
 import shutil
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -22,10 +23,15 @@ from PIL import Image
 
 from catsim.cli import main
 
-plotly = pytest.importorskip("plotly", reason="catsim[html] (plotly) is not installed")
+try:
+    import plotly  # noqa: F401  (the page needs it: skip or fail below)
+except ImportError:
+    if os.environ.get("CI", "").lower() == "true":
+        raise  # the test extra installs catsim[html]: under CI a missing plotly is an error
+    pytest.skip("catsim[html] (plotly) is not installed", allow_module_level=True)
 
-from catsim.io import load_results  # noqa: E402
-from catsim.plotting.html import page_data  # noqa: E402
+from catsim.io import load_results
+from catsim.plotting.html import page_data
 
 CHROMEDRIVER = "/usr/bin/chromedriver"
 
@@ -139,8 +145,6 @@ def test_html_out_that_cannot_be_written(run: Path, capsys: pytest.CaptureFixtur
 def test_missing_plotly_is_a_clear_error(
     run: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    import sys
-
     monkeypatch.setitem(sys.modules, "plotly", None)
     monkeypatch.setitem(sys.modules, "plotly.offline", None)
     assert main(["plot", str(run), "--html", str(run / "x.html")]) == 2
@@ -164,13 +168,28 @@ def _browser_missing() -> str | None:
     return None
 
 
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
+def _require_browser() -> None:
+    """Fail under CI (CI=true) when the browser is missing, skip with the reason locally."""
     reason = _browser_missing()
     if reason is not None:
         if os.environ.get("CI", "").lower() == "true":
             pytest.fail(f"the page test needs a headless browser under CI: {reason}")
         pytest.skip(reason)
+
+
+def test_missing_browser_fails_under_ci(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(sys.modules[__name__], "CHROMEDRIVER", "/nonexistent/chromedriver")
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="needs a headless browser under CI: "):
+        _require_browser()
+    monkeypatch.setenv("CI", "false")
+    with pytest.raises(pytest.skip.Exception, match="/nonexistent/chromedriver is missing"):
+        _require_browser()
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    _require_browser()
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
