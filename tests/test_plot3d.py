@@ -337,3 +337,42 @@ def test_animation_3d(tmp_path: Path) -> None:
     path = plotting.animate_geometry(geo, tmp_path / "a3.gif", fps=4, dpi=60)
     with Image.open(path) as im:
         assert im.format == "GIF" and im.n_frames == K + 1
+
+
+class _Design(int):
+    """A design key as the 3D runs have it: the count, with a bending pattern."""
+
+    def __new__(cls, n: int, pattern: str = "planar") -> _Design:
+        self = super().__new__(cls, n)
+        self.pattern = pattern  # type: ignore[attr-defined]
+        return self
+
+    def __eq__(self, other: object) -> bool:
+        mine = getattr(self, "pattern", "planar")
+        return int(self) == other and getattr(other, "pattern", "planar") == mine
+
+    def __hash__(self) -> int:
+        mine = getattr(self, "pattern", "planar")
+        return hash(int(self)) if mine == "planar" else hash((int(self), mine))
+
+
+def test_design_labels_and_first_success_by_design() -> None:
+    assert plotting.tree.design_label(1) == "1 actuator"
+    assert plotting.tree.design_label(_Design(3)) == "3 actuators"
+    assert plotting.tree.design_label(_Design(2, "helical")) == "2 actuators, helical"
+    assert plotting.tree.design_label((2, "alternating")) == "2 actuators, alternating"
+
+    def track(ok: bool) -> TrackResult:
+        steps = _steps(np.zeros(3), 1, SPACING, LENGTH)
+        return TrackResult("b", 2, 1 if ok else 2, steps)
+
+    planar, helical = _Design(2), _Design(2, "helical")
+    data = SimpleNamespace(
+        designs=(planar, helical),
+        actuator_counts=(2,),
+        branch_ids=("a", "b", "c"),
+        tracks={planar: {"a": track(False), "b": track(True)}, helical: {"a": track(True)}},
+    )
+    first = plotting.first_success(data)  # type: ignore[arg-type]
+    assert first == {"a": helical, "b": planar, "c": None}
+    assert getattr(first["a"], "pattern", None) == "helical"

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from catsim.errors import CatsimError
 from catsim.io.results import RunResults
 from catsim.plotting.geometry import TrajectoryGeometry, trajectory_geometry
-from catsim.plotting.tree import design_label
+from catsim.plotting.tree import design_label, run_designs
 from catsim.plotting.views import as_dim, tube_surface
 
 __all__ = ["page_content", "page_data", "render_page", "trajectory_data", "write_html"]
@@ -135,7 +135,7 @@ def page_data(
     designs = []
     trajectories: dict[str, Any] = {}
     dim = 2
-    for key in sorted(data.tracks):
+    for key in [d for d in run_designs(data) if d in data.tracks] or sorted(data.tracks):
         dkey = _design_key(key)
         designs.append({"key": dkey, "label": design_label(key)})
         n = key[0] if isinstance(key, tuple) else key

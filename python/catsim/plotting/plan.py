@@ -13,6 +13,7 @@ from matplotlib.figure import Figure
 
 from catsim.io.results import RunResults
 from catsim.plotting.style import figure, style
+from catsim.plotting.tree import design_label
 
 __all__ = ["plot_plan"]
 
@@ -64,7 +65,8 @@ def plot_plan(data: RunResults, n: int, branch: str) -> Figure:
         ax_m.axhline(0.0, color="0.3", lw=0.6)
         ax_m.set_ylabel("moment (N·m)")
         ax_m.legend(**outside)
-        ax_m.set_title(f"branch {branch}, {n} actuator{'s' if n != 1 else ''}: plan per step")
+        design = design_label((track.n_actuators, getattr(track, "pattern", None)))
+        ax_m.set_title(f"branch {branch}, {design}: plan per step")
 
         # The insertion step is ~100x smaller than the depth: its own axis on the right.
         ax_s = ax_d.twinx()

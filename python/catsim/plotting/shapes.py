@@ -25,6 +25,7 @@ from catsim.plotting.geometry import (
     zoom,
 )
 from catsim.plotting.style import figure, style
+from catsim.plotting.tree import design_label
 from catsim.plotting.views import make_views
 
 __all__ = ["animate_branch", "animate_geometry", "draw_shapes", "plot_shapes"]
@@ -37,10 +38,7 @@ def _outcome(geo: TrajectoryGeometry) -> str:
 
 
 def _design(geo: TrajectoryGeometry) -> str:
-    n = geo.track.n_actuators
-    text = f"{n} actuator{'s' if n != 1 else ''}"
-    pattern = getattr(geo.track, "pattern", "planar")
-    return text if pattern in (None, "planar") else f"{text} ({pattern})"
+    return design_label((geo.track.n_actuators, getattr(geo.track, "pattern", None)))
 
 
 def plot_shapes(data: RunResults, n: int, branch: str, every: int | None = None) -> Figure:

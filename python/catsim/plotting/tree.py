@@ -18,22 +18,35 @@ from catsim.io.results import RunResults
 from catsim.plotting.style import NONE_COLOUR, TRUNK_COLOUR, count_colours, figure, style
 from catsim.plotting.views import as_dim, draw_lumen, fit_views, make_views
 
-__all__ = ["design_label", "draw_tree", "first_success", "plot_tree"]
+__all__ = ["design_label", "draw_tree", "first_success", "plot_tree", "run_designs"]
 
 
 def design_label(key: Any) -> str:
-    """``"2 actuators"`` for a count; ``"2 actuators, helical"`` for a (count, pattern)."""
-    n, pattern = (key, None) if not isinstance(key, tuple) else (key[0], key[1])
+    """``"2 actuators"`` for a count (or a planar design); ``"2 actuators, helical"`` for
+    a design with another bending pattern (a key with a ``pattern``, or a pair)."""
+    if isinstance(key, tuple):
+        n, pattern = int(key[0]), key[1]
+    else:
+        n, pattern = int(key), getattr(key, "pattern", None)
     text = f"{n} actuator{'s' if n != 1 else ''}"
     return text if pattern in (None, "planar") else f"{text}, {pattern}"
 
 
-def first_success(data: RunResults) -> dict[str, int | None]:
-    """For each branch, the smallest actuator count that tracked it (None: none did)."""
+def run_designs(data: RunResults) -> list[Any]:
+    """The run's designs in table order: its ``designs`` when it has bending patterns
+    (method.md section 7), else its actuator counts."""
+    designs = list(getattr(data, "designs", ()) or ())
+    return designs or sorted(data.actuator_counts)
+
+
+def first_success(data: RunResults) -> dict[str, Any]:
+    """For each branch, the first design (smallest actuator count, then the run's
+    pattern order) that tracked it (None: none did)."""
     tracks = data.tracks
-    out: dict[str, int | None] = {}
+    order = [d for d in run_designs(data) if d in tracks] or sorted(tracks)
+    out: dict[str, Any] = {}
     for b in data.branch_ids:
-        ok = [n for n in sorted(tracks) if b in tracks[n] and tracks[n][b].success]
+        ok = [n for n in order if b in tracks[n] and tracks[n][b].success]
         out[b] = ok[0] if ok else None
     return out
 
@@ -64,7 +77,7 @@ def plot_tree(data: RunResults) -> Figure:
     return draw_tree(
         scenario.vessel,
         first=first_success(data),
-        counts=sorted(data.actuator_counts),
+        counts=run_designs(data),
         tracked=set(data.branch_ids),
         title=title,
         catheter_radius=scenario.catheter.radius_cm,
@@ -90,8 +103,8 @@ def _new_part(points: np.ndarray, drawn: Sequence[np.ndarray]) -> int:
 def draw_tree(
     vessel: Any,
     *,
-    first: Mapping[str, int | None],
-    counts: Sequence[int],
+    first: Mapping[str, Any],
+    counts: Sequence[Any],
     tracked: set[str],
     title: str,
     catheter_radius: float | None = None,
@@ -167,7 +180,11 @@ def draw_tree(
         k_none = sum(1 for b in tracked if first.get(b) is None)
         handles.append(
             Line2D(
-                [], [], color=NONE_COLOUR, lw=2.2, label=f"none up to n = {max(counts)} ({k_none})"
+                [],
+                [],
+                color=NONE_COLOUR,
+                lw=2.2,
+                label=f"none up to n = {int(max(counts))} ({k_none})",
             )
         )
         if len(tracked) < len(vessel.branches):
