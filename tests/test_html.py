@@ -92,14 +92,15 @@ def test_page_data_is_the_records(run: Path, raw: dict[str, Any]) -> None:
             assert len(page_steps) == len(steps) + 1  # step 0 = the initial state
             assert page_steps[0]["tip"] == [[0.0], [0.0], [0.0]]  # the vessel start
             assert page_steps[0]["moments"] == [0.0] * int(n)
+            # Coordinates are written with 5 decimals (cm): within 5e-6 cm of the record.
             for rec, shown in zip(steps, page_steps[1:], strict=True):
                 np.testing.assert_allclose(shown["moments"], rec["moments"], rtol=1e-5)
                 np.testing.assert_allclose(
-                    [c[0] for c in shown["tip"]], [*rec["tip"], 0.0], rtol=1e-5, atol=1e-9
+                    [c[0] for c in shown["tip"]], [*rec["tip"], 0.0], rtol=0, atol=5e-6
                 )
                 # The drawn catheter ends at the recorded tip; the 2D run lies in z = 0.
                 np.testing.assert_allclose(
-                    [c[-1] for c in shown["shape"]], [*rec["tip"], 0.0], rtol=1e-5, atol=1e-6
+                    [c[-1] for c in shown["shape"]], [*rec["tip"], 0.0], rtol=0, atol=5e-6
                 )
                 assert set(shown["shape"][2]) == {0.0}
                 assert shown["d_tip"] == pytest.approx(rec["d_tip"], rel=1e-5, abs=1e-12)
@@ -109,6 +110,19 @@ def _page_json(path: Path) -> dict[str, Any]:
     text = path.read_text(encoding="utf-8")
     (found,) = re.findall(r'<script id="catsim-data" type="application/json">(.*?)</script>', text)
     return json.loads(found)
+
+
+def test_page_stores_shared_steps_once(run: Path, page: Path) -> None:
+    written = _page_json(page)
+    expected = page_data(load_results(run))
+    pool = written["step_pool"]
+    total = sum(len(t["steps"]) for t in expected["trajectories"].values())
+    # Every branch of a design starts from the same initial state, and the tree's
+    # branches share their first steps: fewer distinct steps than steps.
+    assert len(pool) < total - len(expected["designs"]) * (len(expected["branches"]) - 1) + 1
+    for key, traj in expected["trajectories"].items():
+        resolved = [pool[i] for i in written["trajectories"][key]["steps"]]
+        assert resolved == json.loads(json.dumps(traj["steps"]))
 
 
 def test_page_opens_at_the_asked_trajectory(run: Path, tmp_path: Path) -> None:

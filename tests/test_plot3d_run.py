@@ -89,6 +89,6 @@ def test_3d_figures_and_page(run: tuple[RunResults, dict[str, Any]], tmp_path: P
         steps = content["trajectories"][key]["steps"]
         rec = raw["tracks"][key.split("|")[0]]["11"]["steps"]
         np.testing.assert_allclose(
-            [c[0] for c in steps[-1]["tip"]], rec[-1]["tip"], rtol=1e-5, atol=1e-6
+            [c[0] for c in steps[-1]["tip"]], rec[-1]["tip"], rtol=0, atol=5e-6
         )
         assert steps[-1]["roll_deg"] == pytest.approx(rec[-1]["roll_deg"], rel=1e-5, abs=1e-9)

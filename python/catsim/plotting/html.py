@@ -31,6 +31,11 @@ __all__ = ["page_content", "page_data", "render_page", "trajectory_data", "write
 
 #: Significant digits of the coordinates written into the page (cm).
 DIGITS = 6
+#: Decimals of the coordinates written into the page (cm): 1e-5 cm = 0.1 µm.
+DECIMALS = 5
+#: Points per catheter section in the page's shapes (at least 17 per shape): each
+#: section is an arc, drawn as a polyline; a page of tree_b holds about 10^5 shapes.
+SAMPLES_PER_SECTION = 10
 
 
 def _plotly() -> Any:
@@ -51,10 +56,17 @@ def _num(x: float) -> float | None:
     return float(f"{x:.{DIGITS}g}") if math.isfinite(x) else None
 
 
+def _coord(x: float) -> float | None:
+    """A coordinate (cm): :data:`DIGITS` significant digits and at most
+    :data:`DECIMALS` decimals (rounding noise such as 6e-17 cm becomes 0)."""
+    x = float(x)
+    return float(f"{round(x, DECIMALS) + 0.0:.{DIGITS}g}") if math.isfinite(x) else None
+
+
 def _xyz(points: NDArray[np.float64]) -> list[list[float | None]]:
     """(N, 2 or 3) points as [xs, ys, zs] (z = 0 for 2D), NaN rows as gaps (null)."""
     pts = as_dim(np.atleast_2d(points), 3)
-    return [[_num(v) for v in pts[:, k]] for k in range(3)]
+    return [[_coord(v) for v in pts[:, k]] for k in range(3)]
 
 
 def _gapped(lines: list[NDArray[np.float64]]) -> list[list[float | None]]:
@@ -90,7 +102,7 @@ def trajectory_data(geo: TrajectoryGeometry) -> dict[str, Any]:
     lumen = None
     if geo.radius is not None:
         tube = tube_surface(as_dim(geo.centerline, 3), geo.radius, around=16)
-        lumen = [[[_num(v) for v in row] for row in tube[..., k]] for k in range(3)]
+        lumen = [[[_coord(v) for v in row] for row in tube[..., k]] for k in range(3)]
     f = track.failure
     if track.success:
         outcome = "success"
@@ -119,7 +131,10 @@ def _design_key(key: Any) -> str:
 
 
 def page_data(
-    data: RunResults, samples: int = 41, design: Any = None, branch: str | None = None
+    data: RunResults,
+    samples: int | None = None,
+    design: Any = None,
+    branch: str | None = None,
 ) -> dict[str, Any]:
     """Everything the page shows, as JSON-ready data (coordinates in cm, z = 0 in 2D).
 
@@ -140,7 +155,8 @@ def page_data(
         designs.append({"key": dkey, "label": design_label(key)})
         n = key[0] if isinstance(key, tuple) else key
         for bid, track in data.tracks[key].items():
-            geo = trajectory_geometry(data, n, bid, samples=samples, track=track)
+            k = samples or SAMPLES_PER_SECTION * int(n) + 1
+            geo = trajectory_geometry(data, n, bid, samples=max(k, 17), track=track)
             dim = max(dim, geo.dim)
             trajectories[f"{dkey}|{bid}"] = trajectory_data(geo)
     default = data.default_actuators if design is None else design
@@ -202,7 +218,7 @@ def _bounds(vessel: list[NDArray[np.float64]], trajectories: Any) -> list[list[f
     pts = np.vstack(parts)
     lo, hi = np.nanmin(pts, axis=0), np.nanmax(pts, axis=0)
     pad = 0.05 * float(np.max(hi - lo)) + 1e-9
-    return [[_num(v) for v in lo - pad], [_num(v) for v in hi + pad]]
+    return [[_coord(v) for v in lo - pad], [_coord(v) for v in hi + pad]]
 
 
 def write_html(
@@ -226,7 +242,7 @@ def write_html(
 def render_page(content: dict[str, Any], title: str) -> str:
     """The page's HTML for ``content`` (the dict of :func:`page_data`)."""
     offline = _plotly()
-    text = json.dumps(content, separators=(",", ":"), allow_nan=False)
+    text = json.dumps(_pooled(content), separators=(",", ":"), allow_nan=False)
     text = text.replace("</", "<\\/")  # "</" may not appear inside a <script> element
     return (
         _template()
@@ -234,6 +250,24 @@ def render_page(content: dict[str, Any], title: str) -> str:
         .replace("@@PLOTLY@@", offline.get_plotlyjs())
         .replace("@@DATA@@", text)
     )
+
+
+def _pooled(content: dict[str, Any]) -> dict[str, Any]:
+    """``content`` with every distinct step written once, in ``step_pool``: a trajectory's
+    ``steps`` become indices into it (branches of a tree share the steps of their common
+    prefix, and every branch of a design its initial state). The page resolves them."""
+    pool: list[Any] = []
+    index: dict[str, int] = {}
+    trajectories = {}
+    for key, traj in content["trajectories"].items():
+        ids = []
+        for step in traj["steps"]:
+            text = json.dumps(step, separators=(",", ":"), allow_nan=False)
+            ids.append(index.setdefault(text, len(pool)))
+            if ids[-1] == len(pool):
+                pool.append(step)
+        trajectories[key] = {**traj, "steps": ids}
+    return {**content, "trajectories": trajectories, "step_pool": pool}
 
 
 def _template() -> str:
