@@ -11,7 +11,8 @@ Side by side in one run, with interleaved repetitions (medians reported):
   the like-for-like reference for ``3D rotated`` on the dense path.
 
 Geometry and step as ``bench_evaluator.py``: a tree_a-like branch behind a 2 cm
-access segment (8 vertices) and the same geometry resampled to 10^4 vertices;
+access segment (8 vertices), the same geometry resampled to 10^4 vertices, and the
+smooth, tortuous 16 cm vessel of arcs sampled at 10^4 vertices (``curved 10^4``);
 l = 2 cm, r = 0.4 cm, E = 1e8 Pa, n = 1..4; S = 100 grid samples; K = 10^4
 candidates within ``_core.action_bounds``. Before timing the script checks that the
 3D evaluators give the 2D numbers (z = 0: 1e-12 relative + 1e-16 m, a few ulps of
@@ -48,6 +49,7 @@ from bench_evaluator import (  # the same geometry and step (this directory)
     SAMPLES,
     STEP,
     cpu_model,
+    curved_vessel,
     resample,
     tree_branch,
     with_access,
@@ -162,10 +164,11 @@ def main(argv: list[str] | None = None) -> int:
 
     coarse = with_access(tree_branch())
     dense = with_access(resample(tree_branch(), 10_000))
+    curved = with_access(curved_vessel(10_000))
     cases = [
         Case(label, verts, n, K, seed=n)
         for n in range(1, 5)
-        for label, verts in (("6-segment", coarse), ("10^4-vertex", dense))
+        for label, verts in (("6-segment", coarse), ("10^4-vertex", dense), ("curved 10^4", curved))
     ]
     print("catsim 3D evaluator benchmark" + (" (--quick)" if args.quick else ""))
     print(f"machine: {os.cpu_count()} logical CPUs, {cpu_model()}")
@@ -212,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
         f"  3D z=0 (the 2D scenarios through the 3D code), worst case: {worst:.2f}x, "
         f"{'met' if worst <= TARGET else 'NOT met'}"
     )
-    for label in ("6-segment", "10^4-vertex"):
+    for label in ("6-segment", "10^4-vertex", "curved 10^4"):
         rot = max(r for r, c in zip(ratios["3d_rotated"], cases, strict=True) if c.label == label)
         print(
             f"  3D rotated out of z = 0, {label}, worst case: {rot:.2f}x, "

@@ -255,6 +255,17 @@ void Polyline3::scan(const Prefix& pre, const Run& run) const {
 // stored clearance is the bound rounded down by 1e-6 relative (rounding of D
 // and rho), capped at a quarter of the path's extent.
 //
+// Back half. Only directions u with (x - f) . u > 0 can bring x into a ball
+// B(f + c u, c): x is in one with u in the half {u . n <= 0} (n a unit normal
+// of segment k) iff e^2 + rho^2 < 2 c rho_eff, rho_eff = max over that half of
+// w . u, w the radial part of x - a_k (independent of f): |w| if w . n <= 0,
+// else |w . m|, m = t x n. rho_eff is a support function of w, hence convex
+// along a segment and 1-Lipschitz, and <= rho: the same search with rho_eff
+// for rho gives a clearance c_back >= c_k for points p with (p - f) . n < 0.
+// n is taken towards what limited c_k, so that the back half, which does not
+// face it, usually gets a much larger clearance (the outer side of a bend, and
+// the sides out of its plane).
+//
 // A certified point's distance is the least of the window's three segment
 // distances, computed with the hierarchy's arithmetic: the hierarchy's value.
 
@@ -287,7 +298,7 @@ double segment_segment2(const Vec3& p1, const Vec3& q1, const Vec3& p2, const Ve
 
 void Polyline3::build_clearances() const {
     const Eigen::Index ns = n_segments();
-    clearance_.assign(static_cast<std::size_t>(ns), 0.0);
+    clearance_.assign(static_cast<std::size_t>(ns), Clearance{});
     double extent2 = 0.0;
     for (int c = 0; c < 3; ++c) {
         const double w = vertices_.col(c).maxCoeff() - vertices_.col(c).minCoeff();
@@ -296,55 +307,82 @@ void Polyline3::build_clearances() const {
     // Clearances are capped at a quarter of the extent (as the planar index's):
     // body samples farther than that from the path take the hierarchy.
     const double cap = 0.25 * std::sqrt(extent2);
+    using Node = detail::SegmentHierarchy<3>::Node;
     for (Eigen::Index k = 0; k < ns; ++k) {
         const Vec3 a = vertices_.row(k).transpose(), b = vertices_.row(k + 1).transpose();
         const Vec3 d = directions_.row(k).transpose();
         const Vec3 lo = a.cwiseMin(b), hi = a.cwiseMax(b);
-        double clear = cap;
-        auto rho = [&](const Vec3& x) {
+        auto radial = [&](const Vec3& x) {
             const Vec3 r = x - a;
-            return (r - r.dot(d) * d).norm();
+            return Vec3(r - r.dot(d) * d);
         };
-        auto consider = [&](Eigen::Index j) {
-            if (j >= k - 1 && j <= k + 1) return;
-            const Vec3 aj = vertices_.row(j).transpose(), bj = vertices_.row(j + 1).transpose();
-            const double r = std::max(rho(aj), rho(bj)) * (1.0 + 1e-12);
-            if (r == 0.0) return;  // on segment k's line: never nearer to a footed point
-            clear = std::min(clear, segment_segment2(a, b, aj, bj) / (2.0 * r));
-        };
-        // The nearest neighbours outside the window first: they usually set c_k,
-        // and a small c_k prunes the search below.
-        for (Eigen::Index j : {k - 2, k + 2, k - 3, k + 3})
-            if (j >= 0 && j < ns) consider(j);
-        using Node = detail::SegmentHierarchy<3>::Node;
-        hierarchy_->best_first(
-            [&](const Node& node) {
-                // Lower bound of g over the node: D >= its box's distance from
-                // segment k's box, rho <= rho at its chord's ends (rho is convex
-                // along the chord) plus the capsule radius, and g >= D / 2.
-                double gap2 = 0.0;
-                for (int c = 0; c < 3; ++c) {
-                    const auto u = static_cast<std::size_t>(c);
-                    const double g = std::max({node.lo[u] - hi[c], 0.0, lo[c] - node.hi[u]});
-                    gap2 += g * g;
+        // The search of one clearance, for a bound `reach` of the reach rho_eff
+        // of a point (rho for every direction; see above for the back half).
+        auto search = [&](auto&& reach, double* clear, Vec3* limiter) {
+            auto consider = [&](Eigen::Index j) {
+                if (j >= k - 1 && j <= k + 1) return;
+                const Vec3 aj = vertices_.row(j).transpose(), bj = vertices_.row(j + 1).transpose();
+                const double r = std::max(reach(aj), reach(bj)) * (1.0 + 1e-12);
+                if (r == 0.0) return;  // e.g. on segment k's line: never nearer to a footed point
+                const double g = segment_segment2(a, b, aj, bj) / (2.0 * r);
+                if (g < *clear) {
+                    *clear = g;
+                    if (limiter) *limiter = radial(0.5 * (aj + bj));
                 }
-                const Vec3 o(node.origin[0], node.origin[1], node.origin[2]);
-                const Vec3 e = o + node.chord_len * Vec3(node.unit[0], node.unit[1], node.unit[2]);
-                const double r = (std::max(rho(o), rho(e)) + node.radius) * (1.0 + 1e-12);
-                return std::max(0.5 * std::sqrt(gap2), gap2 / (2.0 * r));
+            };
+            // The nearest neighbours outside the window first: they usually set
+            // the clearance, and a small one prunes the search.
+            for (Eigen::Index j : {k - 2, k + 2, k - 3, k + 3})
+                if (j >= 0 && j < ns) consider(j);
+            hierarchy_->best_first(
+                [&](const Node& node) {
+                    // Lower bound of g over the node: D >= its box's distance from
+                    // segment k's box; the reach is at most its value at the chord's
+                    // ends (it is convex along the chord) plus the capsule radius
+                    // (it is 1-Lipschitz); and g >= D / 2 since the reach is <= D.
+                    double gap2 = 0.0;
+                    for (int c = 0; c < 3; ++c) {
+                        const auto u = static_cast<std::size_t>(c);
+                        const double g = std::max({node.lo[u] - hi[c], 0.0, lo[c] - node.hi[u]});
+                        gap2 += g * g;
+                    }
+                    const Vec3 o(node.origin[0], node.origin[1], node.origin[2]);
+                    const Vec3 e = o + node.chord_len * Vec3(node.unit[0], node.unit[1], node.unit[2]);
+                    const double r = (std::max(reach(o), reach(e)) + node.radius) * (1.0 + 1e-12);
+                    return std::max(0.5 * std::sqrt(gap2), gap2 / (2.0 * r));
+                },
+                consider, *clear);
+        };
+        Clearance& out = clearance_[static_cast<std::size_t>(k)];
+        double all = cap;
+        Vec3 limiter = Vec3::Zero();
+        search([&](const Vec3& x) { return radial(x).norm(); }, &all, &limiter);
+        out.all = all * (1.0 - 1e-6);
+        out.back = out.all;
+        const double ln = limiter.norm();
+        if (!(ln > 0.0)) continue;  // nothing limited the clearance: the cap, every way
+        // The back half: directions u with u . n <= 0, n towards what limited c_k.
+        const Vec3 n = limiter / ln;
+        const Vec3 m = d.cross(n);
+        double back = cap;
+        search(
+            [&](const Vec3& x) {
+                const Vec3 w = radial(x);
+                return w.dot(n) <= 0.0 ? w.norm() : std::abs(w.dot(m));
             },
-            consider, clear);
-        clearance_[static_cast<std::size_t>(k)] = clear * (1.0 - 1e-6);
+            &back, nullptr);
+        out.back = std::max(out.all, back * (1.0 - 1e-6));
+        out.normal = n;
     }
 }
 
-const std::vector<double>& Polyline3::clearances() const {
+const std::vector<Polyline3::Clearance>& Polyline3::clearances() const {
     std::call_once(clearance_once_, [this] { build_clearances(); });
     return clearance_;
 }
 
 bool Polyline3::certified(const Vec3& p, const Prefix& pre, Eigen::Index* hint, double* d2_out) const {
-    const std::vector<double>& clear = clearances();
+    const std::vector<Clearance>& clear = clearances();
     const Eigen::Index last = pre.last_segment;
     Eigen::Index k = std::clamp<Eigen::Index>(*hint, 0, last);
     auto along = [&](Eigen::Index i) {
@@ -382,8 +420,15 @@ bool Polyline3::certified(const Vec3& p, const Prefix& pre, Eigen::Index* hint, 
     double t;
     const double usable_k = k == last ? pre.last_length : segment_lengths_[k];
     const double delta2 = hierarchy_->segment_distance2(p, k, usable_k, &t);
-    const double c = clear[static_cast<std::size_t>(k)];
-    if (!(delta2 <= c * c)) return false;
+    const Clearance& ck = clear[static_cast<std::size_t>(k)];
+    double c = ck.all;
+    if (delta2 > c * c) {
+        // The back half's clearance, for p strictly (by 1e-9) on its side.
+        const Vec3 w = p - vertices_.row(k).transpose() - t * directions_.row(k).transpose();
+        if (!(w.dot(ck.normal) <= -1e-9 * std::sqrt(delta2))) return false;
+        c = ck.back;
+        if (!(delta2 <= c * c)) return false;
+    }
     double best = delta2;
     for (Eigen::Index j = std::max<Eigen::Index>(0, k - 1); j <= std::min(last, k + 1); ++j) {
         if (j == k) continue;

@@ -217,6 +217,39 @@ TEST(polyline3_tube_certificate_matches_the_hierarchy) {
     CHECK(path.segment_clearance(n / 2) > 0.002 && path.segment_clearance(n / 2) < 0.025);
 }
 
+TEST(polyline3_back_half_clearance_on_the_outer_side_of_a_bend) {
+    // A 270-degree arc of radius R = 3 cm in a tilted plane: the clearance for
+    // every direction is limited by the inner side (R / 6 with the stored
+    // bound); on the outer side the back half's clearance is far larger, and a
+    // point there, beyond the first, is still certified with the hierarchy's value.
+    std::mt19937_64 rng(23);
+    const Mat3 rot = random_rotation(rng);
+    const double R = 0.03;
+    const int n = 4000;
+    Points3d v(n, 3);
+    for (int i = 0; i < n; ++i) {
+        const double phi = 1.5 * kPi * i / (n - 1);
+        v.row(i) = (rot * Vec3(R * std::cos(phi), R * std::sin(phi), 0.0)).transpose();
+    }
+    const Polyline3 path(v);
+    const Eigen::Index k = n / 2;
+    const double all = path.segment_clearance(k), back = path.segment_back_clearance(k);
+    CHECK(all > 0.1 * R && all < 0.5 * R);
+    CHECK(back > 2.0 * all);
+    const Vec3 mid = 0.5 * (v.row(k) + v.row(k + 1)).transpose();
+    const Vec3 outward = mid.normalized();  // the circle's centre is the origin
+    const Vec3 p = mid + 1.5 * all * outward;
+    Eigen::Index hint = k - 3;
+    double d2;
+    CHECK(path.certified_distance2(p, path.length(), &hint, &d2));
+    CHECK(d2 == path.nearest(p, path.length()).distance2);
+    CHECK_CLOSE(std::sqrt(d2), brute3(v, p, path.length()), 1e-12);
+    // On the inner side at the same distance: refused (the hierarchy answers).
+    const Vec3 q = mid - 1.5 * all * outward;
+    hint = k - 3;
+    CHECK(!path.certified_distance2(q, path.length(), &hint, &d2));
+}
+
 TEST(evaluator3_on_planar_input_equals_the_planar_evaluator) {
     Points2d v2(5, 2);
     v2 << 0, -0.02, 0, 0, 0, 0.03, 0.02, 0.05, 0.015, 0.08;

@@ -106,11 +106,21 @@ public:
     // if they were not built yet). The certificate alone for one point: true and
     // the squared distance when it holds (searching from segment *hint, updated).
     bool certified_distance2(const Vec3& p, double s_max, Eigen::Index* hint, double* d2) const;
-    double segment_clearance(Eigen::Index k) const { return clearances()[static_cast<std::size_t>(k)]; }
+    // Segment k's clearance for every direction, and for the back half (see
+    // centerline3.cpp; >= the first).
+    double segment_clearance(Eigen::Index k) const { return clearances()[static_cast<std::size_t>(k)].all; }
+    double segment_back_clearance(Eigen::Index k) const {
+        return clearances()[static_cast<std::size_t>(k)].back;
+    }
 
 private:
+    struct Clearance {
+        double all = 0.0;             // for every direction
+        double back = 0.0;            // for directions u with u . normal < 0
+        Vec3 normal = Vec3::Zero();   // towards what limited `all`
+    };
     bool certified(const Vec3& p, const Prefix& pre, Eigen::Index* hint, double* d2) const;
-    const std::vector<double>& clearances() const;
+    const std::vector<Clearance>& clearances() const;
     void build_clearances() const;
     void build_frames(const std::optional<Vec3>& reference_normal);
     Mat3 default_start_frame() const;
@@ -125,7 +135,7 @@ private:
     std::unique_ptr<Polyline> planar_;  // the (x, y) polyline when every z is equal
     double plane_z_ = 0.0;
     mutable std::once_flag clearance_once_;
-    mutable std::vector<double> clearance_;  // per segment, rounded down
+    mutable std::vector<Clearance> clearance_;  // per segment, rounded down
 };
 
 }  // namespace catsim
