@@ -179,7 +179,13 @@ class Polyline3:
         the frame turns by the smallest rotation taking one tangent to the next.
         """
     def distance(self, points: _F64, s_max: float) -> _F64:
-        """Distance from each point (K, 3) to the prefix [0, s_max]. Releases the GIL."""
+        """Distance from each point (K, 3) to the prefix [0, s_max]. Releases the GIL.
+
+        Dense prefixes (> 16 segments) use a tube certificate with the hierarchy
+        behind it (``"hierarchy"`` distance mode: the hierarchy alone); a path in a
+        plane z = const answers points in that plane through the planar index.
+        Every way gives the same values.
+        """
     def nearest_arc_length(self, points: _F64, s_max: float) -> _F64:
         """Arc length of the nearest point of the prefix [0, s_max], shape (K,)."""
 
@@ -342,9 +348,10 @@ def set_distance_mode(mode: Literal["certified", "hierarchy"]) -> None:
 
     ``"certified"`` (the default): the clearance index, with the bounding-volume
     hierarchy where no certificate holds. ``"hierarchy"``: the hierarchy alone (no
-    clearance index is built). Both give the same values, bit for bit; the switch
-    exists for benchmarks (``benchmarks/bench_dense_select.py``) and tests; it is not meant
-    to be switched while a select runs (it is safe, but then timings mix both modes).
+    clearance index is built). The same for ``Polyline3`` and its tube certificate.
+    Both give the same values, bit for bit; the switch exists for benchmarks
+    (``benchmarks/bench_dense_select.py``) and tests; it is not meant to be switched
+    while a select runs (it is safe, but then timings mix both modes).
     """
 
 def distance_mode() -> Literal["certified", "hierarchy"]:
