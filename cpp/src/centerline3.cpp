@@ -72,6 +72,19 @@ Polyline3::Polyline3(Points3d vertices, std::optional<Vec3> reference_normal) : 
                                         " (the segments before and after it point in opposite directions)");
     }
     build_frames(reference_normal);
+    if (n - 1 > kScanSegments) {
+        // Buckets of equal arc length, one per segment: bucket b starts in
+        // segment bucket_segment_[b] (segment_of's binary-search answer).
+        const Eigen::Index ns = n - 1;
+        bucket_scale_ = static_cast<double>(ns) / length();
+        bucket_segment_.resize(static_cast<std::size_t>(ns));
+        Eigen::Index k = 0;
+        for (Eigen::Index b = 0; b < ns; ++b) {
+            const double s = static_cast<double>(b) / bucket_scale_;
+            while (k < ns - 1 && arc_lengths_[k + 1] < s) ++k;
+            bucket_segment_[static_cast<std::size_t>(b)] = static_cast<std::int32_t>(k);
+        }
+    }
     hierarchy_ = std::make_unique<detail::SegmentHierarchy<3>>();
     hierarchy_->build(&vertices_, &directions_, &segment_lengths_);
     plane_z_ = vertices_(0, 2);
@@ -169,6 +182,16 @@ void Polyline3::build_frames(const std::optional<Vec3>& reference_normal) {
 }
 
 Eigen::Index Polyline3::segment_of(double s) const {
+    if (!bucket_segment_.empty() && std::isfinite(s)) {
+        // Dense polylines: start in the arc-length bucket, then step to the
+        // binary search's answer (as the planar Polyline does).
+        const double fb = std::clamp(s * bucket_scale_, 0.0, static_cast<double>(bucket_segment_.size() - 1));
+        Eigen::Index k = bucket_segment_[static_cast<std::size_t>(fb)];
+        const Eigen::Index last = n_segments() - 1;
+        while (k < last && arc_lengths_[k + 1] < s) ++k;
+        while (k > 0 && arc_lengths_[k] >= s) --k;
+        return k;
+    }
     const double* begin = arc_lengths_.data() + 1;
     const double* end = arc_lengths_.data() + arc_lengths_.size();
     const auto k = static_cast<Eigen::Index>(std::lower_bound(begin, end, s) - begin);

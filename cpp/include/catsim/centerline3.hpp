@@ -28,6 +28,7 @@
 // added), only faster.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -134,6 +135,8 @@ private:
     std::unique_ptr<detail::SegmentHierarchy<3>> hierarchy_;
     std::unique_ptr<Polyline> planar_;  // the (x, y) polyline when every z is equal
     double plane_z_ = 0.0;
+    std::vector<std::int32_t> bucket_segment_;  // dense polylines: segment at each arc-length bucket
+    double bucket_scale_ = 0.0;                 // buckets per metre
     mutable std::once_flag clearance_once_;
     mutable std::vector<Clearance> clearance_;  // per segment, rounded down
 };
