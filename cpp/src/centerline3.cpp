@@ -1,3 +1,7 @@
+// Polyline3 (cpp/include/catsim/centerline3.hpp): construction, parallel-
+// transport frames, arc-length queries, and distances with the tube
+// certificate. (About 500 lines: the certificate's proof, its clearances and its
+// query read the polyline's own arrays, so they stay with it.)
 #include "catsim/centerline3.hpp"
 
 #include <Eigen/Eigenvalues>

@@ -294,9 +294,9 @@ class Catheter:
         arc = np.linspace(0.0, self.length, 101) if s is None else finite_array(s, "s", (None,))
         m = self._moments(moments)
         b = finite_array(base, "base", (None,))
-        if b.size == 2:
-            b = np.append(b, 0.0)
-        point, rot = self._pose3(b, heading, frame)
+        if b.size not in (2, 3):
+            raise ValueError(f"base must have shape (2,) or (3,), got {b.shape}")
+        point, rot = self._pose3(np.append(b, 0.0) if b.size == 2 else b, heading, frame)
         out = self._chain.frames3(m, np.asarray(cm_to_m(arc)), point, rot)
         return np.asarray(out)
 
