@@ -7,6 +7,7 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import os
 import signal
 import subprocess
@@ -25,7 +26,7 @@ from catsim.scenario import describe, load_scenario
 
 HEADER = (
     "actuators | success rate (%) | mean time / branch (s) | mean discrepancy (cm) | "
-    "branches passed"
+    "max |M| (N·m) | max strain (%) | branches passed"
 )
 
 
@@ -85,12 +86,18 @@ def expected_table(results_dir: Path) -> list[str]:
         rate = 100.0 * passed / len(data["branch_ids"])
         time_s = np.mean([t["time_share_s"] for t in tracks])
         disc = np.mean([np.mean([s["d_body_mean"] for s in t["steps"]]) for t in tracks])
+        # Largest |M_i| of every plan, and the surface strain r |M| / (E I) (method.md 9).
+        moment = max(abs(m) for t in tracks for s in t["steps"] for m in s["moments"])
+        r_m = data["scenario"]["catheter"]["radius_cm"] / 100.0
+        ei = data["scenario"]["catheter"]["youngs_modulus_pa"] * math.pi * r_m**4 / 4.0
         lines.append(
             [
                 str(n),
                 f"{rate:.1f}",
                 f"{time_s:.3f}",
                 f"{disc:.4f}",
+                f"{moment:.4g}",
+                f"{100 * r_m * moment / ei:.3g}",
                 f"{passed} / {len(data['branch_ids'])}",
             ]
         )
@@ -370,6 +377,7 @@ def test_rich_table_when_stdout_is_a_terminal(
     selected: tuple[int, str, str, Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setattr(render, "is_tty", lambda stream: True)
+    monkeypatch.setenv("COLUMNS", "160")  # wide enough that rich wraps no header
     code, stdout, _ = run(["report", str(selected[3])])
     assert code == cli.EXIT_OK
     assert "┃" in stdout or "│" in stdout  # a rich box, not the plain table

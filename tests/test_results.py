@@ -30,6 +30,8 @@ SUMMARY_KEYS = {
     "branches_passed",
     "branches_total",
     "steps_solved",
+    "max_moment_Nm",  # issue 11 item 7: largest |M_i| and strain of the plans
+    "max_strain",
 }
 
 

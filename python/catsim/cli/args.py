@@ -21,6 +21,8 @@ __all__ = [
     "count_arg",
     "parse_actuators",
     "parse_options",
+    "parse_patterns",
+    "parse_strain",
     "positive_int",
     "seed_arg",
     "workers_arg",
@@ -99,6 +101,45 @@ def parse_actuators(text: str) -> tuple[int, ...]:
             raise UsageError(what)
         counts.update(range(lo, hi + 1))
     return tuple(sorted(counts))
+
+
+def parse_patterns(text: str, flag: str = "--bending") -> tuple[str, ...]:
+    """Parse ``--bending``: bending pattern names separated by commas
+    (``planar,alternating,helical``; method.md section 7).
+
+    Raises
+    ------
+    UsageError
+        For an empty item, an unknown name (with a suggestion) or a repeated one.
+    """
+    from catsim.planning.designs import NAMED_PATTERNS, check_patterns
+
+    items = [t.strip() for t in str(text).split(",")]
+    if not items or any(not t for t in items):
+        raise UsageError(
+            f"{flag} {text!r}: expected pattern names separated by commas, "
+            f"e.g. {','.join(NAMED_PATTERNS)}"
+        )
+    try:
+        return check_patterns(items, flag)
+    except ValueError as exc:
+        raise UsageError(f"{exc} (got {text!r})") from None
+
+
+def parse_strain(text: str) -> float:
+    """A strain for ``--strain-max``: a fraction (``0.3``) or a percentage (``30%``),
+    greater than 0 (argparse type)."""
+    raw = text.strip()
+    scale = 0.01 if raw.endswith("%") else 1.0
+    try:
+        value = float(raw.removesuffix("%")) * scale
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a strain such as 0.3 or 30%, got {text!r}"
+        ) from None
+    if not (value > 0.0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite strain > 0, got {text!r}")
+    return value
 
 
 def parse_options(pairs: Sequence[str] | None) -> dict[str, str]:

@@ -105,9 +105,12 @@ def load_results(folder: str) -> RunResults:
     return load(folder)
 
 
-def pick_track(results: RunResults, n: int | None, branch: str | None) -> TrackResult:
+def pick_track(
+    results: RunResults, n: int | None, branch: str | None, pattern: str | None = None
+) -> TrackResult:
     """The trajectory a plan or figure shows: ``n`` actuators (default: the selected
-    design, else the largest count tried) along ``branch`` (default: the first)."""
+    design, else the largest count tried) with bending ``pattern`` (default: that
+    design's, else planar) along ``branch`` (default: the first)."""
     n = results.default_actuators if n is None else n
     branch = results.branch_ids[0] if branch is None else branch
-    return results.track(n, branch)
+    return results.track(n, branch, pattern)

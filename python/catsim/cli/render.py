@@ -20,6 +20,7 @@ __all__ = [
     "SUMMARY_HEADER",
     "actuators",
     "is_tty",
+    "moment",
     "plain_table",
     "plan_table",
     "plan_title",
@@ -28,6 +29,8 @@ __all__ = [
     "print_track",
     "progress",
     "selection_line",
+    "strain_notes",
+    "summary_header",
     "summary_rows",
     "track_outcome",
 ]
@@ -37,8 +40,16 @@ SUMMARY_HEADER = (
     "success rate (%)",
     "mean time / branch (s)",
     "mean discrepancy (cm)",
+    "max |M| (N·m)",
+    "max strain (%)",
     "branches passed",
 )
+
+
+def summary_header(patterned: bool) -> tuple[str, ...]:
+    """The summary table's header: with a ``bending`` column after the count when the
+    run has non-planar designs (method.md section 7)."""
+    return (SUMMARY_HEADER[0], "bending", *SUMMARY_HEADER[1:]) if patterned else SUMMARY_HEADER
 
 
 def is_tty(stream: TextIO) -> bool:
@@ -56,6 +67,23 @@ def actuators(n: int) -> str:
 
 def _fmt(value: float, spec: str, missing: str = "n/a") -> str:
     return missing if value is None or not math.isfinite(value) else format(value, spec)
+
+
+def moment(value: float) -> str:
+    """A moment (N·m) with 5 significant digits at any scale: ``+1.2346`` from 0.01
+    to 1e4 N·m as before, scientific notation (``+1.0000e-05``) outside, so that the
+    moments of a realistic soft catheter (~1e-5 N·m) never print as ``+0.0000``."""
+    if value is None or not math.isfinite(value):
+        return "n/a"
+    if value == 0.0 or 1e-2 <= abs(value) < 1e4:
+        return f"{value:+.4f}"
+    return f"{value:+.4e}"
+
+
+def _magnitude(value: float) -> str:
+    """A nonnegative quantity at any scale with 4 significant digits (``0.1234``,
+    ``1.234e-05``)."""
+    return _fmt(value, ".4g")
 
 
 # -------------------------------------------------------------------------------- tables
@@ -113,22 +141,27 @@ def print_table(
 def summary_rows(
     rows: Sequence[ActuatorSummary], done: Mapping[int, int] | None = None
 ) -> list[list[str]]:
-    """Cells of the summary table, one list per actuator count (see :data:`SUMMARY_HEADER`).
+    """Cells of the summary table, one list per design (see :func:`summary_header`).
 
-    ``done`` (actuator count -> branches finished) marks a partial run: rates are
-    still over all branches, and the last cell says how many were finished.
+    ``done`` (design -> branches finished) marks a partial run: rates are still over
+    all branches, and the last cell says how many were finished.
     """
+    patterned = any(r.pattern != "planar" for r in rows)
     out = []
     for r in rows:
         passed = f"{r.branches_passed} / {r.branches_total}"
-        if done is not None and done.get(r.n, 0) < r.branches_total:
-            passed += f" ({done.get(r.n, 0)} done)"
+        finished = 0 if done is None else done.get(r.design, 0)
+        if done is not None and finished < r.branches_total:
+            passed += f" ({finished} done)"
         out.append(
-            [
-                str(r.n),
+            [str(r.n)]
+            + ([r.pattern] if patterned else [])
+            + [
                 _fmt(r.success_rate, ".1f"),
                 _fmt(r.mean_time_s, ".3f"),
                 _fmt(r.mean_discrepancy_cm, ".4f"),
+                _magnitude(r.max_moment_Nm),
+                _fmt(100.0 * r.max_strain, ".3g"),
                 passed,
             ]
         )
@@ -142,10 +175,42 @@ def selection_line(rows: Sequence[ActuatorSummary], selected: int | None, comple
             "selected design: none (run interrupted before every branch was tracked; "
             "partial results)"
         )
+    patterned = any(r.pattern != "planar" for r in rows)
     if selected is not None:
-        return f"selected design: {actuators(selected)} (smallest count with 100 % success)"
+        if not patterned:
+            return f"selected design: {actuators(selected)} (smallest count with 100 % success)"
+        pattern = getattr(selected, "pattern", "planar")
+        return (
+            f"selected design: {actuators(selected)}, {pattern} bending (fewest actuators "
+            "with 100 % success; among those, the lowest mean discrepancy)"
+        )
     top = max((r.n for r in rows), default=0)
-    return f"selected design: none up to n = {top} (no actuator count reaches 100 % success)"
+    what = "design" if patterned else "actuator count"
+    return f"selected design: none up to n = {top} (no {what} reaches 100 % success)"
+
+
+def strain_notes(
+    tracks: Mapping[int, Mapping[str, TrackResult]], per_moment: float, strain_max: float
+) -> list[str]:
+    """One line per design with plans whose largest strain r |M| / (E I) exceeds
+    ``strain_max`` (a fraction), naming the worst branch; [] when none does."""
+    lines = []
+    for design, by_branch in tracks.items():
+        above = [
+            (t.max_moment_Nm * per_moment, b)
+            for b, t in by_branch.items()
+            if t.steps and t.max_moment_Nm * per_moment > strain_max
+        ]
+        if not above:
+            continue
+        worst, branch = max(above)
+        label = getattr(design, "label", actuators(int(design)))
+        lines.append(
+            f"strain above {100 * strain_max:.3g} %: {label}: {len(above)} of "
+            f"{len(by_branch)} plan{'s' if len(by_branch) != 1 else ''} (largest "
+            f"{100 * worst:.3g} %, branch {branch})"
+        )
+    return lines
 
 
 def print_summary(
@@ -156,7 +221,8 @@ def print_summary(
     done: Mapping[int, int],
 ) -> None:
     """The summary table and the selected-design sentence, on stdout."""
-    print_table(SUMMARY_HEADER, summary_rows(rows, None if complete else done), title=title)
+    header = summary_header(any(r.pattern != "planar" for r in rows))
+    print_table(header, summary_rows(rows, None if complete else done), title=title)
     print(selection_line(rows, selected, complete), file=sys.stdout)
 
 
@@ -179,29 +245,37 @@ _PLAN_AFTER_MOMENTS: tuple[tuple[str, Callable[[StepRecord], str]], ...] = (
 def plan_table(track: TrackResult) -> tuple[list[str], list[list[str]]]:
     """Header and rows of a trajectory's plan, one row per completed step."""
     moments = [f"M_{i} (N·m)" for i in range(1, track.n_actuators + 1)]
-    header = [h for h, _ in _PLAN_BEFORE_MOMENTS] + moments + [h for h, _ in _PLAN_AFTER_MOMENTS]
+    roll = any(s.is_3d and (s.roll_deg != 0.0 or s.roll_change_deg != 0.0) for s in track.steps)
+    after = [h for h, _ in _PLAN_AFTER_MOMENTS] + (["roll (deg)", "Δroll (deg)"] if roll else [])
+    header = [h for h, _ in _PLAN_BEFORE_MOMENTS] + moments + after
     rows = [
         [cell(s) for _, cell in _PLAN_BEFORE_MOMENTS]
-        + [f"{m:+.4f}" for m in s.moments]
+        + [moment(m) for m in s.moments]
         + [cell(s) for _, cell in _PLAN_AFTER_MOMENTS]
+        + ([f"{s.roll_deg:+.2f}", f"{s.roll_change_deg:+.2f}"] if roll else [])
         for s in track.steps
     ]
     return header, rows
 
 
-def track_outcome(track: TrackResult, tracking: Mapping[str, Any]) -> str:
+def track_outcome(
+    track: TrackResult, tracking: Mapping[str, Any], per_moment: float = math.nan
+) -> str:
     """The outcome of one trajectory: success, or the failing step with its best
     distances and which threshold was broken. ``tracking`` is the scenario's
-    ``tracking`` table as in ``results.json``."""
+    ``tracking`` table as in ``results.json``; ``per_moment`` = r / (E I) in
+    1/(N·m) adds the plan's largest strain."""
     tip_limit = float(tracking["tip_threshold_cm"])
     body_limit = float(tracking["body_threshold_cm"])
     metric = str(tracking.get("body_metric", "max"))
-    head = f"branch {track.branch}, {actuators(track.n_actuators)}: "
+    head = f"branch {track.branch}, {track.design.label}: "
     if track.success:
         return (
             head + f"success, {track.steps_completed} / {track.n_targets} steps, "
             f"discrepancy {_fmt(track.discrepancy, '.4f')} cm, "
-            f"time {track.total_time_s:.3f} s"
+            f"max |M| {_magnitude(track.max_moment_Nm)} N·m"
+            + _strain_words(track, per_moment)
+            + f", time {track.total_time_s:.3f} s"
         )
     f = track.failure
     if f is None:
@@ -223,16 +297,28 @@ def track_outcome(track: TrackResult, tracking: Mapping[str, Any]) -> str:
     )
 
 
-def print_track(track: TrackResult, tracking: Mapping[str, Any], title: str | None) -> None:
-    """A trajectory's plan table and its outcome, on stdout."""
+def _strain_words(track: TrackResult, per_moment: float) -> str:
+    if not math.isfinite(per_moment):
+        return ""
+    return f" (strain {_fmt(100.0 * track.max_moment_Nm * per_moment, '.3g')} %)"
+
+
+def print_track(
+    track: TrackResult,
+    tracking: Mapping[str, Any],
+    title: str | None,
+    per_moment: float = math.nan,
+) -> None:
+    """A trajectory's plan table and its outcome, on stdout (``per_moment`` = r / (E I)
+    in 1/(N·m) adds the plan's largest strain)."""
     header, rows = plan_table(track)
     print_table(header, rows, title=title)
-    print(track_outcome(track, tracking), file=sys.stdout)
+    print(track_outcome(track, tracking, per_moment), file=sys.stdout)
 
 
 def plan_title(scenario_name: str, track: TrackResult) -> str:
     """The title of a plan table (shown by ``rich`` only)."""
-    return f"{scenario_name}: plan for branch {track.branch}, {actuators(track.n_actuators)}"
+    return f"{scenario_name}: plan for branch {track.branch}, {track.design.label}"
 
 
 # ------------------------------------------------------------------------------ progress

@@ -15,21 +15,27 @@ from catsim.cli.args import (
     cap_workers,
     parse_actuators,
     parse_options,
+    parse_patterns,
     workers_arg,
 )
-from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, note
+from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, UsageError, note
 from catsim.cli.runs import EXIT_WORKER_LOST, RunSettings, add_folder_options, stop_status
 
 EPILOG = """\
-prints one row per actuator count (success rate, mean computation time per branch,
-mean discrepancy from the centerline, branches passed) and the selected design:
-the smallest count with 100 % success. Results go to --out (results.json,
-summary.csv, branches.csv, plans/n<N>/branch_<ID>.csv).
+prints one row per design (success rate, mean computation time per branch, mean
+discrepancy from the centerline, the largest |moment| and surface strain of the
+plans, branches passed) and the selected design: the smallest count with 100 %
+success. With --bending a design is a count and a bending pattern (planar: every
+section bends in one plane; alternating: 0, 90, 0, ... degrees; helical: 0, 90,
+180, 270, ...); among equal counts the pattern with the lowest mean discrepancy is
+chosen. Results go to --out (results.json, summary.csv, branches.csv,
+plans/n<N>/branch_<ID>.csv, plans/n<N>-<pattern>/... for other patterns).
 
 examples:
   catsim select --tree tree_a
   catsim select --tree my_tree.toml --actuators 1-3 --optimizer cmaes --opt sigma0=0.3
   catsim select --tree tree_b --workers 8 --seed 7 --out results/tree_b --quiet
+  catsim select --tree tree_a_3d --bending planar,alternating,helical
 
 A run stores each finished unit of work in DIR/results.sqlite as it finishes; a
 run that was killed or interrupted continues with --resume DIR. A folder that
@@ -64,6 +70,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="COUNTS",
         help="actuator counts: a range 1-4, a count 2 or a list 1,3,4; default: the scenario's",
     )
+    p.add_argument(
+        "--bending",
+        metavar="PATTERNS",
+        help="bending patterns to try with each count, e.g. planar,alternating,helical "
+        "(needs the 3D model for all but planar); default: the scenario's "
+        "catheter.bending_patterns, else planar",
+    )
     add_run_options(p)
     add_folder_options(p)
     p.add_argument(
@@ -78,6 +91,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="track each branch alone instead of sharing the steps of common "
         "prefixes (same results, more work; for checking)",
     )
+
+
+def check_designs(scenario: object, designs: Sequence[object]) -> None:
+    """Every design can be built for this scenario (before any folder is touched):
+    a pattern this catsim cannot model is a usage error naming ``--bending``."""
+    from catsim.planning.designs import Design, design_directions
+
+    for d in designs:
+        try:
+            design_directions(scenario.catheter, Design(d))  # type: ignore[attr-defined]
+        except ValueError as exc:
+            raise UsageError(f"--bending: {exc}") from None
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -97,16 +122,35 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         tuple(scenario.catheter.actuator_counts),
     )
     counts = tuple(int(n) for n in counts)
+    from catsim.planning.designs import PLANAR, Design, scenario_patterns
+
+    patterns = tuple(
+        settings.setting(
+            None if args.bending is None else parse_patterns(args.bending),
+            "bending_patterns",
+            scenario_patterns(scenario.catheter),
+        )
+    )
+    # A planar run's header is the one it had before patterns existed (it resumes).
+    extra = {} if patterns == (PLANAR,) else {"bending_patterns": list(patterns)}
     shared = settings.setting(False if args.independent else None, "shared_prefixes", True)
     choice = settings.optimizer(parse_options(args.opt))
     seed = settings.seed()
     header = run_header(
-        "selection", scenario, choice, seed, actuator_counts=list(counts), shared_prefixes=shared
+        "selection",
+        scenario,
+        choice,
+        seed,
+        actuator_counts=list(counts),
+        shared_prefixes=shared,
+        **extra,
     )
     out = settings.folder(scenario.name)
     n_branches = len(scenario.vessel.branches)
+    designs = [Design(n, p) for n in counts for p in patterns]
+    check_designs(scenario, designs)
     # More workers than cores or than units that can run at once would only wait.
-    workers, capped = cap_workers(args.workers, os.cpu_count(), n_branches * len(counts))
+    workers, capped = cap_workers(args.workers, os.cpu_count(), n_branches * len(designs))
     if capped is not None:
         note(args, capped)
     show = not args.quiet and render.is_tty(sys.stderr)
@@ -118,7 +162,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             args,
             f"catsim select: {scenario.name}, {n_branches} branch"
             f"{'es' if n_branches != 1 else ''}, actuators {', '.join(map(str, counts))}, "
-            f"optimizer {choice.name}"
+            + ("" if extra == {} else f"bending {', '.join(patterns)}, ")
+            + f"optimizer {choice.name}"
             + (f"; resuming {out} ({len(finished)} finished units)" if rf.resumed else ""),
         )
 
@@ -126,7 +171,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             # Durable before it is reported: one transaction per finished unit.
             rf.store.put("group", unit.key, encode_outcome(unit))
 
-        tasks = [(n, f"n = {n}", n_branches) for n in counts]
+        tasks = [(d, f"n = {d}", n_branches) for d in designs]
         with sigterm_as_interrupt(), render.progress(show, tasks) as advance:
             result = selection.select(
                 scenario,
@@ -138,6 +183,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 on_progress=advance,
                 on_unit=store,
                 finished=finished,
+                patterns=patterns,
             )
         save_selection(result, out, command=["catsim", *argv])
         rf.store.mark_complete(result.complete)
@@ -147,7 +193,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         result.selected_actuators,
         result.complete,
         title=f"{scenario.name}: actuator selection",
-        done={n: len(result.tracks.get(n, {})) for n in counts},
+        done={d: len(result.tracks.get(d, {})) for d in designs},
     )
     status = stop_status(result.stopped_by)
     if status is not None:

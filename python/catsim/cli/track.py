@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from catsim.cli import render
-from catsim.cli.args import add_command, add_run_options, count_arg, parse_options
+from catsim.cli.args import add_command, add_run_options, count_arg, parse_options, parse_patterns
 from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, UsageError, note
 from catsim.cli.runs import EXIT_TERMINATED, RunSettings, add_folder_options
 
@@ -30,6 +30,7 @@ plan CSV to --out.
 examples:
   catsim track --scenario scenario_1 --actuators 2
   catsim track --scenario tree_a --actuators 3 --branch 01101 --optimizer cobyla
+  catsim track --scenario tree_a_3d --actuators 3 --bending helical
 
 exit status: 0 the trajectory completed, 3 it failed, 2 bad input, 130 interrupted,
 143 terminated (SIGTERM); --resume DIR continues an interrupted or killed run
@@ -66,6 +67,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="branch id, e.g. 01101 for a tree, main for a single centerline; "
         "default: the first branch",
     )
+    p.add_argument(
+        "--bending",
+        metavar="PATTERN",
+        help="bending pattern of the catheter: planar, alternating or helical "
+        "(default: the scenario's first catheter.bending_patterns, else planar)",
+    )
     add_run_options(p)
     add_folder_options(p)
 
@@ -76,7 +83,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from catsim.io.run_folder import RunFolder, run_header
     from catsim.io.run_units import decode_step, encode_step, step_key
     from catsim.planning.process_guard import Terminated, sigterm_as_interrupt
-    from catsim.planning.tracking import Tracker, TrackResult
+    from catsim.planning.records import strain_per_moment
+    from catsim.planning.tracking import Tracker
 
     settings = RunSettings(args, args.scenario)
     scenario = settings.scenario
@@ -92,14 +100,32 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     given_n = args.actuators
     if given_n is None and settings.stored is None:
         raise UsageError("--actuators N is required (unless --resume DIR)")
+    from catsim.cli.select import check_designs
+    from catsim.planning.designs import PLANAR, Design, scenario_patterns
+
     n = int(settings.setting(given_n, "actuators", None))
+    given_pattern = None
+    if args.bending is not None:
+        given_pattern = parse_patterns(args.bending)
+        if len(given_pattern) != 1:
+            raise UsageError(f"--bending {args.bending!r}: track takes one pattern")
+        given_pattern = given_pattern[0]
+    pattern = str(
+        settings.setting(given_pattern, "bending", scenario_patterns(scenario.catheter)[0])
+    )
+    design = Design(n, pattern)
+    check_designs(scenario, [design])
     choice = settings.optimizer(parse_options(args.opt))
     seed = settings.seed()
-    header = run_header("track", scenario, choice, seed, actuators=n, branch=branch.id)
-    out = settings.folder(f"{scenario.name}-n{n}-{branch.id}")
+    extra = {} if pattern == PLANAR else {"bending": pattern}
+    header = run_header("track", scenario, choice, seed, actuators=n, branch=branch.id, **extra)
+    out = settings.folder(f"{scenario.name}-n{design.file_id}-{branch.id}")
 
-    tracker = Tracker.from_scenario(scenario, n, branch, choice.create(), seed)
-    track = TrackResult(branch.id, n, tracker.n_targets)
+    try:
+        tracker = Tracker.from_scenario(scenario, design, branch, choice.create(), seed)
+    except ValueError as exc:  # e.g. a design that needs the 3D model
+        raise UsageError(str(exc)) from None
+    track = tracker.new_result()
     show = not args.quiet and render.is_tty(sys.stderr)
     stopped: KeyboardInterrupt | None = None
     with RunFolder.open(
@@ -111,7 +137,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             track.add(outcome)
         note(
             args,
-            f"catsim track: {scenario.name}, branch {branch.id}, {render.actuators(n)}, "
+            f"catsim track: {scenario.name}, branch {branch.id}, {design.label}, "
             f"{tracker.n_targets} steps, optimizer {choice.name}"
             + (f"; resuming {out} ({len(track.steps)} steps done)" if rf.resumed else ""),
         )
@@ -143,8 +169,12 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             command=["catsim", *argv],
         )
         rf.store.mark_complete(stopped is None)
+    spec = scenario.catheter
     render.print_track(
-        track, scenario.to_dict()["tracking"], title=render.plan_title(scenario.name, track)
+        track,
+        scenario.to_dict()["tracking"],
+        title=render.plan_title(scenario.name, track),
+        per_moment=strain_per_moment(spec.radius_cm, spec.bending_stiffness_nm2),
     )
     if stopped is not None:
         note(args, f"interrupted: partial results saved to {out}")

@@ -3,6 +3,12 @@ by field from its type hints (no hand-written list of its fields), and trajector
 
 Strict JSON has no NaN or infinity: non-finite numbers are written as ``null`` and
 read back as NaN.
+
+Files of 2D, planar runs stay as they were before 3D existed: a record field marked
+``only_3d`` (the base frame and roll of a :class:`~catsim.planning.records.StepRecord`)
+is written only for a 3D step, and a trajectory's ``pattern`` and
+``bending_directions_deg`` only for a non-planar design; missing, they read back as
+their defaults (2D, planar).
 """
 
 from __future__ import annotations
@@ -167,9 +173,21 @@ def _readers(cls: type) -> tuple[tuple[str, Callable[[Any], Any], bool], ...]:
     )
 
 
+def _only_3d(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls) if f.metadata.get("only_3d"))
+
+
 def record_to_dict(record: Any) -> dict[str, Any]:
-    """A record dataclass as a JSON-ready dict with its field names."""
-    return strict_json(dataclasses.asdict(record))
+    """A record dataclass as a JSON-ready dict with its field names.
+
+    Fields marked ``only_3d`` are left out of a record that is not 3D (one with an
+    ``is_3d`` that is False).
+    """
+    out = strict_json(dataclasses.asdict(record))
+    if not getattr(record, "is_3d", True):
+        for name in _only_3d(type(record)):
+            out.pop(name, None)
+    return out
 
 
 def record_from_dict(cls: type[R], data: Mapping[str, Any]) -> R:
@@ -195,7 +213,9 @@ def record_from_dict(cls: type[R], data: Mapping[str, Any]) -> R:
     return cls(**values)
 
 
-def track_to_dict(track: TrackResult, time_share_s: float | None = None) -> dict[str, Any]:
+def track_to_dict(
+    track: TrackResult, time_share_s: float | None = None, strain_per_moment: float = math.nan
+) -> dict[str, Any]:
     """One trajectory: its fields (the plan, the failure), then its derived numbers.
 
     Parameters
@@ -204,6 +224,8 @@ def track_to_dict(track: TrackResult, time_share_s: float | None = None) -> dict
     time_share_s : float, optional
         The branch's share of the computation time when steps were shared with
         other branches (default: its full time).
+    strain_per_moment : float, optional
+        r / (E I) in 1/(N·m), for the largest strain of the plan (method.md section 9).
     """
     derived = {
         "success": track.success,
@@ -212,9 +234,15 @@ def track_to_dict(track: TrackResult, time_share_s: float | None = None) -> dict
         "time_share_s": track.total_time_s if time_share_s is None else time_share_s,
         "evaluations": track.evaluations,
         "discrepancy_cm": track.discrepancy,
-        "plan_csv": plan_csv_path(track.n_actuators, track.branch).as_posix(),
+        "plan_csv": plan_csv_path(track.design, track.branch).as_posix(),
+        "max_moment_Nm": track.max_moment_Nm,
+        "max_strain": track.max_moment_Nm * strain_per_moment,
     }
-    return strict_json({**record_to_dict(track), **derived})
+    fields = strict_json(dataclasses.asdict(track))
+    fields["steps"] = [record_to_dict(s) for s in track.steps]
+    if track.pattern == "planar" and not any(track.bending_directions_deg):
+        del fields["pattern"], fields["bending_directions_deg"]
+    return strict_json({**fields, **derived})
 
 
 def track_from_dict(data: Mapping[str, Any]) -> TrackResult:

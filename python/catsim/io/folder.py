@@ -59,7 +59,13 @@ def save_results(results: RunResults, out_dir: str | Path) -> Path:
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    write_tables(out, results.by_actuators, results.tracks, results.time_share_s)
+    write_tables(
+        out,
+        results.by_actuators,
+        results.tracks,
+        results.time_share_s,
+        results.strain_per_moment,
+    )
     text = json.dumps(results.to_dict(), indent=1, allow_nan=False, ensure_ascii=False)
     with atomic_open(out / RESULTS_FILE) as fh:  # a reader sees old or new, never half
         fh.write(text + "\n")

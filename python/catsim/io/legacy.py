@@ -23,8 +23,8 @@ __all__ = ["has_base_poses", "with_base_poses"]
 
 
 def has_base_poses(track: TrackResult) -> bool:
-    """Whether every step of ``track`` records its base pose."""
-    return all(math.isfinite(s.base_heading) for s in track.steps)
+    """Whether every step of ``track`` records its base pose (3D steps always do)."""
+    return all(s.base_frame is not None or math.isfinite(s.base_heading) for s in track.steps)
 
 
 def with_base_poses(track: TrackResult, tracker: Tracker) -> TrackResult:

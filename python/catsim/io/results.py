@@ -3,9 +3,16 @@
 ``results.json`` holds the scenario as loaded (:meth:`Scenario.to_dict`), the
 catsim and dependency versions, the optimiser and its options, the seed and run
 settings, the summary table (``by_actuators``), the selected design, and for every
-actuator count and branch the full per-step plan, the distances and the failure, if
-any. Strict JSON: non-finite numbers are written as ``null`` and read back as NaN.
+design and branch the full per-step plan, the distances and the failure, if any.
+Strict JSON: non-finite numbers are written as ``null`` and read back as NaN.
 Everything the command line prints can be rebuilt from it alone.
+
+Designs (method.md section 7) are an actuator count and a bending pattern. A run
+whose designs are all planar writes the file as before patterns existed (``tracks``
+keyed by the count, ``"2"``); a run with other patterns adds ``bending_patterns``,
+a ``pattern`` per ``by_actuators`` row and ``selected_pattern``, and keys its
+``tracks`` by design (``"2"`` planar, ``"2/helical"``). Files without these keys
+read as planar.
 
 Units follow the scenario (method.md section 0): lengths in cm, moments in N·m,
 angles in rad, times in s. They are also recorded under the ``units`` key.
@@ -33,8 +40,9 @@ from catsim.io.encoding import (
     track_to_dict,
 )
 from catsim.io.provenance import now, optimizer_record, versions
-from catsim.io.tables import SUMMARY_KEYS
-from catsim.planning.records import TrackResult
+from catsim.io.tables import SUMMARY_KEYS_REQUIRED, summary_keys
+from catsim.planning.designs import PLANAR, Design, check_patterns, simplest_design
+from catsim.planning.records import TrackResult, strain_per_moment
 
 if TYPE_CHECKING:
     from catsim.planning.records import ActuatorSummary, SelectionResult
@@ -101,8 +109,9 @@ class ResultsError(CatsimError):
         super().__init__(reason, file=file, field=field)
 
 
-def track_summary(track: TrackResult) -> ActuatorSummary:
-    """The one-row summary of a single trajectory (``catsim track``)."""
+def track_summary(track: TrackResult, per_moment: float = math.nan) -> ActuatorSummary:
+    """The one-row summary of a single trajectory (``catsim track``); ``per_moment`` is
+    r / (E I) in 1/(N·m), for its largest strain."""
     from catsim.planning.records import ActuatorSummary
 
     return ActuatorSummary(
@@ -113,6 +122,9 @@ def track_summary(track: TrackResult) -> ActuatorSummary:
         mean_full_time_s=track.total_time_s,
         mean_discrepancy_cm=track.discrepancy,
         steps_solved=track.steps_completed + (track.failure is not None),
+        pattern=track.pattern,
+        max_moment_Nm=track.max_moment_Nm,
+        max_strain=track.max_moment_Nm * per_moment,
     )
 
 
@@ -120,9 +132,12 @@ def track_summary(track: TrackResult) -> ActuatorSummary:
 class RunResults:
     """Everything ``results.json`` holds about one run (selection or single track).
 
-    Attributes follow the JSON keys. ``tracks`` maps actuator count -> branch id ->
+    Attributes follow the JSON keys. ``tracks`` maps design -> branch id ->
     trajectory; ``time_share_s`` the same keys to the branch's share of the
-    computation time. ``folder`` is where the results were read from (not written).
+    computation time. A design (:class:`~catsim.planning.designs.Design`) is the
+    actuator count itself when planar, so ``tracks[2]`` is the planar design with 2
+    actuators. ``selected_actuators`` is the selected design (a ``Design``, i.e. its
+    count). ``folder`` is where the results were read from (not written).
     """
 
     kind: str  # "selection" or "track"
@@ -144,6 +159,7 @@ class RunResults:
     command: list[str] | None = None
     versions: dict[str, str] = dataclasses.field(default_factory=dict)
     units: dict[str, str] = dataclasses.field(default_factory=lambda: dict(UNITS))
+    patterns: tuple[str, ...] = (PLANAR,)
     folder: Path = dataclasses.field(default=Path("<results>"), compare=False)
 
     # ------------------------------------------------------------------ building
@@ -163,10 +179,10 @@ class RunResults:
             actuator_counts=tuple(result.actuator_counts),
             branch_ids=tuple(result.branch_ids),
             by_actuators=result.summary(),
-            selected_actuators=result.selected_actuators,
+            selected_actuators=result.selected_design,
             tracks={
-                n: dict(sorted(result.tracks.get(n, {}).items(), key=lambda kv: order[kv[0]]))
-                for n in result.actuator_counts
+                d: dict(sorted(result.tracks.get(d, {}).items(), key=lambda kv: order[kv[0]]))
+                for d in result.designs
             },
             time_share_s={
                 n: {b: result.time_share_s.get(n, {}).get(b, t.total_time_s) for b, t in ts.items()}
@@ -179,6 +195,7 @@ class RunResults:
             created=now(),
             command=None if command is None else list(command),
             versions=versions(),
+            patterns=tuple(result.patterns),
         )
 
     @classmethod
@@ -196,8 +213,11 @@ class RunResults:
     ) -> RunResults:
         """The results of one trajectory (``catsim track``): a selection with one
         actuator count and one branch; ``kind`` is ``"track"``, no selected design."""
-        summary = track_summary(track)
-        n = track.n_actuators
+        spec = scenario.catheter
+        summary = track_summary(
+            track, strain_per_moment(spec.radius_cm, spec.bending_stiffness_nm2)
+        )
+        n = track.design
         return cls(
             kind="track",
             complete=bool(complete),
@@ -217,6 +237,7 @@ class RunResults:
             created=now(),
             command=None if command is None else list(command),
             versions=versions(),
+            patterns=(track.pattern,),
         )
 
     # ------------------------------------------------------------------- reading
@@ -227,15 +248,45 @@ class RunResults:
         return str(self.scenario.get("name", "scenario"))
 
     @property
-    def default_actuators(self) -> int:
-        """The actuator count a figure or plan shows by default: the selected design,
-        else the largest count tried."""
-        if self.selected_actuators is not None:
-            return int(self.selected_actuators)
-        return max(int(n) for n in self.actuator_counts)
+    def patterned(self) -> bool:
+        """Whether the run has designs with a pattern other than planar."""
+        return any(p != PLANAR for p in self.patterns)
 
-    def track(self, n: int, branch: str) -> TrackResult:
-        """One trajectory.
+    @property
+    def designs(self) -> tuple[Design, ...]:
+        """Every design of the run: each actuator count with each pattern."""
+        return tuple(Design(n, p) for n in self.actuator_counts for p in self.patterns)
+
+    @property
+    def strain_per_moment(self) -> float:
+        """r / (E I) in 1/(N·m) of the run's catheter (NaN if the record lacks it)."""
+        cat = self.scenario.get("catheter", {})
+        try:
+            r, e = float(cat["radius_cm"]), float(cat["youngs_modulus_pa"])
+        except (KeyError, TypeError, ValueError):
+            return math.nan
+        return strain_per_moment(r, e * math.pi * (r / 100.0) ** 4 / 4.0)
+
+    @property
+    def default_actuators(self) -> int:
+        """The design a figure or plan shows by default: the selected design, else the
+        largest count tried (with the run's first pattern)."""
+        if self.selected_actuators is not None:
+            return self.selected_actuators
+        return Design(max(int(n) for n in self.actuator_counts), self.patterns[0])
+
+    def design(self, n: int, pattern: str | None = None) -> Design:
+        """The design with ``n`` actuators and ``pattern`` (default: the pattern of
+        ``n`` when it is a design, else planar when the run has it, else the run's
+        only pattern)."""
+        if pattern is not None:
+            return Design(int(n), pattern)
+        if isinstance(n, Design) or PLANAR in self.patterns or len(self.patterns) != 1:
+            return Design(n)
+        return Design(int(n), self.patterns[0])
+
+    def track(self, n: int, branch: str, pattern: str | None = None) -> TrackResult:
+        """One trajectory (design from ``n`` and ``pattern``, see :meth:`design`).
 
         Raises
         ------
@@ -244,11 +295,15 @@ class RunResults:
             what there is.
         """
         file = self.folder / RESULTS_FILE
-        by_branch = self.tracks.get(int(n))
+        n = self.design(n, pattern)
+        by_branch = self.tracks.get(n)
         if by_branch is None:
-            have = ", ".join(str(k) for k in sorted(self.tracks)) or "none"
+            have = ", ".join(str(k) for k in self.tracks) or "none"
+            what = "designs" if self.patterned else "actuator counts"
             raise ResultsError(
-                file, "tracks", f"no trajectories with {n} actuators (actuator counts here: {have})"
+                file,
+                "tracks",
+                f"no trajectories with {n.label} ({what} here: {have})",
             )
         if branch not in by_branch:
             ids = list(by_branch)
@@ -257,8 +312,8 @@ class RunResults:
             )
             raise ResultsError(
                 file,
-                f"tracks.{int(n)}",
-                f"no branch {branch!r} (branches with {n} actuators: {shown or 'none'})",
+                f"tracks.{n}",
+                f"no branch {branch!r} (branches with {n.label}: {shown or 'none'})",
             )
         return by_branch[branch]
 
@@ -289,12 +344,21 @@ class RunResults:
             steps_solved=self.steps_solved,
             wall_time_s=self.wall_time_s,
             complete=self.complete,
+            patterns=self.patterns,
         )
 
     # ---------------------------------------------------------------------- JSON
 
     def to_dict(self) -> dict[str, Any]:
         """The ``results.json`` content (strict JSON, keys in the file's order)."""
+        keys = summary_keys(self.patterned)
+        per_moment = self.strain_per_moment
+        patterns: dict[str, Any] = {}
+        selected: dict[str, Any] = {}
+        if self.patterned:
+            patterns["bending_patterns"] = list(self.patterns)
+            sel = self.selected_actuators
+            selected["selected_pattern"] = None if sel is None else Design(sel).pattern
         return strict_json(
             {
                 "format": FORMAT,
@@ -309,17 +373,17 @@ class RunResults:
                 "optimizer": self.optimizer,
                 "seed": self.seed,
                 "actuator_counts": list(self.actuator_counts),
+                **patterns,
                 "shared_prefixes": self.shared_prefixes,
                 "workers": self.workers,
                 "wall_time_s": self.wall_time_s,
                 "branch_ids": list(self.branch_ids),
-                "by_actuators": [
-                    {k: getattr(r, k) for k in SUMMARY_KEYS} for r in self.by_actuators
-                ],
+                "by_actuators": [{k: getattr(r, k) for k in keys} for r in self.by_actuators],
                 "selected_actuators": self.selected_actuators,
+                **selected,
                 "tracks": {
                     str(n): {
-                        b: track_to_dict(t, self.time_share_s.get(n, {}).get(b))
+                        b: track_to_dict(t, self.time_share_s.get(n, {}).get(b), per_moment)
                         for b, t in by_branch.items()
                     }
                     for n, by_branch in self.tracks.items()
@@ -343,28 +407,30 @@ class RunResults:
         file = Path(file)
         _check_header(data, file)
         counts = _check_counts(data["actuator_counts"], file)
+        patterns = _check_patterns(data.get("bending_patterns", [PLANAR]), file)
+        designs = tuple(Design(n, p) for n in counts for p in patterns)
         branch_ids = _check_branch_ids(data["branch_ids"], file)
         _check_scenario(data["scenario"], file)
         by_actuators = []
         for i, row in enumerate(data["by_actuators"]):
             if not isinstance(row, dict):
                 raise ResultsError(file, f"by_actuators[{i}]", "must be an object")
-            for key in SUMMARY_KEYS:
+            for key in SUMMARY_KEYS_REQUIRED:
                 if key not in row:
                     raise ResultsError(file, f"by_actuators[{i}].{key}", "missing required key")
             try:
                 summary = record_from_dict(ActuatorSummary, row)
             except RecordFieldError as exc:
                 raise ResultsError(file, f"by_actuators[{i}].{exc.path}", exc.reason) from None
-            _check_summary(summary, counts, file, f"by_actuators[{i}]")
+            _check_summary(summary, designs, file, f"by_actuators[{i}]")
             by_actuators.append(summary)
-        selected = _check_selected(data["selected_actuators"], counts, by_actuators, file)
+        selected = _check_selected(data, designs, by_actuators, file)
         tracks: dict[int, dict[str, TrackResult]] = {}
         shares: dict[int, dict[str, float]] = {}
         for n_text, by_branch in data["tracks"].items():
             if not isinstance(by_branch, dict):
                 raise ResultsError(file, f"tracks.{n_text}", "must be an object branch -> record")
-            n = _count_key(n_text, counts, file, f"tracks.{n_text}")
+            n = _design_key(n_text, designs, file, f"tracks.{n_text}")
             tracks[n], shares[n] = {}, {}
             for b, t in by_branch.items():
                 if b not in branch_ids:
@@ -387,14 +453,14 @@ class RunResults:
                     raise ResultsError(
                         file, f"tracks.{n_text}.{b}", f"not a valid trajectory record: {detail}"
                     ) from None
-                if tracks[n][b].n_actuators != n or tracks[n][b].branch != b:
+                if tracks[n][b].design != n or tracks[n][b].branch != b:
                     raise ResultsError(
                         file,
                         f"tracks.{n_text}.{b}",
                         f"holds the trajectory of branch {tracks[n][b].branch!r} with "
-                        f"{tracks[n][b].n_actuators} actuators",
+                        f"{tracks[n][b].design.label}",
                     )
-        extras = _read_extras(data, counts, file)
+        extras = _read_extras(data, designs, file)
         return cls(
             kind=str(data["kind"]),
             complete=data["complete"],
@@ -406,6 +472,7 @@ class RunResults:
             selected_actuators=selected,
             tracks=tracks,
             time_share_s=shares,
+            patterns=patterns,
             folder=file.parent,
             **extras,
         )
@@ -439,17 +506,26 @@ def _check_header(data: Any, file: Path) -> None:
 _KINDS = ("selection", "track")
 
 
-def _count_key(text: Any, counts: tuple[int, ...], file: Path, field: str) -> int:
-    """An actuator count written as a JSON key (``"2"``), one of the run's counts."""
+def _design_key(text: Any, designs: tuple[Design, ...], file: Path, field: str) -> Design:
+    """A design written as a JSON key (``"2"``, ``"2/helical"``), one of the run's."""
     try:
-        n = int(str(text))
+        n: Design | None = Design.parse(str(text))
     except ValueError:
         n = None
-    if n is None or str(n) != str(text) or n not in counts:
-        raise ResultsError(
-            file, field, f"must be one of the run's actuator_counts {list(counts)}, got {text!r}"
-        )
+    if n is None or n not in designs:
+        shown = [str(d) for d in designs]
+        what = "designs" if any(not d.is_planar for d in designs) else "actuator_counts"
+        raise ResultsError(file, field, f"must be one of the run's {what} {shown}, got {text!r}")
     return n
+
+
+def _check_patterns(raw: Any, file: Path) -> tuple[str, ...]:
+    if not isinstance(raw, list):
+        raise ResultsError(file, "bending_patterns", f"must be a JSON array, got {raw!r}")
+    try:
+        return check_patterns(raw, "bending_patterns")
+    except (TypeError, ValueError) as exc:
+        raise ResultsError(file, "bending_patterns", str(exc)) from None
 
 
 def _check_counts(raw: list[Any], file: Path) -> tuple[int, ...]:
@@ -500,12 +576,22 @@ def _check_scenario(raw: dict[str, Any], file: Path) -> None:
         raise ResultsError(file, f"scenario.{exc.field}", exc.reason) from None
 
 
-def _check_summary(row: ActuatorSummary, counts: tuple[int, ...], file: Path, field: str) -> None:
+def _check_summary(
+    row: ActuatorSummary, designs: tuple[Design, ...], file: Path, field: str
+) -> None:
+    counts = sorted({int(d) for d in designs})
     if row.n not in counts:
         raise ResultsError(
             file,
             f"{field}.n",
-            f"must be one of the run's actuator_counts {list(counts)}, got {row.n}",
+            f"must be one of the run's actuator_counts {counts}, got {row.n}",
+        )
+    if row.design not in designs:
+        patterns = sorted({d.pattern for d in designs})
+        raise ResultsError(
+            file,
+            f"{field}.pattern",
+            f"must be one of the run's bending_patterns {patterns}, got {row.pattern!r}",
         )
     if not 0 <= row.branches_passed <= row.branches_total:
         raise ResultsError(
@@ -516,29 +602,44 @@ def _check_summary(row: ActuatorSummary, counts: tuple[int, ...], file: Path, fi
 
 
 def _check_selected(
-    sel: Any, counts: tuple[int, ...], rows: list[ActuatorSummary], file: Path
-) -> int | None:
-    """The selected design: null, or the smallest count whose row passed every branch."""
+    data: dict[str, Any], designs: tuple[Design, ...], rows: list[ActuatorSummary], file: Path
+) -> Design | None:
+    """The selected design: null, or the simplest design whose row passed every branch
+    (fewest actuators; among equal counts the lowest mean discrepancy)."""
+    sel = data["selected_actuators"]
+    pattern = data.get("selected_pattern", PLANAR if sel is not None else None)
     if sel is None:
+        if pattern is not None:
+            raise ResultsError(
+                file,
+                "selected_pattern",
+                f"must be null when selected_actuators is, got {pattern!r}",
+            )
         return None
+    counts = sorted({int(d) for d in designs})
     if sel not in counts:
         raise ResultsError(
             file,
             "selected_actuators",
-            f"must be null or one of the run's actuator_counts {list(counts)}, got {sel}",
+            f"must be null or one of the run's actuator_counts {counts}, got {sel}",
         )
-    passed = [r.n for r in rows if r.branches_total > 0 and r.branches_passed == r.branches_total]
-    if not passed or min(passed) != sel:
-        best = (
-            f"the smallest count that passed every branch is {min(passed)}"
-            if passed
-            else ("no count passed every branch")
+    if not isinstance(pattern, str) or pattern not in {d.pattern for d in designs}:
+        raise ResultsError(
+            file, "selected_pattern", f"must be one of the run's bending_patterns, got {pattern!r}"
         )
-        raise ResultsError(file, "selected_actuators", f"is {sel}, but by_actuators says {best}")
-    return int(sel)
+    chosen = Design(sel, pattern)
+    best = simplest_design(rows)
+    if best != chosen:
+        said = (
+            f"the simplest design that passed every branch is {best}"
+            if best
+            else ("no design passed every branch")
+        )
+        raise ResultsError(file, "selected_actuators", f"is {chosen}, but by_actuators says {said}")
+    return chosen
 
 
-def _read_extras(data: dict[str, Any], counts: tuple[int, ...], file: Path) -> dict[str, Any]:
+def _read_extras(data: dict[str, Any], designs: tuple[Design, ...], file: Path) -> dict[str, Any]:
     """The keys with defaults: seed, steps_solved, run settings, provenance."""
     out: dict[str, Any] = {}
     if data["kind"] not in _KINDS:
@@ -552,7 +653,7 @@ def _read_extras(data: dict[str, Any], counts: tuple[int, ...], file: Path) -> d
         raise ResultsError(file, "steps_solved", "must be a JSON object count -> steps")
     out["steps_solved"] = {}
     for n_text, v in solved.items():
-        n = _count_key(n_text, counts, file, f"steps_solved.{n_text}")
+        n = _design_key(n_text, designs, file, f"steps_solved.{n_text}")
         try:
             out["steps_solved"][n] = read_int(v)
         except TypeError as exc:

@@ -5,6 +5,9 @@ group of branches ran together, the state it ends in, its subgroups); a unit of
 ``track`` is one step and the state after it. States are stored with every float
 exact (JSON written with ``repr`` reads back to the same bits), so a resumed run
 continues from exactly where the killed one stopped.
+
+A 3D state adds its roll and base frame, a unit of a non-planar design its pattern;
+units of 2D planar runs are stored as before, and old stores read as planar and 2D.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from catsim.io.encoding import record_from_dict, record_to_dict
+from catsim.planning.designs import PLANAR, Design
 from catsim.planning.records import StepFailure, StepRecord, TrackState
 from catsim.planning.walk import GroupOutcome
 
@@ -30,7 +34,7 @@ __all__ = [
 
 
 def encode_state(state: TrackState) -> dict[str, Any]:
-    return {
+    out: dict[str, Any] = {
         "moments": [float(v) for v in state.moments],
         "depth": float(state.depth),
         "base": [float(v) for v in state.base],
@@ -38,10 +42,15 @@ def encode_state(state: TrackState) -> dict[str, Any]:
         "steps_done": int(state.steps_done),
         "last_action": None if state.last_action is None else [float(v) for v in state.last_action],
     }
+    if state.frame is not None:
+        out["roll"] = float(state.roll)
+        out["frame"] = [float(v) for v in np.asarray(state.frame).reshape(9)]
+    return out
 
 
 def decode_state(data: Mapping[str, Any]) -> TrackState:
     last = data["last_action"]
+    frame = data.get("frame")
     return TrackState(
         moments=np.array(data["moments"], dtype=np.float64),
         depth=float(data["depth"]),
@@ -49,12 +58,17 @@ def decode_state(data: Mapping[str, Any]) -> TrackState:
         heading=float(data["heading"]),
         steps_done=int(data["steps_done"]),
         last_action=None if last is None else np.array(last, dtype=np.float64),
+        roll=float(data.get("roll", 0.0)),
+        frame=None if frame is None else np.array(frame, dtype=np.float64).reshape(3, 3),
     )
 
 
 def encode_outcome(out: GroupOutcome) -> dict[str, Any]:
+    design = Design(out.n)
+    pattern = {} if design.is_planar else {"pattern": design.pattern}
     return {
-        "n": out.n,
+        "n": int(design),
+        **pattern,
         "group": list(out.group),
         "records": [record_to_dict(r) for r in out.records],
         "failure": None if out.failure is None else record_to_dict(out.failure),
@@ -67,7 +81,7 @@ def encode_outcome(out: GroupOutcome) -> dict[str, Any]:
 def decode_outcome(data: Mapping[str, Any]) -> GroupOutcome:
     failure = data["failure"]
     return GroupOutcome(
-        n=int(data["n"]),
+        n=Design(int(data["n"]), str(data.get("pattern", PLANAR))),
         group=tuple(int(b) for b in data["group"]),
         records=[record_from_dict(StepRecord, r) for r in data["records"]],
         failure=None if failure is None else record_from_dict(StepFailure, failure),

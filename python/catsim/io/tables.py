@@ -3,8 +3,15 @@ per trajectory under ``plans/``.
 
 A plan's columns come from the fields of :class:`~catsim.planning.tracking.StepRecord`
 (:func:`plan_header`): a new field becomes a new column. Names carry the unit of the
-scenario (method.md section 0): a point ``p`` gives ``p_x_cm, p_y_cm``, the moments
-one column per actuator (``M_1, M_2, ...`` and ``dM_1, ...`` for their changes).
+scenario (method.md section 0): a point ``p`` gives ``p_x_cm, p_y_cm`` (and ``p_z_cm``
+in a 3D run), the moments one column per actuator (``M_1, M_2, ...`` and ``dM_1, ...``
+for their changes). A 3D run adds the base frame (``base_frame_11 .. base_frame_33``,
+row and column of the 3x3 matrix whose columns are e1 e2 t) and the roll in degrees;
+a 2D run's plan has exactly the columns it had before 3D existed.
+
+A run with non-planar designs (method.md section 7) adds a ``pattern`` column after
+``n`` to ``summary.csv`` and ``branches.csv``, and writes its plans under
+``plans/n<N>-<pattern>/``; a planar run's files are as before.
 """
 
 from __future__ import annotations
@@ -30,9 +37,12 @@ __all__ = [
     "BRANCH_COLUMNS",
     "SUMMARY_FILE",
     "SUMMARY_KEYS",
+    "SUMMARY_KEYS_REQUIRED",
+    "branch_columns",
     "plan_csv_path",
     "plan_header",
     "plan_rows",
+    "summary_keys",
     "write_csv",
     "write_tables",
 ]
@@ -40,10 +50,9 @@ __all__ = [
 SUMMARY_FILE = "summary.csv"
 BRANCHES_FILE = "branches.csv"
 
-#: Columns of ``summary.csv`` and keys of a ``by_actuators`` row in ``results.json``:
-#: the :class:`~catsim.planning.selection.ActuatorSummary` fields and its success rate,
-#: in the order of the printed table.
-SUMMARY_KEYS = (
+#: Keys every ``by_actuators`` row of ``results.json`` has, also in files written
+#: before designs had patterns and plans reported their largest moment and strain.
+SUMMARY_KEYS_REQUIRED = (
     "n",
     "success_rate",
     "mean_time_s",
@@ -54,6 +63,19 @@ SUMMARY_KEYS = (
     "steps_solved",
 )
 
+#: Columns of ``summary.csv`` and keys of a ``by_actuators`` row in ``results.json``:
+#: the :class:`~catsim.planning.selection.ActuatorSummary` fields and its success rate,
+#: in the order of the printed table (a run with patterns adds ``pattern``, see
+#: :func:`summary_keys`). ``max_strain`` is r |M| / (E I), a fraction (method.md 9).
+SUMMARY_KEYS = (*SUMMARY_KEYS_REQUIRED, "max_moment_Nm", "max_strain")
+
+
+def summary_keys(patterned: bool) -> tuple[str, ...]:
+    """The summary columns of a run: with ``pattern`` after ``n`` when it has
+    non-planar designs."""
+    return (SUMMARY_KEYS[0], "pattern", *SUMMARY_KEYS[1:]) if patterned else SUMMARY_KEYS
+
+
 #: Per-actuator columns: field -> column prefix (1-based actuator index appended).
 _PER_ACTUATOR = {"moments": "M", "moment_change": "dM"}
 #: Fields whose name already says their unit, or that have none of their own.
@@ -61,21 +83,29 @@ _NO_UNIT_SUFFIX = ("step", "evaluations", "objective", "time_s")
 
 
 def _unit_suffix(name: str) -> str:
-    if name in _NO_UNIT_SUFFIX:
+    if name in _NO_UNIT_SUFFIX or name.endswith("_deg"):
         return ""
     return "_rad" if name.endswith("heading") else "_cm"
 
 
-def _plan_columns(n_actuators: int) -> list[tuple[str, Callable[[StepRecord], Any]]]:
+#: The 3x3 base frame, row-major: columns base_frame_<row><column>.
+_FRAME_COLUMNS = [f"{r}{c}" for r in "123" for c in "123"]
+
+
+def _plan_columns(n_actuators: int, dim: int = 2) -> list[tuple[str, Callable[[StepRecord], Any]]]:
     """(column, value) per plan column, from the fields of :class:`StepRecord`."""
     hints = typing.get_type_hints(StepRecord)
     columns: list[tuple[str, Callable[[StepRecord], Any]]] = []
     for f in dataclasses.fields(StepRecord):
+        if f.metadata.get("only_3d") and dim != 3:
+            continue
         get = operator.attrgetter(f.name)
         if f.name in _PER_ACTUATOR:
             names = [f"{_PER_ACTUATOR[f.name]}_{i}" for i in range(1, n_actuators + 1)]
-        elif typing.get_origin(hints[f.name]) is tuple:  # a point (x, y)
-            names = [f"{f.name}_{axis}{_unit_suffix(f.name)}" for axis in "xy"]
+        elif f.name == "base_frame":
+            names = [f"{f.name}_{rc}" for rc in _FRAME_COLUMNS]
+        elif typing.get_origin(hints[f.name]) is tuple:  # a point (x, y) or (x, y, z)
+            names = [f"{f.name}_{axis}{_unit_suffix(f.name)}" for axis in "xyz"[:dim]]
         else:
             columns.append((f.name + _unit_suffix(f.name), get))
             continue
@@ -83,14 +113,19 @@ def _plan_columns(n_actuators: int) -> list[tuple[str, Callable[[StepRecord], An
     return columns
 
 
-def plan_header(n_actuators: int) -> list[str]:
-    """Columns of a plan CSV for ``n_actuators`` actuators (moments in N·m, lengths in cm)."""
-    return [name for name, _ in _plan_columns(int(n_actuators))]
+def plan_header(n_actuators: int, dim: int = 2) -> list[str]:
+    """Columns of a plan CSV for ``n_actuators`` actuators in a ``dim``-D run (moments
+    in N·m, lengths in cm, roll in degrees)."""
+    return [name for name, _ in _plan_columns(int(n_actuators), int(dim))]
+
+
+def _dim(track: TrackResult) -> int:
+    return 3 if any(s.is_3d for s in track.steps) else 2
 
 
 def plan_rows(track: TrackResult) -> list[list[Any]]:
     """Rows of the plan CSV of ``track``, one per :class:`StepRecord`, in header order."""
-    columns = _plan_columns(track.n_actuators)
+    columns = _plan_columns(track.n_actuators, _dim(track))
     return [[value(s) for _, value in columns] for s in track.steps]
 
 
@@ -102,7 +137,8 @@ def _failure_value(key: str) -> Callable[[TrackResult, float], Any]:
     return value
 
 
-#: Columns of ``branches.csv``: (name, value of a trajectory and its time share).
+#: Columns of ``branches.csv`` before the largest moment and strain: (name, value of
+#: a trajectory and its time share). See :func:`branch_columns` for the full list.
 BRANCH_COLUMNS: tuple[tuple[str, Callable[[TrackResult, float], Any]], ...] = (
     ("n", lambda t, share: t.n_actuators),
     ("branch", lambda t, share: t.branch),
@@ -120,13 +156,31 @@ BRANCH_COLUMNS: tuple[tuple[str, Callable[[TrackResult, float], Any]], ...] = (
 )
 
 
+def branch_columns(
+    patterned: bool, strain_per_moment: float
+) -> list[tuple[str, Callable[[TrackResult, float], Any]]]:
+    """The columns of ``branches.csv``: :data:`BRANCH_COLUMNS` (with ``pattern`` after
+    ``n`` for a run with patterns), then the plan's largest |M_i| (N·m) and surface
+    strain r |M_i| / (E I) (``strain_per_moment`` = r / (E I), 1/(N·m))."""
+    cols = list(BRANCH_COLUMNS)
+    if patterned:
+        cols.insert(1, ("pattern", lambda t, share: t.pattern))
+    cols.append(("max_moment_Nm", lambda t, share: t.max_moment_Nm))
+    cols.append(("max_strain", lambda t, share: t.max_moment_Nm * strain_per_moment))
+    return cols
+
+
 def _branch_file_id(branch: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", branch) or "_"
 
 
 def plan_csv_path(n: int, branch: str) -> Path:
-    """Relative path of the plan CSV of ``branch`` with ``n`` actuators."""
-    return Path("plans") / f"n{int(n)}" / f"branch_{_branch_file_id(branch)}.csv"
+    """Relative path of the plan CSV of ``branch`` with design ``n`` (an actuator
+    count: ``plans/n3/``; a design with a pattern: ``plans/n3-helical/``)."""
+    from catsim.planning.designs import Design
+
+    design_id = _branch_file_id(Design(n).file_id)
+    return Path("plans") / f"n{design_id}" / f"branch_{_branch_file_id(branch)}.csv"
 
 
 def _cell(value: Any) -> Any:
@@ -152,25 +206,34 @@ def write_tables(
     summary: Sequence[ActuatorSummary],
     tracks: dict[int, dict[str, TrackResult]],
     time_share_s: dict[int, dict[str, float]],
+    strain_per_moment: float = math.nan,
 ) -> None:
     """Write ``summary.csv``, ``branches.csv`` and every plan CSV into ``out``.
+
+    ``strain_per_moment`` is r / (E I) in 1/(N·m) for the strain column of
+    ``branches.csv``.
 
     Reusing a results folder: the plans of an earlier run, which may hold actuator
     counts or branches this run does not have, are removed first -- only plan CSVs
     written by catsim, and only where an earlier ``results.json`` marks the folder.
     """
     if (out / "results.json").is_file():
-        for old in (out / "plans").glob("n*/branch_*.csv"):
+        for old in (out / "plans").glob("n*/branch_*.csv"):  # n3/ and n3-helical/
             old.unlink(missing_ok=True)  # another writer may have removed it already
-    write_csv(
-        out / SUMMARY_FILE,
-        SUMMARY_KEYS,
-        [[getattr(row, k) for k in SUMMARY_KEYS] for row in summary],
+    patterned = any(row.pattern != "planar" for row in summary) or any(
+        t.pattern != "planar" for by_branch in tracks.values() for t in by_branch.values()
     )
+    keys = summary_keys(patterned)
+    write_csv(out / SUMMARY_FILE, keys, [[getattr(row, k) for k in keys] for row in summary])
+    columns = branch_columns(patterned, strain_per_moment)
     branch_rows = []
     for n, by_branch in tracks.items():
         for b, track in by_branch.items():
             share = time_share_s.get(n, {}).get(b, math.nan)
-            branch_rows.append([value(track, share) for _, value in BRANCH_COLUMNS])
-            write_csv(out / plan_csv_path(n, b), plan_header(n), plan_rows(track))
-    write_csv(out / BRANCHES_FILE, [name for name, _ in BRANCH_COLUMNS], branch_rows)
+            branch_rows.append([value(track, share) for _, value in columns])
+            write_csv(
+                out / plan_csv_path(n, b),
+                plan_header(track.n_actuators, _dim(track)),
+                plan_rows(track),
+            )
+    write_csv(out / BRANCHES_FILE, [name for name, _ in columns], branch_rows)

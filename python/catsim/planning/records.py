@@ -3,9 +3,12 @@
 :class:`TrackState` is the catheter state between steps; :class:`StepRecord`
 and :class:`StepFailure` are the outcomes of one step; :class:`TrackResult` is
 one trajectory; :class:`ActuatorSummary` and :class:`SelectionResult` are the
-outcome of actuator selection over a vessel tree. All in scenario units (cm,
-N·m, rad, s). The results files are written from these dataclasses' fields, so
-a field added here reaches ``results.json`` and the plan CSV by itself.
+outcome of actuator selection over a vessel tree. A design is a
+:class:`~catsim.planning.designs.Design`: an actuator count and a bending pattern
+(method.md section 7). All in scenario units (cm, N·m, rad, s; angles whose name
+ends in ``_deg`` in degrees). The results files are written from these
+dataclasses' fields, so a field added here reaches ``results.json`` and the plan
+CSV by itself.
 """
 
 from __future__ import annotations
@@ -17,11 +20,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from catsim.planning.designs import PLANAR, Design, simplest_design
+
 if TYPE_CHECKING:
     from catsim.scenario import Scenario
 
 __all__ = [
     "ActuatorSummary",
+    "Design",
     "SelectionResult",
     "StepFailure",
     "StepRecord",
@@ -34,14 +40,22 @@ _UNKNOWN_POINT = (math.nan, math.nan)
 
 @dataclass(frozen=True)
 class TrackState:
-    """The catheter state s_t between steps (scenario units)."""
+    """The catheter state s_t between steps (scenario units).
+
+    In a 3D run (method.md section 7) ``base`` has 3 coordinates, ``frame`` is the
+    base frame (columns e1 e2 t, the roll included) and ``roll`` the accumulated
+    roll angle alpha; ``heading`` is then the azimuth of the base tangent,
+    atan2(t_y, t_x), which is the 2D heading for a path in the plane z = 0.
+    """
 
     moments: NDArray[np.float64]  # (n,) N·m
     depth: float  # insertion depth d_t, cm, arc length of the base on the extended path
-    base: NDArray[np.float64]  # (2,) cm
+    base: NDArray[np.float64]  # (2,) or (3,) cm
     heading: float  # rad
     steps_done: int = 0
     last_action: NDArray[np.float64] | None = None  # previous action, a hint for the next step
+    roll: float = 0.0  # rad, accumulated roll of the base (3D with roll only)
+    frame: NDArray[np.float64] | None = None  # (3, 3) base frame, None in a 2D run
 
 
 @dataclass(frozen=True)
@@ -53,18 +67,26 @@ class StepRecord:
     draw the catheter from them. They are keyword-only with a NaN default only
     so that records read from results files written before the base pose was
     recorded still load; the tracker always sets them.
+
+    Points (``target``, ``base``, ``tip``) have 2 coordinates in a 2D run and 3 in
+    a 3D run. A 3D run also records ``base_frame``, the base frame after the step
+    (row-major 3x3, columns e1 e2 t, the roll included; None in 2D), the
+    accumulated roll ``roll_deg`` and this step's ``roll_change_deg``; headings
+    are then the azimuths atan2(t_y, t_x) of the tangents. The fields marked
+    ``only_3d`` are left out of the files of a 2D run, which therefore stay as
+    they were before 3D existed.
     """
 
     step: int  # 1-based: step t moves the tip to q_t
     target_arc: float  # cm along the centerline (0 = vessel start)
-    target: tuple[float, float]  # q_t, cm
+    target: tuple[float, ...]  # q_t, cm
     moments: tuple[float, ...]  # M_{t+1}, N·m
     moment_change: tuple[float, ...]  # dM_t, N·m
     insertion_step: float  # dd_t, cm
     depth: float  # d_{t+1}, cm
-    base: tuple[float, float] = field(default=_UNKNOWN_POINT, kw_only=True)  # cm
+    base: tuple[float, ...] = field(default=_UNKNOWN_POINT, kw_only=True)  # cm
     base_heading: float = field(default=math.nan, kw_only=True)  # rad
-    tip: tuple[float, float]  # cm
+    tip: tuple[float, ...]  # cm
     tip_heading: float  # rad
     d_tip: float  # cm
     d_body_mean: float  # cm
@@ -72,6 +94,16 @@ class StepRecord:
     objective: float
     evaluations: int
     time_s: float
+    base_frame: tuple[float, ...] | None = field(
+        default=None, kw_only=True, metadata={"only_3d": True}
+    )
+    roll_deg: float = field(default=0.0, kw_only=True, metadata={"only_3d": True})
+    roll_change_deg: float = field(default=0.0, kw_only=True, metadata={"only_3d": True})
+
+    @property
+    def is_3d(self) -> bool:
+        """Whether the step comes from a 3D run (3D points and a base frame)."""
+        return self.base_frame is not None or len(self.tip) == 3
 
 
 @dataclass(frozen=True)
@@ -95,6 +127,8 @@ class TrackResult:
 
     ``interrupted`` is True when the run was stopped (Ctrl-C) before reaching
     the end or a failing step: ``steps`` then holds every step finished so far.
+    ``pattern`` and ``bending_directions_deg`` name the catheter's design
+    (method.md section 7): one direction per section, all 0 for ``"planar"``.
     """
 
     branch: str
@@ -103,6 +137,22 @@ class TrackResult:
     steps: list[StepRecord] = field(default_factory=list)
     failure: StepFailure | None = None
     interrupted: bool = False
+    pattern: str = PLANAR
+    bending_directions_deg: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.bending_directions_deg:  # files of planar runs leave them out
+            self.bending_directions_deg = (0.0,) * int(self.n_actuators)
+
+    @property
+    def design(self) -> Design:
+        """The design of this trajectory: actuator count and bending pattern."""
+        return Design(self.n_actuators, self.pattern)
+
+    @property
+    def max_moment_Nm(self) -> float:
+        """Largest |M_i| over the completed steps (N·m); 0 when no step completed."""
+        return max((abs(m) for s in self.steps for m in s.moments), default=0.0)
 
     def add(self, outcome: StepRecord | StepFailure) -> None:
         """Append one step's outcome: a record extends the plan, a failure ends it."""
@@ -142,7 +192,12 @@ class TrackResult:
 
 @dataclass(frozen=True)
 class ActuatorSummary:
-    """One row of the selection table."""
+    """One row of the selection table: one design (actuator count and bending pattern).
+
+    ``max_moment_Nm`` and ``max_strain`` are the largest |M_i| and surface strain
+    r |M_i| / (E I) over every branch's plan (method.md section 9); NaN in rows read
+    from files written before they were recorded.
+    """
 
     n: int
     branches_passed: int
@@ -152,6 +207,13 @@ class ActuatorSummary:
     mean_full_time_s: float  # per branch: full time of every step the branch needed
     mean_discrepancy_cm: float  # mean over branches of the per-branch discrepancy
     steps_solved: int  # distinct steps actually computed for this n
+    pattern: str = PLANAR
+    max_moment_Nm: float = math.nan
+    max_strain: float = math.nan
+
+    @property
+    def design(self) -> Design:
+        return Design(self.n, self.pattern)
 
     @property
     def success_rate(self) -> float:
@@ -161,8 +223,13 @@ class ActuatorSummary:
 
 @dataclass
 class SelectionResult:
-    """Outcome of :func:`catsim.planning.selection.select`: per (n, branch)
-    trajectories and the summary table."""
+    """Outcome of :func:`catsim.planning.selection.select`: per (design, branch)
+    trajectories and the summary table.
+
+    ``tracks``, ``time_share_s`` and ``steps_solved`` are keyed by
+    :class:`~catsim.planning.designs.Design`, which is the actuator count itself
+    for a planar design (``tracks[2]`` is the planar design with 2 actuators).
+    """
 
     scenario: Scenario
     optimizer: str
@@ -179,21 +246,36 @@ class SelectionResult:
     #: Why the run stopped early: None (it did not), "SIGINT", "SIGTERM", or the
     #: message of a worker process lost twice.
     stopped_by: str | None = None
+    #: The bending patterns tried (method.md section 7), in the order of the table.
+    patterns: tuple[str, ...] = (PLANAR,)
 
     @property
     def branch_ids(self) -> tuple[str, ...]:
         return tuple(b.id for b in self.scenario.vessel.branches)
 
+    @property
+    def designs(self) -> tuple[Design, ...]:
+        """Every design of the run: each actuator count with each pattern."""
+        return tuple(Design(n, p) for n in self.actuator_counts for p in self.patterns)
+
+    @property
+    def strain_per_moment(self) -> float:
+        """r / (E I) in 1/(N·m): the surface strain of a section per unit moment."""
+        spec = self.scenario.catheter
+        return strain_per_moment(spec.radius_cm, spec.bending_stiffness_nm2)
+
     def summary(self) -> list[ActuatorSummary]:
         rows = []
-        for n in self.actuator_counts:
-            tracks = self.tracks.get(n, {})
+        per_moment = self.strain_per_moment
+        for d in self.designs:
+            tracks = self.tracks.get(d, {})
             done = [tracks[b] for b in self.branch_ids if b in tracks]
             disc = [t.discrepancy for t in done if t.steps]
-            shares = self.time_share_s.get(n, {})
+            shares = self.time_share_s.get(d, {})
+            moment = max((t.max_moment_Nm for t in done), default=math.nan)
             rows.append(
                 ActuatorSummary(
-                    n=n,
+                    n=int(d),
                     branches_passed=sum(t.success for t in done),
                     branches_total=len(self.branch_ids),
                     mean_time_s=float(np.mean([shares.get(t.branch, 0.0) for t in done]))
@@ -203,17 +285,30 @@ class SelectionResult:
                     if done
                     else math.nan,
                     mean_discrepancy_cm=float(np.mean(disc)) if disc else math.nan,
-                    steps_solved=self.steps_solved.get(n, 0),
+                    steps_solved=self.steps_solved.get(d, 0),
+                    pattern=d.pattern,
+                    max_moment_Nm=moment,
+                    max_strain=moment * per_moment,
                 )
             )
         return rows
 
     @property
-    def selected_actuators(self) -> int | None:
-        """Smallest n with 100 % success, or None (also None for an incomplete run)."""
+    def selected_design(self) -> Design | None:
+        """The simplest design that tracks every branch (fewest actuators; among equal
+        counts the pattern with the lowest mean discrepancy), or None (also None for
+        an incomplete run)."""
         if not self.complete:
             return None
-        for row in self.summary():
-            if row.branches_passed == row.branches_total and row.branches_total > 0:
-                return row.n
-        return None
+        return simplest_design(self.summary())
+
+    @property
+    def selected_actuators(self) -> int | None:
+        """The selected design (a :class:`Design`, i.e. its actuator count), or None."""
+        return self.selected_design
+
+
+def strain_per_moment(radius_cm: float, bending_stiffness_nm2: float) -> float:
+    """r / (E I) in 1/(N·m) (r in metres): the strain epsilon = r |M| / (E I) per N·m
+    (method.md section 9)."""
+    return (float(radius_cm) / 100.0) / float(bending_stiffness_nm2)

@@ -1,7 +1,10 @@
 """Actuator selection over a vessel tree (method.md section 5).
 
-For each actuator count n, every branch of the vessel is tracked; the selected
-design is the smallest n that completes 100 % of the branches. The tree is walked
+For each design -- an actuator count n with a bending pattern (method.md section
+7; planar only unless patterns are given) -- every branch of the vessel is
+tracked; the selected design is the simplest that completes 100 % of the
+branches: the smallest n, and among equal counts the pattern with the lowest mean
+discrepancy (:func:`~catsim.planning.designs.simplest_design`). The tree is walked
 as groups of branches that share their steps (:mod:`catsim.planning.walk`); the
 groups run in this process or on a pool of workers (:mod:`catsim.planning.runners`).
 Results do not depend on the number of workers or on completion order.
@@ -21,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 from catsim._checks import flag, integer, optional_integer
 from catsim.optimizers import OptimizerChoice, resolve_optimizer
+from catsim.planning.designs import Design, check_patterns, design_directions, scenario_patterns
 from catsim.planning.process_guard import Terminated
 from catsim.planning.records import ActuatorSummary, SelectionResult, StepRecord, TrackResult
 from catsim.planning.runners import WorkerLostError, run_pool, run_serial
@@ -52,8 +56,10 @@ class Assembler:
         on_progress: ProgressCallback | None,
         on_unit: Callable[[GroupOutcome], Any] | None,
         finished: Mapping[str, GroupOutcome],
+        directions: Mapping[Design, tuple[float, ...]] | None = None,
     ) -> None:
         self.result = result
+        self.directions = directions or {}
         self.n_targets = n_targets
         self.on_progress = on_progress
         self.on_unit = on_unit
@@ -85,9 +91,16 @@ class Assembler:
             ids = self.result.branch_ids
             tracks = self.result.tracks.setdefault(out.n, {})
             shares = self.result.time_share_s.setdefault(out.n, {})
+            design = Design(out.n)
             for b in out.group:
                 tracks[ids[b]] = TrackResult(
-                    ids[b], out.n, self.n_targets[b], list(records), out.failure
+                    ids[b],
+                    int(design),
+                    self.n_targets[b],
+                    list(records),
+                    out.failure,
+                    pattern=design.pattern,
+                    bending_directions_deg=self.directions.get(design, ()),
                 )
                 shares[ids[b]] = float(sum(share))
             if self.on_progress is not None:
@@ -130,8 +143,9 @@ def select(
     on_progress: ProgressCallback | None = None,
     on_unit: Callable[[GroupOutcome], Any] | None = None,
     finished: Mapping[str, GroupOutcome] | None = None,
+    patterns: Sequence[str] | None = None,
 ) -> SelectionResult:
-    """Track every branch of ``scenario.vessel`` for each actuator count.
+    """Track every branch of ``scenario.vessel`` for each design (count and pattern).
 
     Parameters
     ----------
@@ -139,6 +153,10 @@ def select(
         A loaded scenario (its catheter, vessel, tracking settings, optimiser, seed).
     actuator_counts : sequence of int, optional
         Default: the scenario's range.
+    patterns : sequence of str, optional
+        Bending patterns (``"planar"``, ``"alternating"``, ``"helical"`` or degree
+        lists ``"0,90,45"``), default the scenario's ``bending_patterns`` (planar).
+        Each count is tried with each pattern.
     optimizer, optimizer_options, seed : optional
         Override the scenario's optimiser (a name, or a choice from
         :func:`catsim.optimizers.resolve_optimizer` used as given), its options
@@ -149,7 +167,8 @@ def select(
         Track the tree depth-first with shared prefixes (default), or each
         branch alone. Both give identical per-branch results.
     on_progress : callable, optional
-        Called as ``on_progress(n, k)`` when k more branches of count n are final.
+        Called as ``on_progress(design, k)`` when k more branches of a design are
+        final (the design is the count itself for a planar design).
     on_unit : callable, optional
         Called with every :class:`GroupOutcome` computed by this run, in this
         process, before its branches are reported (store it to make it durable).
@@ -170,9 +189,16 @@ def select(
     TypeError, ValueError
         An argument of the wrong type or range (``actuator_counts`` integers from 1
         to 64, ``seed`` from 0 to 2^63 - 1, ``workers`` and ``max_evaluations`` >= 1),
-        naming it; a bad optimiser name or option.
+        naming it; a bad optimiser name or option; an unknown pattern, or a
+        non-planar one when this catsim has no 3D model.
     """
     counts = _check_counts(actuator_counts, scenario)
+    names = check_patterns(
+        scenario_patterns(scenario.catheter) if patterns is None else patterns, "patterns"
+    )
+    designs = [Design(n, p) for n in counts for p in names]
+    # Fails fast (before any work) for a pattern this build cannot model.
+    directions = {d: design_directions(scenario.catheter, d) for d in designs}
     seed = optional_integer(seed, "seed", 0, 2**63 - 1)
     workers = optional_integer(workers, "workers", 1)
     max_evaluations = optional_integer(max_evaluations, "max_evaluations", 1)
@@ -185,18 +211,28 @@ def select(
     run_seed = scenario.seed if seed is None else int(seed)
     n_workers = max(1, int(workers if workers is not None else (os.cpu_count() or 1)))
     result = SelectionResult(
-        scenario, choice.name, dict(choice.options), run_seed, counts, shared_prefixes, n_workers
+        scenario,
+        choice.name,
+        dict(choice.options),
+        run_seed,
+        counts,
+        shared_prefixes,
+        n_workers,
+        patterns=names,
     )
     ctx = WalkContext(scenario, choice, run_seed, max_evaluations)
     branches = scenario.vessel.branches
-    # The number of targets of a branch depends on its geometry and spacing, not on n.
-    n_targets = [ctx.tracker(counts[0], b).n_targets for b in range(len(branches))]
-    assembler = Assembler(result, n_targets, on_progress, on_unit, finished or {})
+    # The number of targets of a branch depends on its geometry and spacing, not on
+    # the design; building the first design's trackers also checks that it can run.
+    n_targets = [ctx.tracker(designs[0], b).n_targets for b in range(len(branches))]
+    for pattern in names[1:]:  # each pattern once: fails fast when it cannot run
+        ctx.tracker(Design(counts[0], pattern), 0)
+    assembler = Assembler(result, n_targets, on_progress, on_unit, finished or {}, directions)
 
     if shared_prefixes:
-        roots: list[Task] = [(n, tuple(range(len(branches))), None) for n in counts]
+        roots: list[Task] = [(d, tuple(range(len(branches))), None) for d in designs]
     else:
-        roots = [(n, (b,), None) for n in counts for b in range(len(branches))]
+        roots = [(d, (b,), None) for d in designs for b in range(len(branches))]
     # Groups at most this large are solved depth-first in one task.
     small = max(1, len(branches) // (4 * n_workers))
     started = time.perf_counter()
@@ -212,6 +248,6 @@ def select(
         result.complete = False
         result.stopped_by = str(exc)
     result.wall_time_s = time.perf_counter() - started
-    if any(len(result.tracks.get(n, {})) < len(branches) for n in counts):
+    if any(len(result.tracks.get(d, {})) < len(branches) for d in designs):
         result.complete = False
     return result

@@ -3,7 +3,15 @@
 The action bounds, the warm start and hints, the per-step seeds, the body
 samples and the constraints of the step after a state, handed to the
 optimiser as a :class:`~catsim.optimizers.problem.StepProblem`. Scenario units
-(cm, N·m); the :class:`~catsim.model.step_model.StepModel` evaluates candidates.
+(cm, N·m, rad); the motion's step model (2D or 3D,
+:mod:`catsim.planning.kinematics`) evaluates candidates.
+
+Actions are (dM_1..dM_n, dd) and, with roll on (method.md section 7), a last
+column droll in [-alpha_max, alpha_max] (rad). The physical limits of method.md
+section 9 bound the moments after the action: |M_i| <= moment_limit_Nm and
+r |M_i| / (E I) <= strain_max, i.e. |M_i| <= strain_max E I / r; both are box
+bounds on M_i + dM_i, so they intersect the action bounds (the tighter wins) and
+no candidate outside them is ever evaluated.
 """
 
 from __future__ import annotations
@@ -16,12 +24,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from catsim import _core
-from catsim.model.step_model import StepModel
 from catsim.optimizers import BatchEvaluation, StepProblem
 from catsim.optimizers.problem import CONSTRAINT_NAMES
 from catsim.planning.records import TrackState
 
 if TYPE_CHECKING:
+    from catsim.planning.kinematics import Motion
     from catsim.scenario import TrackingSettings
 
 __all__ = [
@@ -29,6 +37,7 @@ __all__ = [
     "Measure",
     "body_samples",
     "constraint_distances",
+    "moment_limit",
     "step_problem",
     "step_seed",
     "thresholds",
@@ -39,7 +48,23 @@ __all__ = [
 CONSTRAINTS = CONSTRAINT_NAMES
 
 Measure = Callable[[NDArray[np.float64]], dict[str, NDArray[np.float64]]]
-"""Full measurements of (K, n + 1) actions: objective, d_tip, d_body_mean, d_body_max (cm)."""
+"""Full measurements of (K, n + 1) actions (n + 2 with roll): objective, d_tip,
+d_body_mean, d_body_max (cm)."""
+
+
+def moment_limit(settings: TrackingSettings, strain_per_moment: float) -> float:
+    """The absolute limit on |M_i| after an action (N·m; inf when none is set).
+
+    The smaller of ``moment_limit_Nm`` and ``strain_max / strain_per_moment`` (the
+    moment at which the surface strain r |M| / (E I) reaches ``strain_max``,
+    method.md section 9).
+    """
+    limit = settings.moment_limit_Nm
+    out = math.inf if limit is None else float(limit)
+    strain_max = getattr(settings, "strain_max", None)
+    if strain_max is not None:
+        out = min(out, float(strain_max) / float(strain_per_moment))
+    return out
 
 
 def body_samples(
@@ -75,7 +100,7 @@ def constraint_distances(
 
 
 def step_problem(
-    model: StepModel,
+    model: Motion,
     settings: TrackingSettings,
     state: TrackState,
     *,
@@ -84,13 +109,14 @@ def step_problem(
     catheter_length: float,
     seed: int,
     max_evaluations: int,
+    strain_per_moment: float = math.nan,
 ) -> tuple[StepProblem, Measure]:
     """The problem of the step after ``state``, and a function measuring candidates in full.
 
     Parameters
     ----------
-    model : StepModel
-        The catheter on the extended path.
+    model : PlanarMotion or SpatialMotion
+        The catheter on the extended path (:mod:`catsim.planning.kinematics`).
     settings : TrackingSettings
         Thresholds, moment bounds, sampling.
     state : TrackState
@@ -105,16 +131,24 @@ def step_problem(
         Run seed; the step draws from (seed, n, step index).
     max_evaluations : int
         The optimiser's evaluation budget.
+    strain_per_moment : float
+        r / (E I) in 1/(N·m), needed when ``settings`` sets ``strain_max``.
     """
     t = state.steps_done
     n = model.n_actuators
-    limit = settings.moment_limit_Nm
-    lower, upper = _core.action_bounds(
-        state.moments,
-        tip_to_target,
-        float(settings.moment_step_max_Nm),
-        math.inf if limit is None else float(limit),
-    )
+    limit = moment_limit(settings, strain_per_moment)
+    if model.roll_step_max is None:
+        lower, upper = _core.action_bounds(
+            state.moments, tip_to_target, float(settings.moment_step_max_Nm), limit
+        )
+    else:
+        lower, upper = _core.action_bounds(
+            state.moments,
+            tip_to_target,
+            float(settings.moment_step_max_Nm),
+            limit,
+            roll_step_max=float(model.roll_step_max),
+        )
     upper[n] = max(upper[n], lower[n] + 1e-12)  # degenerate only if the tip already sits on q_t
     optimizer_seed, sample_seed = step_seed(seed, n, t).spawn(2)
     sigma = body_samples(
@@ -126,9 +160,7 @@ def step_problem(
     limits = thresholds(settings)
 
     def measure(actions: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
-        return model.evaluate(
-            state.moments, state.depth, state.base, state.heading, target_arc, sigma, actions
-        )
+        return model.evaluate(state, target_arc, sigma, actions)
 
     def evaluate(actions: NDArray[np.float64]) -> BatchEvaluation:
         r = measure(actions)
@@ -136,13 +168,16 @@ def step_problem(
             objective=r["objective"], constraints=constraint_distances(r, settings) - limits
         )
 
-    warm = np.concatenate([np.zeros(n), [tip_to_target]])
+    k = model.n_variables
+    extra = np.zeros(k - n - 1)  # droll = 0 (no roll) in the warm start
+    warm = np.concatenate([np.zeros(n), [tip_to_target], extra])
     warm = np.clip(warm, lower, upper)
     hints = []
-    if state.last_action is not None:
+    if state.last_action is not None and state.last_action.size == k:
         hints.append(np.clip(state.last_action, lower, upper))
+        last = state.last_action
         hints.append(
-            np.clip(np.concatenate([state.last_action[:n], [tip_to_target]]), lower, upper)
+            np.clip(np.concatenate([last[:n], [tip_to_target], last[n + 1 :]]), lower, upper)
         )
     problem = StepProblem(
         lower=lower,
@@ -151,7 +186,7 @@ def step_problem(
         evaluate=evaluate,
         rng=np.random.default_rng(optimizer_seed),
         max_evaluations=max_evaluations,
-        hints=np.array(hints, dtype=np.float64).reshape(-1, n + 1),
+        hints=np.array(hints, dtype=np.float64).reshape(-1, k),
         constraint_names=CONSTRAINTS,
     )
     return problem, measure

@@ -29,9 +29,16 @@ from numpy.typing import NDArray
 
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
-from catsim.model.step_model import StepModel
 from catsim.optimizers import Optimizer, OptimizerResult, StepProblem
-from catsim.planning.records import StepFailure, StepRecord, TrackResult, TrackState
+from catsim.planning.designs import PLANAR, Design, design_directions
+from catsim.planning.kinematics import motion_for
+from catsim.planning.records import (
+    StepFailure,
+    StepRecord,
+    TrackResult,
+    TrackState,
+    strain_per_moment,
+)
 from catsim.planning.step_problem import (
     CONSTRAINTS,
     Measure,
@@ -44,7 +51,7 @@ from catsim.planning.step_problem import (
 from catsim.units import cm_to_m
 
 if TYPE_CHECKING:
-    from catsim.scenario import Scenario, TrackingSettings
+    from catsim.scenario import CatheterSpec, Scenario, TrackingSettings
     from catsim.vessels.tree import Branch
 
 StepProgress = Callable[[int], Any]  # called with the number of steps just finished
@@ -58,6 +65,7 @@ __all__ = [
     "TrackState",
     "Tracker",
     "body_samples",
+    "design_catheter",
     "step_seed",
     "track",
 ]
@@ -107,20 +115,24 @@ class Tracker:
         seed: int = 0,
         max_evaluations: int | None = None,
         branch: str = "main",
+        pattern: str = PLANAR,
     ) -> None:
-        self.centerline = centerline
         self.catheter = catheter
         self.settings = settings
         self.optimizer = optimizer
         self.seed = int(seed)
         self.branch = branch
         n = catheter.n_actuators
+        #: The design tracked: actuator count and bending pattern.
+        self.design = Design(n, pattern)
         self.max_evaluations = int(max_evaluations or 5000 * (n + 1))
-        self.path = centerline.with_access(catheter.length)
+        #: 2D or 3D (method.md section 7), and the centerline it runs on.
+        self.motion, self.centerline = motion_for(catheter, centerline, settings)
+        self.model = self.motion.model
+        self.path = self.motion.path
         self.access = catheter.length
-        self.targets = settings.nominal_arc_lengths(centerline.length)
+        self.targets = settings.nominal_arc_lengths(self.centerline.length)
         self.target_points = self.path.point(self.access + self.targets)
-        self.model = StepModel(catheter, self.path, settings.gamma, settings.base_motion)
 
     @classmethod
     def from_scenario(
@@ -139,8 +151,9 @@ class Tracker:
         ----------
         scenario : Scenario
             Its catheter design, vessel and tracking settings are used.
-        n_actuators : int
-            Number of actuator sections.
+        n_actuators : int or Design
+            Number of actuator sections; a :class:`~catsim.planning.designs.Design`
+            also gives the bending pattern (default planar).
         branch : Branch or str
             A branch of ``scenario.vessel`` or its id.
         optimizer : Optimizer or None
@@ -164,25 +177,30 @@ class Tracker:
         ('01101', 2)
         """
         found = scenario.vessel.branch(branch) if isinstance(branch, str) else branch
+        design = Design(n_actuators)
         return cls(
             Centerline(found.points) if centerline is None else centerline,
-            Catheter.from_spec(scenario.catheter, n_actuators),
+            design_catheter(scenario.catheter, design),
             scenario.tracking,
             optimizer,
             scenario.seed if seed is None else seed,
             max_evaluations,
             branch=found.id,
+            pattern=design.pattern,
         )
 
     @property
     def n_targets(self) -> int:
         return int(self.targets.size)
 
+    @property
+    def is_3d(self) -> bool:
+        """Whether this tracker runs the 3D model (method.md section 7)."""
+        return self.motion.dim == 3
+
     def initial_state(self) -> TrackState:
         """Section 2: moments zero, catheter straight in the access vessel, tip at the start."""
-        n = self.catheter.n_actuators
-        heading = float(np.arctan2(*self.path.tangent(0.0)[::-1]))
-        return TrackState(np.zeros(n), 0.0, self.path.point(0.0), heading)
+        return self.motion.initial_state()
 
     def path_arc(self, step: int) -> float:
         """Target arc length of step ``step`` (0-based) on the extended path (cm)."""
@@ -194,8 +212,9 @@ class Tracker:
         return float(cm_to_m(self.path_arc(step)))
 
     def tip(self, state: TrackState) -> tuple[NDArray[np.float64], float]:
-        """Tip point (cm) and heading (rad) of the catheter in ``state``."""
-        return self.catheter.tip(state.moments, state.base, state.heading)
+        """Tip point (cm, 2 or 3 coordinates) and heading (rad; in 3D the azimuth of
+        the tip tangent) of the catheter in ``state``."""
+        return self.motion.tip(state)
 
     def tip_to_target(self, state: TrackState) -> float:
         """Distance d_TN (cm) from the tip in ``state`` to the next step's target."""
@@ -223,7 +242,7 @@ class Tracker:
         """The step problem for the step after ``state``, and a function that
         measures candidates in full (objective, d_tip, d_body_mean, d_body_max, cm)."""
         return step_problem(
-            self.model,
+            self.motion,
             self.settings,
             state,
             target_arc=self.path_arc(state.steps_done),
@@ -231,6 +250,9 @@ class Tracker:
             catheter_length=self.catheter.length,
             seed=self.seed,
             max_evaluations=self.max_evaluations,
+            strain_per_moment=strain_per_moment(
+                self.catheter.radius, self.catheter.bending_stiffness
+            ),
         )
 
     def step(self, state: TrackState) -> tuple[StepRecord | StepFailure, TrackState]:
@@ -271,35 +293,22 @@ class Tracker:
                 time_s=elapsed,
             )
             return failure, state
-        moments = state.moments + x[:n]
-        base, heading = self.model.base_after(
-            state.moments,
-            state.depth,
-            state.base,
-            state.heading,
-            x[n],
-            self.access + self.targets[t],
-        )
-        tip, tip_heading = self.catheter.tip(moments, base, heading)
-        new_state = TrackState(moments, state.depth + float(x[n]), base, heading, t + 1, x)
+        new_state = self.motion.apply(state, x, self.access + self.targets[t])
         record = StepRecord(
             step=t + 1,
             target_arc=float(self.targets[t]),
-            target=(float(self.target_points[t][0]), float(self.target_points[t][1])),
-            moments=tuple(float(v) for v in moments),
+            target=tuple(float(v) for v in self.target_points[t]),
+            moments=tuple(float(v) for v in new_state.moments),
             moment_change=tuple(float(v) for v in x[:n]),
             insertion_step=float(x[n]),
             depth=new_state.depth,
-            base=(float(base[0]), float(base[1])),
-            base_heading=new_state.heading,
-            tip=(float(tip[0]), float(tip[1])),
-            tip_heading=float(tip_heading),
             d_tip=d_tip,
             d_body_mean=d_mean,
             d_body_max=d_max,
             objective=float(full["objective"][0]),
             evaluations=int(result.evaluations) + 1,
             time_s=elapsed,
+            **self.motion.pose(new_state, x),
         )
         return record, new_state
 
@@ -329,7 +338,7 @@ class Tracker:
         failing step: the result (the steps taken from ``state``) and the final
         state. An interrupt propagates; :meth:`track` keeps the steps instead.
         """
-        result = TrackResult(self.branch, self.catheter.n_actuators, self.n_targets)
+        result = self.new_result()
         return result, self._extend(result, state, progress)
 
     def track(
@@ -347,12 +356,24 @@ class Tracker:
         progress : callable, optional
             Called as ``progress(1)`` after each step (a failing one included).
         """
-        result = TrackResult(self.branch, self.catheter.n_actuators, self.n_targets)
+        result = self.new_result()
         try:
             self._extend(result, state, progress)
         except KeyboardInterrupt:
             result.interrupted = True
         return result
+
+    def new_result(self) -> TrackResult:
+        """An empty trajectory of this tracker's branch and design."""
+        return TrackResult(
+            self.branch,
+            self.catheter.n_actuators,
+            self.n_targets,
+            pattern=self.design.pattern,
+            bending_directions_deg=tuple(
+                float(v) for v in getattr(self.catheter, "bending_directions_deg", ())
+            ),
+        )
 
     def _extend(
         self, result: TrackResult, state: TrackState | None, progress: StepProgress | None
@@ -365,6 +386,34 @@ class Tracker:
             result.add(outcome)
             state = after
         return state
+
+
+def design_catheter(spec: CatheterSpec, design: int) -> Catheter:
+    """The catheter of ``design`` (an actuator count, or a
+    :class:`~catsim.planning.designs.Design` with its bending pattern) for a
+    scenario's catheter ``spec``.
+
+    A planar design without directions of its own is ``Catheter.from_spec``, as
+    before 3D; any other builds the catheter with its bending directions.
+    """
+    design = Design(design)
+    directions = design_directions(spec, design)
+    if not any(directions):
+        return Catheter.from_spec(spec, int(design))
+    from catsim.model import catheter as catheter_module
+
+    if not hasattr(catheter_module, "bending_directions"):
+        raise ValueError(
+            f"design {design.label}: bending directions {list(directions)} need the 3D "
+            "catheter model, which this catsim build does not have"
+        )
+    return Catheter(  # type: ignore[call-arg]
+        spec.length_cm,
+        spec.radius_cm,
+        spec.youngs_modulus_pa,
+        section_lengths=spec.sections_for(int(design)),
+        bending_directions_deg=directions,
+    )
 
 
 def track(

@@ -10,6 +10,9 @@ on the common prefix, the targets agree, and no candidate base (d + the largest
 insertion step) can pass the fork, so that every number computed is the one a
 branch tracked alone gets. One group run is a *unit of work* (:class:`GroupOutcome`):
 the task a worker runs and the record a durable store keeps.
+
+A walk runs per design (:class:`~catsim.planning.designs.Design`: actuator count and
+bending pattern); ``n`` below is a design, which for a planar design is the count.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import numpy as np
 
 from catsim.model.centerline import Centerline
 from catsim.optimizers import OptimizerChoice
+from catsim.planning.designs import Design
 from catsim.planning.records import StepFailure, StepRecord, TrackState
 from catsim.planning.tracking import Tracker
 
@@ -30,7 +34,7 @@ if TYPE_CHECKING:
 
 __all__ = ["GroupOutcome", "Task", "WalkContext", "run_group", "unit_key"]
 
-Task = tuple[int, tuple[int, ...], "TrackState | None"]  # (n, group, state to start from)
+Task = tuple[int, tuple[int, ...], "TrackState | None"]  # (design, group, state to start from)
 
 
 @dataclass
@@ -51,11 +55,12 @@ class WalkContext:
         return state
 
     def tracker(self, n: int, branch: int) -> Tracker:
-        """The tracker of branch index ``branch`` with ``n`` actuators, built once.
+        """The tracker of branch index ``branch`` with design ``n`` (an actuator count
+        or a :class:`~catsim.planning.designs.Design`), built once.
 
-        Every count shares the branch's :class:`Centerline`, hence its extended path.
+        Every design shares the branch's :class:`Centerline`, hence its extended path.
         """
-        key = (n, branch)
+        key = (Design(n), branch)
         if key not in self.trackers:
             branches = self.scenario.vessel.branches
             if not self.centerlines:
@@ -73,8 +78,9 @@ class WalkContext:
 
 
 def unit_key(n: int, group: Sequence[int]) -> str:
-    """The name of a unit of work: actuator count and branch indices, ``"3:0-1-2"``."""
-    return f"{int(n)}:{'-'.join(str(int(b)) for b in group)}"
+    """The name of a unit of work: design and branch indices, ``"3:0-1-2"`` (a planar
+    design with 3 actuators, as before designs had patterns) or ``"3/helical:0-1-2"``."""
+    return f"{Design(n)}:{'-'.join(str(int(b)) for b in group)}"
 
 
 @dataclass

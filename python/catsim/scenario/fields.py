@@ -334,6 +334,16 @@ TRACKING: Schema = (
         old_key="moment_limit_nm",
     ),
     Field(
+        "strain_max",
+        "number",
+        "optional surface strain limit r |M_i| / (E I) of every section, a fraction "
+        "(0.3 = 30 %; method.md section 9)",
+        unit="(a fraction); leave it out for no limit",
+        span=(0.0, 10.0),
+        span_why="a strain from 0 to 10 (1000 %)",
+        default=OMIT,
+    ),
+    Field(
         "spacing_cm",
         "number",
         "nominal point spacing in cm (or n_points)",

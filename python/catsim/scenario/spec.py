@@ -312,6 +312,9 @@ class TrackingSettings:
         M_max (N·m), the bound on each step's change of a moment.
     moment_limit_Nm : float or None
         Optional absolute limit on |M_i| (N·m); None = off, as in the paper.
+    strain_max : float or None
+        Optional limit on the surface strain r |M_i| / (E I) after each action, a
+        fraction (method.md section 9); None = off.
     spacing_cm, n_points : float or None, int or None
         Nominal point spacing Δs (cm) or count T; exactly one is set.
     body_samples : int
@@ -330,6 +333,7 @@ class TrackingSettings:
     body_threshold_cm: float
     moment_step_max_Nm: float  # N·m, spelled as in the file key
     moment_limit_Nm: float | None = None
+    strain_max: float | None = None
     spacing_cm: float | None = None
     n_points: int | None = None
     body_samples: int = 100
