@@ -129,9 +129,13 @@ class Design(int):
     def parse(cls, text: str) -> Design:
         """The design written as ``"3"`` or ``"3/helical"`` (ValueError otherwise)."""
         count, sep, pattern = str(text).partition(_SEP)
+        bad = ValueError(f"expected a design '3' or '3/helical', got {text!r}")
         if not count.isdigit() or str(int(count)) != count or (sep and not pattern):
-            raise ValueError(f"expected a design '3' or '3/helical', got {text!r}")
-        return cls(int(count), pattern if sep else PLANAR)
+            raise bad
+        try:
+            return cls(int(count), pattern if sep else PLANAR)
+        except ValueError:
+            raise bad from None
 
 
 def _explicit(pattern: str) -> tuple[float, ...] | None:
