@@ -20,6 +20,7 @@ from catsim.cli.args import (
 )
 from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, UsageError, note
 from catsim.cli.runs import EXIT_WORKER_LOST, RunSettings, add_folder_options, stop_status
+from catsim.cli.scenario_flags import add_scenario_flags
 
 EPILOG = """\
 prints one row per design (success rate, mean computation time per branch, mean
@@ -78,6 +79,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "catheter.bending_patterns, else planar",
     )
     add_run_options(p)
+    add_scenario_flags(p)
     add_folder_options(p)
     p.add_argument(
         "--workers",
