@@ -50,7 +50,9 @@ def test_design_text_that_is_not_a_design_is_refused(text: str) -> None:
 
 
 def test_pattern_names_are_checked() -> None:
-    assert check_patterns(["planar", "Helical", "0,90"]) == ("planar", "helical", "0,90")
+    assert check_patterns(["planar", "Helical", "custom"]) == ("planar", "helical", "custom")
+    with pytest.raises(ValueError, match="unknown bending pattern '0,90'; one of planar,"):
+        check_patterns(["0,90"])
     with pytest.raises(
         ValueError, match=r"unknown bending pattern 'helicl' \(did you mean 'helical'"
     ):
@@ -238,13 +240,16 @@ def test_a_pattern_without_the_3d_model_is_a_clear_error(
     tree_file: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
     monkeypatch.delattr(catheter_module, "bending_directions", raising=False)
-    with pytest.raises(ValueError, match="'helical' needs the 3D catheter model"):
+    with pytest.raises(ValueError, match=r"design 2/helical \(bending pattern 'helical', "):
         select(load_scenario(tree_file), patterns=["planar", "helical"], workers=1)
     out = tmp_path / "run"
     code = cli.main(["select", "--tree", str(tree_file), "--bending", "helical", "--out", str(out)])
     err = capsys.readouterr().err
     assert code == cli.EXIT_USAGE
-    assert "--bending: bending pattern 'helical' needs the 3D catheter model" in err
+    assert (
+        "--bending: design 2/helical (bending pattern 'helical', directions [0.0, 90.0] deg) "
+        "needs the 3D catheter model, which this catsim build does not have"
+    ) in err
     assert not out.exists()  # refused before any folder was made
 
 

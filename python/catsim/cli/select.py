@@ -7,6 +7,7 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from catsim.cli import render
 from catsim.cli.args import (
@@ -21,6 +22,9 @@ from catsim.cli.args import (
 from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, UsageError, note
 from catsim.cli.runs import EXIT_WORKER_LOST, RunSettings, add_folder_options, stop_status
 from catsim.cli.scenario_flags import add_scenario_flags
+
+if TYPE_CHECKING:
+    from catsim.scenario import Scenario
 
 EPILOG = """\
 prints one row per design (success rate, mean computation time per branch, mean
@@ -95,16 +99,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
 
 
-def check_designs(scenario: object, designs: Sequence[object]) -> None:
+def check_designs(scenario: Scenario, designs: Sequence[int]) -> None:
     """Every design can be built for this scenario (before any folder is touched):
     a pattern this catsim cannot model is a usage error naming ``--bending``."""
-    from catsim.planning.designs import Design, design_directions
+    from catsim.planning.designs import Design, check_buildable
 
-    for d in designs:
-        try:
-            design_directions(scenario.catheter, Design(d))  # type: ignore[attr-defined]
-        except ValueError as exc:
-            raise UsageError(f"--bending: {exc}") from None
+    try:
+        check_buildable(scenario.catheter, [Design(d) for d in designs])
+    except ValueError as exc:
+        raise UsageError(f"--bending: {exc}") from None
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -124,7 +127,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         tuple(scenario.catheter.actuator_counts),
     )
     counts = tuple(int(n) for n in counts)
-    from catsim.planning.designs import PLANAR, Design, scenario_patterns
+    from catsim.planning.designs import PLANAR, run_designs, scenario_patterns
 
     patterns = tuple(
         settings.setting(
@@ -149,7 +152,10 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     )
     out = settings.folder(scenario.name)
     n_branches = len(scenario.vessel.branches)
-    designs = [Design(n, p) for n in counts for p in patterns]
+    try:
+        designs = run_designs(scenario.catheter, counts, patterns)
+    except ValueError as exc:
+        raise UsageError(f"--bending: {exc}") from None
     check_designs(scenario, designs)
     # More workers than cores or than units that can run at once would only wait.
     workers, capped = cap_workers(args.workers, os.cpu_count(), n_branches * len(designs))

@@ -103,7 +103,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if given_n is None and settings.stored is None:
         raise UsageError("--actuators N is required (unless --resume DIR)")
     from catsim.cli.select import check_designs
-    from catsim.planning.designs import PLANAR, Design, scenario_patterns
+    from catsim.planning.designs import PLANAR, Design, run_designs, scenario_patterns
 
     n = int(settings.setting(given_n, "actuators", None))
     given_pattern = None
@@ -112,10 +112,12 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         if len(given_pattern) != 1:
             raise UsageError(f"--bending {args.bending!r}: track takes one pattern")
         given_pattern = given_pattern[0]
-    pattern = str(
-        settings.setting(given_pattern, "bending", scenario_patterns(scenario.catheter)[0])
-    )
-    design = Design(n, pattern)
+    pattern = settings.setting(given_pattern, "bending", None)
+    if pattern is None:  # the scenario's: its first pattern, or its directions for n
+        design = run_designs(scenario.catheter, [n], scenario_patterns(scenario.catheter)[:1])[0]
+    else:
+        design = Design(n, str(pattern))
+    pattern = design.pattern
     check_designs(scenario, [design])
     choice = settings.optimizer(parse_options(args.opt))
     seed = settings.seed()

@@ -9,8 +9,9 @@ Everything the command line prints can be rebuilt from it alone.
 
 Designs (method.md section 7) are an actuator count and a bending pattern. A run
 whose designs are all planar writes the file as before patterns existed (``tracks``
-keyed by the count, ``"2"``); a run with other patterns adds ``bending_patterns``,
-a ``pattern`` per ``by_actuators`` row and ``selected_pattern``, and keys its
+keyed by the count, ``"2"``); a run with other patterns adds ``bending_patterns``
+and ``designs`` (the table's designs, ``["2", "2/helical", "3/custom"]``), a
+``pattern`` per ``by_actuators`` row and ``selected_pattern``, and keys its
 ``tracks`` by design (``"2"`` planar, ``"2/helical"``). Files without these keys
 read as planar.
 
@@ -160,7 +161,13 @@ class RunResults:
     versions: dict[str, str] = dataclasses.field(default_factory=dict)
     units: dict[str, str] = dataclasses.field(default_factory=lambda: dict(UNITS))
     patterns: tuple[str, ...] = (PLANAR,)
+    #: The run's designs in table order; default each count with each pattern.
+    designs: tuple[Design, ...] = ()
     folder: Path = dataclasses.field(default=Path("<results>"), compare=False)
+
+    def __post_init__(self) -> None:
+        if not self.designs:
+            self.designs = tuple(Design(n, p) for n in self.actuator_counts for p in self.patterns)
 
     # ------------------------------------------------------------------ building
 
@@ -196,6 +203,7 @@ class RunResults:
             command=None if command is None else list(command),
             versions=versions(),
             patterns=tuple(result.patterns),
+            designs=tuple(result.designs),
         )
 
     @classmethod
@@ -238,6 +246,7 @@ class RunResults:
             command=None if command is None else list(command),
             versions=versions(),
             patterns=(track.pattern,),
+            designs=(n,),
         )
 
     # ------------------------------------------------------------------- reading
@@ -250,12 +259,7 @@ class RunResults:
     @property
     def patterned(self) -> bool:
         """Whether the run has designs with a pattern other than planar."""
-        return any(p != PLANAR for p in self.patterns)
-
-    @property
-    def designs(self) -> tuple[Design, ...]:
-        """Every design of the run: each actuator count with each pattern."""
-        return tuple(Design(n, p) for n in self.actuator_counts for p in self.patterns)
+        return any(not d.is_planar for d in self.designs)
 
     @property
     def strain_per_moment(self) -> float:
@@ -273,7 +277,8 @@ class RunResults:
         largest count tried (with the run's first pattern)."""
         if self.selected_actuators is not None:
             return self.selected_actuators
-        return Design(max(int(n) for n in self.actuator_counts), self.patterns[0])
+        top = max(int(n) for n in self.actuator_counts)
+        return next((d for d in reversed(self.designs) if int(d) == top), Design(top))
 
     def design(self, n: int, pattern: str | None = None) -> Design:
         """The design with ``n`` actuators and ``pattern`` (default: the pattern of
@@ -281,9 +286,10 @@ class RunResults:
         only pattern)."""
         if pattern is not None:
             return Design(int(n), pattern)
-        if isinstance(n, Design) or PLANAR in self.patterns or len(self.patterns) != 1:
-            return Design(n)
-        return Design(int(n), self.patterns[0])
+        if isinstance(n, Design):
+            return n
+        of_n = [d for d in self.designs if int(d) == int(n)]
+        return Design(n) if Design(n) in of_n or len(of_n) != 1 else of_n[0]
 
     def track(self, n: int, branch: str, pattern: str | None = None) -> TrackResult:
         """One trajectory (design from ``n`` and ``pattern``, see :meth:`design`).
@@ -345,6 +351,7 @@ class RunResults:
             wall_time_s=self.wall_time_s,
             complete=self.complete,
             patterns=self.patterns,
+            designs=self.designs,
         )
 
     # ---------------------------------------------------------------------- JSON
@@ -357,6 +364,7 @@ class RunResults:
         selected: dict[str, Any] = {}
         if self.patterned:
             patterns["bending_patterns"] = list(self.patterns)
+            patterns["designs"] = [str(d) for d in self.designs]
             sel = self.selected_actuators
             selected["selected_pattern"] = None if sel is None else Design(sel).pattern
         return strict_json(
@@ -408,7 +416,7 @@ class RunResults:
         _check_header(data, file)
         counts = _check_counts(data["actuator_counts"], file)
         patterns = _check_patterns(data.get("bending_patterns", [PLANAR]), file)
-        designs = tuple(Design(n, p) for n in counts for p in patterns)
+        designs = _check_designs(data, counts, patterns, file)
         branch_ids = _check_branch_ids(data["branch_ids"], file)
         _check_scenario(data["scenario"], file)
         by_actuators = []
@@ -473,6 +481,7 @@ class RunResults:
             tracks=tracks,
             time_share_s=shares,
             patterns=patterns,
+            designs=designs,
             folder=file.parent,
             **extras,
         )
@@ -517,6 +526,32 @@ def _design_key(text: Any, designs: tuple[Design, ...], file: Path, field: str) 
         what = "designs" if any(not d.is_planar for d in designs) else "actuator_counts"
         raise ResultsError(file, field, f"must be one of the run's {what} {shown}, got {text!r}")
     return n
+
+
+def _check_designs(
+    data: dict[str, Any], counts: tuple[int, ...], patterns: tuple[str, ...], file: Path
+) -> tuple[Design, ...]:
+    """The run's designs: the ``designs`` key, else each count with each pattern."""
+    raw = data.get("designs")
+    if raw is None:
+        return tuple(Design(n, p) for n in counts for p in patterns)
+    if not isinstance(raw, list) or not raw:
+        raise ResultsError(file, "designs", f"must be a non-empty JSON array, got {raw!r}")
+    out = []
+    for i, text in enumerate(raw):
+        try:
+            d = Design.parse(text)
+        except ValueError as exc:
+            raise ResultsError(file, f"designs[{i}]", str(exc)) from None
+        if int(d) not in counts or d in out:
+            raise ResultsError(
+                file,
+                f"designs[{i}]",
+                f"must be a new design with one of the run's actuator_counts {list(counts)}, "
+                f"got {text!r}",
+            )
+        out.append(d)
+    return tuple(out)
 
 
 def _check_patterns(raw: Any, file: Path) -> tuple[str, ...]:

@@ -19,7 +19,7 @@ among equal counts the pattern with the lowest mean discrepancy
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, SupportsIndex
 
 if TYPE_CHECKING:
@@ -27,16 +27,23 @@ if TYPE_CHECKING:
     from catsim.scenario import CatheterSpec
 
 __all__ = [
+    "CUSTOM",
     "NAMED_PATTERNS",
     "PLANAR",
     "Design",
+    "check_buildable",
     "check_patterns",
     "design_directions",
+    "named_directions",
+    "needs_3d_model",
+    "run_designs",
     "scenario_patterns",
     "simplest_design",
 ]
 
 PLANAR = "planar"
+#: The pattern of a scenario's explicit ``catheter.bending_directions_deg`` for a count.
+CUSTOM = "custom"
 #: The named bending patterns (``catsim.model.catheter.bending_directions``).
 NAMED_PATTERNS = ("planar", "alternating", "helical")
 _SEP = "/"
@@ -138,18 +145,22 @@ class Design(int):
             raise bad from None
 
 
-def _explicit(pattern: str) -> tuple[float, ...] | None:
-    """The degrees of a pattern written as a list of numbers ``"0,90,45"``, else None."""
-    parts = [p.strip() for p in pattern.split(",")]
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        return None
-    return values if all(math.isfinite(v) for v in values) else None
+def named_directions(pattern: str, n: int) -> tuple[float, ...]:
+    """The directions psi_1..psi_n (degrees) of a named pattern: planar 0, 0, ...;
+    alternating 0, 90, 0, ...; helical 0, 90, 180, 270, 0, ... (method.md section 7;
+    the rule of ``catsim.model.catheter.bending_directions``)."""
+    if pattern == "planar":
+        return (0.0,) * n
+    if pattern == "alternating":
+        return tuple(90.0 * (i % 2) for i in range(n))
+    if pattern == "helical":
+        return tuple(90.0 * (i % 4) for i in range(n))
+    raise ValueError(f"{pattern!r} is not a named bending pattern ({', '.join(NAMED_PATTERNS)})")
 
 
 def check_patterns(patterns: Iterable[str], field: str = "bending patterns") -> tuple[str, ...]:
-    """Pattern names, checked: named patterns, or explicit degree lists ``"0,90,45"``.
+    """Pattern names, checked: :data:`NAMED_PATTERNS` or ``"custom"`` (the explicit
+    ``catheter.bending_directions_deg`` of a scenario).
 
     Raises
     ------
@@ -164,20 +175,19 @@ def check_patterns(patterns: Iterable[str], field: str = "bending patterns") -> 
     for i, raw in enumerate(patterns):
         if not isinstance(raw, str):
             raise TypeError(f"{field}[{i}]: a pattern is a name, got {raw!r}")
-        name = raw.strip().lower() if _explicit(raw) is None else raw.replace(" ", "")
-        if name not in NAMED_PATTERNS and _explicit(name) is None:
+        name = raw.strip().lower()
+        if name not in (*NAMED_PATTERNS, CUSTOM):
             close = did_you_mean(name, NAMED_PATTERNS)
             hint = f" (did you mean {close!r}?)" if close else ""
             raise ValueError(
                 f"{field}: unknown bending pattern {raw!r}{hint}; one of "
-                f"{', '.join(NAMED_PATTERNS)} or a list of degrees such as '0,90,45'"
+                f"{', '.join(NAMED_PATTERNS)}"
             )
         if name in out:
             raise ValueError(f"{field}: pattern {name!r} is given twice")
         out.append(name)
     if not out:
         raise ValueError(f"{field}: give one bending pattern at least")
-    Design(1, out[0])  # the text form must hold it
     return tuple(out)
 
 
@@ -187,37 +197,66 @@ def scenario_patterns(spec: CatheterSpec) -> tuple[str, ...]:
     return tuple(getattr(spec, "bending_patterns", None) or (PLANAR,))
 
 
-def design_directions(spec: CatheterSpec, design: Design) -> tuple[float, ...]:
-    """The bending directions psi_i (degrees) of ``design`` for a scenario's catheter.
+def _given(spec: CatheterSpec) -> Mapping[int, tuple[float, ...]]:
+    return getattr(spec, "bending_directions_deg", None) or {}
 
-    A named pattern gives :func:`catsim.model.catheter.bending_directions`; an
-    explicit list its degrees (its length must be the count). For the planar pattern
-    a scenario's own ``bending_directions_deg`` for that count wins, as section
-    lengths do.
-    """
+
+def run_designs(
+    spec: CatheterSpec, counts: Sequence[int], patterns: Sequence[str]
+) -> tuple[Design, ...]:
+    """The designs of a run: each count with each pattern, except a count for which the
+    scenario gives explicit ``bending_directions_deg``, whose only design is
+    ``(n, "custom")`` (as explicit section lengths replace equal ones)."""
+    given = _given(spec)
+    out: list[Design] = []
+    for n in counts:
+        if int(n) in given:
+            out.append(Design(int(n), CUSTOM))
+        else:
+            out.extend(Design(int(n), p) for p in patterns if p != CUSTOM)
+    if not out:
+        raise ValueError(
+            "pattern 'custom' needs catheter.bending_directions_deg for the counts of the run"
+        )
+    return tuple(out)
+
+
+def design_directions(spec: CatheterSpec, design: Design) -> tuple[float, ...]:
+    """The bending directions psi_i (degrees) of ``design`` for a scenario's catheter:
+    a named pattern's, or the scenario's explicit list for ``"custom"``."""
     n = int(design)
-    given = getattr(spec, "bending_directions_deg", None) or {}
-    if design.is_planar and n in given:
-        return tuple(float(v) for v in given[n])
-    explicit = _explicit(design.pattern)
-    if explicit is not None:
-        if len(explicit) != n:
+    if design.pattern == CUSTOM:
+        given = _given(spec).get(n)
+        if given is None:
             raise ValueError(
-                f"bending pattern {design.pattern!r} has {len(explicit)} directions, "
-                f"the design has {n} actuators"
+                f"catheter.bending_directions_deg gives no directions for {n} actuators"
             )
-        return explicit
-    if design.is_planar:
-        return (0.0,) * n
+        return tuple(float(v) for v in given)
+    return named_directions(design.pattern, n)
+
+
+def needs_3d_model(directions: Sequence[float]) -> bool:
+    """Whether a catheter with these bending directions is not the planar one."""
+    return any(float(v) != 0.0 for v in directions)
+
+
+def check_buildable(spec: CatheterSpec, designs: Iterable[Design]) -> None:
+    """Every design can be built by this catsim: a non-planar one needs the 3D model.
+
+    Raises
+    ------
+    ValueError
+        Naming the first design that cannot be built, never a planar stand-in.
+    """
     from catsim.model import catheter as catheter_module
 
-    directions = getattr(catheter_module, "bending_directions", None)
-    if directions is None:  # before the 3D model: no non-planar catheter can be built
-        raise ValueError(
-            f"bending pattern {design.pattern!r} needs the 3D catheter model, which this "
-            "catsim build does not have"
-        )
-    return tuple(float(v) for v in directions(design.pattern, n))
+    for d in designs:
+        directions = design_directions(spec, d)
+        if needs_3d_model(directions) and not hasattr(catheter_module, "bending_directions"):
+            raise ValueError(
+                f"design {d} (bending pattern {d.pattern!r}, directions {list(directions)} deg) "
+                "needs the 3D catheter model, which this catsim build does not have"
+            )
 
 
 def simplest_design(rows: Sequence[ActuatorSummary]) -> Design | None:

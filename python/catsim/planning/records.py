@@ -248,15 +248,20 @@ class SelectionResult:
     stopped_by: str | None = None
     #: The bending patterns tried (method.md section 7), in the order of the table.
     patterns: tuple[str, ...] = (PLANAR,)
+    #: The designs of the run, in the order of the table; default each count with
+    #: each pattern (:func:`~catsim.planning.designs.run_designs` gives a count with
+    #: explicit directions its one design, ``"custom"``).
+    designs: tuple[Design, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.designs:
+            self.designs = tuple(Design(n, p) for n in self.actuator_counts for p in self.patterns)
+        else:
+            self.designs = tuple(Design(d) for d in self.designs)
 
     @property
     def branch_ids(self) -> tuple[str, ...]:
         return tuple(b.id for b in self.scenario.vessel.branches)
-
-    @property
-    def designs(self) -> tuple[Design, ...]:
-        """Every design of the run: each actuator count with each pattern."""
-        return tuple(Design(n, p) for n in self.actuator_counts for p in self.patterns)
 
     @property
     def strain_per_moment(self) -> float:

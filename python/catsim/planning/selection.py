@@ -24,7 +24,14 @@ from typing import TYPE_CHECKING, Any
 
 from catsim._checks import flag, integer, optional_integer
 from catsim.optimizers import OptimizerChoice, resolve_optimizer
-from catsim.planning.designs import Design, check_patterns, design_directions, scenario_patterns
+from catsim.planning.designs import (
+    Design,
+    check_buildable,
+    check_patterns,
+    design_directions,
+    run_designs,
+    scenario_patterns,
+)
 from catsim.planning.process_guard import Terminated
 from catsim.planning.records import ActuatorSummary, SelectionResult, StepRecord, TrackResult
 from catsim.planning.runners import WorkerLostError, run_pool, run_serial
@@ -154,9 +161,10 @@ def select(
     actuator_counts : sequence of int, optional
         Default: the scenario's range.
     patterns : sequence of str, optional
-        Bending patterns (``"planar"``, ``"alternating"``, ``"helical"`` or degree
-        lists ``"0,90,45"``), default the scenario's ``bending_patterns`` (planar).
-        Each count is tried with each pattern.
+        Bending patterns (``"planar"``, ``"alternating"``, ``"helical"``), default the
+        scenario's ``bending_patterns`` (planar). Each count is tried with each
+        pattern, except a count with explicit ``catheter.bending_directions_deg``,
+        whose one design is ``"custom"``.
     optimizer, optimizer_options, seed : optional
         Override the scenario's optimiser (a name, or a choice from
         :func:`catsim.optimizers.resolve_optimizer` used as given), its options
@@ -196,8 +204,8 @@ def select(
     names = check_patterns(
         scenario_patterns(scenario.catheter) if patterns is None else patterns, "patterns"
     )
-    designs = [Design(n, p) for n in counts for p in names]
-    # Fails fast (before any work) for a pattern this build cannot model.
+    designs = list(run_designs(scenario.catheter, counts, names))
+    check_buildable(scenario.catheter, designs)  # before any work: never a planar stand-in
     directions = {d: design_directions(scenario.catheter, d) for d in designs}
     seed = optional_integer(seed, "seed", 0, 2**63 - 1)
     workers = optional_integer(workers, "workers", 1)
@@ -219,14 +227,13 @@ def select(
         shared_prefixes,
         n_workers,
         patterns=names,
+        designs=tuple(designs),
     )
     ctx = WalkContext(scenario, choice, run_seed, max_evaluations)
     branches = scenario.vessel.branches
     # The number of targets of a branch depends on its geometry and spacing, not on
     # the design; building the first design's trackers also checks that it can run.
     n_targets = [ctx.tracker(designs[0], b).n_targets for b in range(len(branches))]
-    for pattern in names[1:]:  # each pattern once: fails fast when it cannot run
-        ctx.tracker(Design(counts[0], pattern), 0)
     assembler = Assembler(result, n_targets, on_progress, on_unit, finished or {}, directions)
 
     if shared_prefixes:

@@ -30,7 +30,13 @@ from numpy.typing import NDArray
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.optimizers import Optimizer, OptimizerResult, StepProblem
-from catsim.planning.designs import PLANAR, Design, design_directions
+from catsim.planning.designs import (
+    PLANAR,
+    Design,
+    check_buildable,
+    design_directions,
+    needs_3d_model,
+)
 from catsim.planning.kinematics import motion_for
 from catsim.planning.records import (
     StepFailure,
@@ -398,15 +404,9 @@ def design_catheter(spec: CatheterSpec, design: int) -> Catheter:
     """
     design = Design(design)
     directions = design_directions(spec, design)
-    if not any(directions):
+    if not needs_3d_model(directions):
         return Catheter.from_spec(spec, int(design))
-    from catsim.model import catheter as catheter_module
-
-    if not hasattr(catheter_module, "bending_directions"):
-        raise ValueError(
-            f"design {design.label}: bending directions {list(directions)} need the 3D "
-            "catheter model, which this catsim build does not have"
-        )
+    check_buildable(spec, [design])
     return Catheter(  # type: ignore[call-arg]
         spec.length_cm,
         spec.radius_cm,
