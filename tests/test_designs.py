@@ -260,3 +260,49 @@ def test_bad_bending_option_is_a_usage_error(tree_file: Path, capsys) -> None:
     code = cli.main(["select", "--tree", str(tree_file), "--bending", "planar,"])
     assert code == cli.EXIT_USAGE
     assert "expected pattern names separated by commas" in capsys.readouterr().err
+
+
+# ------------------------------------------------------ the scenario's designs and rules
+
+
+def test_named_patterns_follow_the_scenario_rule() -> None:
+    from catsim.planning.designs import NAMED_PATTERNS, named_directions
+    from catsim.scenario.bending import BENDING_PATTERNS, pattern_directions
+
+    assert NAMED_PATTERNS == BENDING_PATTERNS
+    # Written out: planar 0...; alternating 0, 90, ...; helical 0, 90, 180, 270, 0, ...
+    assert named_directions("alternating", 5) == (0.0, 90.0, 0.0, 90.0, 0.0)
+    assert named_directions("helical", 5) == (0.0, 90.0, 180.0, 270.0, 0.0)
+    for name in NAMED_PATTERNS:
+        for n in range(1, 9):
+            assert named_directions(name, n) == pattern_directions(name, n)
+
+
+def test_explicit_directions_make_a_counts_one_design_custom(
+    small_tree_file: Callable[..., Path], tmp_path: Path
+) -> None:
+    # Directions [0, 0] for 2 actuators: design (2, custom), buildable without the 3D
+    # model, and the same catheter as the planar one: the same plan, bit for bit.
+    def custom(text: str) -> str:
+        return text.replace(
+            "actuator_count_max = 2",
+            'actuator_count_max = 2\nbending_patterns = ["planar", "helical"]\n'
+            "[catheter.bending_directions_deg]\n2 = [0.0, 0.0]",
+        )
+
+    scenario = load_scenario(small_tree_file("custom", edit=custom))
+    result = select(scenario, workers=1)
+    # n = 1: planar and helical (helical with one section is psi = 0); n = 2: custom only.
+    assert result.designs == (Design(1), Design(1, "helical"), Design(2, "custom"))
+    plain = select(load_scenario(small_tree_file("plain")), workers=1)
+    for b, t in result.tracks[Design(2, "custom")].items():
+        assert t.pattern == "custom" and t.bending_directions_deg == (0.0, 0.0)
+        assert [s.moments for s in t.steps] == [s.moments for s in plain.tracks[2][b].steps]
+    for b, t in result.tracks[Design(1, "helical")].items():
+        assert [s.moments for s in t.steps] == [s.moments for s in plain.tracks[1][b].steps]
+    out = save_selection(result, tmp_path / "run")
+    data = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert data["designs"] == ["1", "1/helical", "2/custom"]
+    assert data["selected_actuators"] == plain.selected_actuators
+    back = load_results(out)
+    assert back.designs == result.designs and back.tracks == result.tracks
