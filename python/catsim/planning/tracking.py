@@ -71,6 +71,7 @@ __all__ = [
     "TrackState",
     "Tracker",
     "body_samples",
+    "branch_centerline",
     "design_catheter",
     "step_seed",
     "track",
@@ -185,7 +186,7 @@ class Tracker:
         found = scenario.vessel.branch(branch) if isinstance(branch, str) else branch
         design = Design(n_actuators)
         return cls(
-            Centerline(found.points) if centerline is None else centerline,
+            branch_centerline(scenario, found) if centerline is None else centerline,
             design_catheter(scenario.catheter, design),
             scenario.tracking,
             optimizer,
@@ -392,6 +393,15 @@ class Tracker:
             result.add(outcome)
             state = after
         return state
+
+
+def branch_centerline(scenario: Scenario, branch: Branch) -> Centerline:
+    """The centerline of a branch of ``scenario.vessel``: in 3D with the vessel's
+    ``reference_normal`` (e1 of the start frame, method.md section 7) when it sets one."""
+    normal = getattr(scenario.vessel, "reference_normal", None)
+    if normal is None or np.shape(branch.points)[-1] != 3:
+        return Centerline(branch.points)
+    return Centerline(branch.points, reference_normal=normal)  # type: ignore[call-arg]
 
 
 def design_catheter(spec: CatheterSpec, design: int) -> Catheter:

@@ -27,7 +27,7 @@ from catsim.model.centerline import Centerline
 from catsim.optimizers import OptimizerChoice
 from catsim.planning.designs import Design
 from catsim.planning.records import StepFailure, StepRecord, TrackState
-from catsim.planning.tracking import Tracker
+from catsim.planning.tracking import Tracker, branch_centerline
 
 if TYPE_CHECKING:
     from catsim.scenario import Scenario
@@ -64,7 +64,7 @@ class WalkContext:
         if key not in self.trackers:
             branches = self.scenario.vessel.branches
             if not self.centerlines:
-                self.centerlines = [Centerline(b.points) for b in branches]
+                self.centerlines = [branch_centerline(self.scenario, b) for b in branches]
             self.trackers[key] = Tracker.from_scenario(
                 self.scenario,
                 n,
