@@ -20,6 +20,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -36,6 +37,17 @@ public:
         double d2 = std::numeric_limits<double>::infinity();
         double t = 0.0;  // position along the segment
         Eigen::Index segment = 0;
+    };
+
+    // A node bounds its run of segments by a box and by a capsule: every point of
+    // the run is within `radius` of the chord from `origin` along `unit`.
+    struct Node {
+        std::array<double, D> lo, hi;        // box
+        std::array<double, D> origin, unit;  // chord start and unit direction
+        double chord_len, radius;
+        std::int32_t first, last;  // segment range [first, last)
+        std::int32_t left, right;  // children, -1 for a leaf
+        std::int32_t parent;       // -1 for the root
     };
 
     SegmentHierarchy() = default;
@@ -137,17 +149,56 @@ public:
         return best;
     }
 
+    // Visits every segment of every node that `keep(node)` does not rule out:
+    // leaf(i) for each of its segments.
+    template <class Keep, class Leaf>
+    void traverse(Keep&& keep, Leaf&& leaf) const {
+        std::int32_t stack[128];
+        int top = 0;
+        stack[top++] = 0;
+        while (top > 0) {
+            const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
+            if (!keep(node)) continue;
+            if (node.left < 0) {
+                for (std::int32_t i = node.first; i < node.last; ++i) leaf(static_cast<Eigen::Index>(i));
+                continue;
+            }
+            stack[top++] = node.right;
+            stack[top++] = node.left;
+        }
+    }
+
+    // Best first: nodes in increasing order of bound(node) (a lower bound of what
+    // their segments can contribute), leaf(i) for the segments of each leaf,
+    // stopping at the first node whose bound is >= `limit` (which leaf() may lower).
+    template <class Bound, class Leaf>
+    void best_first(Bound&& bound, Leaf&& leaf, const double& limit) const {
+        std::vector<std::pair<double, std::int32_t>> heap;
+        auto later = [](const auto& a, const auto& b) { return a.first > b.first; };
+        heap.emplace_back(bound(nodes_[0]), 0);
+        while (!heap.empty()) {
+            std::pop_heap(heap.begin(), heap.end(), later);
+            const auto [b, index] = heap.back();
+            heap.pop_back();
+            if (!(b < limit)) break;
+            const Node& node = nodes_[static_cast<std::size_t>(index)];
+            if (node.left < 0) {
+                for (std::int32_t i = node.first; i < node.last; ++i) leaf(static_cast<Eigen::Index>(i));
+                continue;
+            }
+            for (const std::int32_t child : {node.left, node.right}) {
+                const double cb = bound(nodes_[static_cast<std::size_t>(child)]);
+                if (cb < limit) {
+                    heap.emplace_back(cb, child);
+                    std::push_heap(heap.begin(), heap.end(), later);
+                }
+            }
+        }
+    }
+
 private:
     static constexpr std::int32_t kLeafSize = 8;
 
-    struct Node {
-        std::array<double, D> lo, hi;        // box
-        std::array<double, D> origin, unit;  // chord start and unit direction
-        double chord_len, radius;
-        std::int32_t first, last;  // segment range [first, last)
-        std::int32_t left, right;  // children, -1 for a leaf
-        std::int32_t parent;       // -1 for the root
-    };
 
     static double capsule_gap(const Node& n, const Vec& p) {
         double pv[D];
