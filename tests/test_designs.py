@@ -306,3 +306,16 @@ def test_explicit_directions_make_a_counts_one_design_custom(
     assert data["selected_actuators"] == plain.selected_actuators
     back = load_results(out)
     assert back.designs == result.designs and back.tracks == result.tracks
+
+
+def test_the_selection_line_names_the_design() -> None:
+    from catsim.cli import render
+
+    rows = [_row(4, "planar", 3, 0.01), _row(4, "helical", 4, 0.02)]
+    assert render.selection_line(rows, Design(4, "helical"), True) == (
+        "selected design: 4 actuators, helical bending (fewest actuators with 100 % "
+        "success; among those, the lowest mean discrepancy)"
+    )
+    assert render.selection_line(rows, None, True) == (
+        "selected design: none up to n = 4 (no design reaches 100 % success)"
+    )

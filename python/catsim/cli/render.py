@@ -61,8 +61,9 @@ def is_tty(stream: TextIO) -> bool:
 
 
 def actuators(n: int) -> str:
-    """``"1 actuator"``, ``"3 actuators"``."""
-    return f"{n} actuator{'s' if n != 1 else ''}"
+    """``"1 actuator"``, ``"3 actuators"`` (the count of a design)."""
+    count = int(n)
+    return f"{count} actuator{'s' if count != 1 else ''}"
 
 
 def _fmt(value: float, spec: str, missing: str = "n/a") -> str:
