@@ -241,3 +241,85 @@ def test_todays_trees_through_the_3d_code(name: str, tmp_path: Path) -> None:
     deep = load_scenario(flat_3d)
     assert deep.vessel.branches[0].points.shape[1] == 3
     _compare_selections(select(load_scenario(_builtin(name))), select(deep))
+
+
+# -------------------------------------------------- designs on a 3D tree, command line
+
+
+def _tree3d(text: str) -> str:
+    """The small test tree made 3D: every bifurcation plane turned by 90 degrees."""
+    return text.replace("root_length_cm = 1.0", "root_length_cm = 1.0\ntwist_deg = 90.0")
+
+
+def test_select_designs_on_a_3d_tree_resumes_by_design(
+    small_tree_file: Callable[..., Path], tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    import sqlite3
+
+    from catsim import cli
+
+    tree = str(small_tree_file("tree3d", edit=_tree3d))
+    out = tmp_path / "run"
+    args = ["select", "--tree", tree, "--bending", "planar,alternating", "--workers", "1"]
+    assert cli.main([*args, "--out", str(out), "--quiet"]) in (cli.EXIT_OK, cli.EXIT_NONE)
+    lines = capsys.readouterr().out.splitlines()
+    assert [[c.strip() for c in x.split("|")][:2] for x in lines[2:6]] == [
+        ["1", "planar"],
+        ["1", "alternating"],
+        ["2", "planar"],
+        ["2", "alternating"],
+    ]
+    before = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert before["designs"] == ["1", "1/alternating", "2", "2/alternating"]
+    steps = before["tracks"]["2/alternating"]["00"]["steps"]
+    assert len(steps[0]["tip"]) == 3 and len(steps[0]["base_frame"]) == 9
+    # One section: alternating is psi = 0, the planar catheter; the same plans.
+    for b, t in before["tracks"]["1/alternating"].items():
+        plain = before["tracks"]["1"][b]["steps"]
+        assert [s["moments"] for s in t["steps"]] == [s["moments"] for s in plain]
+    # Lose the units of one design, as a run killed before them would: --resume
+    # computes them again and ends with the same plans.
+    with sqlite3.connect(out / "results.sqlite") as db:
+        gone = db.execute("DELETE FROM units WHERE key LIKE '2/alternating:%'").rowcount
+        db.execute("UPDATE meta SET value = 'false' WHERE key = 'complete'")
+    assert gone >= 1
+    assert cli.main(["select", "--resume", str(out), "--workers", "1", "--quiet"]) in (0, 3)
+    after = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    for key in before["tracks"]:
+        for b, t in before["tracks"][key].items():
+            assert [s["moments"] for s in after["tracks"][key][b]["steps"]] == [
+                s["moments"] for s in t["steps"]
+            ]
+    assert after["selected_actuators"] == before["selected_actuators"]
+
+
+def test_plan_table_shows_the_roll(out_of_plane: dict[str, TrackResult]) -> None:
+    from catsim.cli import render
+
+    rolled = out_of_plane["planar+roll"]
+    header, rows = render.plan_table(rolled)
+    assert header[-2:] == ["roll (deg)", "Δroll (deg)"]
+    last = rolled.steps[-1]
+    assert rows[-1][-2:] == [f"{last.roll_deg:+.2f}", f"{last.roll_change_deg:+.2f}"]
+    header, _ = render.plan_table(out_of_plane["helical"])  # no roll: no roll columns
+    assert "roll (deg)" not in header
+
+
+def test_track_a_design_on_a_3d_tree(
+    small_tree_file: Callable[..., Path], tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    from catsim import cli
+
+    tree = str(small_tree_file("tree3d_track", edit=_tree3d))
+    args = ["track", "--scenario", tree, "--actuators", "2", "--bending", "alternating"]
+    code = cli.main([*args, "--branch", "01", "--out", str(tmp_path / "t"), "--quiet"])
+    assert code in (cli.EXIT_OK, cli.EXIT_NONE)
+    text = capsys.readouterr().out
+    assert "branch 01, 2 actuators, alternating: " in text
+    data = json.loads((tmp_path / "t" / "results.json").read_text(encoding="utf-8"))
+    assert list(data["tracks"]) == ["2/alternating"]
+    t = data["tracks"]["2/alternating"]["01"]
+    assert t["bending_directions_deg"] == [0.0, 90.0]
+    assert (tmp_path / "t" / t["plan_csv"]).is_file()
+    assert cli.main([*args[:-2], "--bending", "planar,helical"]) == cli.EXIT_USAGE
+    assert "track takes one pattern" in capsys.readouterr().err
