@@ -18,7 +18,7 @@ read as planar.
 Units follow the scenario (method.md section 0): lengths in cm, moments in N·m,
 angles in rad, times in s. They are also recorded under the ``units`` key.
 
-(About 600 lines: the record, its two builders, its JSON form and the checks of a
+(About 700 lines: the record, its two builders, its JSON form and the checks of a
 file read back, types and meaning, stay together, so that a key is added in one place.)
 """
 
@@ -522,8 +522,10 @@ def _design_key(text: Any, designs: tuple[Design, ...], file: Path, field: str) 
     except ValueError:
         n = None
     if n is None or n not in designs:
-        shown = [str(d) for d in designs]
-        what = "designs" if any(not d.is_planar for d in designs) else "actuator_counts"
+        if any(not d.is_planar for d in designs):
+            what, shown = "designs", [str(d) for d in designs]
+        else:  # the words of planar runs, as before designs had patterns
+            what, shown = "actuator_counts", [int(d) for d in designs]
         raise ResultsError(file, field, f"must be one of the run's {what} {shown}, got {text!r}")
     return n
 
@@ -665,10 +667,13 @@ def _check_selected(
     chosen = Design(sel, pattern)
     best = simplest_design(rows)
     if best != chosen:
+        # Planar runs keep the words they had before designs had patterns.
+        what = "design" if any(not d.is_planar for d in designs) else "count"
         said = (
-            f"the simplest design that passed every branch is {best}"
-            if best
-            else ("no design passed every branch")
+            f"the {'simplest' if what == 'design' else 'smallest'} {what} that passed "
+            f"every branch is {best}"
+            if best is not None
+            else f"no {what} passed every branch"
         )
         raise ResultsError(file, "selected_actuators", f"is {chosen}, but by_actuators says {said}")
     return chosen

@@ -23,6 +23,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, SupportsIndex
 
 if TYPE_CHECKING:
+    from catsim.model.catheter import Catheter
     from catsim.planning.records import ActuatorSummary
     from catsim.scenario import CatheterSpec
 
@@ -33,6 +34,7 @@ __all__ = [
     "Design",
     "check_buildable",
     "check_patterns",
+    "design_catheter",
     "design_directions",
     "named_directions",
     "needs_3d_model",
@@ -257,6 +259,32 @@ def check_buildable(spec: CatheterSpec, designs: Iterable[Design]) -> None:
                 f"design {d} (bending pattern {d.pattern!r}, directions {list(directions)} deg) "
                 "needs the 3D catheter model, which this catsim build does not have"
             )
+
+
+def design_catheter(spec: CatheterSpec, design: int) -> Catheter:
+    """The catheter of ``design`` (an actuator count, or a
+    :class:`~catsim.planning.designs.Design` with its bending pattern) for a
+    scenario's catheter ``spec``.
+
+    A planar design without directions of its own is ``Catheter.from_spec``, as
+    before 3D; any other builds the catheter with its bending directions.
+    """
+    design = Design(design)
+    directions = design_directions(spec, design)
+    if not needs_3d_model(directions):
+        from catsim.model.catheter import Catheter
+
+        return Catheter.from_spec(spec, int(design))
+    check_buildable(spec, [design])
+    from catsim.model.catheter import Catheter
+
+    return Catheter(  # type: ignore[call-arg]
+        spec.length_cm,
+        spec.radius_cm,
+        spec.youngs_modulus_pa,
+        section_lengths=spec.sections_for(int(design)),
+        bending_directions_deg=directions,
+    )
 
 
 def simplest_design(rows: Sequence[ActuatorSummary]) -> Design | None:

@@ -17,15 +17,23 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from catsim.model.centerline import Centerline
 from catsim.model.step_model import StepModel
 from catsim.planning.records import TrackState
 
 if TYPE_CHECKING:
     from catsim.model.catheter import Catheter
-    from catsim.model.centerline import Centerline
-    from catsim.scenario import TrackingSettings
+    from catsim.scenario import Scenario, TrackingSettings
+    from catsim.vessels.tree import Branch
 
-__all__ = ["Motion", "PlanarMotion", "SpatialMotion", "motion_for", "roll_settings"]
+__all__ = [
+    "Motion",
+    "PlanarMotion",
+    "SpatialMotion",
+    "branch_centerline",
+    "motion_for",
+    "roll_settings",
+]
 
 
 def roll_settings(settings: TrackingSettings) -> tuple[bool, float]:
@@ -219,3 +227,12 @@ def motion_for(
     spatial = centerline if dim == 3 else centerline.as_3d()
     path = spatial.with_access(catheter.length)
     return SpatialMotion(catheter, path, settings, roll, roll_max), spatial
+
+
+def branch_centerline(scenario: Scenario, branch: Branch) -> Centerline:
+    """The centerline of a branch of ``scenario.vessel``: in 3D with the vessel's
+    ``reference_normal`` (e1 of the start frame, method.md section 7) when it sets one."""
+    normal = getattr(scenario.vessel, "reference_normal", None)
+    if normal is None or np.shape(branch.points)[-1] != 3:
+        return Centerline(branch.points)
+    return Centerline(branch.points, reference_normal=normal)  # type: ignore[call-arg]

@@ -30,14 +30,8 @@ from numpy.typing import NDArray
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.optimizers import Optimizer, OptimizerResult, StepProblem
-from catsim.planning.designs import (
-    PLANAR,
-    Design,
-    check_buildable,
-    design_directions,
-    needs_3d_model,
-)
-from catsim.planning.kinematics import motion_for
+from catsim.planning.designs import PLANAR, Design, design_catheter
+from catsim.planning.kinematics import branch_centerline, motion_for
 from catsim.planning.records import (
     StepFailure,
     StepRecord,
@@ -57,7 +51,7 @@ from catsim.planning.step_problem import (
 from catsim.units import cm_to_m
 
 if TYPE_CHECKING:
-    from catsim.scenario import CatheterSpec, Scenario, TrackingSettings
+    from catsim.scenario import Scenario, TrackingSettings
     from catsim.vessels.tree import Branch
 
 StepProgress = Callable[[int], Any]  # called with the number of steps just finished
@@ -393,37 +387,6 @@ class Tracker:
             result.add(outcome)
             state = after
         return state
-
-
-def branch_centerline(scenario: Scenario, branch: Branch) -> Centerline:
-    """The centerline of a branch of ``scenario.vessel``: in 3D with the vessel's
-    ``reference_normal`` (e1 of the start frame, method.md section 7) when it sets one."""
-    normal = getattr(scenario.vessel, "reference_normal", None)
-    if normal is None or np.shape(branch.points)[-1] != 3:
-        return Centerline(branch.points)
-    return Centerline(branch.points, reference_normal=normal)  # type: ignore[call-arg]
-
-
-def design_catheter(spec: CatheterSpec, design: int) -> Catheter:
-    """The catheter of ``design`` (an actuator count, or a
-    :class:`~catsim.planning.designs.Design` with its bending pattern) for a
-    scenario's catheter ``spec``.
-
-    A planar design without directions of its own is ``Catheter.from_spec``, as
-    before 3D; any other builds the catheter with its bending directions.
-    """
-    design = Design(design)
-    directions = design_directions(spec, design)
-    if not needs_3d_model(directions):
-        return Catheter.from_spec(spec, int(design))
-    check_buildable(spec, [design])
-    return Catheter(  # type: ignore[call-arg]
-        spec.length_cm,
-        spec.radius_cm,
-        spec.youngs_modulus_pa,
-        section_lengths=spec.sections_for(int(design)),
-        bending_directions_deg=directions,
-    )
 
 
 def track(

@@ -26,8 +26,9 @@ import numpy as np
 from catsim.model.centerline import Centerline
 from catsim.optimizers import OptimizerChoice
 from catsim.planning.designs import Design
+from catsim.planning.kinematics import branch_centerline
 from catsim.planning.records import StepFailure, StepRecord, TrackState
-from catsim.planning.tracking import Tracker, branch_centerline
+from catsim.planning.tracking import Tracker
 
 if TYPE_CHECKING:
     from catsim.scenario import Scenario
