@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from catsim.model.centerline import Centerline
-from catsim.model.step_model import StepModel
+from catsim.model.step_model import StepModel, StepModel3, needs_3d
 from catsim.planning.records import TrackState
 
 if TYPE_CHECKING:
@@ -118,8 +118,6 @@ class SpatialMotion:
         roll: bool,
         roll_step_max: float,
     ) -> None:
-        from catsim.model.step_model import StepModel3  # type: ignore[attr-defined]
-
         self.catheter = catheter
         self.path = path
         self.roll = bool(roll)
@@ -207,24 +205,13 @@ def motion_for(
     """The motion of ``catheter`` along ``centerline`` and the centerline it runs on
     (the z = 0 embedding of a 2D one when the catheter or the roll needs 3D).
 
-    Raises
-    ------
-    ValueError
-        When 3D is needed and this catsim has no 3D model (never a planar stand-in).
+    The 3D model runs when :func:`catsim.model.needs_3d` says so: a 3D centerline, a
+    catheter that bends out of its plane, or roll.
     """
     roll, roll_max = roll_settings(settings)
-    planar = getattr(catheter, "is_planar", True)
-    dim = getattr(centerline, "dim", 2)
-    if dim == 2 and planar and not roll:
+    if not needs_3d(catheter, centerline, roll):
         return PlanarMotion(catheter, centerline.with_access(catheter.length), settings), centerline
-    from catsim import model
-
-    if not hasattr(model, "needs_3d"):
-        raise ValueError(
-            "this design needs the 3D catheter model (a 3D centerline, bending directions "
-            "other than 0 or roll), which this catsim build does not have"
-        )
-    spatial = centerline if dim == 3 else centerline.as_3d()
+    spatial = centerline.as_3d()
     path = spatial.with_access(catheter.length)
     return SpatialMotion(catheter, path, settings, roll, roll_max), spatial
 
