@@ -266,8 +266,8 @@ def test_bad_bending_option_is_a_usage_error(tree_file: Path, capsys) -> None:
 
 
 def test_named_patterns_follow_the_scenario_rule() -> None:
+    from catsim.bending import BENDING_PATTERNS, pattern_directions
     from catsim.planning.designs import NAMED_PATTERNS, named_directions
-    from catsim.scenario.bending import BENDING_PATTERNS, pattern_directions
 
     assert NAMED_PATTERNS == BENDING_PATTERNS
     # Written out: planar 0...; alternating 0, 90, ...; helical 0, 90, 180, 270, 0, ...

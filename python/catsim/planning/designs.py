@@ -22,6 +22,8 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, SupportsIndex
 
+from catsim.bending import BENDING_PATTERNS, CUSTOM_PATTERN, pattern_directions
+
 if TYPE_CHECKING:
     from catsim.model.catheter import Catheter
     from catsim.planning.records import ActuatorSummary
@@ -45,9 +47,9 @@ __all__ = [
 
 PLANAR = "planar"
 #: The pattern of a scenario's explicit ``catheter.bending_directions_deg`` for a count.
-CUSTOM = "custom"
-#: The named bending patterns (``catsim.model.catheter.bending_directions``).
-NAMED_PATTERNS = ("planar", "alternating", "helical")
+CUSTOM = CUSTOM_PATTERN
+#: The named bending patterns (:data:`catsim.bending.BENDING_PATTERNS`).
+NAMED_PATTERNS = BENDING_PATTERNS
 _SEP = "/"
 
 
@@ -148,16 +150,13 @@ class Design(int):
 
 
 def named_directions(pattern: str, n: int) -> tuple[float, ...]:
-    """The directions psi_1..psi_n (degrees) of a named pattern: planar 0, 0, ...;
-    alternating 0, 90, 0, ...; helical 0, 90, 180, 270, 0, ... (method.md section 7;
-    the rule of ``catsim.model.catheter.bending_directions``)."""
-    if pattern == "planar":
-        return (0.0,) * n
-    if pattern == "alternating":
-        return tuple(90.0 * (i % 2) for i in range(n))
-    if pattern == "helical":
-        return tuple(90.0 * (i % 4) for i in range(n))
-    raise ValueError(f"{pattern!r} is not a named bending pattern ({', '.join(NAMED_PATTERNS)})")
+    """The directions psi_1..psi_n (degrees) of a named pattern (the one rule,
+    :func:`catsim.bending.pattern_directions`)."""
+    if pattern not in NAMED_PATTERNS:
+        raise ValueError(
+            f"{pattern!r} is not a named bending pattern ({', '.join(NAMED_PATTERNS)})"
+        )
+    return pattern_directions(pattern, n)
 
 
 def check_patterns(patterns: Iterable[str], field: str = "bending patterns") -> tuple[str, ...]:
