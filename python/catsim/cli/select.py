@@ -7,6 +7,7 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from catsim.cli import render
 from catsim.cli.args import (
@@ -15,22 +16,31 @@ from catsim.cli.args import (
     cap_workers,
     parse_actuators,
     parse_options,
+    parse_patterns,
     workers_arg,
 )
-from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, note
+from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, UsageError, note
 from catsim.cli.runs import EXIT_WORKER_LOST, RunSettings, add_folder_options, stop_status
 from catsim.cli.scenario_flags import add_scenario_flags
 
+if TYPE_CHECKING:
+    from catsim.scenario import Scenario
+
 EPILOG = """\
-prints one row per actuator count (success rate, mean computation time per branch,
-mean discrepancy from the centerline, branches passed) and the selected design:
-the smallest count with 100 % success. Results go to --out (results.json,
-summary.csv, branches.csv, plans/n<N>/branch_<ID>.csv).
+prints one row per design (success rate, mean computation time per branch, mean
+discrepancy from the centerline, the largest |moment| and surface strain of the
+plans, branches passed) and the selected design: the smallest count with 100 %
+success. With --bending a design is a count and a bending pattern (planar: every
+section bends in one plane; alternating: 0, 90, 0, ... degrees; helical: 0, 90,
+180, 270, ...); among equal counts the pattern with the lowest mean discrepancy is
+chosen. Results go to --out (results.json, summary.csv, branches.csv,
+plans/n<N>/branch_<ID>.csv, plans/n<N>-<pattern>/... for other patterns).
 
 examples:
   catsim select --tree tree_a
   catsim select --tree my_tree.toml --actuators 1-3 --optimizer cmaes --opt sigma0=0.3
   catsim select --tree tree_b --workers 8 --seed 7 --out results/tree_b --quiet
+  catsim select --tree tree_a_3d --bending planar,alternating,helical
 
 A run stores each finished unit of work in DIR/results.sqlite as it finishes; a
 run that was killed or interrupted continues with --resume DIR. A folder that
@@ -65,6 +75,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="COUNTS",
         help="actuator counts: a range 1-4, a count 2 or a list 1,3,4; default: the scenario's",
     )
+    p.add_argument(
+        "--bending",
+        metavar="PATTERNS",
+        help="bending patterns to try with each count, e.g. planar,alternating,helical "
+        "(needs the 3D model for all but planar); default: the scenario's "
+        "catheter.bending_patterns, else planar",
+    )
     add_run_options(p)
     add_scenario_flags(p)
     add_folder_options(p)
@@ -80,6 +97,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="track each branch alone instead of sharing the steps of common "
         "prefixes (same results, more work; for checking)",
     )
+
+
+def check_designs(scenario: Scenario, designs: Sequence[int]) -> None:
+    """Every design can be built for this scenario (before any folder is touched):
+    a pattern this catsim cannot model is a usage error naming ``--bending``."""
+    from catsim.planning.designs import Design, check_buildable
+
+    try:
+        check_buildable(scenario.catheter, [Design(d) for d in designs])
+    except ValueError as exc:
+        raise UsageError(f"--bending: {exc}") from None
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -99,16 +127,38 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         tuple(scenario.catheter.actuator_counts),
     )
     counts = tuple(int(n) for n in counts)
+    from catsim.planning.designs import PLANAR, run_designs, scenario_patterns
+
+    patterns = tuple(
+        settings.setting(
+            None if args.bending is None else parse_patterns(args.bending),
+            "bending_patterns",
+            scenario_patterns(scenario.catheter),
+        )
+    )
+    # A planar run's header is the one it had before patterns existed (it resumes).
+    extra = {} if patterns == (PLANAR,) else {"bending_patterns": list(patterns)}
     shared = settings.setting(False if args.independent else None, "shared_prefixes", True)
     choice = settings.optimizer(parse_options(args.opt))
     seed = settings.seed()
     header = run_header(
-        "selection", scenario, choice, seed, actuator_counts=list(counts), shared_prefixes=shared
+        "selection",
+        scenario,
+        choice,
+        seed,
+        actuator_counts=list(counts),
+        shared_prefixes=shared,
+        **extra,
     )
     out = settings.folder(scenario.name)
     n_branches = len(scenario.vessel.branches)
+    try:
+        designs = run_designs(scenario.catheter, counts, patterns)
+    except ValueError as exc:
+        raise UsageError(f"--bending: {exc}") from None
+    check_designs(scenario, designs)
     # More workers than cores or than units that can run at once would only wait.
-    workers, capped = cap_workers(args.workers, os.cpu_count(), n_branches * len(counts))
+    workers, capped = cap_workers(args.workers, os.cpu_count(), n_branches * len(designs))
     if capped is not None:
         note(args, capped)
     show = not args.quiet and render.is_tty(sys.stderr)
@@ -120,7 +170,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             args,
             f"catsim select: {scenario.name}, {n_branches} branch"
             f"{'es' if n_branches != 1 else ''}, actuators {', '.join(map(str, counts))}, "
-            f"optimizer {choice.name}"
+            + ("" if extra == {} else f"bending {', '.join(patterns)}, ")
+            + f"optimizer {choice.name}"
             + (f"; resuming {out} ({len(finished)} finished units)" if rf.resumed else ""),
         )
 
@@ -128,7 +179,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             # Durable before it is reported: one transaction per finished unit.
             rf.store.put("group", unit.key, encode_outcome(unit))
 
-        tasks = [(n, f"n = {n}", n_branches) for n in counts]
+        tasks = [(d, f"n = {d}", n_branches) for d in designs]
         with sigterm_as_interrupt(), render.progress(show, tasks) as advance:
             result = selection.select(
                 scenario,
@@ -140,6 +191,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 on_progress=advance,
                 on_unit=store,
                 finished=finished,
+                patterns=patterns,
             )
         save_selection(result, out, command=["catsim", *argv])
         rf.store.mark_complete(result.complete)
@@ -149,7 +201,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         result.selected_actuators,
         result.complete,
         title=f"{scenario.name}: actuator selection",
-        done={n: len(result.tracks.get(n, {})) for n in counts},
+        done={d: len(result.tracks.get(d, {})) for d in designs},
     )
     status = stop_status(result.stopped_by)
     if status is not None:
