@@ -17,7 +17,9 @@ def test_bending_direction_patterns() -> None:
     assert bending_directions("alternating", 5) == (0.0, 90.0, 0.0, 90.0, 0.0)
     assert bending_directions("helical", 6) == (0.0, 90.0, 180.0, 270.0, 0.0, 90.0)
     assert bending_directions([10, -20.5], 2) == (10.0, -20.5)
-    with pytest.raises(ValueError, match=r"unknown bending pattern 'helicall'; did you mean 'helical'"):
+    with pytest.raises(
+        ValueError, match=r"unknown bending pattern 'helicall'; did you mean 'helical'"
+    ):
         bending_directions("helicall", 3)
     with pytest.raises(
         ValueError, match=r"bending_directions_deg: one direction per .* \(3\), got 2"
