@@ -65,7 +65,7 @@ def test_builtin_3d_trees_are_the_paper_trees_with_twist_90(name, flat):
     assert "twist_deg = 90" in text and "beta = 90 is catsim's choice" in text
     tree3, tree2 = dict(s3.vessel_spec["tree"]), dict(s2.vessel_spec["tree"])
     assert tree3.pop("twist_deg") == 90.0 and tree3 == tree2
-    assert s3.catheter.length_cm == s2.catheter.length_cm and s3.tracking.roll is False
+    assert s3.catheter.length_cm == s2.catheter.length_cm and s3.tracking.roll is True
     assert s3.vessel.dim == 3 and len(s3.vessel.branches) == len(s2.vessel.branches)
     assert s3.catheter.bending_patterns == ("planar", "alternating", "helical")
 

@@ -90,6 +90,29 @@ def test_flags_give_the_plans_of_the_same_scenario_file(curve: dict[str, Path]) 
     assert from_flags == from_file
 
 
+def test_set_changes_a_scenario_file_as_editing_it_would(curve: dict[str, Path]) -> None:
+    d = curve["dir"]
+    toml = d / "by_hand.toml"
+    toml.write_text(TOML.format(name="curve_cm", file=curve["cm"], units="cm"))
+    edited = d / "edited.toml"
+    edited.write_text(
+        TOML.format(name="curve_cm", file=curve["cm"], units="cm").replace(
+            "gamma = 0.5", "gamma = 2.0"
+        )
+    )
+    code, _, err = run(["select", "--tree", str(edited), "--out", str(d / "edited"), "--quiet"])
+    assert code == 0, err
+    code, _, err = run(
+        ["select", "--tree", str(toml), "--set", "tracking.gamma=2.0",
+         "--out", str(d / "set"), "--quiet"]
+    )  # fmt: skip
+    assert code == 0, err
+    assert plans(d / "set") == plans(d / "edited")
+    code, _, err = run(["select", "--tree", str(toml), "--out", str(d / "plain"), "--quiet"])
+    assert code == 0, err
+    assert plans(d / "plain") != plans(d / "set")  # gamma matters: the setting took effect
+
+
 def test_the_same_curve_in_mm_and_cm_gives_the_same_plan(curve: dict[str, Path]) -> None:
     d = curve["dir"]
     for units in ("cm", "mm"):
@@ -122,7 +145,9 @@ def test_the_same_curve_in_mm_and_cm_gives_the_same_plan(curve: dict[str, Path])
         (["--centerline", "{cm}", "--set", "tracking.gamma=1", "--set", "tracking.gamma.x=1"],
          "tracking.gamma is a value, not a table"),
         (["--tree", "tree_a", "--centerline", "{cm}"], "exclude each other"),
-        (["--catheter-length", "2"], "the scenario flags need --centerline FILE"),
+        (["--tree", "tree_a", "--set", "tracking.gamma=-1"],
+         "tree_a.toml (with command-line settings): tracking.gamma = -1: must be a number >= 0"),
+        (["--catheter-length", "2"], "the scenario flags need a vessel: --centerline FILE"),
         (["--centerline", "{dir}/network.vtp", "--units", "mm", *CATHETER_FLAGS,
           "--set", "vessel.network.projection=best_fit_plane"], "network.vtp"),
     ],

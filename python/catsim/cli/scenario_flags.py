@@ -1,5 +1,6 @@
 """The scenario flags of ``select`` and ``track``: a centerline file instead of a TOML
-scenario (``--centerline FILE --units mm --catheter-length 2 ... --set KEY=VALUE``).
+scenario (``--centerline FILE --units mm --catheter-length 2 ... --set KEY=VALUE``), or
+changes to a scenario's keys (``--tree tree_a --set tracking.gamma=0.5``).
 
 The flags only collect values; :mod:`catsim.scenario.flags` builds the scenario and the
 scenario checker judges it, so the messages are those of a scenario file.
@@ -78,19 +79,28 @@ def uses_scenario_flags(args: argparse.Namespace) -> bool:
 def scenario_from_args(args: argparse.Namespace, scenario_arg: str | None) -> Any:
     """The scenario the flags describe; usage errors for flags that do not fit together."""
     from catsim.scenario import ScenarioError
-    from catsim.scenario.flags import FLAG_KEYS, FlagError, scenario_from_flags
+    from catsim.scenario.flags import (
+        FLAG_KEYS,
+        FlagError,
+        scenario_from_flags,
+        scenario_with_settings,
+    )
 
-    if scenario_arg is not None:
-        raise UsageError(
-            f"a scenario ({scenario_arg!r}) and --centerline / scenario flags exclude each "
-            "other: change a scenario's keys in its file"
-        )
     if args.resume is not None:
         raise UsageError("--resume continues the stored scenario: give no scenario flags with it")
-    if args.centerline is None:
-        raise UsageError("the scenario flags need --centerline FILE (or give --tree FILE.toml)")
     values = {f: getattr(args, _dest(f)) for f in FLAG_KEYS}
     try:
+        if scenario_arg is not None:
+            if args.centerline is not None or args.units is not None:
+                raise UsageError(
+                    f"a scenario ({scenario_arg!r}) and --centerline / --units exclude each "
+                    "other: a scenario names its vessel and unit itself"
+                )
+            return scenario_with_settings(scenario_arg, values, args.flag_set)
+        if args.centerline is None:
+            raise UsageError(
+                "the scenario flags need a vessel: --centerline FILE, or a scenario --tree NAME"
+            )
         return scenario_from_flags(args.centerline, args.units, values, args.flag_set)
     except (FlagError, ScenarioError) as exc:
         raise UsageError(str(exc)) from None

@@ -77,7 +77,7 @@ Pure Python + numpy: this package does not need the compiled core.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -156,7 +156,9 @@ def _looks_like_path(text: str) -> bool:
     return "/" in text or "\\" in text or text.lower().endswith(".toml")
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
+def load_scenario(
+    name_or_path: str | Path, *, edit: Callable[[dict[str, Any]], None] | None = None
+) -> Scenario:
     """Load and validate a scenario.
 
     Parameters
@@ -165,6 +167,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         A built-in name (``"tree_a"``, see :func:`builtin_scenarios`) or the path of
         a ``.toml`` scenario file. Relative paths inside the file (centerline files)
         are taken relative to the file.
+    edit : callable, optional
+        Changes the file's tables in place before they are checked (the command
+        line's ``--set``, see :mod:`catsim.scenario.flags`); messages then name the
+        file "with command-line settings".
 
     Returns
     -------
@@ -232,6 +238,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         ) from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(path, None, f"not valid TOML: {exc}", display=display) from None
+    if edit is not None:
+        edit(data)
+        display = f"{display} (with command-line settings)"
     ctx = Context(path, display, path.resolve().parent, warn_old_keys=True)
     return build_scenario(ctx, data, path.stem, path)
 

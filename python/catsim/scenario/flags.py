@@ -21,7 +21,13 @@ from catsim.scenario.checker import Context, ScenarioError
 from catsim.scenario.parse import build_scenario
 from catsim.scenario.spec import Scenario
 
-__all__ = ["FLAG_KEYS", "FlagError", "centerline_tables", "scenario_from_flags"]
+__all__ = [
+    "FLAG_KEYS",
+    "FlagError",
+    "centerline_tables",
+    "scenario_from_flags",
+    "scenario_with_settings",
+]
 
 #: Where each scenario flag goes: flag (without the dashes) -> (table, key).
 FLAG_KEYS: dict[str, tuple[str, str]] = {
@@ -128,12 +134,7 @@ def scenario_from_flags(
     """
     data: dict[str, Any] = {"catheter": {}, "vessel": centerline_tables(centerline, units)}
     data["tracking"] = {}
-    for flag, value in values.items():
-        if value is not None:
-            table, key = FLAG_KEYS[flag]
-            data[table][key] = value
-    for assignment in sets:
-        _set(data, assignment)
+    _apply(data, values, sets)
     ctx = Context(None, DISPLAY, Path(base_dir) if base_dir else Path.cwd(), warn_old_keys=True)
     name = data["vessel"].get("name", "centerline")
     try:
@@ -149,6 +150,36 @@ def scenario_from_flags(
             exc.value if exc.has_value else NO_VALUE,
             display=DISPLAY,
         ) from None
+
+
+def _apply(data: dict[str, Any], values: Mapping[str, Any], sets: Sequence[str]) -> None:
+    """Write the flag values, then the ``--set`` assignments, into the scenario tables."""
+    for flag, value in values.items():
+        if value is not None:
+            table, key = FLAG_KEYS[flag]
+            section = data.setdefault(table, {})
+            if not isinstance(section, dict):
+                raise FlagError(f"{table} is a value, not a table", field=f"--{flag}", value=value)
+            section[key] = value
+    for assignment in sets:
+        _set(data, assignment)
+
+
+def scenario_with_settings(
+    name_or_path: str | Path, values: Mapping[str, Any], sets: Sequence[str] = ()
+) -> Scenario:
+    """A scenario file (or built-in name) with flag values and ``--set`` assignments applied.
+
+    The flags and assignments change the file's tables before the one checker sees
+    them, so ``catsim select --tree tree_a --set tracking.gamma=0.5`` is the scenario
+    the edited file would be. ``--set`` assignments are checked for form first (a
+    :class:`FlagError` before the file is read).
+    """
+    from catsim.scenario import load_scenario
+
+    for assignment in sets:  # malformed ones fail before any file is read
+        _set({}, assignment)
+    return load_scenario(name_or_path, edit=lambda data: _apply(data, values, sets))
 
 
 def _flag_of(field: str | None) -> str | None:
