@@ -6,7 +6,9 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
 
 from catsim.cli import render
 from catsim.cli.args import (
@@ -73,11 +75,35 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="worker processes (default: the number of cores; 1 = no pool)",
     )
     p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on the Dask cluster of this scheduler (tcp://host:8786) instead of "
+        "local worker processes (see the README, 'Running on a cluster')",
+    )
+    p.add_argument(
         "--independent",
         action="store_true",
         help="track each branch alone instead of sharing the steps of common "
         "prefixes (same results, more work; for checking)",
     )
+
+
+@contextmanager
+def _cluster(args: argparse.Namespace) -> Iterator[Any]:
+    """A client of ``--scheduler``'s cluster (its dashboard noted), or None."""
+    if args.scheduler is None:
+        yield None
+        return
+    from catsim.planning.dask_runner import cluster_size, dashboard, dask_client
+
+    with dask_client(args.scheduler) as client:
+        link = dashboard(client)
+        note(
+            args,
+            f"Dask cluster {args.scheduler}: {cluster_size(client)} worker(s)"
+            + (f", dashboard {link}" if link else ""),
+        )
+        yield client
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -110,9 +136,11 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if capped is not None:
         note(args, capped)
     show = not args.quiet and render.is_tty(sys.stderr)
-    with RunFolder.open(
-        out, header, resume=args.resume is not None, overwrite=args.overwrite
-    ) as rf:
+    # The cluster is reached before the folder is touched: a bad address changes nothing.
+    with (
+        _cluster(args) as scheduler,
+        RunFolder.open(out, header, resume=args.resume is not None, overwrite=args.overwrite) as rf,
+    ):
         finished = {key: decode_outcome(v) for key, v in rf.store.units("group").items()}
         note(
             args,
@@ -138,6 +166,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 on_progress=advance,
                 on_unit=store,
                 finished=finished,
+                scheduler=scheduler,
             )
         save_selection(result, out, command=["catsim", *argv])
         rf.store.mark_complete(result.complete)

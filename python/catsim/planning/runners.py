@@ -1,4 +1,6 @@
-"""Running the units of a selection: in this process, or on a pool of workers.
+"""Running the units of a selection: in this process, on a pool of workers, or on a
+Dask cluster (:func:`run_dask`, :mod:`catsim.planning.dask_runner`). All three run the
+same task, :func:`~catsim.planning.walk.run_group`.
 
 Workers die with their parent (:func:`~catsim.planning.process_guard.die_with_parent`).
 A worker that dies while it runs a task (killed, out of memory) breaks the pool:
@@ -12,7 +14,7 @@ import os
 import signal
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from catsim.planning.process_guard import die_with_parent
 from catsim.planning.records import TrackState
@@ -21,7 +23,7 @@ from catsim.planning.walk import GroupOutcome, Task, WalkContext, run_group
 if TYPE_CHECKING:
     from catsim.planning.selection import Assembler
 
-__all__ = ["WorkerLostError", "run_pool", "run_serial"]
+__all__ = ["WorkerLostError", "run_dask", "run_pool", "run_serial"]
 
 
 class WorkerLostError(RuntimeError):
@@ -155,3 +157,18 @@ def run_pool(
             f"a worker process died twice while tracking ({named}); "
             "everything else finished and is kept"
         )
+
+
+def run_dask(
+    ctx: WalkContext, roots: list[Task], small: int, scheduler: Any, assembler: Assembler
+) -> None:
+    """Run the walk on a Dask cluster: ``scheduler`` is a ``distributed.Client`` or the
+    address of a running scheduler (see :mod:`catsim.planning.dask_runner`)."""
+    from catsim.planning.dask_runner import Job, dask_client, run_jobs
+
+    job = Job(ctx, roots, small, assembler)
+    if isinstance(scheduler, str):
+        with dask_client(scheduler, field="scheduler") as client:
+            run_jobs(client, [job])
+    else:
+        run_jobs(scheduler, [job])

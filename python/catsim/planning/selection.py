@@ -23,7 +23,7 @@ from catsim._checks import flag, integer, optional_integer
 from catsim.optimizers import OptimizerChoice, resolve_optimizer
 from catsim.planning.process_guard import Terminated
 from catsim.planning.records import ActuatorSummary, SelectionResult, StepRecord, TrackResult
-from catsim.planning.runners import WorkerLostError, run_pool, run_serial
+from catsim.planning.runners import WorkerLostError, run_dask, run_pool, run_serial
 from catsim.planning.walk import GroupOutcome, Task, WalkContext, unit_key
 
 if TYPE_CHECKING:
@@ -130,6 +130,7 @@ def select(
     on_progress: ProgressCallback | None = None,
     on_unit: Callable[[GroupOutcome], Any] | None = None,
     finished: Mapping[str, GroupOutcome] | None = None,
+    scheduler: Any = None,
 ) -> SelectionResult:
     """Track every branch of ``scenario.vessel`` for each actuator count.
 
@@ -156,6 +157,9 @@ def select(
     finished : mapping, optional
         Outcomes of an earlier run with the same settings, by :attr:`GroupOutcome.key`:
         replayed instead of computed.
+    scheduler : str or distributed.Client, optional
+        Run the units on this Dask cluster (a scheduler address or a client)
+        instead of a local pool; ``workers`` then only sizes the units.
 
     Returns
     -------
@@ -201,7 +205,9 @@ def select(
     small = max(1, len(branches) // (4 * n_workers))
     started = time.perf_counter()
     try:
-        if n_workers == 1:
+        if scheduler is not None:
+            run_dask(ctx, roots, small, scheduler, assembler)
+        elif n_workers == 1:
             run_serial(ctx, roots, assembler)
         else:
             run_pool(ctx, roots, small, n_workers, assembler)
