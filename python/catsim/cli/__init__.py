@@ -28,7 +28,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from catsim import __version__
-from catsim.cli import listing, plot, report, select, track, validate
+from catsim.cli import design, listing, plot, report, select, sweep, track, validate
 from catsim.cli.args import HELP_FORMATTER, MAX_ACTUATORS, parse_actuators, parse_options, wrap
 from catsim.cli.common import EXIT_INTERRUPTED, EXIT_NONE, EXIT_OK, EXIT_USAGE, UsageError
 from catsim.cli.render import plain_table, selection_line, summary_rows, track_outcome
@@ -53,7 +53,7 @@ __all__ = [
 
 #: The subcommand modules, in the order ``catsim --help`` lists them. Each has
 #: ``add_parser(subparsers)``, which sets ``func`` to its ``run(args, argv)``.
-COMMANDS = (select, track, report, plot, listing, validate)
+COMMANDS = (select, track, report, plot, listing, validate, sweep, design)
 
 MAIN_EPILOG = """\
 examples:

@@ -45,6 +45,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Print the table (or a plan) of the folder; exit 0."""
+    from catsim.sweep.folder import is_sweep_folder
+
+    if is_sweep_folder(args.folder):
+        from catsim.cli.sweep import report_sweep
+
+        return report_sweep(args)
     results = load_results(args.folder)
     if results.kind == "track" or args.branch is not None or args.actuators is not None:
         track = pick_track(results, args.actuators, args.branch)

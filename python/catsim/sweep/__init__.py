@@ -1,0 +1,16 @@
+"""Design studies: ``catsim sweep`` over designs x vessels x seeds (issue 13).
+
+:mod:`.study` reads and validates a study file into its cases; :mod:`.run` runs
+them (in this process, or on a Dask cluster through
+:mod:`catsim.planning.dask_runner`) streaming every finished unit into one durable
+store; :mod:`.summary` is the record of a finished case and the design x vessel
+table; :mod:`.folder` reads a sweep folder back and writes its views (table and
+:mod:`.figures`). Robustness under uncertainty and design optimisation are not
+implemented yet: an ``[uncertainty]`` table is refused with a clear error.
+"""
+
+from __future__ import annotations
+
+from catsim.sweep.study import Case, Design, Study, StudyError, VesselEntry, load_study
+
+__all__ = ["Case", "Design", "Study", "StudyError", "VesselEntry", "load_study"]

@@ -1,0 +1,138 @@
+"""Figures of a sweep, from its stored case summaries only.
+
+* :func:`plot_heatmap` -- design x vessel: the share of branches tracked by the best
+  actuator count (mean over seeds), each cell labelled with the selected count.
+* :func:`plot_pareto` -- actuator count against the share of branches tracked (over
+  every vessel and seed), one point per (design, count); the Pareto front (fewer
+  actuators, more branches) drawn as a line.
+* :func:`make_sweep_figures` -- both, as PNG and SVG files.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from catsim.plotting.style import figure, style
+from catsim.sweep.summary import headline
+
+__all__ = ["make_sweep_figures", "pareto_front", "pareto_points", "plot_heatmap", "plot_pareto"]
+
+Summaries = Mapping[str, Mapping[str, Any]]
+
+
+def _order(values: Sequence[str]) -> list[str]:
+    return list(dict.fromkeys(values))
+
+
+def plot_heatmap(summaries: Summaries, designs: Sequence[str], vessels: Sequence[str]) -> Figure:
+    """The design x vessel success heatmap (see the module docstring)."""
+    share = np.full((len(designs), len(vessels)), np.nan)
+    label: dict[tuple[int, int], set[str]] = {}
+    for s in summaries.values():
+        if s["design"] not in designs or s["vessel"] not in vessels:
+            continue
+        i, j = designs.index(s["design"]), vessels.index(s["vessel"])
+        value, selected, _ = headline(s)
+        share[i, j] = value if np.isnan(share[i, j]) else share[i, j] + value
+        label.setdefault((i, j), set()).add("none" if selected is None else str(selected))
+    counts = np.zeros_like(share)
+    for s in summaries.values():
+        if s["design"] in designs and s["vessel"] in vessels:
+            counts[designs.index(s["design"]), vessels.index(s["vessel"])] += 1
+    share = share / np.where(counts > 0, counts, 1)
+    with style():
+        fig = figure(figsize=(1.6 + 1.1 * len(vessels), 1.2 + 0.45 * len(designs)))
+        ax = fig.add_subplot()
+        ax.grid(False)
+        image = ax.imshow(100.0 * share, vmin=0.0, vmax=100.0, cmap="viridis", aspect="auto")
+        for (i, j), names in label.items():
+            ax.text(j, i, "/".join(sorted(names)), ha="center", va="center", color="white")
+        ax.set_xticks(range(len(vessels)), vessels, rotation=30, ha="right")
+        ax.set_yticks(range(len(designs)), designs)
+        ax.set_title("branches tracked (%), label: selected actuator count")
+        fig.colorbar(image, ax=ax, label="success (%)")
+    return fig
+
+
+def pareto_points(summaries: Summaries) -> dict[tuple[str, int], float]:
+    """(design, count) -> share of branches tracked over every vessel and seed."""
+    passed: dict[tuple[str, int], list[int]] = {}
+    for s in summaries.values():
+        for n, row in s["by_count"].items():
+            acc = passed.setdefault((str(s["design"]), int(n)), [0, 0])
+            acc[0] += int(row["passed"])
+            acc[1] += int(row["total"])
+    return {k: (v[0] / v[1] if v[1] else 0.0) for k, v in passed.items()}
+
+
+def pareto_front(points: Mapping[tuple[str, int], float]) -> list[tuple[str, int]]:
+    """The points no other point dominates (no more actuators and a larger share, or
+    fewer actuators and no smaller share), by increasing count."""
+    front = []
+    for key, share in points.items():
+        n = key[1]
+        dominated = any(
+            (m <= n and other > share) or (m < n and other >= share)
+            for (_, m), other in points.items()
+        )
+        if not dominated:
+            front.append(key)
+    return sorted(front, key=lambda k: (k[1], k[0]))
+
+
+def plot_pareto(summaries: Summaries) -> Figure:
+    """Actuator count vs success share, with the Pareto front (see the module docstring)."""
+    points = pareto_points(summaries)
+    front = pareto_front(points)
+    with style():
+        fig = figure(figsize=(4.5, 3.2))
+        ax = fig.add_subplot()
+        ax.scatter(
+            [k[1] for k in points],
+            [100.0 * v for v in points.values()],
+            color="0.6",
+            label="design, count",
+        )
+        ax.plot(
+            [k[1] for k in front],
+            [100.0 * points[k] for k in front],
+            "o-",
+            color="C3",
+            label="Pareto front",
+        )
+        for k in front:
+            ax.annotate(k[0], (k[1], 100.0 * points[k]), textcoords="offset points", xytext=(4, 4))
+        ax.set_xlabel("actuator count")
+        ax.set_ylabel("branches tracked (%)")
+        ax.set_ylim(-5.0, 105.0)
+        ax.legend(loc="lower right")
+    return fig
+
+
+def make_sweep_figures(
+    summaries: Summaries,
+    designs: Sequence[str],
+    vessels: Sequence[str],
+    folder: str | Path,
+    formats: Sequence[str] = ("png", "svg"),
+) -> list[Path]:
+    """Write ``heatmap`` and ``pareto`` in each format to ``folder``; return the paths."""
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    figures = {
+        "heatmap": plot_heatmap(summaries, _order(designs), _order(vessels)),
+        "pareto": plot_pareto(summaries),
+    }
+    with style():
+        for name, fig in figures.items():
+            for fmt in formats:
+                path = out / f"{name}.{fmt}"
+                fig.savefig(path, format=fmt)
+                written.append(path)
+    return written

@@ -1,0 +1,121 @@
+"""The record a finished case leaves in the store, and the study table built from them.
+
+A case summary holds, per actuator count, the branches tracked and the largest
+surface strain of the plans (method.md section 9: ε = r |M| / (E I), the largest
+over every step and section); the selected count (the smallest that tracks every
+branch); and a digest of every number of every plan but the wall-clock times, so
+that two sweeps can be compared (serial, on a cluster, resumed) exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from catsim.planning.records import SelectionResult, TrackResult
+    from catsim.sweep.study import Case
+
+__all__ = ["TABLE_HEADER", "case_summary", "max_strain", "plan_digest", "table_rows"]
+
+
+def max_strain(track: TrackResult, radius_cm: float, stiffness_nm2: float) -> float:
+    """Largest surface strain r |M_i| / (E I) over the steps of a plan (0 with no step)."""
+    moments = [abs(m) for s in track.steps for m in s.moments]
+    return (radius_cm / 100.0) * max(moments, default=0.0) / stiffness_nm2
+
+
+def plan_digest(result: SelectionResult) -> str:
+    """SHA-256 of every number of every plan of ``result`` except the times."""
+    items = []
+    for n in sorted(result.tracks):
+        for branch in sorted(result.tracks[n]):
+            t = result.tracks[n][branch]
+            steps = [dataclasses.asdict(dataclasses.replace(s, time_s=0.0)) for s in t.steps]
+            failure = (
+                None
+                if t.failure is None
+                else dataclasses.asdict(dataclasses.replace(t.failure, time_s=0.0))
+            )
+            items.append([n, branch, t.n_targets, steps, failure])
+    text = json.dumps(items, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def case_summary(case: Case, result: SelectionResult) -> dict[str, Any]:
+    """The stored record of a finished case (JSON-ready; see the module docstring)."""
+    spec = case.scenario.catheter
+    by_count: dict[str, Any] = {}
+    for row in result.summary():
+        tracks = list(result.tracks.get(row.n, {}).values())
+        strains = [max_strain(t, spec.radius_cm, spec.bending_stiffness_nm2) for t in tracks]
+        by_count[str(row.n)] = {
+            "passed": row.branches_passed,
+            "total": row.branches_total,
+            "max_strain": max(strains, default=0.0),
+            "discrepancy_cm": row.mean_discrepancy_cm,
+            "steps_solved": row.steps_solved,
+            "time_s": float(sum(t.total_time_s for t in tracks)),
+        }
+    return {
+        "design": case.design.id,
+        "vessel": case.vessel.id,
+        "seed": case.seed,
+        "counts": list(result.actuator_counts),
+        "by_count": by_count,
+        "selected": result.selected_actuators,
+        "plan_digest": plan_digest(result),
+    }
+
+
+def without_times(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """A summary with its wall-clock times removed (what must agree between runs)."""
+    out = dict(summary)
+    out["by_count"] = {
+        n: {k: v for k, v in row.items() if k != "time_s"} for n, row in summary["by_count"].items()
+    }
+    return out
+
+
+def headline(summary: Mapping[str, Any]) -> tuple[float, int | None, float]:
+    """(success share, selected count, largest strain) of a case.
+
+    The success share is that of the best count (1.0 when a count was selected); the
+    strain is that of the selected count's plans, else of the best count's.
+    """
+    rows = summary["by_count"]
+    best = max(rows, key=lambda n: (rows[n]["passed"], -int(n)))
+    share = rows[best]["passed"] / rows[best]["total"] if rows[best]["total"] else 0.0
+    selected = summary["selected"]
+    strain = rows[str(selected) if selected is not None else best]["max_strain"]
+    return share, selected, strain
+
+
+TABLE_HEADER = ("design", "vessel", "seed", "success", "selected", "largest strain")
+
+
+def table_rows(
+    summaries: Mapping[str, Mapping[str, Any]], order: Sequence[str] | None = None
+) -> list[list[str]]:
+    """One row per case: the design x vessel table (``order``: case keys, default sorted)."""
+    rows = []
+    for key in order if order is not None else sorted(summaries):
+        if key not in summaries:
+            continue
+        s = summaries[key]
+        share, selected, strain = headline(s)
+        rows.append(
+            [
+                str(s["design"]),
+                str(s["vessel"]),
+                str(s["seed"]),
+                f"{100.0 * share:.0f} %",
+                "none" if selected is None else str(selected),
+                "n/a" if not math.isfinite(strain) else f"{100.0 * strain:.1f} %",
+            ]
+        )
+    return rows
