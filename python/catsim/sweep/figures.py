@@ -54,7 +54,7 @@ def plot_heatmap(summaries: Summaries, designs: Sequence[str], vessels: Sequence
             ax.text(j, i, "/".join(sorted(names)), ha="center", va="center", color="white")
         ax.set_xticks(range(len(vessels)), vessels, rotation=30, ha="right")
         ax.set_yticks(range(len(designs)), designs)
-        ax.set_title("branches tracked (%), label: selected actuator count")
+        ax.set_title("branches tracked (%)\nlabel: selected actuator count")
         fig.colorbar(image, ax=ax, label="success (%)")
     return fig
 
@@ -105,8 +105,14 @@ def plot_pareto(summaries: Summaries) -> Figure:
             color="C3",
             label="Pareto front",
         )
+        # Designs on one point share one label.
+        labels: dict[tuple[int, float], list[str]] = {}
         for k in front:
-            ax.annotate(k[0], (k[1], 100.0 * points[k]), textcoords="offset points", xytext=(4, 4))
+            labels.setdefault((k[1], points[k]), []).append(k[0])
+        for (n, share), names in labels.items():
+            text = ", ".join(names[:4]) + (f" +{len(names) - 4}" if len(names) > 4 else "")
+            ax.annotate(text, (n, 100.0 * share), textcoords="offset points", xytext=(4, -10))
+        ax.xaxis.get_major_locator().set_params(integer=True)
         ax.set_xlabel("actuator count")
         ax.set_ylabel("branches tracked (%)")
         ax.set_ylim(-5.0, 105.0)
