@@ -88,7 +88,11 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         sigterm_as_interrupt(),
         _cluster(args) as client,
         RunFolder.open(
-            out, study.header(), resume=args.resume is not None, overwrite=args.overwrite
+            out,
+            study.header(),
+            resume=args.resume is not None,
+            overwrite=args.overwrite,
+            field="--resume" if args.resume is not None else "--out",
         ) as rf,
     ):
         note(

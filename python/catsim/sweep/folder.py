@@ -32,11 +32,11 @@ class SweepRecord:
     @property
     def order(self) -> list[str]:
         """Case keys in study order."""
-        return [c["key"] for c in self.header.get("cases", [])]
+        return list(self.header.get("cases", {}))
 
     @property
     def designs(self) -> list[str]:
-        return [d["id"] for d in self.header.get("designs", [])]
+        return list(self.header.get("designs", {}))
 
     @property
     def vessels(self) -> list[str]:

@@ -6,7 +6,7 @@ A study is a TOML file (units in the key names, as in scenario files)::
     description = "..."              # optional
     seeds = [0, 1]                   # optional: default each vessel scenario's seed
 
-    [vessels]                        # at least one vessel
+    [vessels]                        # at least one; in this order: builtin, scenarios, networks
     builtin = ["tree_a"]             # built-in scenario names
     scenarios = ["my_tree.toml"]     # scenario files (relative to this file)
     base = "tree_a"                  # catheter, tracking and optimiser of network vessels
@@ -126,29 +126,27 @@ class Study:
         from catsim import __version__
         from catsim.io.encoding import strict_json
 
-        cases = []
+        # Keyed by case and design (in study order), so that a resume names what differs.
+        cases = {}
         for c in self.cases:
             scenario = c.scenario.to_dict()
             scenario.pop("source", None)
-            cases.append(
-                {
-                    "key": c.key,
-                    "design": c.design.id,
-                    "vessel": c.vessel.id,
-                    "seed": c.seed,
-                    "scenario": scenario,
-                    "optimizer": {
-                        "name": c.optimizer.name,
-                        "options": dict(c.optimizer.options),
-                        "resolved_options": c.optimizer.resolved_options,
-                    },
-                }
-            )
+            cases[c.key] = {
+                "design": c.design.id,
+                "vessel": c.vessel.id,
+                "seed": c.seed,
+                "scenario": scenario,
+                "optimizer": {
+                    "name": c.optimizer.name,
+                    "options": dict(c.optimizer.options),
+                    "resolved_options": c.optimizer.resolved_options,
+                },
+            }
         return strict_json(
             {
                 "kind": "sweep",
                 "name": self.name,
-                "designs": [{"id": d.id, "values": dict(d.values)} for d in self.designs],
+                "designs": {d.id: dict(d.values) for d in self.designs},
                 "vessels": [v.id for v in self.vessels],
                 "cases": cases,
                 "versions": {"catsim": __version__, "numpy": numpy.__version__},
@@ -258,8 +256,9 @@ def _seeds(file: Path, value: Any) -> tuple[int, ...] | None:
     return tuple(int(s) for s in value)
 
 
-def _scenario_error(file: Path, field: str, exc: Exception, value: Any = NO_VALUE) -> StudyError:
-    return _err(file, field, str(exc), value)
+def _scenario_error(file: Path, field: str, exc: Any, value: Any = NO_VALUE) -> StudyError:
+    # A problem inside a scenario file names that file; an unknown name only its reason.
+    return _err(file, field, exc.reason if exc.file is None else str(exc), value)
 
 
 def _vessels(file: Path, table: Any) -> tuple[VesselEntry, ...]:
@@ -407,8 +406,10 @@ def _case(
     try:
         scenario = scenario_from_dict(data, name=vessel.scenario.name, base_dir=base_dir)
     except ScenarioError as exc:
-        key = (exc.field or "").split(".")[-1].split("[")[0]
-        field = f"{where}.{key}" if key in design.values else (exc.field or where)
+        # "catheter.section_lengths_cm.2" -> "designs.list[0].section_lengths_cm.2"
+        parts = (exc.field or "").split(".")
+        mine = len(parts) > 1 and parts[1].split("[")[0] in design.values
+        field = f"{where}.{'.'.join(parts[1:])}" if mine else (exc.field or where)
         raise _err(
             file,
             field,
@@ -420,8 +421,11 @@ def _case(
     try:
         choice = resolve_optimizer(name, dict(options))
     except (ValueError, TypeError) as exc:
-        field = "optimizer" if optimizer is not None else f"{vessel.field} (its optimizer)"
-        raise _err(file, field, str(exc)) from None
+        if optimizer is None:
+            raise _err(file, vessel.field, f"its optimizer: {exc}") from None
+        if "unknown optimizer" in str(exc):
+            raise _err(file, "optimizer.name", str(exc), name) from None
+        raise _err(file, "optimizer.options", str(exc), dict(options)) from None
     run_seed = scenario.seed
     key = f"{design.id}|{vessel.id}|{run_seed}"
     return Case(key, design, vessel, run_seed, scenario, choice)
