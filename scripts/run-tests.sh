@@ -29,4 +29,15 @@ CATSIM_ASAN_BUILD_DIR=build/asan PYTHON="$PYTHON" JOBS="$JOBS" scripts/asan-pyte
 
 echo "== install catsim and run pytest"
 "$PYTHON" -m pip install --quiet ".[test]"
+
+# -- Dask (issue 13) ---------------------------------------------------------------
+# The cluster tests (tests/test_dask.py) start their own 'dask scheduler' and two
+# 'dask worker' processes on 127.0.0.1; under CI=true a missing 'dask' command fails
+# them instead of skipping. Check it here so that the failure names the cause.
+if ! command -v dask >/dev/null 2>&1; then
+  echo "error: the 'dask' command is missing (pip install '.[dask]')" >&2
+  exit 1
+fi
+# -- end Dask ----------------------------------------------------------------------
+
 "$PYTHON" -m pytest

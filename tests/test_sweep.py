@@ -322,3 +322,27 @@ def test_resuming_with_another_study_names_the_difference(swept, tmp_path, capsy
     assert main(["sweep", str(other), "--workers", "1", "--resume", str(out)]) == 2
     err = capsys.readouterr().err
     assert "was made with other settings" in err and "radius_cm: 0.4 before, 0.5 now" in err
+
+
+def test_the_readme_study_example_is_a_valid_study(tmp_path, capsys) -> None:
+    import re
+
+    from network_oracle import AORTA
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text(encoding="utf-8")
+    (study,) = re.findall(
+        r"## Design studies and running on a cluster.*?```toml\n(.*?)```", text, re.S
+    )
+    # Its paths are relative to a study file in the repository's top folder.
+    study = (
+        study.replace('"scenarios/', f'"{root}/scenarios/')
+        .replace('"examples/', f'"{root}/examples/')
+        .replace('"../shared/data/vmtk-aorta/aorta-centerline.vtp"', f'"{AORTA}"')
+    )
+    path = write(tmp_path, study)
+    assert main(["sweep", str(path), "--dry-run"]) == 0
+    # 2 radii x 2 count ranges = 4 grid designs, 1 listed; 3 vessels; 2 seeds.
+    assert capsys.readouterr().out.startswith(
+        "sections: 30 cases (5 designs x 3 vessels x 2 seeds)"
+    )
