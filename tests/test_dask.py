@@ -220,14 +220,22 @@ def _no_times(value):
     return value
 
 
-def test_an_unreachable_scheduler_is_a_usage_error_that_touches_no_folder(tmp_path, capsys):
+def test_an_unreachable_scheduler_is_a_usage_error_that_touches_no_folder(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    import catsim.planning.dask_runner as dask_runner
+
+    monkeypatch.setattr(dask_runner, "CONNECT_TIMEOUT_S", 1)
     out = tmp_path / "never"
     status = main(
         ["select", "--tree", "tree_a", "--scheduler", "tcp://127.0.0.1:9", "--out", str(out)]
     )
     assert status == 2
     err = capsys.readouterr().err
-    assert 'catsim select: error: --scheduler = "tcp://127.0.0.1:9": no Dask scheduler' in err
+    assert err.startswith(
+        'catsim select: error: --scheduler = "tcp://127.0.0.1:9": no Dask scheduler reachable '
+        "there (OSError: Timed out trying to connect to tcp://127.0.0.1:9 after 1 s)"
+    )
     assert not out.exists()
 
 

@@ -37,6 +37,7 @@ is reported against the study file and the design's field, naming the value and 
 from __future__ import annotations
 
 import itertools
+import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -233,8 +234,9 @@ def load_study(path: str | Path) -> Study:
         raise _err(
             file, "designs", f"gives {n_cases} cases (designs x vessels x seeds), over {MAX_CASES}"
         )
+    resolved: dict[str, OptimizerChoice] = {}  # one resolution per distinct optimiser
     cases = [
-        _case(file, d, v, s, optimizer)
+        _case(file, d, v, s, optimizer, resolved)
         for d in designs
         for v in vessels
         for s in (seeds if seeds else (None,))
@@ -393,7 +395,12 @@ def _apply(base: dict[str, Any], design: Design) -> dict[str, Any]:
 
 
 def _case(
-    file: Path, design: Design, vessel: VesselEntry, seed: int | None, optimizer: Any
+    file: Path,
+    design: Design,
+    vessel: VesselEntry,
+    seed: int | None,
+    optimizer: Any,
+    resolved: dict[str, OptimizerChoice],
 ) -> Case:
     from catsim.optimizers import resolve_optimizer
     from catsim.scenario import ScenarioError, scenario_from_dict
@@ -419,7 +426,10 @@ def _case(
     spec = optimizer if optimizer is not None else scenario.optimizer.to_dict()
     name, options = spec.get("name", "ga"), spec.get("options", {}) or {}
     try:
-        choice = resolve_optimizer(name, dict(options))
+        memo = json.dumps([name, options], sort_keys=True, default=repr)
+        if memo not in resolved:
+            resolved[memo] = resolve_optimizer(name, dict(options))
+        choice = resolved[memo]
     except (ValueError, TypeError) as exc:
         if optimizer is None:
             raise _err(file, vessel.field, f"its optimizer: {exc}") from None
