@@ -492,7 +492,9 @@ def _subcommands() -> dict[str, argparse.ArgumentParser]:
     return dict(sub.choices)
 
 
-@pytest.mark.parametrize("command", ["select", "track", "report", "plot", "list", "validate"])
+@pytest.mark.parametrize(
+    "command", ["select", "track", "report", "plot", "list", "validate", "sweep", "design"]
+)
 def test_help_of_every_subcommand(command: str) -> None:
     code, stdout, _ = run([command, "--help"])
     assert code == cli.EXIT_OK
@@ -507,7 +509,16 @@ def test_help_of_every_subcommand(command: str) -> None:
 
 
 def test_main_help_and_version() -> None:
-    assert set(_subcommands()) == {"select", "track", "report", "plot", "list", "validate"}
+    assert set(_subcommands()) == {
+        "select",
+        "track",
+        "report",
+        "plot",
+        "list",
+        "validate",
+        "sweep",
+        "design",
+    }
     code, stdout, _ = run(["--help"])
     assert code == cli.EXIT_OK
     for command in _subcommands():
