@@ -346,3 +346,23 @@ def test_the_readme_study_example_is_a_valid_study(tmp_path, capsys) -> None:
     assert capsys.readouterr().out.startswith(
         "sections: 30 cases (5 designs x 3 vessels x 2 seeds)"
     )
+
+
+def test_a_sweep_folder_is_not_taken_for_a_select_run_and_back(
+    swept, tree, tmp_path, capsys
+) -> None:
+    study, out, _ = swept
+    assert main(["select", "--resume", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        f"catsim select: error: --resume '{out}' holds a sweep; continue it with "
+        f"'catsim sweep STUDY.toml --resume {out}'\n"
+    )
+    assert main(["plot", str(out)]) == 2
+    assert (
+        f"{out} holds a sweep: 'catsim report {out}' draws its figures" in capsys.readouterr().err
+    )
+    selection = tmp_path / "sel"
+    assert main(["select", "--tree", str(tree), "--workers", "1", "--out", str(selection)]) == 0
+    capsys.readouterr()
+    assert main(["sweep", str(study), "--resume", str(selection)]) == 2
+    assert f"--resume '{selection}' holds a selection run, not a sweep" in capsys.readouterr().err

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from catsim.cli.args import add_command, count_arg, positive_int
-from catsim.cli.common import EXIT_OK, load_results, note
+from catsim.cli.common import EXIT_OK, UsageError, load_results, note
 
 if TYPE_CHECKING:
     from catsim.io.results import RunResults
@@ -100,6 +100,12 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     The default trajectory of an interrupted run may be missing: then the largest
     actuator count that was tracked is shown, and a note says what is missing.
     """
+    from catsim.sweep.folder import is_sweep_folder
+
+    if is_sweep_folder(args.folder):
+        raise UsageError(
+            f"{args.folder} holds a sweep: 'catsim report {args.folder}' draws its figures"
+        )
     results = load_results(args.folder)
     from catsim import plotting
 

@@ -68,6 +68,11 @@ class RunSettings:
                     f"--out {args.out!r} and --resume {args.resume!r} name different folders"
                 )
             self.stored = RunFolder.stored_header(args.resume)
+            if self.stored.get("kind") == "sweep":
+                raise UsageError(
+                    f"--resume {args.resume!r} holds a sweep; continue it with "
+                    f"'catsim sweep STUDY.toml --resume {args.resume}'"
+                )
         self.scenario = self._scenario(scenario_arg)
 
     def _scenario(self, scenario_arg: str | None) -> Scenario:

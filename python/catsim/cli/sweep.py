@@ -84,6 +84,13 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if args.dry_run:
         return _dry_run(study)
     out = _folder(args, study.name)
+    if args.resume is not None:  # before a cluster is started for nothing
+        stored = RunFolder.stored_header(out, field="--resume")
+        if stored.get("kind") != "sweep":
+            raise UsageError(
+                f"--resume {args.resume!r} holds a {stored.get('kind', 'catsim')} run, not a "
+                "sweep; continue it with 'catsim select --resume' or 'catsim track --resume'"
+            )
     with (
         sigterm_as_interrupt(),
         _cluster(args) as client,
