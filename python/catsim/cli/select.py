@@ -154,6 +154,10 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             # Durable before it is reported: one transaction per finished unit.
             rf.store.put("group", unit.key, encode_outcome(unit))
 
+        if scheduler is not None:  # units sized for the cluster, not for this machine
+            from catsim.planning.dask_runner import cluster_size
+
+            workers = max(1, cluster_size(scheduler))
         tasks = [(n, f"n = {n}", n_branches) for n in counts]
         with sigterm_as_interrupt(), render.progress(show, tasks) as advance:
             result = selection.select(

@@ -26,6 +26,7 @@ import os
 import threading
 import uuid
 from collections.abc import Iterator, Sequence
+from concurrent.futures import CancelledError
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -186,6 +187,16 @@ def dashboard(client: Client) -> str | None:
     return str(client.dashboard_link)
 
 
+def _next_outcome(finished: Any) -> tuple[Any, GroupOutcome | None]:
+    """The next future to finish and its outcome (None when it failed)."""
+    fut = next(finished)
+    if fut.status == "error":
+        return fut, None
+    if fut.status != "finished":  # cancelled: the scheduler went away
+        raise CancelledError(f"the scheduler dropped task {fut.key} ({fut.status})")
+    return fut, fut.result()
+
+
 def run_jobs(client: Client, jobs: Sequence[Job], retries: int = 1) -> None:
     """Run every job's walk on the cluster of ``client`` (see the module docstring).
 
@@ -237,7 +248,13 @@ def run_jobs(client: Client, jobs: Sequence[Job], retries: int = 1) -> None:
                 finished.add(fut)
             if not pending:
                 break
-            fut = next(finished)
+            try:
+                fut, out = _next_outcome(finished)
+            except (OSError, CancelledError) as exc:  # CommClosedError is an OSError
+                raise WorkerLostError(
+                    f"lost the Dask scheduler ({type(exc).__name__}: {exc}); "
+                    "everything finished before is kept"
+                ) from None
             _, i, task = pending.pop(fut.key)
             if fut.status == "error":
                 exc = fut.exception()
@@ -249,8 +266,8 @@ def run_jobs(client: Client, jobs: Sequence[Job], retries: int = 1) -> None:
                         "finished and is kept"
                     )
                 raise exc
-            out = fut.result()
             fut.release()
+            assert out is not None
             ready.extend((i, t) for t in jobs[i].assembler.accept(out, computed=True))
     finally:
         with suppress(Exception):
