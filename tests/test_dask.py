@@ -255,10 +255,19 @@ def test_a_sweep_on_a_local_cluster_of_two_equals_serial(
     assert _sweep(study_file, tmp_path / "local", client=local_client) == serial
 
 
-def test_a_sweep_on_a_real_cluster_equals_serial(study_file, serial, real_cluster, tmp_path):
+def test_catsim_sweep_on_a_real_cluster_equals_serial(
+    study_file, serial, real_cluster, tmp_path, capsys
+) -> None:
     with dask_client(real_cluster.address) as client:
         real_cluster.wait_for_workers(client, 2)
-        assert _sweep(study_file, tmp_path / "real", client=client) == serial
+    out = tmp_path / "real"
+    assert (
+        main(["sweep", str(study_file), "--scheduler", real_cluster.address, "--out", str(out)])
+        == 0
+    )
+    err = capsys.readouterr().err
+    assert f"Dask cluster {real_cluster.address}: 2 worker(s), dashboard " in err
+    assert _summaries(out) == serial
 
 
 class _KillAfter:
