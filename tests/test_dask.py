@@ -97,6 +97,10 @@ def local_client() -> Iterator:
         yield client
 
 
+#: One thread each, no nanny: a killed worker stays dead (the kill test counts them).
+WORKER_OPTIONS = ("--nthreads", "1", "--no-nanny", "--no-dashboard", "--host", "127.0.0.1")
+
+
 class DaskCluster:
     """``dask scheduler`` and ``dask worker`` processes on 127.0.0.1, owned by a test."""
 
@@ -127,32 +131,30 @@ class DaskCluster:
                 **common,
             )
         )
-        self.workers = [
-            subprocess.Popen(
-                [
-                    exe,
-                    "worker",
-                    "--scheduler-file",
-                    str(self.file),
-                    "--nthreads",
-                    "1",
-                    "--no-nanny",
-                    "--no-dashboard",
-                    "--host",
-                    "127.0.0.1",
-                ],
-                **common,
-            )
-            for _ in range(n_workers)
-        ]
-        self.procs += self.workers
-        deadline = time.monotonic() + 60
-        while not self.file.is_file() and time.monotonic() < deadline:
-            time.sleep(0.2)
-        if not self.file.is_file():
+        try:
+            self.address = self._address(folder)
+            # Workers get the address only once the scheduler listens (never a half file).
+            self.workers = [
+                subprocess.Popen(
+                    [exe, "worker", self.address, *WORKER_OPTIONS],
+                    **common,
+                )
+                for _ in range(n_workers)
+            ]
+            self.procs += self.workers
+        except BaseException:
             self.close()
-            pytest.fail(f"the dask scheduler did not start: {(folder / 'cluster.log').read_text()}")
-        self.address = json.loads(self.file.read_text())["address"]
+            raise
+
+    def _address(self, folder: Path) -> str:
+        # The scheduler writes its file once it listens; read it once it parses.
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                return str(json.loads(self.file.read_text())["address"])
+            except (OSError, ValueError, KeyError):
+                time.sleep(0.2)
+        pytest.fail(f"the dask scheduler did not start: {(folder / 'cluster.log').read_text()}")
 
     def wait_for_workers(self, client, n: int) -> None:
         client.wait_for_workers(n, timeout=60)
@@ -243,6 +245,18 @@ def test_a_blank_scheduler_address_is_refused() -> None:
     with pytest.raises(SchedulerError, match="must be a scheduler address"):
         with dask_client("  "):
             pass
+
+
+def test_workers_with_another_catsim_are_refused_before_any_work(local_client, monkeypatch):
+    from catsim.planning import dask_runner
+
+    real = dask_runner.worker_versions()
+    # This process pretends to be another version; the workers keep the real one.
+    monkeypatch.setattr(catsim, "__version__", "0.0.0-other")
+    with pytest.raises(SchedulerError) as info:
+        dask_runner.check_workers(local_client)
+    assert "install the same catsim and NumPy on every worker" in str(info.value)
+    assert f"runs {real}, this process {{'catsim': '0.0.0-other'" in str(info.value)
 
 
 # -------------------------------------------------------------------------- sweep

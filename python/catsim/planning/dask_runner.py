@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import os
 import threading
+import time
 import uuid
 from collections.abc import Iterator, Sequence
 from concurrent.futures import CancelledError
@@ -43,7 +44,17 @@ if TYPE_CHECKING:
 
     from catsim.planning.selection import Assembler
 
-__all__ = ["Contexts", "Job", "SchedulerError", "cluster_size", "dask_client", "run_jobs"]
+__all__ = [
+    "Contexts",
+    "Job",
+    "SchedulerError",
+    "check_workers",
+    "cluster_size",
+    "dashboard",
+    "dask_client",
+    "run_jobs",
+    "worker_versions",
+]
 
 #: Seconds to wait for a scheduler before saying it cannot be reached.
 CONNECT_TIMEOUT_S = 15
@@ -168,6 +179,7 @@ def dask_client(
             value=scheduler,
         ) from None
     try:
+        check_workers(client)  # before the caller touches any folder
         yield client
     finally:
         client.close()
@@ -187,14 +199,72 @@ def dashboard(client: Client) -> str | None:
     return str(client.dashboard_link)
 
 
-def _next_outcome(finished: Any) -> tuple[Any, GroupOutcome | None]:
-    """The next future to finish and its outcome (None when it failed)."""
-    fut = next(finished)
+def worker_versions() -> dict[str, str]:
+    """What decides a worker's numbers: the catsim and NumPy versions it imports."""
+    import numpy
+
+    import catsim
+
+    return {"catsim": catsim.__version__, "numpy": numpy.__version__}
+
+
+def check_workers(client: Client) -> None:
+    """Every worker must import this catsim (same versions as here), or nothing runs.
+
+    Raises
+    ------
+    SchedulerError
+        A worker cannot import :mod:`catsim.planning.dask_runner`, or has other versions.
+    """
+    here = worker_versions()
+    try:
+        found = client.run(worker_versions)
+    except Exception as exc:  # the worker's own error, e.g. ModuleNotFoundError
+        raise SchedulerError(
+            f"a Dask worker cannot run catsim tasks ({type(exc).__name__}: {exc}); "
+            "install this catsim (with the dask extra) on every worker"
+        ) from None
+    for worker, versions in found.items():
+        if versions != here:
+            raise SchedulerError(
+                f"Dask worker {worker} runs {versions}, this process {here}: "
+                "install the same catsim and NumPy on every worker"
+            )
+
+
+def _next_done(finished: Any, client: Client, pending: dict[str, Any]) -> Any:
+    """The next future that is done, from ``finished`` (an ``as_completed``) or, should
+    it miss one, from ``pending`` itself (checked each second)."""
+    checked = time.monotonic()
+    while not finished.has_ready():
+        if client.status in ("closing", "closed"):  # it gave up reconnecting
+            raise CancelledError("the client lost its scheduler")
+        if time.monotonic() - checked > 1.0:
+            checked = time.monotonic()
+            for fut, _, _ in pending.values():
+                if fut.done():
+                    return fut
+        time.sleep(0.002)
+    return next(finished)
+
+
+def _outcome(fut: Any) -> Any:
+    """A done future's outcome, its task's exception, or None when its result was
+    lost with its worker (the scheduler computes it again: wait for it once more)."""
     if fut.status == "error":
-        return fut, None
-    if fut.status != "finished":  # cancelled: the scheduler went away
-        raise CancelledError(f"the scheduler dropped task {fut.key} ({fut.status})")
-    return fut, fut.result()
+        return fut.exception()
+    if fut.cancelled():
+        raise CancelledError(f"the scheduler dropped task {fut.key}")
+    if fut.status != "finished":  # "lost": its worker died after it finished
+        return None
+    try:
+        return fut.result()
+    except (OSError, CancelledError):
+        raise
+    except Exception:
+        if fut.status in ("error", "finished"):
+            raise
+        return None  # lost while it was being fetched
 
 
 def run_jobs(client: Client, jobs: Sequence[Job], retries: int = 1) -> None:
@@ -213,6 +283,7 @@ def run_jobs(client: Client, jobs: Sequence[Job], retries: int = 1) -> None:
 
     from catsim.planning.runners import WorkerLostError
 
+    check_workers(client)
     run = f"catsim-{uuid.uuid4().hex[:12]}"
     local = getattr(client, "catsim_local", False)
     plugin = Contexts(
@@ -249,25 +320,29 @@ def run_jobs(client: Client, jobs: Sequence[Job], retries: int = 1) -> None:
             if not pending:
                 break
             try:
-                fut, out = _next_outcome(finished)
+                fut = _next_done(finished, client, pending)
+                if fut.key not in pending:  # already taken (from pending, see _next_done)
+                    continue
+                out = _outcome(fut)
             except (OSError, CancelledError) as exc:  # CommClosedError is an OSError
                 raise WorkerLostError(
                     f"lost the Dask scheduler ({type(exc).__name__}: {exc}); "
                     "everything finished before is kept"
                 ) from None
+            if out is None:
+                finished.add(fut)
+                continue
             _, i, task = pending.pop(fut.key)
-            if fut.status == "error":
-                exc = fut.exception()
-                if isinstance(exc, KilledWorker):
+            if isinstance(out, BaseException):
+                if isinstance(out, KilledWorker):
                     n, group, _ = task
                     raise WorkerLostError(
-                        f"Dask workers died {exc.allowed_failures + 1} times while tracking "
+                        f"Dask workers died {out.allowed_failures + 1} times while tracking "
                         f"{n} actuator(s), {len(group)} branch(es); everything else "
                         "finished and is kept"
                     )
-                raise exc
+                raise out
             fut.release()
-            assert out is not None
             ready.extend((i, t) for t in jobs[i].assembler.accept(out, computed=True))
     finally:
         with suppress(Exception):
