@@ -292,7 +292,9 @@ def run_jobs(client: Client, jobs: Sequence[Job], retries: int = 1) -> None:
     client.register_plugin(plugin, name=run)
     ready: list[tuple[int, Task]] = [(i, task) for i, job in enumerate(jobs) for task in job.roots]
     pending: dict[str, tuple[Any, int, Task]] = {}
-    finished = as_completed()
+    # On this client's event loop: as_completed() alone takes the default client's,
+    # another one when a process holds several clients.
+    finished = as_completed(loop=client.loop)
     try:
         while ready or pending:
             while ready:
