@@ -32,6 +32,9 @@ they exist) and the limit keys of its ``[tracking]`` table (moment limit, moment
 strain limit where it exists). Each (design, vessel, seed) is a *case*: the vessel's
 scenario with the design applied, validated by the scenario checker itself; a problem
 is reported against the study file and the design's field, naming the value and why.
+
+A little over 400 lines: the study schema, its checks and the expansion into
+checked cases belong together (as the scenario records do in ``scenario/spec.py``).
 """
 
 from __future__ import annotations
