@@ -40,4 +40,14 @@ else
   echo "== headless browser: chromium / chromium-driver missing (apt-get install chromium chromium-driver)"
 fi
 # --------------------------------------------------------------------------------------
+# -- Dask (issue 13) ---------------------------------------------------------------
+# The cluster tests (tests/test_dask.py) start their own 'dask scheduler' and two
+# 'dask worker' processes on 127.0.0.1; under CI=true a missing 'dask' command fails
+# them instead of skipping. Check it here so that the failure names the cause.
+if ! command -v dask >/dev/null 2>&1; then
+  echo "error: the 'dask' command is missing (pip install '.[dask]')" >&2
+  exit 1
+fi
+# -- end Dask ----------------------------------------------------------------------
+
 "$PYTHON" -m pytest

@@ -61,6 +61,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Print the table (or a plan) of the folder; exit 0."""
+    from catsim.sweep.folder import is_sweep_folder
+
+    if is_sweep_folder(args.folder):
+        from catsim.cli.sweep import report_sweep
+
+        return report_sweep(args)
     results = load_results(args.folder)
     pattern = None
     if args.bending is not None:
