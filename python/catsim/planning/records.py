@@ -129,6 +129,8 @@ class TrackResult:
     the end or a failing step: ``steps`` then holds every step finished so far.
     ``pattern`` and ``bending_directions_deg`` name the catheter's design
     (method.md section 7): one direction per section, all 0 for ``"planar"``.
+    ``plan_source`` says whether the plan is this design's own search or the
+    mapped plan of a smaller design.
     """
 
     branch: str
@@ -139,6 +141,10 @@ class TrackResult:
     interrupted: bool = False
     pattern: str = PLANAR
     bending_directions_deg: tuple[float, ...] = ()
+    #: Where the plan comes from: ``"search"`` (this design's own step search) or
+    #: ``"mapped from N"`` (the plan of design N with half the sections, each
+    #: moment given to both halves of its section; :mod:`catsim.planning.monotone`).
+    plan_source: str = "search"
 
     def __post_init__(self) -> None:
         if not self.bending_directions_deg:  # files of planar runs leave them out
@@ -252,12 +258,23 @@ class SelectionResult:
     #: each pattern (:func:`~catsim.planning.designs.run_designs` gives a count with
     #: explicit directions its one design, ``"custom"``).
     designs: tuple[Design, ...] = ()
+    #: For each design that embeds a smaller one of the run (2n sections halving the
+    #: n sections, directions repeated pairwise), that smaller design: its plans are
+    #: the hints and the fallback of the larger (:mod:`catsim.planning.monotone`).
+    embedded: dict[Design, Design] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.designs:
             self.designs = tuple(Design(n, p) for n in self.actuator_counts for p in self.patterns)
         else:
             self.designs = tuple(Design(d) for d in self.designs)
+
+    def non_monotone(self) -> list[dict[str, Any]]:
+        """Pairs of designs of one pattern where a branch tracked with fewer actuators
+        is lost with more (:func:`catsim.planning.monotone.non_monotone`)."""
+        from catsim.planning.monotone import non_monotone
+
+        return non_monotone(self.tracks, self.designs, self.branch_ids)
 
     @property
     def branch_ids(self) -> tuple[str, ...]:

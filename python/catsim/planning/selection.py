@@ -32,6 +32,14 @@ from catsim.planning.designs import (
     run_designs,
     scenario_patterns,
 )
+from catsim.planning.monotone import (
+    better,
+    embeddings,
+    mapped_hints,
+    mapped_plan,
+    source_label,
+    stages,
+)
 from catsim.planning.process_guard import Terminated
 from catsim.planning.records import ActuatorSummary, SelectionResult, StepRecord, TrackResult
 from catsim.planning.runners import WorkerLostError, run_pool, run_serial
@@ -235,19 +243,25 @@ def select(
     # the design; building the first design's trackers also checks that it can run.
     n_targets = [ctx.tracker(designs[0], b).n_targets for b in range(len(branches))]
     assembler = Assembler(result, n_targets, on_progress, on_unit, finished or {}, directions)
-
-    if shared_prefixes:
-        roots: list[Task] = [(d, tuple(range(len(branches))), None) for d in designs]
-    else:
-        roots = [(d, (b,), None) for d in designs for b in range(len(branches))]
+    sources = embeddings(scenario.catheter, designs)
+    result.embedded = dict(sources)
     # Groups at most this large are solved depth-first in one task.
     small = max(1, len(branches) // (4 * n_workers))
     started = time.perf_counter()
     try:
-        if n_workers == 1:
-            run_serial(ctx, roots, assembler)
-        else:
-            run_pool(ctx, roots, small, n_workers, assembler)
+        # A design that embeds a smaller one runs after it: the smaller design's final
+        # plans are its hints and its fallback (catsim.planning.monotone).
+        for stage in stages(designs, sources):
+            _hand_hints(ctx, result, stage, sources)
+            if shared_prefixes:
+                roots: list[Task] = [(d, tuple(range(len(branches))), None) for d in stage]
+            else:
+                roots = [(d, (b,), None) for d in stage for b in range(len(branches))]
+            if n_workers == 1:
+                run_serial(ctx, roots, assembler)
+            else:
+                run_pool(ctx, roots, small, n_workers, assembler)
+            _keep_better(ctx, result, stage, sources)
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: keep what is finished
         result.complete = False
         result.stopped_by = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
@@ -258,3 +272,47 @@ def select(
     if any(len(result.tracks.get(d, {})) < len(branches) for d in designs):
         result.complete = False
     return result
+
+
+def _hand_hints(
+    ctx: WalkContext,
+    result: SelectionResult,
+    stage: Sequence[Design],
+    sources: Mapping[Design, Design],
+) -> None:
+    """Give every design of ``stage`` that embeds a smaller one that design's final
+    plans, mapped, as per-step hints (in ``ctx``, hence in every worker)."""
+    ids = result.branch_ids
+    for d in stage:
+        if d not in sources:
+            continue
+        done = result.tracks.get(sources[d], {})
+        for b, branch in enumerate(ids):
+            if branch in done:
+                key = (Design(d), b)
+                ctx.hints[key] = mapped_hints(done[branch], ctx.tracker(d, b))
+                ctx.tracker(d, b).hint_actions = ctx.hints[key]
+
+
+def _keep_better(
+    ctx: WalkContext,
+    result: SelectionResult,
+    stage: Sequence[Design],
+    sources: Mapping[Design, Design],
+) -> None:
+    """For each branch of an embedding design, keep the better of its own search and
+    the smaller design's successful plan replayed on it (success first, then
+    discrepancy): then it tracks every branch the smaller design tracks."""
+    ids = result.branch_ids
+    for d in stage:
+        if d not in sources:
+            continue
+        done = result.tracks.get(sources[d], {})
+        mine = result.tracks.get(d, {})
+        shares = result.time_share_s.setdefault(d, {})
+        for b, branch in enumerate(ids):
+            if branch not in mine or branch not in done or not done[branch].success:
+                continue
+            mapped = mapped_plan(ctx.tracker(d, b), done[branch], source_label(sources[d]))
+            shares[branch] = shares.get(branch, 0.0) + mapped.total_time_s
+            mine[branch] = better(mine[branch], mapped)

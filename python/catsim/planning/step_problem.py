@@ -110,6 +110,7 @@ def step_problem(
     seed: int,
     max_evaluations: int,
     strain_per_moment: float = math.nan,
+    extra_hints: NDArray[np.float64] | None = None,
 ) -> tuple[StepProblem, Measure]:
     """The problem of the step after ``state``, and a function measuring candidates in full.
 
@@ -133,6 +134,10 @@ def step_problem(
         The optimiser's evaluation budget.
     strain_per_moment : float
         r / (E I) in 1/(N·m), needed when ``settings`` sets ``strain_max``.
+    extra_hints : numpy.ndarray, optional
+        (h, k) further candidate actions handed to the optimiser as hints (clipped to
+        the bounds), e.g. the mapped plan of a smaller design
+        (:mod:`catsim.planning.monotone`).
     """
     t = state.steps_done
     n = model.n_actuators
@@ -179,6 +184,8 @@ def step_problem(
         hints.append(
             np.clip(np.concatenate([last[:n], [tip_to_target], last[n + 1 :]]), lower, upper)
         )
+    if extra_hints is not None:
+        hints.extend(np.clip(h, lower, upper) for h in np.asarray(extra_hints).reshape(-1, k))
     problem = StepProblem(
         lower=lower,
         upper=upper,

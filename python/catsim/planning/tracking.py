@@ -134,6 +134,9 @@ class Tracker:
         self.access = catheter.length
         self.targets = settings.nominal_arc_lengths(self.centerline.length)
         self.target_points = self.path.point(self.access + self.targets)
+        #: Per-step hint actions (steps, k), e.g. the mapped plan of a smaller design
+        #: (:mod:`catsim.planning.monotone`): row t is a hint of step t + 1.
+        self.hint_actions: NDArray[np.float64] | None = None
 
     @classmethod
     def from_scenario(
@@ -239,6 +242,18 @@ class Tracker:
         """Whether ``other`` has a step ``step`` (0-based) with exactly this target arc length."""
         return other.n_targets > step and other.target_arc_m(step) == self.target_arc_m(step)
 
+    def step_hint(self, step: int) -> NDArray[np.float64] | None:
+        """The hint action of step ``step`` (0-based), or None."""
+        hints = self.hint_actions
+        return None if hints is None or step >= len(hints) else hints[step]
+
+    def same_hint(self, other: Tracker, step: int) -> bool:
+        """Whether ``other`` has bitwise the same hint of step ``step`` (or both none)."""
+        mine, theirs = self.step_hint(step), other.step_hint(step)
+        if mine is None or theirs is None:
+            return mine is None and theirs is None
+        return mine.shape == theirs.shape and mine.tobytes() == theirs.tobytes()
+
     def problem(self, state: TrackState) -> tuple[StepProblem, Measure]:
         """The step problem for the step after ``state``, and a function that
         measures candidates in full (objective, d_tip, d_body_mean, d_body_max, cm)."""
@@ -254,6 +269,7 @@ class Tracker:
             strain_per_moment=strain_per_moment(
                 self.catheter.radius, self.catheter.bending_stiffness
             ),
+            extra_hints=self.step_hint(state.steps_done),
         )
 
     def step(self, state: TrackState) -> tuple[StepRecord | StepFailure, TrackState]:
@@ -263,11 +279,48 @@ class Tracker:
             raise ValueError("the trajectory is already complete")
         if self.optimizer is None:
             raise ValueError("this tracker has no optimizer: it gives geometry but solves no step")
-        n = self.catheter.n_actuators
         started = time.perf_counter()
         problem, measure = self.problem(state)
         result: OptimizerResult = self.optimizer.minimize(problem)
         x = np.clip(np.asarray(result.x, dtype=np.float64), problem.lower, problem.upper)
+        return self._outcome(state, measure, x, int(result.evaluations) + 1, started)
+
+    def apply_action(
+        self, state: TrackState, action: NDArray[np.float64], rtol: float = 1e-9
+    ) -> tuple[StepRecord | StepFailure, TrackState]:
+        """Apply a given action (no search) as the step after ``state``: checked
+        against this step's bounds and thresholds like a searched one.
+
+        An action outside the bounds by more than ``rtol`` of the box width is a
+        failure whose ``broken`` is ``("bounds",)``; within it, it is clipped.
+        """
+        t = state.steps_done
+        if t >= self.n_targets:
+            raise ValueError("the trajectory is already complete")
+        started = time.perf_counter()
+        problem, measure = self.problem(state)
+        x = np.asarray(action, dtype=np.float64).reshape(-1)
+        if x.shape != problem.lower.shape:
+            raise ValueError(
+                f"an action of step {t + 1} has {problem.lower.size} values, got {x.size}"
+            )
+        slack = rtol * np.maximum(problem.upper - problem.lower, 1.0)
+        outside = (x < problem.lower - slack) | (x > problem.upper + slack)
+        x = np.clip(x, problem.lower, problem.upper)
+        return self._outcome(state, measure, x, 1, started, bounds_broken=bool(outside.any()))
+
+    def _outcome(
+        self,
+        state: TrackState,
+        measure: Measure,
+        x: NDArray[np.float64],
+        evaluations: int,
+        started: float,
+        bounds_broken: bool = False,
+    ) -> tuple[StepRecord | StepFailure, TrackState]:
+        """Measure the action ``x`` in full, check it and apply it (or fail)."""
+        t = state.steps_done
+        n = self.catheter.n_actuators
         # Re-evaluate the returned action: the record must describe what is applied.
         full = measure(x[None, :])
         elapsed = time.perf_counter() - started
@@ -280,7 +333,7 @@ class Tracker:
             name
             for name, value, limit in zip(CONSTRAINTS, distances, limits, strict=True)
             if value > limit
-        )
+        ) + (("bounds",) if bounds_broken else ())
         if broken:
             failure = StepFailure(
                 step=t + 1,
@@ -290,7 +343,7 @@ class Tracker:
                 d_body_max=d_max,
                 broken=broken,
                 action=tuple(float(v) for v in x),
-                evaluations=int(result.evaluations) + 1,
+                evaluations=evaluations,
                 time_s=elapsed,
             )
             return failure, state
@@ -307,7 +360,7 @@ class Tracker:
             d_body_mean=d_mean,
             d_body_max=d_max,
             objective=float(full["objective"][0]),
-            evaluations=int(result.evaluations) + 1,
+            evaluations=evaluations,
             time_s=elapsed,
             **self.motion.pose(new_state, x),
         )

@@ -6,7 +6,8 @@ Branches whose vertices agree up to a fork therefore take identical steps up to 
 fork, and the tree is tracked as a walk over *groups*: a group of branches runs its
 common steps once, then splits by the vertex that follows the common prefix,
 handing its state to every subgroup. A step is shared only while its target lies
-on the common prefix, the targets agree, and no candidate base (d + the largest
+on the common prefix, the targets and the hints (the mapped plans of a smaller
+design, :mod:`catsim.planning.monotone`) agree, and no candidate base (d + the largest
 insertion step) can pass the fork, so that every number computed is the one a
 branch tracked alone gets. One group run is a *unit of work* (:class:`GroupOutcome`):
 the task a worker runs and the record a durable store keeps.
@@ -46,6 +47,9 @@ class WalkContext:
     optimizer: OptimizerChoice
     seed: int
     max_evaluations: int | None
+    #: Per-step hint actions by (design, branch index): the mapped plans of the
+    #: smaller designs (:mod:`catsim.planning.monotone`).
+    hints: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
     centerlines: list[Centerline] = field(default_factory=list)
     trackers: dict[tuple[int, int], Tracker] = field(default_factory=dict)
 
@@ -75,6 +79,7 @@ class WalkContext:
                 max_evaluations=self.max_evaluations,
                 centerline=self.centerlines[branch],
             )
+            self.trackers[key].hint_actions = self.hints.get(key)
         return self.trackers[key]
 
 
@@ -148,7 +153,7 @@ def run_group(
     others = [ctx.tracker(n, b) for b in group[1:]]
     while state.steps_done < rep.n_targets:
         t = state.steps_done
-        if not all(rep.same_target(o, t) for o in others):
+        if not all(rep.same_target(o, t) and rep.same_hint(o, t) for o in others):
             break
         if not rep.step_stays_before(state, fork_m):
             break
