@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
 
+from catsim.cli.render import monotone_lines
+from catsim.io.results import RunResults
 from catsim.optimizers import create_optimizer
 from catsim.planning.designs import Design
 from catsim.planning.monotone import (
@@ -195,3 +198,23 @@ def test_selection_superset_and_independent_of_workers_and_resume(tree_a):
     half = {u.key: u for u in units[: len(units) // 2]}
     resumed = select(tree_a, [1, 2, 4], workers=1, finished=half, **kw)
     assert _plans(resumed) == _plans(serial)
+    # results.json says which designs embed which, and where the count was not monotone.
+    data = json.loads(json.dumps(RunResults.from_selection(serial).to_dict()))
+    assert data["embedded_designs"] == {"2": "1", "4": "2"}
+    assert data["non_monotone"] == []
+    back = RunResults.from_dict(data)
+    assert back.embedded == {Design(2): Design(1), Design(4): Design(2)}
+    assert _plans(back.to_selection()) == _plans(serial)
+
+
+def test_monotone_notes_are_literal():
+    lines = monotone_lines(
+        {Design(2): Design(1)},
+        [{"pattern": "planar", "fewer": "2", "more": "3", "branches": ["00000"]}],
+    )
+    assert lines == [
+        "note: monotone by construction: success(2) ⊇ success(1) (twice the sections, "
+        "each tried with the smaller design's plan)",
+        "note: non-monotone in the count: 3 actuators lose 1 branch that 2 track (00000); "
+        "these counts do not embed each other",
+    ]

@@ -220,11 +220,41 @@ def print_summary(
     complete: bool,
     title: str | None,
     done: Mapping[int, int],
+    embedded: Mapping[Any, Any] | None = None,
+    non_monotone: Sequence[Mapping[str, Any]] = (),
 ) -> None:
-    """The summary table and the selected-design sentence, on stdout."""
+    """The summary table, the monotonicity notes and the selected-design sentence, on
+    stdout (:func:`monotone_lines`)."""
     header = summary_header(any(r.pattern != "planar" for r in rows))
     print_table(header, summary_rows(rows, None if complete else done), title=title)
+    for line in monotone_lines(embedded or {}, non_monotone):
+        print(line, file=sys.stdout)
     print(selection_line(rows, selected, complete), file=sys.stdout)
+
+
+def monotone_lines(
+    embedded: Mapping[Any, Any], non_monotone: Sequence[Mapping[str, Any]]
+) -> list[str]:
+    """Notes under the selection table: which designs embed which (success can only
+    grow from one to the other), and every pair of counts where it did not."""
+    lines = []
+    if embedded:
+        pairs = ", ".join(
+            f"success({large}) ⊇ success({small})" for large, small in embedded.items()
+        )
+        lines.append(
+            f"note: monotone by construction: {pairs} (twice the sections, each tried with "
+            "the smaller design's plan)"
+        )
+    for row in non_monotone:
+        lost = list(row["branches"])
+        shown = ", ".join(lost[:6]) + (f", ... ({len(lost)} in all)" if len(lost) > 6 else "")
+        lines.append(
+            f"note: non-monotone in the count: {row['more']} actuators lose "
+            f"{len(lost)} branch{'es' if len(lost) != 1 else ''} that {row['fewer']} "
+            f"track ({shown}); these counts do not embed each other"
+        )
+    return lines
 
 
 # ---------------------------------------------------------------------- one trajectory

@@ -202,6 +202,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         result.complete,
         title=f"{scenario.name}: actuator selection",
         done={d: len(result.tracks.get(d, {})) for d in designs},
+        embedded=result.embedded,
+        non_monotone=result.non_monotone(),
     )
     status = stop_status(result.stopped_by)
     if status is not None:

@@ -163,6 +163,8 @@ class RunResults:
     patterns: tuple[str, ...] = (PLANAR,)
     #: The run's designs in table order; default each count with each pattern.
     designs: tuple[Design, ...] = ()
+    #: Designs that embed a smaller one of the run (planning.monotone): larger -> smaller.
+    embedded: dict[Design, Design] = dataclasses.field(default_factory=dict)
     folder: Path = dataclasses.field(default=Path("<results>"), compare=False)
 
     def __post_init__(self) -> None:
@@ -204,6 +206,7 @@ class RunResults:
             versions=versions(),
             patterns=tuple(result.patterns),
             designs=tuple(result.designs),
+            embedded=dict(result.embedded),
         )
 
     @classmethod
@@ -352,7 +355,15 @@ class RunResults:
             complete=self.complete,
             patterns=self.patterns,
             designs=self.designs,
+            embedded=dict(self.embedded),
         )
+
+    def non_monotone(self) -> list[dict[str, Any]]:
+        """Pairs of designs of one pattern where a branch tracked with fewer actuators
+        is lost with more (:func:`catsim.planning.monotone.non_monotone`)."""
+        from catsim.planning.monotone import non_monotone
+
+        return non_monotone(self.tracks, self.designs, self.branch_ids)
 
     # ---------------------------------------------------------------------- JSON
 
@@ -389,6 +400,7 @@ class RunResults:
                 "by_actuators": [{k: getattr(r, k) for k in keys} for r in self.by_actuators],
                 "selected_actuators": self.selected_actuators,
                 **selected,
+                **self._monotone_keys(),
                 "tracks": {
                     str(n): {
                         b: track_to_dict(t, self.time_share_s.get(n, {}).get(b), per_moment)
@@ -399,6 +411,17 @@ class RunResults:
                 "steps_solved": {str(n): v for n, v in self.steps_solved.items()},
             }
         )
+
+    def _monotone_keys(self) -> dict[str, Any]:
+        """``embedded_designs`` (larger -> smaller design, monotone by construction)
+        and ``non_monotone`` (counts where a branch was lost with more actuators), for
+        a selection."""
+        if self.kind != "selection":
+            return {}
+        return {
+            "embedded_designs": {str(k): str(v) for k, v in self.embedded.items()},
+            "non_monotone": self.non_monotone(),
+        }
 
     @classmethod
     def from_dict(cls, data: Any, file: str | Path = "<results>") -> RunResults:
@@ -469,6 +492,7 @@ class RunResults:
                         f"{tracks[n][b].design.label}",
                     )
         extras = _read_extras(data, designs, file)
+        extras["embedded"] = _read_embedded(data.get("embedded_designs", {}), designs, file)
         return cls(
             kind=str(data["kind"]),
             complete=data["complete"],
@@ -716,4 +740,15 @@ def _read_extras(data: dict[str, Any], designs: tuple[Design, ...], file: Path) 
         raise ResultsError(file, "wall_time_s", str(exc)) from None
     out["created"] = data.get("created")
     out["command"] = data.get("command")
+    return out
+
+
+def _read_embedded(raw: Any, designs: tuple[Design, ...], file: Path) -> dict[Design, Design]:
+    """``embedded_designs``: an object design -> design, both of the run."""
+    if not isinstance(raw, dict):
+        raise ResultsError(file, "embedded_designs", f"must be a JSON object, got {raw!r}")
+    out: dict[Design, Design] = {}
+    for large, small in raw.items():
+        field = f"embedded_designs.{large}"
+        out[_design_key(large, designs, file, field)] = _design_key(small, designs, file, field)
     return out
