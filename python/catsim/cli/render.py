@@ -28,6 +28,7 @@ __all__ = [
     "print_table",
     "print_track",
     "progress",
+    "seed_lines",
     "selection_line",
     "strain_notes",
     "summary_header",
@@ -230,6 +231,34 @@ def print_summary(
     for line in monotone_lines(embedded or {}, non_monotone):
         print(line, file=sys.stdout)
     print(selection_line(rows, selected, complete), file=sys.stdout)
+
+
+def seed_lines(result: Any) -> list[str]:
+    """Under the table of a selection over seeds (a
+    :class:`~catsim.planning.seeds.SeedsResult`): the rule, each seed's own choice,
+    and per design how many branches every seed, some seeds and no seed track, with
+    the seed-sensitive branches and their share of seeds."""
+    picked = ", ".join(
+        f"seed {s}: {'none' if d is None else d}"
+        for s, d in zip(result.seeds, result.per_seed_selected(), strict=False)
+    )
+    lines = [
+        "note: a design tracks a branch when some seed's plan tracks it (a plan is a "
+        "certificate: every step was checked); the selection uses that union",
+        f"note: each seed's own selection: {picked}",
+    ]
+    for d in result.designs:
+        shares = result.shares(d)
+        every = sum(v == 1.0 for v in shares.values())
+        none = sum(v == 0.0 for v in shares.values())
+        mixed = {b: v for b, v in shares.items() if 0.0 < v < 1.0}
+        text = ", ".join(f"{b} {100 * v:.0f} %" for b, v in list(mixed.items())[:8])
+        more = f", ... ({len(mixed)} in all)" if len(mixed) > 8 else ""
+        lines.append(
+            f"{d}: tracked by every seed {every}, by some seeds only {len(mixed)}, by none {none}"
+            + (f"; share of seeds: {text}{more}" if mixed else "")
+        )
+    return lines
 
 
 def monotone_lines(

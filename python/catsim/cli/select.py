@@ -7,7 +7,8 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from catsim.cli import render
 from catsim.cli.args import (
@@ -24,6 +25,8 @@ from catsim.cli.runs import EXIT_WORKER_LOST, RunSettings, add_folder_options, s
 from catsim.cli.scenario_flags import add_scenario_flags
 
 if TYPE_CHECKING:
+    from catsim.optimizers import OptimizerChoice
+    from catsim.planning.records import SelectionResult
     from catsim.scenario import Scenario
 
 EPILOG = """\
@@ -92,6 +95,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="worker processes (default: the number of cores; 1 = no pool)",
     )
     p.add_argument(
+        "--seeds",
+        metavar="SEEDS",
+        help="run the selection for several seeds, e.g. 0-4 or 0,3,7: each seed's run "
+        "goes to DIR/seed-<S>/, the share of seeds tracking each branch to "
+        "DIR/seeds.json; a design tracks a branch when some seed's plan does "
+        "(a plan is a certificate)",
+    )
+    p.add_argument(
         "--independent",
         action="store_true",
         help="track each branch alone instead of sharing the steps of common "
@@ -112,12 +123,6 @@ def check_designs(scenario: Scenario, designs: Sequence[int]) -> None:
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Run the selection; exit 0 when a design was selected, 3 when none was."""
-    from catsim.io import save_selection
-    from catsim.io.run_folder import RunFolder, run_header
-    from catsim.io.run_units import decode_outcome, encode_outcome
-    from catsim.planning import selection
-    from catsim.planning.process_guard import sigterm_as_interrupt
-
     settings = RunSettings(args, args.tree)
     scenario = settings.scenario
     counts = settings.setting(
@@ -127,7 +132,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         tuple(scenario.catheter.actuator_counts),
     )
     counts = tuple(int(n) for n in counts)
-    from catsim.planning.designs import PLANAR, run_designs, scenario_patterns
+    from catsim.planning.designs import PLANAR, scenario_patterns
 
     patterns = tuple(
         settings.setting(
@@ -140,7 +145,55 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     extra = {} if patterns == (PLANAR,) else {"bending_patterns": list(patterns)}
     shared = settings.setting(False if args.independent else None, "shared_prefixes", True)
     choice = settings.optimizer(parse_options(args.opt))
+    if args.seeds is not None:
+        return _run_seeds(args, argv, settings, counts, patterns, extra, shared, choice)
     seed = settings.seed()
+    out = settings.folder(scenario.name)
+    result = _run_one(args, argv, scenario, counts, patterns, extra, shared, choice, seed, out)
+    rows = result.summary()
+    render.print_summary(
+        rows,
+        result.selected_actuators,
+        result.complete,
+        title=f"{scenario.name}: actuator selection",
+        done={d: len(result.tracks.get(d, {})) for d in result.designs},
+        embedded=result.embedded,
+        non_monotone=result.non_monotone(),
+    )
+    status = stop_status(result.stopped_by)
+    if status is not None:
+        reason = "interrupted" if status != EXIT_WORKER_LOST else result.stopped_by
+        print(f"catsim select: {reason}: partial results saved to {out}", file=sys.stderr)
+        print(f"  continue with: catsim select --resume {out}", file=sys.stderr)
+        return status
+    if not result.complete:  # e.g. a branch no unit reached (cannot happen on a full run)
+        note(args, f"incomplete: partial results saved to {out}")
+        return EXIT_INTERRUPTED
+    note(args, f"results saved to {out} (wall time {result.wall_time_s:.1f} s)")
+    return EXIT_OK if result.selected_actuators is not None else EXIT_NONE
+
+
+def _run_one(
+    args: argparse.Namespace,
+    argv: Sequence[str],
+    scenario: Scenario,
+    counts: tuple[int, ...],
+    patterns: tuple[str, ...],
+    extra: dict[str, Any],
+    shared: bool,
+    choice: OptimizerChoice,
+    seed: int,
+    out: Path,
+) -> SelectionResult:
+    """One selection run with ``seed`` into the results folder ``out`` (stored unit by
+    unit, resumable), saved when it ends."""
+    from catsim.io import save_selection
+    from catsim.io.run_folder import RunFolder, run_header
+    from catsim.io.run_units import decode_outcome, encode_outcome
+    from catsim.planning import selection
+    from catsim.planning.designs import run_designs
+    from catsim.planning.process_guard import sigterm_as_interrupt
+
     header = run_header(
         "selection",
         scenario,
@@ -150,7 +203,6 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         shared_prefixes=shared,
         **extra,
     )
-    out = settings.folder(scenario.name)
     n_branches = len(scenario.vessel.branches)
     try:
         designs = run_designs(scenario.catheter, counts, patterns)
@@ -195,24 +247,68 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             )
         save_selection(result, out, command=["catsim", *argv])
         rf.store.mark_complete(result.complete)
+    return result
+
+
+def _run_seeds(
+    args: argparse.Namespace,
+    argv: Sequence[str],
+    settings: RunSettings,
+    counts: tuple[int, ...],
+    patterns: tuple[str, ...],
+    extra: dict[str, Any],
+    shared: bool,
+    choice: OptimizerChoice,
+) -> int:
+    """``--seeds``: one selection per seed into DIR/seed-<S>/, then the selection over
+    the seeds (:mod:`catsim.planning.seeds`) printed and written to DIR/seeds.json."""
+    import json
+
+    from catsim.io.encoding import strict_json
+    from catsim.planning.seeds import parse_seeds, select_seeds
+
+    if args.resume is not None:
+        raise UsageError(
+            "--seeds and --resume exclude each other: resume one seed's run with "
+            "--resume DIR/seed-<S>, then run --seeds again with --out DIR --overwrite"
+        )
+    if args.seed is not None:
+        raise UsageError("--seed and --seeds exclude each other")
+    try:
+        seeds = parse_seeds(args.seeds)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    scenario = settings.scenario
+    top = settings.folder(scenario.name)
+
+    def one(seed: int) -> SelectionResult:
+        folder = top / f"seed-{seed}"
+        note(args, f"catsim select: seed {seed} -> {folder}")
+        return _run_one(args, argv, scenario, counts, patterns, extra, shared, choice, seed, folder)
+
+    result = select_seeds(scenario, seeds, run=one)
     rows = result.summary()
     render.print_summary(
         rows,
-        result.selected_actuators,
+        result.selected_design,
         result.complete,
-        title=f"{scenario.name}: actuator selection",
-        done={d: len(result.tracks.get(d, {})) for d in designs},
-        embedded=result.embedded,
-        non_monotone=result.non_monotone(),
+        title=f"{scenario.name}: actuator selection over seeds {args.seeds}",
+        done={d: len(result.branch_ids) for d in result.designs},
     )
-    status = stop_status(result.stopped_by)
-    if status is not None:
-        reason = "interrupted" if status != EXIT_WORKER_LOST else result.stopped_by
-        print(f"catsim select: {reason}: partial results saved to {out}", file=sys.stderr)
-        print(f"  continue with: catsim select --resume {out}", file=sys.stderr)
-        return status
-    if not result.complete:  # e.g. a branch no unit reached (cannot happen on a full run)
-        note(args, f"incomplete: partial results saved to {out}")
-        return EXIT_INTERRUPTED
-    note(args, f"results saved to {out} (wall time {result.wall_time_s:.1f} s)")
-    return EXIT_OK if result.selected_actuators is not None else EXIT_NONE
+    for line in render.seed_lines(result):
+        print(line)
+    top.mkdir(parents=True, exist_ok=True)
+    (top / "seeds.json").write_text(
+        json.dumps(strict_json(result.to_dict()), indent=2) + "\n", encoding="utf-8"
+    )
+    last = result.runs[-1]
+    status = stop_status(last.stopped_by)
+    if status is not None or not result.complete:
+        print(
+            f"catsim select: seed {result.seeds[len(result.runs) - 1]} stopped: partial "
+            f"results in {top}",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED if status is None else status
+    note(args, f"results saved to {top} (seeds.json and seed-<S>/ per seed)")
+    return EXIT_OK if result.selected_design is not None else EXIT_NONE
