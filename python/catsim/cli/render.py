@@ -20,6 +20,7 @@ __all__ = [
     "SUMMARY_HEADER",
     "actuators",
     "is_tty",
+    "look_ahead_lines",
     "moment",
     "plain_table",
     "plan_table",
@@ -221,16 +222,15 @@ def print_summary(
     complete: bool,
     title: str | None,
     done: Mapping[int, int],
-    embedded: Mapping[Any, Any] | None = None,
     non_monotone: Sequence[Mapping[str, Any]] = (),
 ) -> None:
-    """The summary table, the monotonicity notes and the selected-design sentence, on
-    stdout (:func:`monotone_lines`)."""
+    """The summary table, the selected-design sentence and, when success was lost with
+    more actuators, the non-monotone notes (:func:`monotone_lines`), on stdout."""
     header = summary_header(any(r.pattern != "planar" for r in rows))
     print_table(header, summary_rows(rows, None if complete else done), title=title)
-    for line in monotone_lines(embedded or {}, non_monotone):
-        print(line, file=sys.stdout)
     print(selection_line(rows, selected, complete), file=sys.stdout)
+    for line in monotone_lines({}, non_monotone):
+        print(line, file=sys.stdout)
 
 
 def seed_lines(result: Any) -> list[str]:
@@ -257,6 +257,24 @@ def seed_lines(result: Any) -> list[str]:
         lines.append(
             f"{d}: tracked by every seed {every}, by some seeds only {len(mixed)}, by none {none}"
             + (f"; share of seeds: {text}{more}" if mixed else "")
+        )
+    return lines
+
+
+def look_ahead_lines(result: Any) -> list[str]:
+    """With look-ahead (``result.plan`` not greedy): per design, the branches the
+    greedy walk failed and the look-ahead tracked."""
+    if getattr(result, "plan", "greedy") == "greedy":
+        return []
+    lines = []
+    for d in result.designs:
+        got = list(result.look_ahead.get(d, []))
+        failed = sum(not t.success for t in result.tracks.get(d, {}).values()) + len(got)
+        shown = ", ".join(got[:8]) + (f", ... ({len(got)} in all)" if len(got) > 8 else "")
+        lines.append(
+            f"{result.plan}: {d.label}: greedy fails {failed} branch"
+            f"{'es' if failed != 1 else ''}, look-ahead tracks {len(got)}"
+            + (f" ({shown})" if got else "")
         )
     return lines
 

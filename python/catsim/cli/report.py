@@ -85,7 +85,6 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             results.complete,
             title=f"{results.name}: actuator selection",
             done={n: len(by_branch) for n, by_branch in results.tracks.items()},
-            embedded=results.embedded,
             non_monotone=results.non_monotone(),
         )
         tracks = results.tracks

@@ -103,6 +103,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "(a plan is a certificate)",
     )
     p.add_argument(
+        "--plan",
+        metavar="PLANNER",
+        help="greedy (default) or beam:K[:B]: plan every branch the greedy walk fails "
+        "again by backtracking over K candidates per step (2-16), at most B step solves "
+        "per branch (default 25 K); reports the branches it tracks",
+    )
+    p.add_argument(
         "--independent",
         action="store_true",
         help="track each branch alone instead of sharing the steps of common "
@@ -132,6 +139,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         tuple(scenario.catheter.actuator_counts),
     )
     counts = tuple(int(n) for n in counts)
+    from catsim.planning.beam import GREEDY
     from catsim.planning.designs import PLANAR, scenario_patterns
 
     patterns = tuple(
@@ -144,6 +152,9 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     # A planar run's header is the one it had before patterns existed (it resumes).
     extra = {} if patterns == (PLANAR,) else {"bending_patterns": list(patterns)}
     shared = settings.setting(False if args.independent else None, "shared_prefixes", True)
+    plan = _check_plan(settings.setting(args.plan, "plan", GREEDY))
+    if plan != GREEDY:  # a greedy run's header is the one it had before --plan existed
+        extra = {**extra, "plan": plan}
     choice = settings.optimizer(parse_options(args.opt))
     if args.seeds is not None:
         return _run_seeds(args, argv, settings, counts, patterns, extra, shared, choice)
@@ -157,9 +168,12 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         result.complete,
         title=f"{scenario.name}: actuator selection",
         done={d: len(result.tracks.get(d, {})) for d in result.designs},
-        embedded=result.embedded,
         non_monotone=result.non_monotone(),
     )
+    for line in render.look_ahead_lines(result):
+        print(line)
+    for line in render.monotone_lines(result.embedded, ()):
+        note(args, line)
     status = stop_status(result.stopped_by)
     if status is not None:
         reason = "interrupted" if status != EXIT_WORKER_LOST else result.stopped_by
@@ -244,6 +258,7 @@ def _run_one(
                 on_unit=store,
                 finished=finished,
                 patterns=patterns,
+                plan=extra.get("plan"),
             )
         save_selection(result, out, command=["catsim", *argv])
         rf.store.mark_complete(result.complete)
@@ -312,3 +327,14 @@ def _run_seeds(
         return EXIT_INTERRUPTED if status is None else status
     note(args, f"results saved to {top} (seeds.json and seed-<S>/ per seed)")
     return EXIT_OK if result.selected_design is not None else EXIT_NONE
+
+
+def _check_plan(text: str) -> str:
+    """The planner's label (``greedy``, ``beam:K``), or a usage error naming --plan."""
+    from catsim.planning.beam import GREEDY, parse_plan
+
+    try:
+        beam = parse_plan(text)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    return GREEDY if beam is None else beam.label

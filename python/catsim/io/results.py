@@ -165,6 +165,10 @@ class RunResults:
     designs: tuple[Design, ...] = ()
     #: Designs that embed a smaller one of the run (planning.monotone): larger -> smaller.
     embedded: dict[Design, Design] = dataclasses.field(default_factory=dict)
+    #: The planner (``"greedy"`` or ``"beam:K"``) and, per design, the branches the
+    #: greedy walk failed and the look-ahead tracked (planning.beam).
+    plan: str = "greedy"
+    look_ahead: dict[Design, list[str]] = dataclasses.field(default_factory=dict)
     folder: Path = dataclasses.field(default=Path("<results>"), compare=False)
 
     def __post_init__(self) -> None:
@@ -207,6 +211,8 @@ class RunResults:
             patterns=tuple(result.patterns),
             designs=tuple(result.designs),
             embedded=dict(result.embedded),
+            plan=result.plan,
+            look_ahead={d: list(v) for d, v in result.look_ahead.items()},
         )
 
     @classmethod
@@ -356,6 +362,8 @@ class RunResults:
             patterns=self.patterns,
             designs=self.designs,
             embedded=dict(self.embedded),
+            plan=self.plan,
+            look_ahead={d: list(v) for d, v in self.look_ahead.items()},
         )
 
     def non_monotone(self) -> list[dict[str, Any]]:
@@ -415,13 +423,17 @@ class RunResults:
     def _monotone_keys(self) -> dict[str, Any]:
         """``embedded_designs`` (larger -> smaller design, monotone by construction)
         and ``non_monotone`` (counts where a branch was lost with more actuators), for
-        a selection."""
+        a selection; with look-ahead also ``plan`` and ``look_ahead_tracked``."""
         if self.kind != "selection":
             return {}
-        return {
+        out: dict[str, Any] = {
             "embedded_designs": {str(k): str(v) for k, v in self.embedded.items()},
             "non_monotone": self.non_monotone(),
         }
+        if self.plan != "greedy":  # the files of greedy runs stay as they were
+            out["plan"] = self.plan
+            out["look_ahead_tracked"] = {str(d): list(v) for d, v in self.look_ahead.items()}
+        return out
 
     @classmethod
     def from_dict(cls, data: Any, file: str | Path = "<results>") -> RunResults:
@@ -493,6 +505,7 @@ class RunResults:
                     )
         extras = _read_extras(data, designs, file)
         extras["embedded"] = _read_embedded(data.get("embedded_designs", {}), designs, file)
+        extras["plan"], extras["look_ahead"] = _read_look_ahead(data, designs, branch_ids, file)
         return cls(
             kind=str(data["kind"]),
             complete=data["complete"],
@@ -752,3 +765,22 @@ def _read_embedded(raw: Any, designs: tuple[Design, ...], file: Path) -> dict[De
         field = f"embedded_designs.{large}"
         out[_design_key(large, designs, file, field)] = _design_key(small, designs, file, field)
     return out
+
+
+def _read_look_ahead(
+    data: dict[str, Any], designs: tuple[Design, ...], branch_ids: tuple[str, ...], file: Path
+) -> tuple[str, dict[Design, list[str]]]:
+    """``plan`` (default ``"greedy"``) and ``look_ahead_tracked`` (design -> branch ids)."""
+    plan = data.get("plan", "greedy")
+    if not isinstance(plan, str):
+        raise ResultsError(file, "plan", f"must be a JSON string, got {plan!r}")
+    raw = data.get("look_ahead_tracked", {})
+    if not isinstance(raw, dict):
+        raise ResultsError(file, "look_ahead_tracked", f"must be a JSON object, got {raw!r}")
+    out: dict[Design, list[str]] = {}
+    for key, ids in raw.items():
+        field = f"look_ahead_tracked.{key}"
+        if not isinstance(ids, list) or not all(b in branch_ids for b in ids):
+            raise ResultsError(file, field, f"must be a list of the run's branch ids, got {ids!r}")
+        out[_design_key(key, designs, file, field)] = list(ids)
+    return plan, out

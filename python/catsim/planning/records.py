@@ -143,7 +143,8 @@ class TrackResult:
     bending_directions_deg: tuple[float, ...] = ()
     #: Where the plan comes from: ``"search"`` (this design's own step search) or
     #: ``"mapped from N"`` (the plan of design N with half the sections, each
-    #: moment given to both halves of its section; :mod:`catsim.planning.monotone`).
+    #: moment given to both halves of its section; :mod:`catsim.planning.monotone`)
+    #: or ``"beam:K"`` (the look-ahead, :mod:`catsim.planning.beam`).
     plan_source: str = "search"
 
     def __post_init__(self) -> None:
@@ -262,6 +263,10 @@ class SelectionResult:
     #: n sections, directions repeated pairwise), that smaller design: its plans are
     #: the hints and the fallback of the larger (:mod:`catsim.planning.monotone`).
     embedded: dict[Design, Design] = field(default_factory=dict)
+    #: The planner: ``"greedy"`` or the look-ahead's ``"beam:K"`` (planning.beam).
+    plan: str = "greedy"
+    #: Per design, the branches the greedy walk failed and the look-ahead tracked.
+    look_ahead: dict[Design, list[str]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.designs:

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 from catsim._checks import flag, integer, optional_integer
 from catsim.optimizers import OptimizerChoice, resolve_optimizer
+from catsim.planning.beam import GREEDY, BeamPlan, look_ahead, parse_plan
 from catsim.planning.designs import (
     Design,
     check_buildable,
@@ -159,6 +160,7 @@ def select(
     on_unit: Callable[[GroupOutcome], Any] | None = None,
     finished: Mapping[str, GroupOutcome] | None = None,
     patterns: Sequence[str] | None = None,
+    plan: str | BeamPlan | None = None,
 ) -> SelectionResult:
     """Track every branch of ``scenario.vessel`` for each design (count and pattern).
 
@@ -191,6 +193,9 @@ def select(
     finished : mapping, optional
         Outcomes of an earlier run with the same settings, by :attr:`GroupOutcome.key`:
         replayed instead of computed.
+    plan : str, optional
+        ``"greedy"`` (default) or ``"beam:K"`` / ``"beam:K:B"``: plan every branch
+        that the greedy walk fails again with look-ahead (:mod:`catsim.planning.beam`).
 
     Returns
     -------
@@ -209,6 +214,7 @@ def select(
         non-planar one when this catsim has no 3D model.
     """
     counts = _check_counts(actuator_counts, scenario)
+    beam = parse_plan(plan, "plan")
     names = check_patterns(
         scenario_patterns(scenario.catheter) if patterns is None else patterns, "patterns"
     )
@@ -245,6 +251,7 @@ def select(
     assembler = Assembler(result, n_targets, on_progress, on_unit, finished or {}, directions)
     sources = embeddings(scenario.catheter, designs)
     result.embedded = dict(sources)
+    result.plan = GREEDY if beam is None else beam.label
     # Groups at most this large are solved depth-first in one task.
     small = max(1, len(branches) // (4 * n_workers))
     started = time.perf_counter()
@@ -262,6 +269,8 @@ def select(
             else:
                 run_pool(ctx, roots, small, n_workers, assembler)
             _keep_better(ctx, result, stage, sources)
+            if beam is not None:
+                _look_ahead(ctx, result, stage, beam)
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: keep what is finished
         result.complete = False
         result.stopped_by = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
@@ -316,3 +325,25 @@ def _keep_better(
             mapped = mapped_plan(ctx.tracker(d, b), done[branch], source_label(sources[d]))
             shares[branch] = shares.get(branch, 0.0) + mapped.total_time_s
             mine[branch] = better(mine[branch], mapped)
+
+
+def _look_ahead(
+    ctx: WalkContext, result: SelectionResult, stage: Sequence[Design], beam: BeamPlan
+) -> None:
+    """Plan every branch of ``stage`` that its design fails again with look-ahead;
+    keep the plan when it tracks the branch, and record the branch."""
+    ids = result.branch_ids
+    for d in stage:
+        mine = result.tracks.get(d, {})
+        shares = result.time_share_s.setdefault(d, {})
+        rescued = result.look_ahead.setdefault(d, [])
+        for b, branch in enumerate(ids):
+            track = mine.get(branch)
+            if track is None or track.success:
+                continue
+            started = time.perf_counter()
+            found = look_ahead(ctx.tracker(d, b), track, beam)
+            shares[branch] = shares.get(branch, 0.0) + time.perf_counter() - started
+            if found is not None:
+                mine[branch] = found
+                rescued.append(branch)

@@ -254,9 +254,10 @@ class Tracker:
             return mine is None and theirs is None
         return mine.shape == theirs.shape and mine.tobytes() == theirs.tobytes()
 
-    def problem(self, state: TrackState) -> tuple[StepProblem, Measure]:
+    def problem(self, state: TrackState, seed: int | None = None) -> tuple[StepProblem, Measure]:
         """The step problem for the step after ``state``, and a function that
-        measures candidates in full (objective, d_tip, d_body_mean, d_body_max, cm)."""
+        measures candidates in full (objective, d_tip, d_body_mean, d_body_max, cm).
+        ``seed`` replaces the run seed (another candidate of the same step)."""
         return step_problem(
             self.motion,
             self.settings,
@@ -264,7 +265,7 @@ class Tracker:
             target_arc=self.path_arc(state.steps_done),
             tip_to_target=self.tip_to_target(state),
             catheter_length=self.catheter.length,
-            seed=self.seed,
+            seed=self.seed if seed is None else int(seed),
             max_evaluations=self.max_evaluations,
             strain_per_moment=strain_per_moment(
                 self.catheter.radius, self.catheter.bending_stiffness
@@ -272,15 +273,19 @@ class Tracker:
             extra_hints=self.step_hint(state.steps_done),
         )
 
-    def step(self, state: TrackState) -> tuple[StepRecord | StepFailure, TrackState]:
-        """Solve and apply one step. On failure the returned state is unchanged."""
+    def step(
+        self, state: TrackState, seed: int | None = None
+    ) -> tuple[StepRecord | StepFailure, TrackState]:
+        """Solve and apply one step. On failure the returned state is unchanged.
+        ``seed`` replaces the run seed for this step (another candidate, e.g. for
+        look-ahead, :mod:`catsim.planning.beam`)."""
         t = state.steps_done
         if t >= self.n_targets:
             raise ValueError("the trajectory is already complete")
         if self.optimizer is None:
             raise ValueError("this tracker has no optimizer: it gives geometry but solves no step")
         started = time.perf_counter()
-        problem, measure = self.problem(state)
+        problem, measure = self.problem(state, seed)
         result: OptimizerResult = self.optimizer.minimize(problem)
         x = np.clip(np.asarray(result.x, dtype=np.float64), problem.lower, problem.upper)
         return self._outcome(state, measure, x, int(result.evaluations) + 1, started)
