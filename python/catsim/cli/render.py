@@ -392,6 +392,8 @@ def print_track(
     header, rows = plan_table(track)
     print_table(header, rows, title=title)
     print(track_outcome(track, tracking, per_moment), file=sys.stdout)
+    if track.plan_source != "search":
+        print(f"plan: {track.plan_source}", file=sys.stdout)
 
 
 def plan_title(scenario_name: str, track: TrackResult) -> str:

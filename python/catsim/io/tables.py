@@ -148,6 +148,7 @@ BRANCH_COLUMNS: tuple[tuple[str, Callable[[TrackResult, float], Any]], ...] = (
     ("total_time_s", lambda t, share: t.total_time_s),
     ("time_share_s", lambda t, share: share),
     ("discrepancy_cm", lambda t, share: t.discrepancy),
+    ("plan_source", lambda t, share: t.plan_source),
     ("failed_step", _failure_value("step")),
     ("broken", lambda t, share: "" if t.failure is None else "+".join(t.failure.broken)),
     ("failure_d_tip_cm", _failure_value("d_tip")),

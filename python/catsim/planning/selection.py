@@ -9,6 +9,16 @@ as groups of branches that share their steps (:mod:`catsim.planning.walk`); the
 groups run in this process or on a pool of workers (:mod:`catsim.planning.runners`).
 Results do not depend on the number of workers or on completion order.
 
+Monotone by construction (:mod:`catsim.planning.monotone`). A design with twice the
+sections of another of the run (halving its sections, directions repeated
+pairwise) runs after it: the smaller design's final plans, mapped, are its per-step
+hints, and each branch keeps the better of its own search and the mapped plan
+(success first, then discrepancy), so it tracks every branch the smaller one does.
+Designs run in stages of this order; every number of a stage depends only on the
+stages before, so shared prefixes, workers and resumed runs give the same results.
+With ``plan="beam:K"`` each branch a design fails is planned again with look-ahead
+(:mod:`catsim.planning.beam`) before the next stage.
+
 Durability. Each finished unit of work (a :class:`~catsim.planning.walk.GroupOutcome`)
 is handed to ``on_unit`` before anything is reported, so that a caller can store
 it; ``finished`` gives such outcomes back to a new run, which replays them instead
