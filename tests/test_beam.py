@@ -145,3 +145,33 @@ def test_cli_refuses_a_bad_plan(tmp_path):
     assert done.returncode == 2
     assert "--plan: expected 'greedy', 'beam:K' or 'beam:K:B'" in done.stderr
     assert not out.exists()
+
+
+def test_look_ahead_tracks_a_tree_a_branch_greedy_fails():
+    """tree_a, 2 actuators, ga, branch 00000: the greedy walk fails it, beam:4 tracks
+    it; its plan, replayed action by action on a fresh tracker, passes every check."""
+    from catsim.optimizers import create_optimizer
+    from catsim.planning.monotone import plan_actions
+    from catsim.planning.tracking import Tracker
+    from catsim.scenario import load_scenario
+
+    scenario = load_scenario("tree_a")
+    tracker = Tracker.from_scenario(scenario, 2, "00000", create_optimizer("ga"))
+    greedy = tracker.track()
+    assert not greedy.success
+    found = look_ahead(tracker, greedy, BeamPlan(4, 100))
+    assert found is not None and found.success and found.plan_source == "beam:4"
+    # The search starts on the greedy path: it keeps a prefix of it.
+    kept = 0
+    while found.steps[kept].moment_change == greedy.steps[kept].moment_change:
+        kept += 1
+    assert kept >= greedy.steps_completed - 8
+    fresh = Tracker.from_scenario(scenario, 2, "00000", None)
+    state = fresh.initial_state()
+    limits = (scenario.tracking.tip_threshold_cm, scenario.tracking.body_threshold_cm)
+    for action, step in zip(plan_actions(found), found.steps, strict=True):
+        outcome, state = fresh.apply_action(state, action[:3])
+        assert isinstance(outcome, StepRecord)
+        assert outcome.d_tip <= limits[0]
+        assert outcome.tip == step.tip
+    assert state.steps_done == fresh.n_targets
