@@ -16,6 +16,11 @@ Build a tracker for a scenario's branch with :meth:`Tracker.from_scenario`;
 :meth:`Tracker.iter_steps` yields each step as it finishes and
 :meth:`Tracker.track` collects them into a :class:`TrackResult`, keeping the
 finished steps when interrupted.
+
+(Over 400 lines for a reason: the one Tracker class holds the step, its replay of a
+given action (:meth:`Tracker.apply_action`, for mapped plans and look-ahead) and the
+geometry queries the group walk compares, so that all of them measure a step the
+same way.)
 """
 
 from __future__ import annotations
