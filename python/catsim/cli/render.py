@@ -20,6 +20,7 @@ __all__ = [
     "SUMMARY_HEADER",
     "actuators",
     "is_tty",
+    "look_ahead_lines",
     "moment",
     "plain_table",
     "plan_table",
@@ -28,6 +29,7 @@ __all__ = [
     "print_table",
     "print_track",
     "progress",
+    "seed_lines",
     "selection_line",
     "strain_notes",
     "summary_header",
@@ -220,11 +222,86 @@ def print_summary(
     complete: bool,
     title: str | None,
     done: Mapping[int, int],
+    non_monotone: Sequence[Mapping[str, Any]] = (),
 ) -> None:
-    """The summary table and the selected-design sentence, on stdout."""
+    """The summary table, the selected-design sentence and, when success was lost with
+    more actuators, the non-monotone notes (:func:`monotone_lines`), on stdout."""
     header = summary_header(any(r.pattern != "planar" for r in rows))
     print_table(header, summary_rows(rows, None if complete else done), title=title)
     print(selection_line(rows, selected, complete), file=sys.stdout)
+    for line in monotone_lines({}, non_monotone):
+        print(line, file=sys.stdout)
+
+
+def seed_lines(result: Any) -> list[str]:
+    """Under the table of a selection over seeds (a
+    :class:`~catsim.planning.seeds.SeedsResult`): the rule, each seed's own choice,
+    and per design how many branches every seed, some seeds and no seed track, with
+    the seed-sensitive branches and their share of seeds."""
+    picked = ", ".join(
+        f"seed {s}: {'none' if d is None else d}"
+        for s, d in zip(result.seeds, result.per_seed_selected(), strict=False)
+    )
+    lines = [
+        "note: a design tracks a branch when some seed's plan tracks it (a plan is a "
+        "certificate: every step was checked); the selection uses that union",
+        f"note: each seed's own selection: {picked}",
+    ]
+    for d in result.designs:
+        shares = result.shares(d)
+        every = sum(v == 1.0 for v in shares.values())
+        none = sum(v == 0.0 for v in shares.values())
+        mixed = {b: v for b, v in shares.items() if 0.0 < v < 1.0}
+        text = ", ".join(f"{b} {100 * v:.0f} %" for b, v in list(mixed.items())[:8])
+        more = f", ... ({len(mixed)} in all)" if len(mixed) > 8 else ""
+        lines.append(
+            f"{d}: tracked by every seed {every}, by some seeds only {len(mixed)}, by none {none}"
+            + (f"; share of seeds: {text}{more}" if mixed else "")
+        )
+    return lines
+
+
+def look_ahead_lines(result: Any) -> list[str]:
+    """With look-ahead (``result.plan`` not greedy): per design, the branches the
+    greedy walk failed and the look-ahead tracked."""
+    if getattr(result, "plan", "greedy") == "greedy":
+        return []
+    lines = []
+    for d in result.designs:
+        got = list(result.look_ahead.get(d, []))
+        failed = sum(not t.success for t in result.tracks.get(d, {}).values()) + len(got)
+        shown = ", ".join(got[:8]) + (f", ... ({len(got)} in all)" if len(got) > 8 else "")
+        lines.append(
+            f"{result.plan}: {d.label}: greedy fails {failed} branch"
+            f"{'es' if failed != 1 else ''}, look-ahead tracks {len(got)}"
+            + (f" ({shown})" if got else "")
+        )
+    return lines
+
+
+def monotone_lines(
+    embedded: Mapping[Any, Any], non_monotone: Sequence[Mapping[str, Any]]
+) -> list[str]:
+    """Notes under the selection table: which designs embed which (success can only
+    grow from one to the other), and every pair of counts where it did not."""
+    lines = []
+    if embedded:
+        pairs = ", ".join(
+            f"success({large}) ⊇ success({small})" for large, small in embedded.items()
+        )
+        lines.append(
+            f"note: monotone by construction: {pairs} (twice the sections, each tried with "
+            "the smaller design's plan)"
+        )
+    for row in non_monotone:
+        lost = list(row["branches"])
+        shown = ", ".join(lost[:6]) + (f", ... ({len(lost)} in all)" if len(lost) > 6 else "")
+        lines.append(
+            f"note: non-monotone in the count: {row['more']} actuators lose "
+            f"{len(lost)} branch{'es' if len(lost) != 1 else ''} that {row['fewer']} "
+            f"track ({shown}); these counts do not embed each other"
+        )
+    return lines
 
 
 # ---------------------------------------------------------------------- one trajectory
@@ -315,6 +392,8 @@ def print_track(
     header, rows = plan_table(track)
     print_table(header, rows, title=title)
     print(track_outcome(track, tracking, per_moment), file=sys.stdout)
+    if track.plan_source != "search":
+        print(f"plan: {track.plan_source}", file=sys.stdout)
 
 
 def plan_title(scenario_name: str, track: TrackResult) -> str:

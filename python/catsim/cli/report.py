@@ -91,6 +91,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             results.complete,
             title=f"{results.name}: actuator selection",
             done={n: len(by_branch) for n, by_branch in results.tracks.items()},
+            non_monotone=results.non_monotone(),
         )
         tracks = results.tracks
     if args.strain_max is not None:

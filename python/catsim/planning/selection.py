@@ -9,6 +9,16 @@ as groups of branches that share their steps (:mod:`catsim.planning.walk`); the
 groups run in this process or on a pool of workers (:mod:`catsim.planning.runners`).
 Results do not depend on the number of workers or on completion order.
 
+Monotone by construction (:mod:`catsim.planning.monotone`). A design with twice the
+sections of another of the run (halving its sections, directions repeated
+pairwise) runs after it: the smaller design's final plans, mapped, are its per-step
+hints, and each branch keeps the better of its own search and the mapped plan
+(success first, then discrepancy), so it tracks every branch the smaller one does.
+Designs run in stages of this order; every number of a stage depends only on the
+stages before, so shared prefixes, workers and resumed runs give the same results.
+With ``plan="beam:K"`` each branch a design fails is planned again with look-ahead
+(:mod:`catsim.planning.beam`) before the next stage.
+
 Durability. Each finished unit of work (a :class:`~catsim.planning.walk.GroupOutcome`)
 is handed to ``on_unit`` before anything is reported, so that a caller can store
 it; ``finished`` gives such outcomes back to a new run, which replays them instead
@@ -24,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 from catsim._checks import flag, integer, optional_integer
 from catsim.optimizers import OptimizerChoice, resolve_optimizer
+from catsim.planning.beam import GREEDY, BeamPlan, look_ahead, parse_plan
 from catsim.planning.designs import (
     Design,
     check_buildable,
@@ -31,6 +42,14 @@ from catsim.planning.designs import (
     design_directions,
     run_designs,
     scenario_patterns,
+)
+from catsim.planning.monotone import (
+    better,
+    embeddings,
+    mapped_hints,
+    mapped_plan,
+    source_label,
+    stages,
 )
 from catsim.planning.process_guard import Terminated
 from catsim.planning.records import ActuatorSummary, SelectionResult, StepRecord, TrackResult
@@ -152,6 +171,7 @@ def select(
     finished: Mapping[str, GroupOutcome] | None = None,
     patterns: Sequence[str] | None = None,
     scheduler: Any = None,
+    plan: str | BeamPlan | None = None,
 ) -> SelectionResult:
     """Track every branch of ``scenario.vessel`` for each design (count and pattern).
 
@@ -187,6 +207,9 @@ def select(
     scheduler : str or distributed.Client, optional
         Run the units on this Dask cluster (a scheduler address or a client)
         instead of a local pool; ``workers`` then only sizes the units.
+    plan : str, optional
+        ``"greedy"`` (default) or ``"beam:K"`` / ``"beam:K:B"``: plan every branch
+        that the greedy walk fails again with look-ahead (:mod:`catsim.planning.beam`).
 
     Returns
     -------
@@ -205,6 +228,7 @@ def select(
         non-planar one when this catsim has no 3D model.
     """
     counts = _check_counts(actuator_counts, scenario)
+    beam = parse_plan(plan, "plan")
     names = check_patterns(
         scenario_patterns(scenario.catheter) if patterns is None else patterns, "patterns"
     )
@@ -239,21 +263,30 @@ def select(
     # the design; building the first design's trackers also checks that it can run.
     n_targets = [ctx.tracker(designs[0], b).n_targets for b in range(len(branches))]
     assembler = Assembler(result, n_targets, on_progress, on_unit, finished or {}, directions)
-
-    if shared_prefixes:
-        roots: list[Task] = [(d, tuple(range(len(branches))), None) for d in designs]
-    else:
-        roots = [(d, (b,), None) for d in designs for b in range(len(branches))]
+    sources = embeddings(scenario.catheter, designs)
+    result.embedded = dict(sources)
+    result.plan = GREEDY if beam is None else beam.label
     # Groups at most this large are solved depth-first in one task.
     small = max(1, len(branches) // (4 * n_workers))
     started = time.perf_counter()
     try:
-        if scheduler is not None:
-            run_dask(ctx, roots, small, scheduler, assembler)
-        elif n_workers == 1:
-            run_serial(ctx, roots, assembler)
-        else:
-            run_pool(ctx, roots, small, n_workers, assembler)
+        # A design that embeds a smaller one runs after it: the smaller design's final
+        # plans are its hints and its fallback (catsim.planning.monotone).
+        for stage in stages(designs, sources):
+            _hand_hints(ctx, result, stage, sources)
+            if shared_prefixes:
+                roots: list[Task] = [(d, tuple(range(len(branches))), None) for d in stage]
+            else:
+                roots = [(d, (b,), None) for d in stage for b in range(len(branches))]
+            if scheduler is not None:
+                run_dask(ctx, roots, small, scheduler, assembler)
+            elif n_workers == 1:
+                run_serial(ctx, roots, assembler)
+            else:
+                run_pool(ctx, roots, small, n_workers, assembler)
+            _keep_better(ctx, result, stage, sources)
+            if beam is not None:
+                _look_ahead(ctx, result, stage, beam)
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: keep what is finished
         result.complete = False
         result.stopped_by = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
@@ -264,3 +297,69 @@ def select(
     if any(len(result.tracks.get(d, {})) < len(branches) for d in designs):
         result.complete = False
     return result
+
+
+def _hand_hints(
+    ctx: WalkContext,
+    result: SelectionResult,
+    stage: Sequence[Design],
+    sources: Mapping[Design, Design],
+) -> None:
+    """Give every design of ``stage`` that embeds a smaller one that design's final
+    plans, mapped, as per-step hints (in ``ctx``, hence in every worker)."""
+    ids = result.branch_ids
+    for d in stage:
+        if d not in sources:
+            continue
+        done = result.tracks.get(sources[d], {})
+        for b, branch in enumerate(ids):
+            if branch in done:
+                key = (Design(d), b)
+                ctx.hints[key] = mapped_hints(done[branch], ctx.tracker(d, b))
+                ctx.tracker(d, b).hint_actions = ctx.hints[key]
+
+
+def _keep_better(
+    ctx: WalkContext,
+    result: SelectionResult,
+    stage: Sequence[Design],
+    sources: Mapping[Design, Design],
+) -> None:
+    """For each branch of an embedding design, keep the better of its own search and
+    the smaller design's successful plan replayed on it (success first, then
+    discrepancy): then it tracks every branch the smaller design tracks."""
+    ids = result.branch_ids
+    for d in stage:
+        if d not in sources:
+            continue
+        done = result.tracks.get(sources[d], {})
+        mine = result.tracks.get(d, {})
+        shares = result.time_share_s.setdefault(d, {})
+        for b, branch in enumerate(ids):
+            if branch not in mine or branch not in done or not done[branch].success:
+                continue
+            mapped = mapped_plan(ctx.tracker(d, b), done[branch], source_label(sources[d]))
+            shares[branch] = shares.get(branch, 0.0) + mapped.total_time_s
+            mine[branch] = better(mine[branch], mapped)
+
+
+def _look_ahead(
+    ctx: WalkContext, result: SelectionResult, stage: Sequence[Design], beam: BeamPlan
+) -> None:
+    """Plan every branch of ``stage`` that its design fails again with look-ahead;
+    keep the plan when it tracks the branch, and record the branch."""
+    ids = result.branch_ids
+    for d in stage:
+        mine = result.tracks.get(d, {})
+        shares = result.time_share_s.setdefault(d, {})
+        rescued = result.look_ahead.setdefault(d, [])
+        for b, branch in enumerate(ids):
+            track = mine.get(branch)
+            if track is None or track.success:
+                continue
+            started = time.perf_counter()
+            found = look_ahead(ctx.tracker(d, b), track, beam)
+            shares[branch] = shares.get(branch, 0.0) + time.perf_counter() - started
+            if found is not None:
+                mine[branch] = found
+                rescued.append(branch)

@@ -16,6 +16,11 @@ Build a tracker for a scenario's branch with :meth:`Tracker.from_scenario`;
 :meth:`Tracker.iter_steps` yields each step as it finishes and
 :meth:`Tracker.track` collects them into a :class:`TrackResult`, keeping the
 finished steps when interrupted.
+
+(Over 400 lines for a reason: the one Tracker class holds the step, its replay of a
+given action (:meth:`Tracker.apply_action`, for mapped plans and look-ahead) and the
+geometry queries the group walk compares, so that all of them measure a step the
+same way.)
 """
 
 from __future__ import annotations
@@ -134,6 +139,9 @@ class Tracker:
         self.access = catheter.length
         self.targets = settings.nominal_arc_lengths(self.centerline.length)
         self.target_points = self.path.point(self.access + self.targets)
+        #: Per-step hint actions (steps, k), e.g. the mapped plan of a smaller design
+        #: (:mod:`catsim.planning.monotone`): row t is a hint of step t + 1.
+        self.hint_actions: NDArray[np.float64] | None = None
 
     @classmethod
     def from_scenario(
@@ -239,9 +247,22 @@ class Tracker:
         """Whether ``other`` has a step ``step`` (0-based) with exactly this target arc length."""
         return other.n_targets > step and other.target_arc_m(step) == self.target_arc_m(step)
 
-    def problem(self, state: TrackState) -> tuple[StepProblem, Measure]:
+    def step_hint(self, step: int) -> NDArray[np.float64] | None:
+        """The hint action of step ``step`` (0-based), or None."""
+        hints = self.hint_actions
+        return None if hints is None or step >= len(hints) else hints[step]
+
+    def same_hint(self, other: Tracker, step: int) -> bool:
+        """Whether ``other`` has bitwise the same hint of step ``step`` (or both none)."""
+        mine, theirs = self.step_hint(step), other.step_hint(step)
+        if mine is None or theirs is None:
+            return mine is None and theirs is None
+        return mine.shape == theirs.shape and mine.tobytes() == theirs.tobytes()
+
+    def problem(self, state: TrackState, seed: int | None = None) -> tuple[StepProblem, Measure]:
         """The step problem for the step after ``state``, and a function that
-        measures candidates in full (objective, d_tip, d_body_mean, d_body_max, cm)."""
+        measures candidates in full (objective, d_tip, d_body_mean, d_body_max, cm).
+        ``seed`` replaces the run seed (another candidate of the same step)."""
         return step_problem(
             self.motion,
             self.settings,
@@ -249,25 +270,67 @@ class Tracker:
             target_arc=self.path_arc(state.steps_done),
             tip_to_target=self.tip_to_target(state),
             catheter_length=self.catheter.length,
-            seed=self.seed,
+            seed=self.seed if seed is None else int(seed),
             max_evaluations=self.max_evaluations,
             strain_per_moment=strain_per_moment(
                 self.catheter.radius, self.catheter.bending_stiffness
             ),
+            extra_hints=self.step_hint(state.steps_done),
         )
 
-    def step(self, state: TrackState) -> tuple[StepRecord | StepFailure, TrackState]:
-        """Solve and apply one step. On failure the returned state is unchanged."""
+    def step(
+        self, state: TrackState, seed: int | None = None
+    ) -> tuple[StepRecord | StepFailure, TrackState]:
+        """Solve and apply one step. On failure the returned state is unchanged.
+        ``seed`` replaces the run seed for this step (another candidate, e.g. for
+        look-ahead, :mod:`catsim.planning.beam`)."""
         t = state.steps_done
         if t >= self.n_targets:
             raise ValueError("the trajectory is already complete")
         if self.optimizer is None:
             raise ValueError("this tracker has no optimizer: it gives geometry but solves no step")
-        n = self.catheter.n_actuators
         started = time.perf_counter()
-        problem, measure = self.problem(state)
+        problem, measure = self.problem(state, seed)
         result: OptimizerResult = self.optimizer.minimize(problem)
         x = np.clip(np.asarray(result.x, dtype=np.float64), problem.lower, problem.upper)
+        return self._outcome(state, measure, x, int(result.evaluations) + 1, started)
+
+    def apply_action(
+        self, state: TrackState, action: NDArray[np.float64], rtol: float = 1e-9
+    ) -> tuple[StepRecord | StepFailure, TrackState]:
+        """Apply a given action (no search) as the step after ``state``: checked
+        against this step's bounds and thresholds like a searched one.
+
+        An action outside the bounds by more than ``rtol`` of the box width is a
+        failure whose ``broken`` is ``("bounds",)``; within it, it is clipped.
+        """
+        t = state.steps_done
+        if t >= self.n_targets:
+            raise ValueError("the trajectory is already complete")
+        started = time.perf_counter()
+        problem, measure = self.problem(state)
+        x = np.asarray(action, dtype=np.float64).reshape(-1)
+        if x.shape != problem.lower.shape:
+            raise ValueError(
+                f"an action of step {t + 1} has {problem.lower.size} values, got {x.size}"
+            )
+        slack = rtol * np.maximum(problem.upper - problem.lower, 1.0)
+        outside = (x < problem.lower - slack) | (x > problem.upper + slack)
+        x = np.clip(x, problem.lower, problem.upper)
+        return self._outcome(state, measure, x, 1, started, bounds_broken=bool(outside.any()))
+
+    def _outcome(
+        self,
+        state: TrackState,
+        measure: Measure,
+        x: NDArray[np.float64],
+        evaluations: int,
+        started: float,
+        bounds_broken: bool = False,
+    ) -> tuple[StepRecord | StepFailure, TrackState]:
+        """Measure the action ``x`` in full, check it and apply it (or fail)."""
+        t = state.steps_done
+        n = self.catheter.n_actuators
         # Re-evaluate the returned action: the record must describe what is applied.
         full = measure(x[None, :])
         elapsed = time.perf_counter() - started
@@ -280,7 +343,7 @@ class Tracker:
             name
             for name, value, limit in zip(CONSTRAINTS, distances, limits, strict=True)
             if value > limit
-        )
+        ) + (("bounds",) if bounds_broken else ())
         if broken:
             failure = StepFailure(
                 step=t + 1,
@@ -290,7 +353,7 @@ class Tracker:
                 d_body_max=d_max,
                 broken=broken,
                 action=tuple(float(v) for v in x),
-                evaluations=int(result.evaluations) + 1,
+                evaluations=evaluations,
                 time_s=elapsed,
             )
             return failure, state
@@ -307,7 +370,7 @@ class Tracker:
             d_body_mean=d_mean,
             d_body_max=d_max,
             objective=float(full["objective"][0]),
-            evaluations=int(result.evaluations) + 1,
+            evaluations=evaluations,
             time_s=elapsed,
             **self.motion.pose(new_state, x),
         )
