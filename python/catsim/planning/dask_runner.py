@@ -21,6 +21,7 @@ so they stream into the store while the cluster works on the rest.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 import threading
@@ -114,7 +115,9 @@ def _context(run: str, job: int) -> WalkContext:
         ctx = _THREAD_CONTEXTS.get(key)
         if ctx is None:
             proto = _REGISTRY[run][job]
-            ctx = WalkContext(proto.scenario, proto.optimizer, proto.seed, proto.max_evaluations)
+            # Every field (the hints of a staged selection included), but trackers of
+            # this thread's own: a tracker is not shared between threads.
+            ctx = dataclasses.replace(proto, centerlines=[], trackers={})
             _THREAD_CONTEXTS[key] = ctx
     return ctx
 
