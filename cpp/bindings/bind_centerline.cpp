@@ -6,6 +6,34 @@
 
 namespace catsim::bindings {
 
+namespace {
+// radii: None or one lumen radius per vertex (m), finite and >= 0.
+template <class P>
+void set_radii(P& path, const py::object& radii) {
+    if (radii.is_none()) return;
+    const auto r = checked_array(radii, "radii", 1, path.n_vertices());
+    const auto v = as_vector(r);
+    for (Eigen::Index i = 0; i < v.size(); ++i)
+        if (!(v[i] >= 0.0)) throw py::value_error("radii[" + std::to_string(i) + "] must be >= 0, got " + std::to_string(v[i]));
+    path.set_radii(Eigen::VectorXd(v));
+}
+
+template <class P>
+py::object radii_of(const P& path) {
+    if (!path.has_radii()) return py::none();
+    return py::cast(Eigen::VectorXd(path.radii()));
+}
+
+template <class P>
+Eigen::VectorXd radius_at(const P& path, const py::object& s) {
+    if (!path.has_radii()) throw py::value_error("this polyline has no radii");
+    const auto a = checked_array(s, "s", 1);
+    Eigen::VectorXd out(a.size());
+    for (py::ssize_t i = 0; i < a.size(); ++i) out[i] = path.radius(a.data()[i]);
+    return out;
+}
+}  // namespace
+
 void bind_centerline(py::module_& m) {
     m.def(
         "set_distance_mode",
@@ -23,20 +51,25 @@ void bind_centerline(py::module_& m) {
         "The current distance mode, 'certified' (default) or 'hierarchy'.");
     py::class_<Polyline, std::shared_ptr<Polyline>>(m, "Polyline",
                                                      "Planar polyline with arc-length queries, in metres.")
-        .def(py::init([](const py::object& vertices) {
+        .def(py::init([](const py::object& vertices, const py::object& radii) {
                  const auto v = checked_array(vertices, "vertices", 2, 2, 2);
                  Points2d pts = as_matrix(v);
                  for (Eigen::Index i = 0; i + 1 < pts.rows(); ++i)
                      if (pts.row(i) == pts.row(i + 1))
                          throw py::value_error("vertices " + std::to_string(i) + " and " + std::to_string(i + 1) +
                                                " coincide; remove duplicate consecutive points");
-                 return std::make_shared<Polyline>(std::move(pts));
+                 auto out = std::make_shared<Polyline>(std::move(pts));
+                 set_radii(*out, radii);
+                 return out;
              }),
-             py::arg("vertices"))
+             py::arg("vertices"), py::arg("radii") = py::none())
         .def_property_readonly("length", &Polyline::length)
         .def_property_readonly("has_clearance_index", &Polyline::has_clearance_index,
                                "Whether the clearance index was built (lazily, on the first dense query).")
         .def_property_readonly("n_vertices", &Polyline::n_vertices)
+        .def_property_readonly("radii", &radii_of<Polyline>, "Lumen radius per vertex (m), or None.")
+        .def("radius_at", &radius_at<Polyline>, py::arg("s"),
+             "Lumen radius (m) at arc lengths s, linear between vertices, clamped to [0, length].")
         .def_property_readonly("vertices", [](const Polyline& p) { return Points2d(p.vertices()); })
         .def_property_readonly("arc_lengths", [](const Polyline& p) { return Eigen::VectorXd(p.arc_lengths()); })
         .def(
@@ -91,16 +124,21 @@ void bind_centerline(py::module_& m) {
 
     py::class_<Polyline3, std::shared_ptr<Polyline3>>(
         m, "Polyline3", "Polyline in R^3 with arc-length queries and parallel-transport frames, in metres.")
-        .def(py::init([](const py::object& vertices, const py::object& reference_normal) {
+        .def(py::init([](const py::object& vertices, const py::object& reference_normal, const py::object& radii) {
                  const auto v = checked_array(vertices, "vertices", 2, 3, 2);
                  Points3d pts = as_matrix(v);
                  std::optional<Vec3> normal;
                  if (!reference_normal.is_none()) normal = checked_vec3(reference_normal, "reference_normal");
-                 return std::make_shared<Polyline3>(std::move(pts), normal);
+                 auto out = std::make_shared<Polyline3>(std::move(pts), normal);
+                 set_radii(*out, radii);
+                 return out;
              }),
-             py::arg("vertices"), py::arg("reference_normal") = py::none())
+             py::arg("vertices"), py::arg("reference_normal") = py::none(), py::arg("radii") = py::none())
         .def_property_readonly("length", &Polyline3::length)
         .def_property_readonly("n_vertices", &Polyline3::n_vertices)
+        .def_property_readonly("radii", &radii_of<Polyline3>, "Lumen radius per vertex (m), or None.")
+        .def("radius_at", &radius_at<Polyline3>, py::arg("s"),
+             "Lumen radius (m) at arc lengths s, linear between vertices, clamped to [0, length].")
         .def_property_readonly("vertices", [](const Polyline3& p) { return Points3d(p.vertices()); })
         .def_property_readonly("arc_lengths", [](const Polyline3& p) { return Eigen::VectorXd(p.arc_lengths()); })
         .def_property_readonly("is_planar_z", &Polyline3::is_planar_z,

@@ -62,7 +62,28 @@ py::dict evaluation_dict(StepEvaluation r) {
     out["d_tip"] = std::move(r.tip_distance);
     out["d_body_mean"] = std::move(r.body_mean);
     out["d_body_max"] = std::move(r.body_max);
+    if (r.wall_excess.size() > 0) {
+        for (Eigen::Index k = 0; k < r.wall_excess.size(); ++k)
+            if (!std::isfinite(r.wall_excess[k]))
+                throw py::value_error("the wall excess of candidate " + std::to_string(k) +
+                                      " (actions row) is not finite: depth, base or actions too large");
+        out["wall_excess"] = std::move(r.wall_excess);
+    }
     return out;
+}
+
+// wall_offset: None (no wall term) or catheter radius + margin in metres, finite and >= 0,
+// on a path with radii.
+template <class Evaluator>
+void set_wall(Evaluator& e, const py::object& offset) {
+    if (offset.is_none()) return;
+    const double w = real_number(offset, "wall_offset");
+    if (!std::isfinite(w) || w < 0)
+        throw py::value_error("wall_offset must be finite and >= 0 (catheter radius + margin, m), got " +
+                              std::to_string(w));
+    if (!e.path().has_radii())
+        throw py::value_error("wall_offset needs a path with radii (Polyline(..., radii=...))");
+    e.set_wall_offset(w);
 }
 
 bool checked_bool(const py::handle& obj, const char* name) {
@@ -106,13 +127,20 @@ void bind_step_evaluator(py::module_& m) {
 
     py::class_<StepEvaluator>(m, "StepEvaluator", "Batch objective and constraints of one tracking step (SI units).")
         .def(py::init([](const ArcChain& chain, std::shared_ptr<Polyline> path, const py::object& weight,
-                         const py::object& base_motion) {
+                         const py::object& base_motion, const py::object& wall_offset) {
                  if (!path) throw py::type_error("path must be a Polyline");
                  const double gamma = real_number(weight, "gamma");
                  if (!std::isfinite(gamma) || gamma < 0) throw py::value_error("gamma must be finite and >= 0");
-                 return StepEvaluator(chain, std::move(path), gamma, parse_motion(base_motion));
+                 StepEvaluator e(chain, std::move(path), gamma, parse_motion(base_motion));
+                 set_wall(e, wall_offset);
+                 return e;
              }),
-             py::arg("chain"), py::arg("path"), py::arg("gamma") = 1.0, py::arg("base_motion") = "rail")
+             py::arg("chain"), py::arg("path"), py::arg("gamma") = 1.0, py::arg("base_motion") = "rail",
+             py::arg("wall_offset") = py::none())
+        .def_property_readonly("wall_offset",
+                               [](const StepEvaluator& e) -> py::object {
+                                   return e.has_wall() ? py::object(py::float_(e.wall_offset())) : py::object(py::none());
+                               })
         .def_property_readonly("gamma", &StepEvaluator::gamma)
         .def_property_readonly("base_motion", [](const StepEvaluator& e) { return motion_name(e.base_motion()); })
         .def_property_readonly("n_actuators", [](const StepEvaluator& e) { return e.chain().n_sections(); })
@@ -161,16 +189,7 @@ void bind_step_evaluator(py::module_& m) {
                     py::gil_scoped_release release;
                     r = e.evaluate(st, target_arc, as_vector(samples), as_matrix(acts), n_threads);
                 }
-                for (Eigen::Index k = 0; k < r.objective.size(); ++k)
-                    if (!std::isfinite(r.objective[k]) || !std::isfinite(r.body_max[k]))
-                        throw py::value_error("the objective of candidate " + std::to_string(k) +
-                                              " (actions row) is not finite: depth, base or actions too large");
-                py::dict out;
-                out["objective"] = std::move(r.objective);
-                out["d_tip"] = std::move(r.tip_distance);
-                out["d_body_mean"] = std::move(r.body_mean);
-                out["d_body_max"] = std::move(r.body_max);
-                return out;
+                return evaluation_dict(std::move(r));
             },
             py::arg("moments"), py::arg("depth"), py::arg("base"), py::arg("heading"), py::arg("target_arc"),
             py::arg("body_samples"), py::arg("actions"), py::arg("n_threads") = 1,
@@ -179,15 +198,20 @@ void bind_step_evaluator(py::module_& m) {
     py::class_<StepEvaluator3>(m, "StepEvaluator3",
                                "Batch objective and constraints of one 3D tracking step (SI units, rad).")
         .def(py::init([](const ArcChain& chain, std::shared_ptr<Polyline3> path, const py::object& weight,
-                         const py::object& base_motion, const py::object& roll) {
+                         const py::object& base_motion, const py::object& roll, const py::object& wall_offset) {
                  if (!path) throw py::type_error("path must be a Polyline3");
                  const double gamma = real_number(weight, "gamma");
                  if (!std::isfinite(gamma) || gamma < 0) throw py::value_error("gamma must be finite and >= 0");
-                 return StepEvaluator3(chain, std::move(path), gamma, parse_motion(base_motion),
-                                       checked_bool(roll, "roll"));
+                 StepEvaluator3 e(chain, std::move(path), gamma, parse_motion(base_motion), checked_bool(roll, "roll"));
+                 set_wall(e, wall_offset);
+                 return e;
              }),
              py::arg("chain"), py::arg("path"), py::arg("gamma") = 1.0, py::arg("base_motion") = "rail",
-             py::arg("roll") = false)
+             py::arg("roll") = false, py::arg("wall_offset") = py::none())
+        .def_property_readonly("wall_offset",
+                               [](const StepEvaluator3& e) -> py::object {
+                                   return e.has_wall() ? py::object(py::float_(e.wall_offset())) : py::object(py::none());
+                               })
         .def_property_readonly("gamma", &StepEvaluator3::gamma)
         .def_property_readonly("base_motion", [](const StepEvaluator3& e) { return motion_name(e.base_motion()); })
         .def_property_readonly("n_actuators", [](const StepEvaluator3& e) { return e.chain().n_sections(); })

@@ -1,4 +1,5 @@
 #include "catsim/centerline.hpp"
+#include "catsim/lumen.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -86,6 +87,16 @@ Polyline::Polyline(Points2d vertices) : vertices_(std::move(vertices)) {
 }
 
 Polyline::~Polyline() = default;
+
+void Polyline::set_radii(Eigen::VectorXd radii) {
+    detail::check_radii(radii, n_vertices());
+    radii_ = std::move(radii);
+}
+
+double Polyline::radius_on(Eigen::Index k, double s) const {
+    if (!has_radii()) throw std::logic_error("this polyline has no radii");
+    return detail::lumen_radius(radii_, arc_lengths_, segment_lengths_, k, s);
+}
 Polyline::Polyline(Polyline&&) noexcept = default;
 Polyline& Polyline::operator=(Polyline&&) noexcept = default;
 

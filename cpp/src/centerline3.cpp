@@ -1,4 +1,5 @@
 #include "catsim/centerline3.hpp"
+#include "catsim/lumen.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -82,6 +83,16 @@ Polyline3::Polyline3(Points3d vertices, std::optional<Vec3> reference_normal) : 
 }
 
 Polyline3::~Polyline3() = default;
+
+void Polyline3::set_radii(Eigen::VectorXd radii) {
+    detail::check_radii(radii, n_vertices());
+    radii_ = std::move(radii);
+}
+
+double Polyline3::radius_on(Eigen::Index k, double s) const {
+    if (!has_radii()) throw std::logic_error("this polyline has no radii");
+    return detail::lumen_radius(radii_, arc_lengths_, segment_lengths_, k, s);
+}
 
 Mat3 Polyline3::default_start_frame() const {
     const Vec3 t0 = directions_.row(0).transpose();

@@ -49,6 +49,16 @@ StepEvaluator::StepEvaluator(ArcChain chain, std::shared_ptr<const Polyline> pat
     if (!std::isfinite(gamma_) || gamma_ < 0.0) throw std::invalid_argument("gamma must be finite and >= 0");
 }
 
+void StepEvaluator::set_wall_offset(double offset) {
+    if (std::isnan(offset)) {
+        wall_offset_ = offset;
+        return;
+    }
+    if (!std::isfinite(offset) || offset < 0.0) throw std::invalid_argument("wall offset must be finite and >= 0");
+    if (!path_->has_radii()) throw std::invalid_argument("a wall offset needs a path with radii");
+    wall_offset_ = offset;
+}
+
 namespace {
 
 // What every candidate of one evaluate() call shares.
@@ -65,6 +75,7 @@ struct StepInputs {
     double inv_ei;           // 1 / EI
     double inv_s;            // 1 / S
     Polyline::Prefix prefix;  // the prefix [0, target_arc], prepared once for every candidate
+    double wall_offset;       // NaN: no wall term
 };
 
 // The three steps of evaluate() for a block of up to kBodies candidates at a
@@ -172,6 +183,23 @@ private:
         out.body_mean[k] = mean;
         out.body_max[k] = worst;
         out.objective[k] = tip + in_.gamma * mean;
+        if (!std::isnan(in_.wall_offset)) out.wall_excess[k] = wall_excess(r);
+    }
+
+    // Lumen clearance of slot r: max_j (b_j + offset - rho(s*_j)), with the
+    // nearest point of each sample (the distances above are the same numbers:
+    // nearest() and distances() agree to the bit); each answer is the next hint.
+    double wall_excess(int r) const {
+        const double* x = xs_.data() + r * samples_;
+        const double* y = ys_.data() + r * samples_;
+        Eigen::Index h = hints_[r];
+        double worst = -std::numeric_limits<double>::infinity();
+        for (std::size_t q = 0; q < samples_; ++q) {
+            const NearestPoint np = in_.path.nearest(Vec2(x[q], y[q]), in_.target_arc, h);
+            h = np.segment;
+            worst = std::max(worst, np.distance + in_.wall_offset - in_.path.radius_on(np.segment, np.arc_length));
+        }
+        return worst;
     }
 
     const StepInputs& in_;
@@ -194,7 +222,8 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
     if (body_samples.size() < 1) throw std::invalid_argument("need at least one body sample");
 
     const Eigen::Index K = actions.rows();
-    StepEvaluation out{Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K)};
+    StepEvaluation out{Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K),
+                       Eigen::VectorXd(has_wall() ? K : 0)};
     // Preparing the prefix builds the path's clearance index on its first
     // dense query (once, std::call_once), here, before any worker thread starts.
     const StepInputs in{chain_,
@@ -208,7 +237,8 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
                         path_->point(target_arc),
                         1.0 / chain_.bending_stiffness(),
                         1.0 / static_cast<double>(body_samples.size()),
-                        path_->prepare(target_arc)};
+                        path_->prepare(target_arc),
+                        wall_offset_};
 
     auto run_chunk = [&](Eigen::Index begin, Eigen::Index end) {
         CandidateBlock block(in);

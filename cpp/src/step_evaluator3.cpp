@@ -47,6 +47,16 @@ StepEvaluator3::StepEvaluator3(ArcChain chain, std::shared_ptr<const Polyline3> 
     if (!std::isfinite(gamma_) || gamma_ < 0.0) throw std::invalid_argument("gamma must be finite and >= 0");
 }
 
+void StepEvaluator3::set_wall_offset(double offset) {
+    if (std::isnan(offset)) {
+        wall_offset_ = offset;
+        return;
+    }
+    if (!std::isfinite(offset) || offset < 0.0) throw std::invalid_argument("wall offset must be finite and >= 0");
+    if (!path_->has_radii()) throw std::invalid_argument("a wall offset needs a path with radii");
+    wall_offset_ = offset;
+}
+
 namespace {
 
 struct StepInputs3 {
@@ -63,6 +73,7 @@ struct StepInputs3 {
     double inv_ei;
     double inv_s;
     Polyline3::Prefix prefix;
+    double wall_offset;  // NaN: no wall term
 };
 
 // As the planar CandidateBlock (step_evaluator.cpp): bodies, distances, reduce,
@@ -169,6 +180,24 @@ private:
         out.body_mean[k] = mean;
         out.body_max[k] = worst;
         out.objective[k] = tip + in_.gamma * mean;
+        if (!std::isnan(in_.wall_offset)) out.wall_excess[k] = wall_excess(r);
+    }
+
+    // Lumen clearance of slot r: max_j (b_j + offset - rho(s*_j)), with the
+    // nearest point of each sample (the distances above are the same numbers:
+    // nearest() and distances() agree to the bit); each answer is the next hint.
+    double wall_excess(int r) const {
+        const double* x = xs_.data() + r * samples_;
+        const double* y = ys_.data() + r * samples_;
+        const double* z = zs_.data() + r * samples_;
+        Eigen::Index h = hints_[r];
+        double worst = -std::numeric_limits<double>::infinity();
+        for (std::size_t q = 0; q < samples_; ++q) {
+            const NearestPoint np = in_.path.nearest(Vec3(x[q], y[q], z[q]), in_.target_arc, h);
+            h = np.segment;
+            worst = std::max(worst, np.distance + in_.wall_offset - in_.path.radius_on(np.segment, np.arc_length));
+        }
+        return worst;
     }
 
     const StepInputs3& in_;
@@ -191,7 +220,8 @@ StepEvaluation StepEvaluator3::evaluate(const StepState3& state, double target_a
     if (body_samples.size() < 1) throw std::invalid_argument("need at least one body sample");
 
     const Eigen::Index K = actions.rows();
-    StepEvaluation out{Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K)};
+    StepEvaluation out{Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K),
+                       Eigen::VectorXd(has_wall() ? K : 0)};
     // Preparing the prefix builds a planar path's clearance index on its first
     // dense query (once), here, before any worker thread starts.
     const StepInputs3 in{chain_,
@@ -206,7 +236,8 @@ StepEvaluation StepEvaluator3::evaluate(const StepState3& state, double target_a
                          path_->point(target_arc),
                          1.0 / chain_.bending_stiffness(),
                          1.0 / static_cast<double>(body_samples.size()),
-                         path_->prepare(target_arc)};
+                         path_->prepare(target_arc),
+                        wall_offset_};
 
     auto run_chunk = [&](Eigen::Index begin, Eigen::Index end) {
         CandidateBlock3 block(in);

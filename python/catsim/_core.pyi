@@ -96,9 +96,18 @@ class Polyline:
     ----------
     vertices : ndarray of float64, shape (N, 2)
         N >= 2 finite vertices, no two consecutive ones equal.
+    radii : ndarray of float64, shape (N,), optional
+        Lumen radius per vertex (m), finite and >= 0 (method.md section 8): linear in
+        arc length between vertices.
     """
 
-    def __init__(self, vertices: _F64) -> None: ...
+    def __init__(self, vertices: _F64, radii: _F64 | None = None) -> None: ...
+    @property
+    def radii(self) -> _F64 | None:
+        """Lumen radius per vertex (m), or None."""
+    def radius_at(self, s: _F64) -> _F64:
+        """Lumen radius (m) at arc lengths s, linear between vertices, clamped to
+        [0, length]. ValueError without radii."""
     @property
     def length(self) -> float:
         """Total arc length in m."""
@@ -149,9 +158,20 @@ class Polyline3:
         vertices (those within 2 cm past the first vertex off the first segment's
         line), oriented towards +z (else +y, +x); for a path in a plane z = const
         exactly the planar embedding e1 = (-t_y, t_x, 0), e2 = (0, 0, 1).
+    radii : ndarray of float64, shape (N,), optional
+        Lumen radius per vertex (m), finite and >= 0 (method.md section 8): linear in
+        arc length between vertices.
     """
 
-    def __init__(self, vertices: _F64, reference_normal: _F64 | None = None) -> None: ...
+    def __init__(
+        self, vertices: _F64, reference_normal: _F64 | None = None, radii: _F64 | None = None
+    ) -> None: ...
+    @property
+    def radii(self) -> _F64 | None:
+        """Lumen radius per vertex (m), or None."""
+    def radius_at(self, s: _F64) -> _F64:
+        """Lumen radius (m) at arc lengths s, linear between vertices, clamped to
+        [0, length]. ValueError without radii."""
     @property
     def length(self) -> float:
         """Total arc length in m."""
@@ -200,6 +220,12 @@ class StepEvaluator3:
         frame is the path's at the nearest point of the prefix, turned by the roll.
     roll : bool
         Whether actions carry the roll change droll (an (n + 2)-th column).
+    wall_offset : float, optional
+        Lumen clearance (method.md section 8): catheter radius + margin (m), finite
+        and >= 0, on a path with radii. ``evaluate`` then also returns
+        ``"wall_excess"`` = max_j (b_j + wall_offset - rho(s*_j)), s*_j the arc
+        length of the nearest point of the prefix to sample j (of equally near
+        points, the one on the lowest-index segment).
     """
 
     def __init__(
@@ -209,7 +235,11 @@ class StepEvaluator3:
         gamma: float = 1.0,
         base_motion: Literal["rail", "straight"] = "rail",
         roll: bool = False,
+        wall_offset: float | None = None,
     ) -> None: ...
+    @property
+    def wall_offset(self) -> float | None:
+        """Catheter radius + margin (m) of the wall term, or None."""
     @property
     def gamma(self) -> float: ...
     @property
@@ -270,6 +300,12 @@ class StepEvaluator:
         ``"rail"``: the base moves to the path point and tangent at d + dd.
         ``"straight"`` (P 8): the base moves by dd along its heading; its new heading
         is the path tangent at the nearest point of the prefix [0, target_arc].
+    wall_offset : float, optional
+        Lumen clearance (method.md section 8): catheter radius + margin (m), finite
+        and >= 0, on a path with radii. ``evaluate`` then also returns
+        ``"wall_excess"`` = max_j (b_j + wall_offset - rho(s*_j)), s*_j the arc
+        length of the nearest point of the prefix to sample j (of equally near
+        points, the one on the lowest-index segment).
     """
 
     def __init__(
@@ -278,7 +314,11 @@ class StepEvaluator:
         path: Polyline,
         gamma: float = 1.0,
         base_motion: Literal["rail", "straight"] = "rail",
+        wall_offset: float | None = None,
     ) -> None: ...
+    @property
+    def wall_offset(self) -> float | None:
+        """Catheter radius + margin (m) of the wall term, or None."""
     @property
     def gamma(self) -> float:
         """Weight of d_body_mean in the objective."""

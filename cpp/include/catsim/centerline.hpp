@@ -70,6 +70,17 @@ public:
     const Points2d& vertices() const { return vertices_; }
     const Eigen::VectorXd& arc_lengths() const { return arc_lengths_; }
 
+    // Lumen radius per vertex (method.md section 8), linear in arc length
+    // between vertices; none (empty) unless set. set_radii: n_vertices values,
+    // finite and >= 0, else std::invalid_argument. Set it before sharing the
+    // polyline (it is read without locks by concurrent evaluations).
+    void set_radii(Eigen::VectorXd radii);
+    bool has_radii() const { return radii_.size() > 0; }
+    const Eigen::VectorXd& radii() const { return radii_; }
+    // Radius at arc length s of segment k (s clamped to it); at s, clamped to [0, length].
+    double radius_on(Eigen::Index k, double s) const;
+    double radius(double s) const { return radius_on(segment_of(s), s); }
+
     // Segment holding arc length s: arc_lengths[k] < s <= arc_lengths[k+1],
     // clamped to the first / last segment outside [0, length].
     Eigen::Index segment_of(double s) const;
@@ -179,6 +190,7 @@ private:
     Points2d directions_;  // unit direction of each segment
     Eigen::VectorXd segment_lengths_;
     Eigen::VectorXd arc_lengths_;
+    Eigen::VectorXd radii_;  // per vertex, empty when none
     std::vector<Node> nodes_;
     std::vector<std::int32_t> leaf_of_;  // leaf node holding each segment
     // Arc-length buckets of dense polylines: bucket b starts in segment bucket_segment_[b].

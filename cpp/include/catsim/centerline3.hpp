@@ -62,6 +62,13 @@ public:
     // Whether every vertex has the same z (the planar fast path is in use).
     bool is_planar_z() const { return static_cast<bool>(planar_); }
 
+    // Lumen radius per vertex, as Polyline::set_radii / radius_on / radius.
+    void set_radii(Eigen::VectorXd radii);
+    bool has_radii() const { return radii_.size() > 0; }
+    const Eigen::VectorXd& radii() const { return radii_; }
+    double radius_on(Eigen::Index k, double s) const;
+    double radius(double s) const { return radius_on(segment_of(s), s); }
+
     // As Polyline: arc_lengths[k] < s <= arc_lengths[k+1], clamped to the end segments.
     Eigen::Index segment_of(double s) const;
     Vec3 point(double s) const;
@@ -120,6 +127,7 @@ private:
     Points3d directions_;
     Eigen::VectorXd segment_lengths_;
     Eigen::VectorXd arc_lengths_;
+    Eigen::VectorXd radii_;  // per vertex, empty when none
     std::vector<Mat3> frames_;  // per segment
     std::unique_ptr<detail::SegmentHierarchy<3>> hierarchy_;
     std::unique_ptr<Polyline> planar_;  // the (x, y) polyline when every z is equal

@@ -6,6 +6,8 @@
 // candidate in one call. All lengths in metres, moments in N*m.
 #pragma once
 
+#include <cmath>
+#include <limits>
 #include <memory>
 
 #include "catsim/arc_chain.hpp"
@@ -29,6 +31,11 @@ struct StepEvaluation {
     Eigen::VectorXd tip_distance;
     Eigen::VectorXd body_mean;
     Eigen::VectorXd body_max;
+    // Lumen clearance (method.md section 8), only when the evaluator has a wall
+    // offset: w = max_j (b_j + offset - rho(s*_j)), s*_j the arc length of the
+    // nearest point of the prefix to sample j (Polyline::nearest: of several
+    // equally near points, the one on the lowest-index segment). Else empty.
+    Eigen::VectorXd wall_excess;
 };
 
 struct ActionBounds {
@@ -54,6 +61,12 @@ public:
     double gamma() const { return gamma_; }
     BaseMotion base_motion() const { return motion_; }
 
+    // Lumen clearance: offset = catheter radius + margin (m), finite and >= 0;
+    // the path must have radii (std::invalid_argument otherwise). NaN: off.
+    void set_wall_offset(double offset);
+    bool has_wall() const { return !std::isnan(wall_offset_); }
+    double wall_offset() const { return wall_offset_; }
+
     // body_samples: S arc lengths in (0, length] measured from the base.
     // actions: (K, n + 1). Candidates are independent, so the batch is split
     // into n_threads contiguous chunks; results do not depend on n_threads.
@@ -66,6 +79,7 @@ private:
     std::shared_ptr<const Polyline> path_;
     double gamma_;
     BaseMotion motion_;
+    double wall_offset_ = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace catsim

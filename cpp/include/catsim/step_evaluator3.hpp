@@ -49,6 +49,11 @@ public:
     bool roll() const { return roll_; }
     int n_variables() const { return chain_.n_sections() + (roll_ ? 2 : 1); }
 
+    // Lumen clearance, as StepEvaluator::set_wall_offset (StepEvaluation::wall_excess).
+    void set_wall_offset(double offset);
+    bool has_wall() const { return !std::isnan(wall_offset_); }
+    double wall_offset() const { return wall_offset_; }
+
     // actions: (K, n_variables()). As StepEvaluator::evaluate; results do not
     // depend on n_threads.
     StepEvaluation evaluate(const StepState3& state, double target_arc,
@@ -61,6 +66,7 @@ private:
     double gamma_;
     BaseMotion motion_;
     bool roll_;
+    double wall_offset_ = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace catsim
