@@ -49,9 +49,18 @@ class Centerline:
         3D only: e1 of the start frame is this vector projected orthogonal to the
         first tangent (default: the left normal of the best-fit plane of the first
         centimetres; for a path in a plane z = const exactly the 2D embedding).
+    radii : array_like, shape (N,), optional
+        Lumen radius at each vertex in cm, finite and >= 0 (method.md section 8):
+        linear in arc length between vertices. The extended path
+        (:meth:`with_access`) gives the access vessel the first radius.
     """
 
-    def __init__(self, points: ArrayLike, reference_normal: ArrayLike | None = None) -> None:
+    def __init__(
+        self,
+        points: ArrayLike,
+        reference_normal: ArrayLike | None = None,
+        radii: ArrayLike | None = None,
+    ) -> None:
         want = "points must have shape (N, 2) or (N, 3), got"
         try:
             pts = finite_array(points, "points", (None, None))
@@ -70,6 +79,16 @@ class Centerline:
             )
         self.points: NDArray[np.float64] = pts
         self.points.flags.writeable = False
+        #: Lumen radius per vertex in cm, or None.
+        self.radii: NDArray[np.float64] | None = None
+        if radii is not None:
+            rad = finite_array(radii, "radii", (pts.shape[0],))
+            bad = np.flatnonzero(rad < 0.0)
+            if bad.size:
+                raise ValueError(f"radii[{bad[0]}] must be >= 0 cm, got {rad[bad[0]]!r}")
+            rad.flags.writeable = False
+            self.radii = rad
+        radii_m = None if self.radii is None else np.asarray(cm_to_m(self.radii))
         #: 2 or 3.
         self.dim: int = int(pts.shape[1])
         self._path: _core.Polyline | _core.Polyline3
@@ -78,13 +97,13 @@ class Centerline:
                 raise ValueError(
                     "reference_normal applies to 3D centerlines; this one has (N, 2) points"
                 )
-            self._path = _core.Polyline(np.asarray(cm_to_m(pts)))
+            self._path = _core.Polyline(np.asarray(cm_to_m(pts)), radii_m)
         else:
             normal = None
             if reference_normal is not None:
                 normal = finite_array(reference_normal, "reference_normal", (3,))
             try:
-                self._path = _core.Polyline3(np.asarray(cm_to_m(pts)), normal)
+                self._path = _core.Polyline3(np.asarray(cm_to_m(pts)), normal, radii_m)
             except ValueError as exc:
                 raise ValueError(f"points: {exc}") from None
         self.arc_lengths: NDArray[np.float64] = np.asarray(m_to_cm(self._path.arc_lengths))
@@ -104,7 +123,9 @@ class Centerline:
         """This centerline in 3D: the z = 0 embedding of a 2D one (built once), or
         itself when it is 3D already."""
         if self._as_3d is None:
-            self._as_3d = Centerline(np.column_stack([self.points, np.zeros(len(self.points))]))
+            self._as_3d = Centerline(
+                np.column_stack([self.points, np.zeros(len(self.points))]), radii=self.radii
+            )
         return self._as_3d
 
     def frame(self, s: ArrayLike) -> NDArray[np.float64]:
@@ -168,6 +189,15 @@ class Centerline:
         out = self._path.nearest_arc_length(np.asarray(cm_to_m(pts)), float(cm_to_m(limit)))
         return np.asarray(m_to_cm(out))
 
+    def radius(self, s: ArrayLike) -> NDArray[np.float64] | float:
+        """Lumen radius (cm) at arc length(s) ``s`` in cm, linear between vertices and
+        clamped to [0, length]; a float for a scalar. Needs radii."""
+        if self.radii is None:
+            raise ValueError("this centerline has no radii")
+        arc, scalar = self._arc(s)
+        out = np.asarray(m_to_cm(self._path.radius_at(np.asarray(cm_to_m(arc)))))
+        return float(out[0]) if scalar else out
+
     def with_access(self, access_length: float) -> Centerline:
         """The extended path of method.md section 2: a straight access vessel of
         ``access_length`` cm laid before the start along the initial tangent.
@@ -184,7 +214,8 @@ class Centerline:
             planar = self.dim == 2 or bool(self._path.is_planar_z)  # type: ignore[union-attr]
             # (A path in a plane z = const takes the exact 2D embedding by default.)
             normal = None if planar else self.frame(0.0)[:, 0]
-            self._extended[access] = Centerline(points, normal)
+            radii = None if self.radii is None else np.concatenate([self.radii[:1], self.radii])
+            self._extended[access] = Centerline(points, normal, radii)
         return self._extended[access]
 
     @staticmethod

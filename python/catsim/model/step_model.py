@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from catsim import _core
-from catsim._checks import flag
+from catsim._checks import finite_scalar, flag
 from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.units import CM_PER_METRE, cm_to_m, m_to_cm
@@ -32,14 +32,26 @@ class StepModel:
         Weight of the insertion term in the objective (method.md section 3).
     base_motion : str
         ``"rail"`` (the base slides along the path) or ``"straight"``.
+    wall_offset : float, optional
+        Lumen clearance (method.md section 8): catheter radius + margin in cm. The
+        path must carry radii; :meth:`evaluate` then also returns ``wall_excess``.
     """
 
     def __init__(
-        self, catheter: Catheter, path: Centerline, gamma: float, base_motion: str
+        self,
+        catheter: Catheter,
+        path: Centerline,
+        gamma: float,
+        base_motion: str,
+        wall_offset: float | None = None,
     ) -> None:
         self.n_actuators = catheter.n_actuators
         self._evaluator = _core.StepEvaluator(
-            catheter.core_chain, path.core_polyline, float(gamma), base_motion
+            catheter.core_chain,
+            path.core_polyline,
+            float(gamma),
+            base_motion,
+            _wall_offset_m(path, wall_offset),
         )
 
     def evaluate(
@@ -74,7 +86,8 @@ class StepModel:
         Returns
         -------
         dict of (K,) arrays
-            ``objective``, ``d_tip``, ``d_body_mean``, ``d_body_max``, in cm.
+            ``objective``, ``d_tip``, ``d_body_mean``, ``d_body_max`` and, with a
+            wall offset, ``wall_excess`` = max_j (b_j + r + m - rho(s*_j)), in cm.
         """
         n = self.n_actuators
         u = np.array(actions, dtype=np.float64, order="C", copy=True)
@@ -115,6 +128,18 @@ class StepModel:
         return np.asarray(m_to_cm(base_m)), float(new_heading)
 
 
+def _wall_offset_m(path: Centerline, wall_offset: float | None) -> float | None:
+    """The wall offset (catheter radius + margin) in metres, checked: None for no wall term."""
+    if wall_offset is None:
+        return None
+    offset = finite_scalar(wall_offset, "wall_offset")
+    if offset < 0.0:
+        raise ValueError(f"wall_offset must be >= 0 cm (catheter radius + margin), got {offset!r}")
+    if path.radii is None:
+        raise ValueError("wall_offset needs a path with lumen radii (Centerline(..., radii=...))")
+    return float(cm_to_m(offset))
+
+
 def needs_3d(catheter: Catheter, centerline: Centerline, roll: bool) -> bool:
     """Whether a run needs the 3D model: a 3D centerline, a catheter that bends out of
     its plane, or roll."""
@@ -137,17 +162,30 @@ class StepModel3:
         ``"rail"`` or ``"straight"``.
     roll : bool
         Whether actions carry a roll change droll (rad) as their last column.
+    wall_offset : float, optional
+        As :class:`StepModel`: catheter radius + margin in cm, on a path with radii.
     """
 
     def __init__(
-        self, catheter: Catheter, path: Centerline, gamma: float, base_motion: str, roll: bool
+        self,
+        catheter: Catheter,
+        path: Centerline,
+        gamma: float,
+        base_motion: str,
+        roll: bool,
+        wall_offset: float | None = None,
     ) -> None:
         self.n_actuators = catheter.n_actuators
         self.roll = flag(roll, "roll")
         self.n_variables = self.n_actuators + (2 if self.roll else 1)
         self.path = path.as_3d()
         self._evaluator = _core.StepEvaluator3(
-            catheter.core_chain, self.path.core_polyline, float(gamma), base_motion, self.roll
+            catheter.core_chain,
+            self.path.core_polyline,
+            float(gamma),
+            base_motion,
+            self.roll,
+            _wall_offset_m(self.path, wall_offset),
         )
 
     def evaluate(

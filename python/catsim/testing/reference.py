@@ -507,6 +507,8 @@ def reference_evaluate(
     actions: ArrayLike,
     gamma: float = 1.0,
     base_motion: str = "rail",
+    radii: ArrayLike | None = None,
+    wall_offset: float | None = None,
 ) -> dict[str, FloatArray]:
     """Evaluate K candidate actions one at a time, as the paper's fitness function does.
 
@@ -536,11 +538,17 @@ def reference_evaluate(
         Weight of d_body_mean in the objective.
     base_motion : {"rail", "straight"}
         How the base moves (method.md section 2).
+    radii, wall_offset : array_like (N,) and float, optional
+        Lumen clearance (method.md section 8), both or neither: the lumen radius per
+        vertex (m) and the catheter radius + margin (m). Adds ``wall_excess`` =
+        max_j (b_j + wall_offset - rho(s*_j)), rho linear in arc length between
+        vertices, s*_j the foot of sample j on the first nearest segment.
 
     Returns
     -------
     dict of str to numpy.ndarray
-        ``objective``, ``d_tip``, ``d_body_mean``, ``d_body_max``, each of shape (K,).
+        ``objective``, ``d_tip``, ``d_body_mean``, ``d_body_max`` (and
+        ``wall_excess``), each of shape (K,).
     """
     st = _step(
         section_lengths, EI, vertices, moments, depth, base, heading, target_arc,
@@ -549,6 +557,9 @@ def reference_evaluate(
     n = st.lengths.size
     K = st.actions.shape[0]
     out = {key: np.empty(K) for key in ("objective", "d_tip", "d_body_mean", "d_body_max")}
+    rho = _wall_inputs(radii, wall_offset, st.path.arc.size)
+    if rho is not None:
+        out["wall_excess"] = np.empty(K)
     index, sigma = _locate(st.lengths, st.samples)
     for k in range(K):
         m = st.moments + st.actions[k, :n]
@@ -557,13 +568,31 @@ def reference_evaluate(
         )
         points, headings = _section_poses(st.lengths, st.EI, m[None, :], p0, h0)
         body = _paper_arc(points[0, index], headings[0, index], m[index], st.EI, sigma)
-        b = np.sqrt(st.prefix.project(body)[0].min(axis=-1))
+        d2, feet = st.prefix.project(body)
+        b = np.sqrt(d2.min(axis=-1))
+        if rho is not None:
+            foot = np.take_along_axis(feet, np.argmin(d2, axis=-1)[:, None], axis=-1)[:, 0]
+            wall = b + float(wall_offset) - np.interp(foot, st.path.arc, rho)  # type: ignore[arg-type]
+            out["wall_excess"][k] = wall.max()
         d_tip = float(np.hypot(*(points[0, -1] - st.target)))
         out["d_tip"][k] = d_tip
         out["d_body_mean"][k] = b.mean()
         out["d_body_max"][k] = b.max()
         out["objective"][k] = d_tip + st.gamma * b.mean()
     return out
+
+
+def _wall_inputs(
+    radii: ArrayLike | None, wall_offset: float | None, n_vertices: int
+) -> FloatArray | None:
+    """The checked radii (n_vertices,) when the wall term is on, else None."""
+    if (radii is None) != (wall_offset is None):
+        raise ValueError("radii and wall_offset go together (both or neither)")
+    if radii is None:
+        return None
+    rho = _array(radii, "radii", (n_vertices,))
+    _scalar(float(wall_offset), "wall_offset")  # type: ignore[arg-type]
+    return rho
 
 
 def reference_evaluate_batched(

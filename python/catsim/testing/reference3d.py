@@ -190,6 +190,8 @@ def reference_evaluate3(
     gamma: float = 1.0,
     base_motion: str = "rail",
     roll: bool = False,
+    radii: ArrayLike | None = None,
+    wall_offset: float | None = None,
 ) -> dict[str, FloatArray]:
     """Evaluate K candidate actions (K, n + 1) or, with ``roll``, (K, n + 2), one at a time.
 
@@ -197,7 +199,10 @@ def reference_evaluate3(
     e1 = ``start_e1``. Rail: base at arc length depth + dd with frame
     R_pt(depth + dd) Rot(z, roll_angle + droll); straight: base_point + dd t, with
     the path frame at the nearest point of the prefix [0, target_arc], rolled.
-    Returns ``objective``, ``d_tip``, ``d_body_mean``, ``d_body_max`` (K,).
+    Returns ``objective``, ``d_tip``, ``d_body_mean``, ``d_body_max`` (K,); with
+    ``radii`` (N,) and ``wall_offset`` (m; both or neither) also ``wall_excess`` =
+    max_j (b_j + wall_offset - rho(s*_j)) (method.md section 8), rho linear in arc
+    length, s*_j the foot of sample j on the first nearest segment.
     """
     lengths = np.asarray(section_lengths, dtype=np.float64)
     psi = np.asarray(directions, dtype=np.float64)
@@ -214,6 +219,11 @@ def reference_evaluate3(
     )
     samples = np.asarray(body_samples, dtype=np.float64)
     out = {key: np.empty(len(u)) for key in ("objective", "d_tip", "d_body_mean", "d_body_max")}
+    if (radii is None) != (wall_offset is None):
+        raise ValueError("radii and wall_offset go together (both or neither)")
+    rho = None if radii is None else np.asarray(radii, dtype=np.float64)
+    if rho is not None:
+        out["wall_excess"] = np.empty(len(u))
     for k, row in enumerate(u):
         dd = float(row[n])
         droll = float(row[n + 1]) if roll else 0.0
@@ -230,6 +240,10 @@ def reference_evaluate3(
         m = np.asarray(moments, dtype=np.float64) + row[:n]
         body, tip, _ = reference_shape3(lengths, EI, psi, m, samples, p0, f0)
         b = reference_prefix_distance3(v, body, float(target_arc))
+        if rho is not None:
+            feet = np.array([_nearest_arc3(v, arc, p, float(target_arc)) for p in body])
+            wall = b + float(wall_offset) - np.interp(feet, arc, rho)  # type: ignore[arg-type]
+            out["wall_excess"][k] = wall.max()
         d_tip = float(np.linalg.norm(tip - target))
         out["d_tip"][k] = d_tip
         out["d_body_mean"][k] = b.mean()
