@@ -89,6 +89,40 @@ void Polyline3::set_radii(Eigen::VectorXd radii) {
     radii_ = std::move(radii);
 }
 
+bool Polyline3::nearest_in_window(const Prefix& pre, const Vec3& p, double distance, Eigen::Index hint,
+                            NearestPoint* out) const {
+    const Eigen::Index last = pre.last_segment;
+    auto usable = [&](Eigen::Index i) { return i == last ? pre.last_length : segment_lengths_[i]; };
+    // Walk from the hint towards the foot of p: down while p projects before the
+    // segment, up while after it (one direction only), at most kWalk segments.
+    constexpr int kWalk = 64;
+    Eigen::Index i = std::clamp<Eigen::Index>(hint, 0, last);
+    int dir = 0;
+    for (int step = 0; step < kWalk; ++step) {
+        const double along = (p - vertices_.row(i).transpose()).dot(directions_.row(i).transpose());
+        if (along < 0.0 && i > 0 && dir <= 0) {
+            --i;
+            dir = -1;
+        } else if (along > usable(i) && i < last && dir >= 0) {
+            ++i;
+            dir = 1;
+        } else {
+            break;
+        }
+    }
+    // A segment there at exactly the computed distance holds a nearest point.
+    for (const Eigen::Index k : {i, i - 1, i + 1}) {
+        if (k < 0 || k > last) continue;
+        double t;
+        const double d2 = hierarchy_->segment_distance2(p, k, usable(k), &t);
+        if (std::sqrt(d2) == distance) {
+            *out = {distance, d2, arc_lengths_[k] + t, k};
+            return true;
+        }
+    }
+    return false;
+}
+
 double Polyline3::radius_on(Eigen::Index k, double s) const {
     if (!has_radii()) throw std::logic_error("this polyline has no radii");
     return detail::lumen_radius(radii_, arc_lengths_, segment_lengths_, k, s);

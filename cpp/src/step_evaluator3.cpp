@@ -183,19 +183,28 @@ private:
         if (!std::isnan(in_.wall_offset)) out.wall_excess[k] = wall_excess(r);
     }
 
-    // Lumen clearance of slot r: max_j (b_j + offset - rho(s*_j)), with the
-    // nearest point of each sample (the distances above are the same numbers:
-    // nearest() and distances() agree to the bit); each answer is the next hint.
+    // Lumen clearance of slot r: max_j (b_j + offset - rho(s*_j)), b_j the
+    // distances above. s*_j: where a short walk along the path from the previous
+    // sample's foot (moved on by the gap between the samples) ends on a segment at
+    // exactly b_j (Polyline::nearest_in_window), else nearest()'s (the
+    // lowest-index nearest segment). Either is a nearest point of the prefix.
     double wall_excess(int r) const {
         const double* x = xs_.data() + r * samples_;
         const double* y = ys_.data() + r * samples_;
         const double* z = zs_.data() + r * samples_;
+        const double* d = dist_.data() + r * samples_;
         Eigen::Index h = hints_[r];
         double worst = -std::numeric_limits<double>::infinity();
+        Vec3 previous = Vec3::Zero();
+        double previous_arc = 0.0;
         for (std::size_t q = 0; q < samples_; ++q) {
-            const NearestPoint np = in_.path.nearest(Vec3(x[q], y[q], z[q]), in_.target_arc, h);
-            h = np.segment;
-            worst = std::max(worst, np.distance + in_.wall_offset - in_.path.radius_on(np.segment, np.arc_length));
+            const Vec3 p(x[q], y[q], z[q]);
+            if (q > 0) h = in_.path.segment_of(std::min(previous_arc + (p - previous).norm(), in_.prefix.s_max));
+            NearestPoint np;
+            if (!in_.path.nearest_in_window(in_.prefix, p, d[q], h, &np)) np = in_.path.nearest(p, in_.target_arc, h);
+            previous = p;
+            previous_arc = np.arc_length;
+            worst = std::max(worst, d[q] + in_.wall_offset - in_.path.radius_on(np.segment, np.arc_length));
         }
         return worst;
     }

@@ -108,6 +108,12 @@ public:
         double end_clearance = 0.0;  // 0: points past the end take the hierarchy
     };
     Prefix prepare(double s_max) const;
+    // For the lumen clearance of runs of points: the nearest point of p on the
+    // prefix when a segment among hint - 1, hint, hint + 1 (the first in that
+    // order) is at exactly `distance` from p, as distances() computed it, so is
+    // a nearest point; false otherwise (the caller then takes nearest()).
+    bool nearest_in_window(const Prefix& prefix, const Vec2& p, double distance, Eigen::Index hint,
+                           NearestPoint* out) const;
 
     // Distances from `count` points (xs[j], ys[j]) to the prefix, written to
     // out[j]. Meant for runs of nearby points such as the samples of one

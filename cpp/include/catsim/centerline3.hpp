@@ -68,6 +68,7 @@ public:
     const Eigen::VectorXd& radii() const { return radii_; }
     double radius_on(Eigen::Index k, double s) const;
     double radius(double s) const { return radius_on(segment_of(s), s); }
+    // As Polyline::nearest_in_window (declared after Prefix below).
 
     // As Polyline: arc_lengths[k] < s <= arc_lengths[k+1], clamped to the end segments.
     Eigen::Index segment_of(double s) const;
@@ -87,6 +88,8 @@ public:
         Polyline::Prefix planar;  // the planar polyline's prefix (planar paths only)
     };
     Prefix prepare(double s_max) const;
+    bool nearest_in_window(const Prefix& prefix, const Vec3& p, double distance, Eigen::Index hint,
+                           NearestPoint* out) const;
 
     // Distances of runs of nearby points to the prefix (as Polyline::distances):
     // short prefixes scanned, longer ones searched in the hierarchy with each
