@@ -19,6 +19,7 @@ if TYPE_CHECKING:
 __all__ = [
     "SUMMARY_HEADER",
     "actuators",
+    "impassable_notes",
     "is_tty",
     "moment",
     "plain_table",
@@ -214,6 +215,22 @@ def strain_notes(
     return lines
 
 
+def impassable_notes(tracks: Mapping[int, Mapping[str, TrackResult]]) -> list[str]:
+    """One line per branch that failed without tracking because its lumen is too
+    narrow for the catheter (method.md section 8); [] when none did."""
+    seen: dict[str, str] = {}
+    for by_branch in tracks.values():
+        for b, t in by_branch.items():
+            p = None if t.failure is None else t.failure.impassable
+            if p is not None and b not in seen:
+                seen[b] = (
+                    f"branch {b}: failed (impassable) for every design: lumen radius "
+                    f"{p.radius_cm:.4g} cm <= r + m = {p.limit_cm:.4g} cm at s = "
+                    f"{p.at_cm:.4g} cm (from s = {p.start_cm:.4g} to {p.end_cm:.4g} cm); not tracked"
+                )
+    return list(seen.values())
+
+
 def print_summary(
     rows: Sequence[ActuatorSummary],
     selected: int | None,
@@ -283,13 +300,24 @@ def track_outcome(
         return head + (
             f"incomplete (interrupted), {track.steps_completed} / {track.n_targets} steps done"
         )
+    if f.impassable is not None:  # not tracked: too narrow (method.md section 8)
+        p = f.impassable
+        return head + (
+            f"failed (impassable): lumen radius {p.radius_cm:.4g} cm <= r + m = "
+            f"{p.limit_cm:.4g} cm at s = {p.at_cm:.4g} cm (narrow from s = {p.start_cm:.4g} to "
+            f"{p.end_cm:.4g} cm); not tracked"
+        )
     d_body = f.d_body_max if metric == "max" else f.d_body_mean
-    broken = ", ".join(
-        f"d_tip {_fmt(f.d_tip, '.4f')} > {tip_limit:g} cm"
-        if b == "d_tip"
-        else f"d_body ({metric}) {_fmt(d_body, '.4f')} > {body_limit:g} cm"
-        for b in f.broken
-    )
+
+    def words(b: str) -> str:
+        if b == "d_tip":
+            return f"d_tip {_fmt(f.d_tip, '.4f')} > {tip_limit:g} cm"
+        if b == "d_wall":
+            wall = math.nan if f.wall_excess is None else f.wall_excess
+            return f"d_wall (lumen clearance) {_fmt(wall, '.4f')} > 0 cm"
+        return f"d_body ({metric}) {_fmt(d_body, '.4f')} > {body_limit:g} cm"
+
+    broken = ", ".join(words(b) for b in f.broken)
     return (
         head + f"failed at step {f.step} of {track.n_targets} (target at s = "
         f"{f.target_arc:.3f} cm): best d_tip = {_fmt(f.d_tip, '.4f')} cm, "

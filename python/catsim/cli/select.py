@@ -203,6 +203,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         title=f"{scenario.name}: actuator selection",
         done={d: len(result.tracks.get(d, {})) for d in designs},
     )
+    for line in render.impassable_notes(result.tracks):
+        print(line, file=sys.stdout)
     status = stop_status(result.stopped_by)
     if status is not None:
         reason = "interrupted" if status != EXIT_WORKER_LOST else result.stopped_by

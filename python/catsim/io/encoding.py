@@ -181,12 +181,16 @@ def record_to_dict(record: Any) -> dict[str, Any]:
     """A record dataclass as a JSON-ready dict with its field names.
 
     Fields marked ``only_3d`` are left out of a record that is not 3D (one with an
-    ``is_3d`` that is False).
+    ``is_3d`` that is False), and fields marked ``only_lumen`` when they are None
+    (a run without the lumen clearance).
     """
     out = strict_json(dataclasses.asdict(record))
     if not getattr(record, "is_3d", True):
         for name in _only_3d(type(record)):
             out.pop(name, None)
+    for f in dataclasses.fields(record):  # lumen-clearance fields of other runs
+        if f.metadata.get("only_lumen") and out.get(f.name, 0) is None:
+            del out[f.name]
     return out
 
 
@@ -242,6 +246,12 @@ def track_to_dict(
     fields["steps"] = [record_to_dict(s) for s in track.steps]
     if track.pattern == "planar" and not any(track.bending_directions_deg):
         del fields["pattern"], fields["bending_directions_deg"]
+    if track.clearance == "fixed":  # files of runs without the lumen clearance stay as they were
+        del fields["clearance"]
+    if fields["failure"] is not None:
+        for key in ("wall_excess", "impassable"):
+            if fields["failure"][key] is None:
+                del fields["failure"][key]
     return strict_json({**fields, **derived})
 
 

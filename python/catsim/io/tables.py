@@ -92,12 +92,16 @@ def _unit_suffix(name: str) -> str:
 _FRAME_COLUMNS = [f"{r}{c}" for r in "123" for c in "123"]
 
 
-def _plan_columns(n_actuators: int, dim: int = 2) -> list[tuple[str, Callable[[StepRecord], Any]]]:
+def _plan_columns(
+    n_actuators: int, dim: int = 2, lumen: bool = False
+) -> list[tuple[str, Callable[[StepRecord], Any]]]:
     """(column, value) per plan column, from the fields of :class:`StepRecord`."""
     hints = typing.get_type_hints(StepRecord)
     columns: list[tuple[str, Callable[[StepRecord], Any]]] = []
     for f in dataclasses.fields(StepRecord):
         if f.metadata.get("only_3d") and dim != 3:
+            continue
+        if f.metadata.get("only_lumen") and not lumen:
             continue
         get = operator.attrgetter(f.name)
         if f.name in _PER_ACTUATOR:
@@ -113,10 +117,10 @@ def _plan_columns(n_actuators: int, dim: int = 2) -> list[tuple[str, Callable[[S
     return columns
 
 
-def plan_header(n_actuators: int, dim: int = 2) -> list[str]:
+def plan_header(n_actuators: int, dim: int = 2, lumen: bool = False) -> list[str]:
     """Columns of a plan CSV for ``n_actuators`` actuators in a ``dim``-D run (moments
-    in N·m, lengths in cm, roll in degrees)."""
-    return [name for name, _ in _plan_columns(int(n_actuators), int(dim))]
+    in N·m, lengths in cm, roll in degrees; ``wall_excess_cm`` with the lumen clearance)."""
+    return [name for name, _ in _plan_columns(int(n_actuators), int(dim), bool(lumen))]
 
 
 def _dim(track: TrackResult) -> int:
@@ -125,7 +129,7 @@ def _dim(track: TrackResult) -> int:
 
 def plan_rows(track: TrackResult) -> list[list[Any]]:
     """Rows of the plan CSV of ``track``, one per :class:`StepRecord`, in header order."""
-    columns = _plan_columns(track.n_actuators, _dim(track))
+    columns = _plan_columns(track.n_actuators, _dim(track), track.clearance == "lumen")
     return [[value(s) for _, value in columns] for s in track.steps]
 
 
@@ -233,7 +237,7 @@ def write_tables(
             branch_rows.append([value(track, share) for _, value in columns])
             write_csv(
                 out / plan_csv_path(n, b),
-                plan_header(track.n_actuators, _dim(track)),
+                plan_header(track.n_actuators, _dim(track), track.clearance == "lumen"),
                 plan_rows(track),
             )
     write_csv(out / BRANCHES_FILE, [name for name, _ in columns], branch_rows)

@@ -33,6 +33,7 @@ __all__ = [
     "branch_centerline",
     "motion_for",
     "roll_settings",
+    "wall_offset",
 ]
 
 
@@ -51,16 +52,29 @@ def _azimuth(t: NDArray[np.float64]) -> float:
 
 
 class PlanarMotion:
-    """The 2D catheter of method.md sections 1-3 (today's tracker, unchanged)."""
+    """The 2D catheter of method.md sections 1-3 (today's tracker, unchanged).
+
+    With ``wall_offset`` (catheter radius + margin, cm; the path carries radii) the
+    step model also measures the wall excess of the lumen clearance (``lumen``).
+    """
 
     dim = 2
     roll = False
     roll_step_max: float | None = None
 
-    def __init__(self, catheter: Catheter, path: Centerline, settings: TrackingSettings) -> None:
+    def __init__(
+        self,
+        catheter: Catheter,
+        path: Centerline,
+        settings: TrackingSettings,
+        wall_offset: float | None = None,
+    ) -> None:
         self.catheter = catheter
         self.path = path
-        self.model: Any = StepModel(catheter, path, settings.gamma, settings.base_motion)
+        self.lumen = wall_offset is not None
+        self.model: Any = StepModel(
+            catheter, path, settings.gamma, settings.base_motion, wall_offset
+        )
         self.n_actuators = catheter.n_actuators
         self.n_variables = self.n_actuators + 1
 
@@ -117,13 +131,20 @@ class SpatialMotion:
         settings: TrackingSettings,
         roll: bool,
         roll_step_max: float,
+        wall_offset: float | None = None,
     ) -> None:
         self.catheter = catheter
         self.path = path
         self.roll = bool(roll)
         self.roll_step_max = float(roll_step_max) if self.roll else None
+        self.lumen = wall_offset is not None
         self.model = StepModel3(
-            catheter, path, settings.gamma, settings.base_motion, roll=self.roll
+            catheter,
+            path,
+            settings.gamma,
+            settings.base_motion,
+            roll=self.roll,
+            wall_offset=wall_offset,
         )
         self.n_actuators = catheter.n_actuators
         self.n_variables = self.n_actuators + 1 + int(self.roll)
@@ -206,14 +227,32 @@ def motion_for(
     (the z = 0 embedding of a 2D one when the catheter or the roll needs 3D).
 
     The 3D model runs when :func:`catsim.model.needs_3d` says so: a 3D centerline, a
-    catheter that bends out of its plane, or roll.
+    catheter that bends out of its plane, or roll. The body constraint is the lumen
+    clearance (method.md section 8) when the settings ask for it or leave it to a
+    centerline with radii: the wall offset is the catheter radius + wall_margin_cm.
     """
     roll, roll_max = roll_settings(settings)
+    offset = wall_offset(catheter, centerline, settings)
     if not needs_3d(catheter, centerline, roll):
-        return PlanarMotion(catheter, centerline.with_access(catheter.length), settings), centerline
+        path2 = centerline.with_access(catheter.length)
+        return PlanarMotion(catheter, path2, settings, offset), centerline
     spatial = centerline.as_3d()
     path = spatial.with_access(catheter.length)
-    return SpatialMotion(catheter, path, settings, roll, roll_max), spatial
+    return SpatialMotion(catheter, path, settings, roll, roll_max, offset), spatial
+
+
+def wall_offset(
+    catheter: Catheter, centerline: Centerline, settings: TrackingSettings
+) -> float | None:
+    """r + m (cm) when the body constraint is the lumen clearance, else None."""
+    uses = getattr(settings, "uses_lumen", None)
+    if uses is None or not uses(centerline.radii is not None):
+        return None
+    if centerline.radii is None:
+        raise ValueError(
+            'tracking.clearance = "lumen" needs a centerline with lumen radii; this one has none'
+        )
+    return float(catheter.radius) + float(settings.wall_margin_cm)
 
 
 def branch_centerline(scenario: Scenario, branch: Branch) -> Centerline:
@@ -221,5 +260,5 @@ def branch_centerline(scenario: Scenario, branch: Branch) -> Centerline:
     ``reference_normal`` (e1 of the start frame, method.md section 7) when it sets one."""
     normal = getattr(scenario.vessel, "reference_normal", None)
     if normal is None or np.shape(branch.points)[-1] != 3:
-        return Centerline(branch.points)
-    return Centerline(branch.points, reference_normal=normal)  # type: ignore[call-arg]
+        return Centerline(branch.points, radii=branch.radius_cm)
+    return Centerline(branch.points, reference_normal=normal, radii=branch.radius_cm)

@@ -28,6 +28,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ActuatorSummary",
     "Design",
+    "Impassable",
     "SelectionResult",
     "StepFailure",
     "StepRecord",
@@ -99,6 +100,10 @@ class StepRecord:
     )
     roll_deg: float = field(default=0.0, kw_only=True, metadata={"only_3d": True})
     roll_change_deg: float = field(default=0.0, kw_only=True, metadata={"only_3d": True})
+    #: Lumen clearance runs only (method.md section 8): the wall excess
+    #: w = max_j (b_j + r + m - rho(s*_j)) of the applied action (cm, <= 0); None
+    #: otherwise, and then left out of the files.
+    wall_excess: float | None = field(default=None, kw_only=True, metadata={"only_lumen": True})
 
     @property
     def is_3d(self) -> bool:
@@ -107,18 +112,48 @@ class StepRecord:
 
 
 @dataclass(frozen=True)
+class Impassable:
+    """Where a branch is too narrow for the catheter (method.md section 8): the
+    narrowest vertex of the first run on the path to the last target where the
+    lumen radius rho <= r + m (arc lengths along the branch centerline, cm)."""
+
+    start_cm: float  # where the run starts
+    end_cm: float  # where it ends
+    at_cm: float  # its narrowest vertex
+    radius_cm: float  # the lumen radius there
+    limit_cm: float  # r + m
+
+
+@dataclass(frozen=True)
 class StepFailure:
-    """Why a trajectory stopped: the best the optimiser found at the failing step."""
+    """Why a trajectory stopped: the best the optimiser found at the failing step.
+
+    ``broken`` names the constraints the best action broke: ``"d_tip"``, and
+    ``"d_body"`` or, with the lumen clearance, ``"d_wall"`` (its ``wall_excess``,
+    cm, is then recorded). A branch too narrow for the catheter fails before any
+    step: ``step`` 0, ``broken`` ``("impassable",)``, and ``impassable`` says where;
+    its distances are NaN and nothing was evaluated.
+    """
 
     step: int
     target_arc: float
     d_tip: float
     d_body_mean: float
     d_body_max: float
-    broken: tuple[str, ...]  # subset of the constraint names ("d_tip", "d_body")
+    broken: tuple[str, ...]  # subset of the constraint names ("d_tip", "d_body" / "d_wall")
     action: tuple[float, ...]
     evaluations: int
     time_s: float
+    wall_excess: float | None = field(default=None, kw_only=True)
+    impassable: Impassable | None = field(default=None, kw_only=True)
+
+    @staticmethod
+    def from_impassable(part: Impassable) -> StepFailure:
+        """The failure of a branch that is not tracked because it is too narrow."""
+        nan = math.nan
+        return StepFailure(
+            0, part.at_cm, nan, nan, nan, ("impassable",), (), 0, 0.0, impassable=part
+        )
 
 
 @dataclass
@@ -139,6 +174,9 @@ class TrackResult:
     interrupted: bool = False
     pattern: str = PLANAR
     bending_directions_deg: tuple[float, ...] = ()
+    #: The body constraint: "fixed" (d_body <= body_threshold_cm) or "lumen"
+    #: (method.md section 8; the records then carry the wall excess).
+    clearance: str = "fixed"
 
     def __post_init__(self) -> None:
         if not self.bending_directions_deg:  # files of planar runs leave them out

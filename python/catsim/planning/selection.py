@@ -33,7 +33,14 @@ from catsim.planning.designs import (
     scenario_patterns,
 )
 from catsim.planning.process_guard import Terminated
-from catsim.planning.records import ActuatorSummary, SelectionResult, StepRecord, TrackResult
+from catsim.planning.records import (
+    ActuatorSummary,
+    Impassable,
+    SelectionResult,
+    StepFailure,
+    StepRecord,
+    TrackResult,
+)
 from catsim.planning.runners import WorkerLostError, run_pool, run_serial
 from catsim.planning.walk import GroupOutcome, Task, WalkContext, unit_key
 
@@ -64,8 +71,10 @@ class Assembler:
         on_unit: Callable[[GroupOutcome], Any] | None,
         finished: Mapping[str, GroupOutcome],
         directions: Mapping[Design, tuple[float, ...]] | None = None,
+        clearance: str = "fixed",
     ) -> None:
         self.result = result
+        self.clearance = clearance
         self.directions = directions or {}
         self.n_targets = n_targets
         self.on_progress = on_progress
@@ -108,6 +117,7 @@ class Assembler:
                     out.failure,
                     pattern=design.pattern,
                     bending_directions_deg=self.directions.get(design, ()),
+                    clearance=self.clearance,
                 )
                 shares[ids[b]] = float(sum(share))
             if self.on_progress is not None:
@@ -117,6 +127,48 @@ class Assembler:
             self.prefix[(out.n, child)] = (records, share)
         for sub in out.solved:
             self.add(sub, (records, share))
+
+    def impassable(self, designs: Sequence[Design], blocked: Mapping[int, Impassable]) -> None:
+        """Record the branches too narrow for the catheter as failed, untracked."""
+        ids = self.result.branch_ids
+        for d in designs:
+            design = Design(d)
+            for b, part in blocked.items():
+                self.result.tracks.setdefault(d, {})[ids[b]] = TrackResult(
+                    ids[b],
+                    int(design),
+                    self.n_targets[b],
+                    [],
+                    StepFailure.from_impassable(part),
+                    pattern=design.pattern,
+                    bending_directions_deg=self.directions.get(design, ()),
+                    clearance=self.clearance,
+                )
+                self.result.time_share_s.setdefault(d, {})[ids[b]] = 0.0
+            if blocked and self.on_progress is not None:
+                self.on_progress(d, len(blocked))
+
+
+def impassable_branches(scenario: Scenario, last_targets: Sequence[float]) -> dict[int, Impassable]:
+    """Branches (by index) where the lumen radius rho <= r + m somewhere on the path to
+    their last target (method.md section 8), with the first such run; empty unless
+    the body constraint is the lumen clearance.
+
+    ``last_targets`` are the arc lengths (cm) of each branch's last target.
+    """
+    from catsim.vessels.network_vessel import impassable_parts
+
+    if not scenario.uses_lumen:
+        return {}
+    r, m = scenario.catheter.radius_cm, scenario.tracking.wall_margin_cm
+    index = {b.id: k for k, b in enumerate(scenario.vessel.branches)}
+    out: dict[int, Impassable] = {}
+    for part in impassable_parts(scenario.vessel, r, m):
+        k = index[part.branch]
+        if k in out or part.start_cm > last_targets[k]:
+            continue  # a later run, or one past the last target
+        out[k] = Impassable(part.start_cm, part.end_cm, part.at_cm, part.radius_cm, r + m)
+    return out
 
 
 def _check_counts(actuator_counts: Sequence[int] | None, scenario: Scenario) -> tuple[int, ...]:
@@ -233,13 +285,21 @@ def select(
     branches = scenario.vessel.branches
     # The number of targets of a branch depends on its geometry and spacing, not on
     # the design; building the first design's trackers also checks that it can run.
-    n_targets = [ctx.tracker(designs[0], b).n_targets for b in range(len(branches))]
-    assembler = Assembler(result, n_targets, on_progress, on_unit, finished or {}, directions)
+    trackers = [ctx.tracker(designs[0], b) for b in range(len(branches))]
+    n_targets = [t.n_targets for t in trackers]
+    clearance = "lumen" if scenario.uses_lumen else "fixed"
+    assembler = Assembler(
+        result, n_targets, on_progress, on_unit, finished or {}, directions, clearance
+    )
+    # Branches too narrow for the catheter fail without tracking (method.md section 8).
+    blocked = impassable_branches(scenario, [float(t.targets[-1]) for t in trackers])
+    assembler.impassable(designs, blocked)
+    passable = tuple(b for b in range(len(branches)) if b not in blocked)
 
     if shared_prefixes:
-        roots: list[Task] = [(d, tuple(range(len(branches))), None) for d in designs]
+        roots: list[Task] = [(d, passable, None) for d in designs] if passable else []
     else:
-        roots = [(d, (b,), None) for d in designs for b in range(len(branches))]
+        roots = [(d, (b,), None) for d in designs for b in passable]
     # Groups at most this large are solved depth-first in one task.
     small = max(1, len(branches) // (4 * n_workers))
     started = time.perf_counter()

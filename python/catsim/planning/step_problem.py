@@ -12,6 +12,11 @@ section 9 bound the moments after the action: |M_i| <= moment_limit_Nm and
 r |M_i| / (E I) <= strain_max, i.e. |M_i| <= strain_max E I / r; both are box
 bounds on M_i + dM_i, so they intersect the action bounds (the tighter wins) and
 no candidate outside them is ever evaluated.
+
+The body constraint is d_body <= body_threshold_cm (section 3) or, with the lumen
+clearance of method.md section 8 (a motion built with a wall offset,
+``model.lumen``), the wall excess w = max_j (b_j + r + m - rho(s*_j)) <= 0: the
+constraint columns are then ("d_tip", "d_wall") (:func:`constraint_names`).
 """
 
 from __future__ import annotations
@@ -34,9 +39,11 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CONSTRAINTS",
+    "LUMEN_CONSTRAINTS",
     "Measure",
     "body_samples",
     "constraint_distances",
+    "constraint_names",
     "moment_limit",
     "step_problem",
     "step_seed",
@@ -46,10 +53,19 @@ __all__ = [
 # The constraint names, in the order of StepProblem's constraint columns: one
 # definition, the optimizers room's.
 CONSTRAINTS = CONSTRAINT_NAMES
+#: The constraint names with the lumen clearance: the body column is the wall excess.
+LUMEN_CONSTRAINTS: tuple[str, ...] = (CONSTRAINT_NAMES[0], "d_wall")
+
+
+def constraint_names(lumen: bool) -> tuple[str, ...]:
+    """The constraint columns of a step: (d_tip, d_body), or (d_tip, d_wall) with the
+    lumen clearance."""
+    return LUMEN_CONSTRAINTS if lumen else CONSTRAINTS
+
 
 Measure = Callable[[NDArray[np.float64]], dict[str, NDArray[np.float64]]]
 """Full measurements of (K, n + 1) actions (n + 2 with roll): objective, d_tip,
-d_body_mean, d_body_max (cm)."""
+d_body_mean, d_body_max and, with the lumen clearance, wall_excess (cm)."""
 
 
 def moment_limit(settings: TrackingSettings, strain_per_moment: float) -> float:
@@ -86,15 +102,19 @@ def step_seed(seed: int, n_actuators: int, step: int) -> np.random.SeedSequence:
     return np.random.SeedSequence(entropy=int(seed), spawn_key=(int(n_actuators), int(step)))
 
 
-def thresholds(settings: TrackingSettings) -> NDArray[np.float64]:
-    """The limits of the constraints, in the order of :data:`CONSTRAINTS` (cm)."""
-    return np.array([settings.tip_threshold_cm, settings.body_threshold_cm])
+def thresholds(settings: TrackingSettings, lumen: bool = False) -> NDArray[np.float64]:
+    """The limits of the constraints, in the order of :func:`constraint_names` (cm):
+    the tip threshold, then the body threshold or, with the lumen clearance, 0."""
+    return np.array([settings.tip_threshold_cm, 0.0 if lumen else settings.body_threshold_cm])
 
 
 def constraint_distances(
-    measured: Mapping[str, NDArray[np.float64]], settings: TrackingSettings
+    measured: Mapping[str, NDArray[np.float64]], settings: TrackingSettings, lumen: bool = False
 ) -> NDArray[np.float64]:
-    """(K, 2) distances the constraints bound: d_tip and the configured body metric (cm)."""
+    """(K, 2) values the constraints bound: d_tip and the configured body metric, or
+    with the lumen clearance the wall excess (cm)."""
+    if lumen:
+        return np.column_stack([measured["d_tip"], measured["wall_excess"]])
     body_key = "d_body_max" if settings.body_metric == "max" else "d_body_mean"
     return np.column_stack([measured["d_tip"], measured[body_key]])
 
@@ -157,7 +177,8 @@ def step_problem(
         catheter_length,
         np.random.default_rng(sample_seed),
     )
-    limits = thresholds(settings)
+    lumen = bool(getattr(model, "lumen", False))
+    limits = thresholds(settings, lumen)
 
     def measure(actions: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
         return model.evaluate(state, target_arc, sigma, actions)
@@ -165,7 +186,8 @@ def step_problem(
     def evaluate(actions: NDArray[np.float64]) -> BatchEvaluation:
         r = measure(actions)
         return BatchEvaluation(
-            objective=r["objective"], constraints=constraint_distances(r, settings) - limits
+            objective=r["objective"],
+            constraints=constraint_distances(r, settings, lumen) - limits,
         )
 
     k = model.n_variables
@@ -187,6 +209,6 @@ def step_problem(
         rng=np.random.default_rng(optimizer_seed),
         max_evaluations=max_evaluations,
         hints=np.array(hints, dtype=np.float64).reshape(-1, k),
-        constraint_names=CONSTRAINTS,
+        constraint_names=constraint_names(lumen),
     )
     return problem, measure

@@ -44,6 +44,7 @@ from catsim.planning.step_problem import (
     Measure,
     body_samples,
     constraint_distances,
+    constraint_names,
     step_problem,
     step_seed,
     thresholds,
@@ -274,11 +275,13 @@ class Tracker:
         d_tip = float(full["d_tip"][0])
         d_mean = float(full["d_body_mean"][0])
         d_max = float(full["d_body_max"][0])
-        distances = constraint_distances(full, self.settings)[0]
-        limits = thresholds(self.settings)
+        lumen = self.motion.lumen
+        distances = constraint_distances(full, self.settings, lumen)[0]
+        limits = thresholds(self.settings, lumen)
+        wall = float(full["wall_excess"][0]) if lumen else None
         broken = tuple(
             name
-            for name, value, limit in zip(CONSTRAINTS, distances, limits, strict=True)
+            for name, value, limit in zip(constraint_names(lumen), distances, limits, strict=True)
             if value > limit
         )
         if broken:
@@ -292,6 +295,7 @@ class Tracker:
                 action=tuple(float(v) for v in x),
                 evaluations=int(result.evaluations) + 1,
                 time_s=elapsed,
+                wall_excess=wall,
             )
             return failure, state
         new_state = self.motion.apply(state, x, self.access + self.targets[t])
@@ -309,6 +313,7 @@ class Tracker:
             objective=float(full["objective"][0]),
             evaluations=int(result.evaluations) + 1,
             time_s=elapsed,
+            wall_excess=wall,
             **self.motion.pose(new_state, x),
         )
         return record, new_state
@@ -374,6 +379,7 @@ class Tracker:
             bending_directions_deg=tuple(
                 float(v) for v in getattr(self.catheter, "bending_directions_deg", ())
             ),
+            clearance="lumen" if self.motion.lumen else "fixed",
         )
 
     def _extend(

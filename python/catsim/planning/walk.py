@@ -105,6 +105,14 @@ class GroupOutcome:
         return unit_key(self.n, self.group)
 
 
+def _vertex_keys(branch: Any) -> np.ndarray:
+    """What a shared step needs to agree on per vertex: the point and, where the
+    branch has one, the lumen radius (the wall constraint reads it, method.md 8)."""
+    if branch.radius_cm is None:
+        return branch.points
+    return np.column_stack([branch.points, branch.radius_cm])
+
+
 def _common_vertices(branches: Sequence[np.ndarray]) -> int:
     """Number of leading vertices equal (bitwise) in every branch."""
     first = branches[0]
@@ -135,7 +143,7 @@ def run_group(
     state = rep.initial_state() if state is None else state
     records: list[StepRecord] = []
     failure: StepFailure | None = None
-    points = [b.points for b in ctx.scenario.vessel.branches]
+    points = [_vertex_keys(b) for b in ctx.scenario.vessel.branches]
     if len(group) == 1:
         alone, state = rep.run(state)
         return GroupOutcome(n, group, alone.steps, alone.failure, state, [])

@@ -63,15 +63,16 @@ def _network_lines(s: Scenario, source: dict) -> list[str]:
             f"Planarity  up to {source['out_of_plane_cm']:.4g} cm off the best-fit plane" + versus
         )
     r = s.catheter.radius_cm
-    for part in impassable_parts(s.vessel, r):
+    for part in impassable_parts(s.vessel, r, s.tracking.wall_margin_cm):
         span = (
             f"at s = {part.start_cm:.4g} cm"
             if part.start_cm == part.end_cm
             else f"from s = {part.start_cm:.4g} to {part.end_cm:.4g} cm"
         )
+        limit = r + s.tracking.wall_margin_cm
         warn.append(
             f"warning: branch {part.branch!r} is impassable for r = {_g(r)} cm: lumen radius "
-            f"<= {_g(r)} cm {span}\n             ({part.radius_cm:.4g} cm at s = "
+            f"<= {_g(limit)} cm {span}\n             ({part.radius_cm:.4g} cm at s = "
             f"{part.at_cm:.4g} cm)"
         )
     return out + ["           " + w for w in warn]
@@ -238,10 +239,17 @@ def describe(scenario: Scenario) -> str:
         f"spacing {_g(t.spacing_cm)} cm" if t.spacing_cm is not None else f"n_points = {t.n_points}"
     )
     limit = "no |M| limit" if t.moment_limit_Nm is None else f"|M| <= {_g(t.moment_limit_Nm)} N·m"
-    lines.append(
-        f"Tracking   d_tip <= {_g(t.tip_threshold_cm)} cm, d_body ({t.body_metric}) <= "
-        f"{_g(t.body_threshold_cm)} cm"
-    )
+    if s.uses_lumen:
+        r = s.catheter.radius_cm
+        lines.append(
+            f"Tracking   d_tip <= {_g(t.tip_threshold_cm)} cm, lumen clearance: every body "
+            f"sample b_j <= rho(s*_j) - r - m (r = {_g(r)} cm, m = {_g(t.wall_margin_cm)} cm)"
+        )
+    else:
+        lines.append(
+            f"Tracking   d_tip <= {_g(t.tip_threshold_cm)} cm, d_body ({t.body_metric}) <= "
+            f"{_g(t.body_threshold_cm)} cm"
+        )
     lines.append(f"           M_max = {_g(t.moment_step_max_Nm)} N·m per step, {limit}")
     lines.append(f"           {spacing} -> {nominal} nominal points per branch")
     lines.append(

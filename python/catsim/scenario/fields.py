@@ -20,6 +20,7 @@ from typing import Any
 from catsim.scenario.spec import (
     BASE_MOTIONS,
     BODY_METRICS,
+    CLEARANCES,
     MAX_ACTUATORS,
     MAX_BODY_SAMPLES,
     MAX_LENGTH_CM,
@@ -455,6 +456,24 @@ TRACKING: Schema = (
         unit="degrees",
         span=(0.0, 180.0),
         span_why="a roll beyond half a turn is the opposite roll",
+        default=OMIT,
+    ),
+    Field(
+        "clearance",
+        "choice",
+        '"lumen" (every body sample inside the lumen, less the catheter radius and '
+        'wall_margin_cm; body_metric "max" only; the default where the vessel has radii) '
+        'or "fixed" (d_body <= body_threshold_cm; the default without radii or with '
+        'body_metric = "mean")',
+        choices=CLEARANCES,
+        default=OMIT,
+    ),
+    Field(
+        "wall_margin_cm",
+        "number",
+        "safety margin m of the lumen clearance in cm, >= 0 (default 0)",
+        unit="cm",
+        sign="nonnegative",
         default=OMIT,
     ),
 )

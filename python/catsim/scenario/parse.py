@@ -253,6 +253,26 @@ def parse_optimizer(ctx: Context, data: Mapping[str, Any]) -> OptimizerSpec:
     return OptimizerSpec(name, json_ready(ctx, options, join(p, "options")))
 
 
+def check_clearance(ctx: Context, vessel: Any, tracking: TrackingSettings) -> None:
+    """The lumen clearance (method.md section 8) needs radii and the max body metric."""
+    has_radii = all(b.radius_cm is not None for b in vessel.branches)
+    if tracking.clearance == "lumen" and not has_radii:
+        raise ctx.error(
+            "tracking.clearance",
+            "needs a vessel with lumen radii (a radius per centerline vertex: radius_cm, a "
+            'radius column or MaximumInscribedSphereRadius); use clearance = "fixed" with '
+            "tracking.body_threshold_cm",
+            "lumen",
+        )
+    if tracking.clearance == "lumen" and tracking.body_metric == "mean":
+        raise ctx.error(
+            "tracking.body_metric",
+            'must be "max" with the lumen clearance (every body sample stays inside the '
+            'lumen); use clearance = "fixed" for the mean body distance',
+            "mean",
+        )
+
+
 def build_scenario(
     ctx: Context, data: Mapping[str, Any], name: str, source: Path | None
 ) -> Scenario:
@@ -278,6 +298,7 @@ def build_scenario(
             shortest,
         )
     check_catheter(ctx, catheter, tracking)
+    check_clearance(ctx, vessel, tracking)
     check_work(ctx, vessel, tracking)
     optimizer = parse_optimizer(ctx, data)
     return Scenario(

@@ -34,6 +34,7 @@ __all__ = [
     "BASE_MOTIONS",
     "BENDING_PATTERNS",
     "BODY_METRICS",
+    "CLEARANCES",
     "DEFAULT_ROLL_STEP_MAX_DEG",
     "MAX_ACTUATORS",
     "MAX_BODY_SAMPLES",
@@ -52,6 +53,7 @@ __all__ = [
     "BaseMotion",
     "BodyMetric",
     "CatheterSpec",
+    "Clearance",
     "FrozenMapping",
     "OptimizerSpec",
     "SampleScheme",
@@ -89,7 +91,11 @@ SECTION_SUM_RTOL = 1e-6
 #: Default bound on each step's roll (method.md section 7), degrees.
 DEFAULT_ROLL_STEP_MAX_DEG = 45.0
 #: Tracking keys that ``to_dict`` leaves out at their default (the 3-D additions).
-_LEFT_OUT_AT_DEFAULT = {"roll": False, "roll_step_max_deg": DEFAULT_ROLL_STEP_MAX_DEG}
+_LEFT_OUT_AT_DEFAULT = {
+    "roll": False,
+    "roll_step_max_deg": DEFAULT_ROLL_STEP_MAX_DEG,
+    "wall_margin_cm": 0.0,
+}
 
 
 class _Choice(str, Enum):
@@ -122,6 +128,13 @@ class BodyMetric(_Choice):
     MEAN = "mean"
 
 
+class Clearance(_Choice):
+    """What the body constraint bounds (method.md sections 3 and 8)."""
+
+    LUMEN = "lumen"  #: every body sample inside the lumen: b_j <= rho(s*_j) - r - m
+    FIXED = "fixed"  #: d_body <= body_threshold_cm
+
+
 class BaseMotion(_Choice):
     """How the catheter base advances between steps."""
 
@@ -132,6 +145,7 @@ class BaseMotion(_Choice):
 SAMPLE_SCHEMES = SampleScheme.values()
 BODY_METRICS = BodyMetric.values()
 BASE_MOTIONS = BaseMotion.values()
+CLEARANCES = Clearance.values()
 
 
 class FrozenMapping(Mapping[Any, Any]):
@@ -403,6 +417,15 @@ class TrackingSettings:
         action gains Δα; method.md section 7). Default False.
     roll_step_max_deg : float
         Bound on each step's |Δα| in degrees, in (0, 180]; default 45.
+    clearance : Clearance or None
+        ``"lumen"``: the body constraint is the lumen clearance of method.md section
+        8, b_j <= rho(s*_j) - r - m for every body sample (the vessel must carry
+        radii; only with ``body_metric = "max"``); ``"fixed"``: d_body <=
+        body_threshold_cm (section 3). None (the default): ``"lumen"`` where the
+        vessel has radii and the body metric is ``"max"``, else ``"fixed"``
+        (:meth:`uses_lumen`).
+    wall_margin_cm : float
+        The safety margin m of the lumen clearance (cm, >= 0; default 0).
     """
 
     tip_threshold_cm: float
@@ -419,6 +442,15 @@ class TrackingSettings:
     base_motion: BaseMotion = BaseMotion.RAIL
     roll: bool = False
     roll_step_max_deg: float = DEFAULT_ROLL_STEP_MAX_DEG
+    clearance: Clearance | None = None
+    wall_margin_cm: float = 0.0
+
+    def uses_lumen(self, has_radii: bool) -> bool:
+        """Whether the body constraint is the lumen clearance on a vessel that has
+        (``has_radii``) or has not lumen radii (method.md section 8)."""
+        if self.clearance is None:  # the mean body distance asks for a fixed threshold
+            return bool(has_radii) and self.body_metric is BodyMetric.MAX
+        return self.clearance is Clearance.LUMEN
 
     def __post_init__(self) -> None:
         if not isinstance(self.roll, (bool, np.bool_)):
@@ -431,6 +463,20 @@ class TrackingSettings:
             )
         if (self.spacing_cm is None) == (self.n_points is None):
             raise ValueError("TrackingSettings: give exactly one of spacing_cm and n_points")
+        margin = self.wall_margin_cm
+        if number_fault(margin, "nonnegative") is not None:
+            raise ValueError(
+                f"TrackingSettings: wall_margin_cm must be a number >= 0 (cm), got {margin!r}"
+            )
+        object.__setattr__(self, "wall_margin_cm", float(margin))
+        if self.clearance is not None:
+            try:
+                object.__setattr__(self, "clearance", Clearance(self.clearance))
+            except ValueError:
+                raise ValueError(
+                    f"TrackingSettings: clearance must be one of {Clearance.values()} or None, "
+                    f"got {self.clearance!r}"
+                ) from None
         # The one place the choices are validated (files check them earlier only
         # to word a friendlier message).
         for name, choice in (
@@ -529,6 +575,16 @@ class Scenario:
     optimizer: OptimizerSpec
     seed: int = 0
     vessel_spec: Mapping[str, Any] | None = None
+
+    @property
+    def has_radii(self) -> bool:
+        """Whether every branch of the vessel carries a lumen radius per vertex."""
+        return all(b.radius_cm is not None for b in self.vessel.branches)
+
+    @property
+    def uses_lumen(self) -> bool:
+        """Whether the body constraint is the lumen clearance (method.md section 8)."""
+        return self.tracking.uses_lumen(self.has_radii)
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario as loaded, JSON-serialisable (no numpy), for results.json.
