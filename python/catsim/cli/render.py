@@ -226,7 +226,8 @@ def impassable_notes(tracks: Mapping[int, Mapping[str, TrackResult]]) -> list[st
                 seen[b] = (
                     f"branch {b}: failed (impassable) for every design: lumen radius "
                     f"{p.radius_cm:.4g} cm <= r + m = {p.limit_cm:.4g} cm at s = "
-                    f"{p.at_cm:.4g} cm (from s = {p.start_cm:.4g} to {p.end_cm:.4g} cm); not tracked"
+                    f"{p.at_cm:.4g} cm (from s = {p.start_cm:.4g} to {p.end_cm:.4g} cm); "
+                    "not tracked"
                 )
     return list(seen.values())
 
