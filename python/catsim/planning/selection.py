@@ -22,6 +22,8 @@ import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from catsim._checks import flag, integer, optional_integer
 from catsim.optimizers import OptimizerChoice, resolve_optimizer
 from catsim.planning.designs import (
@@ -168,6 +170,16 @@ def impassable_branches(scenario: Scenario, last_targets: Sequence[float]) -> di
         if k in out or part.start_cm > last_targets[k]:
             continue  # a later run, or one past the last target
         out[k] = Impassable(part.start_cm, part.end_cm, part.at_cm, part.radius_cm, r + m)
+    # rho is linear between vertices: it may fall to r + m between the last vertex
+    # before the last target and the target itself.
+    for k, b in enumerate(scenario.vessel.branches):
+        if k in out or b.radius_cm is None:
+            continue
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(b.points, axis=0), axis=1))])
+        at = float(last_targets[k])
+        rho = float(np.interp(at, s, b.radius_cm))
+        if rho <= r + m:
+            out[k] = Impassable(at, at, at, rho, r + m)
     return out
 
 
