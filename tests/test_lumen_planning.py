@@ -165,3 +165,38 @@ def test_a_wide_enough_branch_is_not_impassable() -> None:
         0: Impassable(7.79, 7.79, 7.79, pytest.approx(0.5 - 0.045 * 7.79), pytest.approx(0.15))
     }
     assert impassable_branches(narrow, [7.9])[0].start_cm == pytest.approx(7.8)
+
+
+def test_records_keep_the_wall_excess_and_other_runs_files_stay_as_they_were() -> None:
+    from catsim.io.encoding import track_from_dict, track_to_dict
+    from catsim.io.tables import plan_header, plan_rows
+
+    scenario = scenario_from_dict(tube(taper=0.045), name="narrow")
+    tracker = Tracker.from_scenario(scenario, 1, scenario.vessel.branches[0], WarmStart())
+    lumen = tracker.new_result()
+    state = TrackState(np.zeros(1), 0.0, np.array([-L, 0.1]), 0.0)
+    record, _ = tracker.step(state)
+    assert isinstance(record, StepRecord) and record.wall_excess is not None
+    lumen.add(record)
+    lumen.add(StepFailure.from_impassable(Impassable(7.8, 10.0, 10.0, 0.05, 0.15)))
+    data = track_to_dict(lumen)
+    assert data["clearance"] == "lumen"
+    assert data["steps"][0]["wall_excess"] == record.wall_excess
+    assert data["failure"]["impassable"]["at_cm"] == 10.0
+    back = track_from_dict(data)
+    assert back.steps == lumen.steps and back.failure == lumen.failure
+    assert "wall_excess_cm" in plan_header(1, 2, lumen=True)
+    assert plan_rows(lumen)[0][-1] == record.wall_excess
+
+    fixed = Tracker.from_scenario(
+        scenario_from_dict(tube(radii=False), name="plain"),
+        1,
+        "main",
+        WarmStart(),
+    )
+    plain = fixed.new_result()
+    out, _ = fixed.step(state)
+    plain.add(out)
+    data = track_to_dict(plain)
+    assert "clearance" not in data and "wall_excess" not in data["steps"][0]
+    assert "wall_excess_cm" not in plan_header(1, 2)

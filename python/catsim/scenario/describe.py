@@ -241,9 +241,10 @@ def describe(scenario: Scenario) -> str:
     limit = "no |M| limit" if t.moment_limit_Nm is None else f"|M| <= {_g(t.moment_limit_Nm)} N·m"
     if s.uses_lumen:
         r = s.catheter.radius_cm
+        lines.append(f"Tracking   d_tip <= {_g(t.tip_threshold_cm)} cm, lumen clearance:")
         lines.append(
-            f"Tracking   d_tip <= {_g(t.tip_threshold_cm)} cm, lumen clearance: every body "
-            f"sample b_j <= rho(s*_j) - r - m (r = {_g(r)} cm, m = {_g(t.wall_margin_cm)} cm)"
+            f"           every body sample b_j <= rho(s*_j) - r - m, r = {_g(r)} cm, "
+            f"m = {_g(t.wall_margin_cm)} cm"
         )
     else:
         lines.append(
