@@ -29,6 +29,7 @@ body_threshold_cm = 0.2
 moment_step_max_Nm = 5.0
 spacing_cm = 0.5
 body_samples = 10
+clearance = "fixed"  # tracked with the fixed threshold: with "lumen" it is impassable
 [optimizer]
 name = "cobyla"
 options = {random_starts = 1}
