@@ -230,8 +230,10 @@ class StepEvaluator3:
         Lumen clearance (method.md section 8): catheter radius + margin (m), finite
         and >= 0, on a path with radii. ``evaluate`` then also returns
         ``"wall_excess"`` = max_j (b_j + wall_offset - rho(s*_j)), s*_j the arc
-        length of the nearest point of the prefix to sample j (of equally near
-        points, the one on the lowest-index segment).
+        length of a nearest point of the prefix to sample j. Of equally near points:
+        the one found by a short walk along the path from the previous sample's foot
+        (when its segment is at exactly b_j), else the one on the lowest-index segment.
+        The other keys are the same numbers with or without it.
     """
 
     def __init__(
@@ -310,8 +312,10 @@ class StepEvaluator:
         Lumen clearance (method.md section 8): catheter radius + margin (m), finite
         and >= 0, on a path with radii. ``evaluate`` then also returns
         ``"wall_excess"`` = max_j (b_j + wall_offset - rho(s*_j)), s*_j the arc
-        length of the nearest point of the prefix to sample j (of equally near
-        points, the one on the lowest-index segment).
+        length of a nearest point of the prefix to sample j. Of equally near points:
+        the one found by a short walk along the path from the previous sample's foot
+        (when its segment is at exactly b_j), else the one on the lowest-index segment.
+        The other keys are the same numbers with or without it.
     """
 
     def __init__(

@@ -32,9 +32,12 @@ struct StepEvaluation {
     Eigen::VectorXd body_mean;
     Eigen::VectorXd body_max;
     // Lumen clearance (method.md section 8), only when the evaluator has a wall
-    // offset: w = max_j (b_j + offset - rho(s*_j)), s*_j the arc length of the
-    // nearest point of the prefix to sample j (Polyline::nearest: of several
-    // equally near points, the one on the lowest-index segment). Else empty.
+    // offset: w = max_j (b_j + offset - rho(s*_j)), b_j the body distance (the
+    // same numbers as body_max's) and s*_j the arc length of a nearest point of
+    // the prefix to sample j. Which one, where several are equally near: the one
+    // a short walk along the path from the previous sample's foot ends on when
+    // that segment is at exactly b_j (Polyline::nearest_in_window), else
+    // Polyline::nearest's, the one on the lowest-index segment. Else empty.
     Eigen::VectorXd wall_excess;
 };
 
