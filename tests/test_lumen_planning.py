@@ -200,3 +200,25 @@ def test_records_keep_the_wall_excess_and_other_runs_files_stay_as_they_were() -
     data = track_to_dict(plain)
     assert "clearance" not in data and "wall_excess" not in data["steps"][0]
     assert "wall_excess_cm" not in plan_header(1, 2)
+
+
+def test_select_prints_impassable_branches(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from catsim.cli import main
+
+    data = tube(taper=0.045)
+    lines = [
+        f"[{k}]\n" + "\n".join(f"{a} = {json.dumps(b)}" for a, b in v.items())
+        for k, v in data.items()
+    ]
+    (tmp_path / "narrow.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    code = main(["select", "--tree", str(tmp_path / "narrow.toml"), "--out", str(tmp_path / "run")])
+    out = capsys.readouterr().out
+    assert code == 3  # no design tracks every branch
+    assert (
+        "branch main: failed (impassable) for every design: lumen radius 0.05 cm <= r + m = "
+        "0.15 cm at s = 10 cm (from s = 7.8 to 10 cm); not tracked"
+    ) in out
+    assert main(["report", str(tmp_path / "run"), "--branch", "main", "--actuators", "1"]) == 0
+    assert "main, 1 actuator: failed (impassable): lumen radius 0.05 cm" in capsys.readouterr().out

@@ -87,6 +87,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             done={n: len(by_branch) for n, by_branch in results.tracks.items()},
         )
         tracks = results.tracks
+        for line in render.impassable_notes(tracks):
+            print(line)
     if args.strain_max is not None:
         lines = render.strain_notes(tracks, per_moment, args.strain_max)
         for line in lines or [f"no plan above strain {100 * args.strain_max:.3g} %"]:
