@@ -49,6 +49,16 @@ StepEvaluator::StepEvaluator(ArcChain chain, std::shared_ptr<const Polyline> pat
     if (!std::isfinite(gamma_) || gamma_ < 0.0) throw std::invalid_argument("gamma must be finite and >= 0");
 }
 
+void StepEvaluator::set_wall_offset(double offset) {
+    if (std::isnan(offset)) {
+        wall_offset_ = offset;
+        return;
+    }
+    if (!std::isfinite(offset) || offset < 0.0) throw std::invalid_argument("wall offset must be finite and >= 0");
+    if (!path_->has_radii()) throw std::invalid_argument("a wall offset needs a path with radii");
+    wall_offset_ = offset;
+}
+
 namespace {
 
 // What every candidate of one evaluate() call shares.
@@ -65,6 +75,7 @@ struct StepInputs {
     double inv_ei;           // 1 / EI
     double inv_s;            // 1 / S
     Polyline::Prefix prefix;  // the prefix [0, target_arc], prepared once for every candidate
+    double wall_offset;       // NaN: no wall term
 };
 
 // The three steps of evaluate() for a block of up to kBodies candidates at a
@@ -172,6 +183,32 @@ private:
         out.body_mean[k] = mean;
         out.body_max[k] = worst;
         out.objective[k] = tip + in_.gamma * mean;
+        if (!std::isnan(in_.wall_offset)) out.wall_excess[k] = wall_excess(r);
+    }
+
+    // Lumen clearance of slot r: max_j (b_j + offset - rho(s*_j)), b_j the
+    // distances above. s*_j: where a short walk along the path from the previous
+    // sample's foot (moved on by the gap between the samples) ends on a segment at
+    // exactly b_j (Polyline::nearest_in_window), else nearest()'s (the
+    // lowest-index nearest segment). Either is a nearest point of the prefix.
+    double wall_excess(int r) const {
+        const double* x = xs_.data() + r * samples_;
+        const double* y = ys_.data() + r * samples_;
+        const double* d = dist_.data() + r * samples_;
+        Eigen::Index h = hints_[r];
+        double worst = -std::numeric_limits<double>::infinity();
+        Vec2 previous = Vec2::Zero();
+        double previous_arc = 0.0;
+        for (std::size_t q = 0; q < samples_; ++q) {
+            const Vec2 p(x[q], y[q]);
+            if (q > 0) h = in_.path.segment_of(std::min(previous_arc + (p - previous).norm(), in_.prefix.s_max));
+            NearestPoint np;
+            if (!in_.path.nearest_in_window(in_.prefix, p, d[q], h, &np)) np = in_.path.nearest(p, in_.target_arc, h);
+            previous = p;
+            previous_arc = np.arc_length;
+            worst = std::max(worst, d[q] + in_.wall_offset - in_.path.radius_on(np.segment, np.arc_length));
+        }
+        return worst;
     }
 
     const StepInputs& in_;
@@ -194,7 +231,8 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
     if (body_samples.size() < 1) throw std::invalid_argument("need at least one body sample");
 
     const Eigen::Index K = actions.rows();
-    StepEvaluation out{Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K)};
+    StepEvaluation out{Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K), Eigen::VectorXd(K),
+                       Eigen::VectorXd(has_wall() ? K : 0)};
     // Preparing the prefix builds the path's clearance index on its first
     // dense query (once, std::call_once), here, before any worker thread starts.
     const StepInputs in{chain_,
@@ -208,7 +246,8 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
                         path_->point(target_arc),
                         1.0 / chain_.bending_stiffness(),
                         1.0 / static_cast<double>(body_samples.size()),
-                        path_->prepare(target_arc)};
+                        path_->prepare(target_arc),
+                        wall_offset_};
 
     auto run_chunk = [&](Eigen::Index begin, Eigen::Index end) {
         CandidateBlock block(in);

@@ -195,6 +195,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         done={d: len(result.tracks.get(d, {})) for d in result.designs},
         non_monotone=result.non_monotone(),
     )
+    for line in render.impassable_notes(result.tracks):
+        print(line)
     for line in render.look_ahead_lines(result):
         print(line)
     for line in render.monotone_lines(result.embedded, ()):

@@ -32,6 +32,8 @@ import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from catsim._checks import flag, integer, optional_integer
 from catsim.optimizers import OptimizerChoice, resolve_optimizer
 from catsim.planning.beam import GREEDY, BeamPlan, look_ahead, parse_plan
@@ -52,7 +54,14 @@ from catsim.planning.monotone import (
     stages,
 )
 from catsim.planning.process_guard import Terminated
-from catsim.planning.records import ActuatorSummary, SelectionResult, StepRecord, TrackResult
+from catsim.planning.records import (
+    ActuatorSummary,
+    Impassable,
+    SelectionResult,
+    StepFailure,
+    StepRecord,
+    TrackResult,
+)
 from catsim.planning.runners import WorkerLostError, run_dask, run_pool, run_serial
 from catsim.planning.walk import GroupOutcome, Task, WalkContext, unit_key
 
@@ -83,8 +92,10 @@ class Assembler:
         on_unit: Callable[[GroupOutcome], Any] | None,
         finished: Mapping[str, GroupOutcome],
         directions: Mapping[Design, tuple[float, ...]] | None = None,
+        clearance: str = "fixed",
     ) -> None:
         self.result = result
+        self.clearance = clearance
         self.directions = directions or {}
         self.n_targets = n_targets
         self.on_progress = on_progress
@@ -127,6 +138,7 @@ class Assembler:
                     out.failure,
                     pattern=design.pattern,
                     bending_directions_deg=self.directions.get(design, ()),
+                    clearance=self.clearance,
                 )
                 shares[ids[b]] = float(sum(share))
             if self.on_progress is not None:
@@ -136,6 +148,58 @@ class Assembler:
             self.prefix[(out.n, child)] = (records, share)
         for sub in out.solved:
             self.add(sub, (records, share))
+
+    def impassable(self, designs: Sequence[Design], blocked: Mapping[int, Impassable]) -> None:
+        """Record the branches too narrow for the catheter as failed, untracked."""
+        ids = self.result.branch_ids
+        for d in designs:
+            design = Design(d)
+            for b, part in blocked.items():
+                self.result.tracks.setdefault(d, {})[ids[b]] = TrackResult(
+                    ids[b],
+                    int(design),
+                    self.n_targets[b],
+                    [],
+                    StepFailure.from_impassable(part),
+                    pattern=design.pattern,
+                    bending_directions_deg=self.directions.get(design, ()),
+                    clearance=self.clearance,
+                )
+                self.result.time_share_s.setdefault(d, {})[ids[b]] = 0.0
+            if blocked and self.on_progress is not None:
+                self.on_progress(d, len(blocked))
+
+
+def impassable_branches(scenario: Scenario, last_targets: Sequence[float]) -> dict[int, Impassable]:
+    """Branches (by index) where the lumen radius rho <= r + m somewhere on the path to
+    their last target (method.md section 8), with the first such run; empty unless
+    the body constraint is the lumen clearance.
+
+    ``last_targets`` are the arc lengths (cm) of each branch's last target.
+    """
+    from catsim.vessels.network_vessel import impassable_parts
+
+    if not scenario.uses_lumen:
+        return {}
+    r, m = scenario.catheter.radius_cm, scenario.tracking.wall_margin_cm
+    index = {b.id: k for k, b in enumerate(scenario.vessel.branches)}
+    out: dict[int, Impassable] = {}
+    for part in impassable_parts(scenario.vessel, r, m):
+        k = index[part.branch]
+        if k in out or part.start_cm > last_targets[k]:
+            continue  # a later run, or one past the last target
+        out[k] = Impassable(part.start_cm, part.end_cm, part.at_cm, part.radius_cm, r + m)
+    # rho is linear between vertices: it may fall to r + m between the last vertex
+    # before the last target and the target itself.
+    for k, b in enumerate(scenario.vessel.branches):
+        if k in out or b.radius_cm is None:
+            continue
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(b.points, axis=0), axis=1))])
+        at = float(last_targets[k])
+        rho = float(np.interp(at, s, b.radius_cm))
+        if rho <= r + m:
+            out[k] = Impassable(at, at, at, rho, r + m)
+    return out
 
 
 def _check_counts(actuator_counts: Sequence[int] | None, scenario: Scenario) -> tuple[int, ...]:
@@ -261,8 +325,16 @@ def select(
     branches = scenario.vessel.branches
     # The number of targets of a branch depends on its geometry and spacing, not on
     # the design; building the first design's trackers also checks that it can run.
-    n_targets = [ctx.tracker(designs[0], b).n_targets for b in range(len(branches))]
-    assembler = Assembler(result, n_targets, on_progress, on_unit, finished or {}, directions)
+    trackers = [ctx.tracker(designs[0], b) for b in range(len(branches))]
+    n_targets = [t.n_targets for t in trackers]
+    clearance = "lumen" if scenario.uses_lumen else "fixed"
+    assembler = Assembler(
+        result, n_targets, on_progress, on_unit, finished or {}, directions, clearance
+    )
+    # Branches too narrow for the catheter fail without tracking (method.md section 8).
+    blocked = impassable_branches(scenario, [float(t.targets[-1]) for t in trackers])
+    assembler.impassable(designs, blocked)
+    passable = tuple(b for b in range(len(branches)) if b not in blocked)
     sources = embeddings(scenario.catheter, designs)
     result.embedded = dict(sources)
     result.plan = GREEDY if beam is None else beam.label
@@ -275,9 +347,9 @@ def select(
         for stage in stages(designs, sources):
             _hand_hints(ctx, result, stage, sources)
             if shared_prefixes:
-                roots: list[Task] = [(d, tuple(range(len(branches))), None) for d in stage]
+                roots: list[Task] = [(d, passable, None) for d in stage] if passable else []
             else:
-                roots = [(d, (b,), None) for d in stage for b in range(len(branches))]
+                roots = [(d, (b,), None) for d in stage for b in passable]
             if scheduler is not None:
                 run_dask(ctx, roots, small, scheduler, assembler)
             elif n_workers == 1:
@@ -286,7 +358,7 @@ def select(
                 run_pool(ctx, roots, small, n_workers, assembler)
             _keep_better(ctx, result, stage, sources)
             if beam is not None:
-                _look_ahead(ctx, result, stage, beam)
+                _look_ahead(ctx, result, stage, beam, passable)
     except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: keep what is finished
         result.complete = False
         result.stopped_by = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
@@ -344,10 +416,14 @@ def _keep_better(
 
 
 def _look_ahead(
-    ctx: WalkContext, result: SelectionResult, stage: Sequence[Design], beam: BeamPlan
+    ctx: WalkContext,
+    result: SelectionResult,
+    stage: Sequence[Design],
+    beam: BeamPlan,
+    passable: Sequence[int],
 ) -> None:
-    """Plan every branch of ``stage`` that its design fails again with look-ahead;
-    keep the plan when it tracks the branch, and record the branch."""
+    """Plan every passable branch of ``stage`` that its design fails again with
+    look-ahead; keep the plan when it tracks the branch, and record the branch."""
     ids = result.branch_ids
     for d in stage:
         mine = result.tracks.get(d, {})
@@ -355,7 +431,7 @@ def _look_ahead(
         rescued = result.look_ahead.setdefault(d, [])
         for b, branch in enumerate(ids):
             track = mine.get(branch)
-            if track is None or track.success:
+            if track is None or track.success or b not in passable:
                 continue
             started = time.perf_counter()
             found = look_ahead(ctx.tracker(d, b), track, beam)
