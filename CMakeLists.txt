@@ -52,7 +52,8 @@ add_library(catsim_core STATIC
   cpp/src/centerline_clearance.cpp
   cpp/src/step_evaluator.cpp
   cpp/src/centerline3.cpp
-  cpp/src/step_evaluator3.cpp)
+  cpp/src/step_evaluator3.cpp
+  cpp/src/step_jacobian.cpp)
 target_include_directories(catsim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
 target_link_libraries(catsim_core PUBLIC Eigen3::Eigen)
 find_package(Threads REQUIRED)
@@ -68,7 +69,8 @@ if(CATSIM_BUILD_PYTHON)
     cpp/bindings/module.cpp
     cpp/bindings/bind_arc_chain.cpp
     cpp/bindings/bind_centerline.cpp
-    cpp/bindings/bind_step_evaluator.cpp)
+    cpp/bindings/bind_step_evaluator.cpp
+    cpp/bindings/bind_step_jacobian.cpp)
   target_link_libraries(_core PRIVATE catsim_core)
   install(TARGETS _core DESTINATION catsim)
   # Built-in scenario files ship inside the package.

@@ -9,6 +9,7 @@ namespace catsim::bindings {
 void bind_arc_chain(py::module_& m);
 void bind_centerline(py::module_& m);
 void bind_step_evaluator(py::module_& m);
+void bind_step_jacobian(py::module_& m);  // adds methods to bind_step_evaluator's classes
 }  // namespace catsim::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -16,4 +17,5 @@ PYBIND11_MODULE(_core, m) {
     catsim::bindings::bind_arc_chain(m);
     catsim::bindings::bind_centerline(m);
     catsim::bindings::bind_step_evaluator(m);
+    catsim::bindings::bind_step_jacobian(m);
 }

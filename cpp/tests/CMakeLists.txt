@@ -1,4 +1,4 @@
-foreach(name arc_chain centerline step_evaluator core3d)
+foreach(name arc_chain centerline step_evaluator core3d step_jacobian)
   add_executable(test_${name} test_${name}.cpp)
   target_link_libraries(test_${name} PRIVATE catsim_core)
   add_test(NAME ${name} COMMAND test_${name})

@@ -254,6 +254,28 @@ class StepEvaluator3:
         ``"d_body_mean"``, ``"d_body_max"``, each (K,). Results do not depend on
         ``n_threads``. Releases the GIL.
         """
+    def evaluate_jacobian(
+        self,
+        moments: _F64,
+        depth: float,
+        roll_angle: float,
+        base_point: _F64,
+        base_frame: _F64,
+        target_arc: float,
+        body_samples: _F64,
+        action: _F64,
+    ) -> dict[str, float | int | _F64]:
+        """Values and exact gradients of ONE action (n_variables,) (issue 14).
+
+        Returns floats ``"objective"``, ``"d_tip"``, ``"d_body_mean"``,
+        ``"d_body_max"`` (as ``evaluate``), ``"body_max_sample"`` (int, the active
+        sample of the max), ``"body"`` (S,) the distances b_j, the gradients
+        ``"objective_grad"``, ``"d_tip_grad"``, ``"d_body_mean_grad"``,
+        ``"d_body_max_grad"`` (n_variables,) and ``"body_jac"`` (S, n_variables),
+        row j the gradient of b_j. Exact where the distances are smooth; at a tie
+        or a path vertex a one-sided gradient, 0 for a point on the path
+        (cpp/include/catsim/step_jacobian.hpp). Releases the GIL.
+        """
 
 class StepEvaluator:
     """Batch objective and constraints of one tracking step (SI units).
@@ -335,6 +357,27 @@ class StepEvaluator:
         -------
         dict
             ``"objective"``, ``"d_tip"``, ``"d_body_mean"``, ``"d_body_max"``, each (K,).
+        """
+    def evaluate_jacobian(
+        self,
+        moments: _F64,
+        depth: float,
+        base: _F64,
+        heading: float,
+        target_arc: float,
+        body_samples: _F64,
+        action: _F64,
+    ) -> dict[str, float | int | _F64]:
+        """Values and exact gradients of ONE action (n_variables,) (issue 14).
+
+        Returns floats ``"objective"``, ``"d_tip"``, ``"d_body_mean"``,
+        ``"d_body_max"`` (as ``evaluate``), ``"body_max_sample"`` (int, the active
+        sample of the max), ``"body"`` (S,) the distances b_j, the gradients
+        ``"objective_grad"``, ``"d_tip_grad"``, ``"d_body_mean_grad"``,
+        ``"d_body_max_grad"`` (n_variables,) and ``"body_jac"`` (S, n_variables),
+        row j the gradient of b_j. Exact where the distances are smooth; at a tie
+        or a path vertex a one-sided gradient, 0 for a point on the path
+        (cpp/include/catsim/step_jacobian.hpp). Releases the GIL.
         """
 
 def set_distance_mode(mode: Literal["certified", "hierarchy"]) -> None:

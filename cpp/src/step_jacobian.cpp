@@ -1,0 +1,209 @@
+// Exact Jacobians of one step's distances (see catsim/step_jacobian.hpp). One
+// implementation in R^3 serves both evaluators: a planar step is embedded as
+// method.md section 7 says (z = 0, frame planar_frame(heading), psi = 0), which
+// is exactly the planar arc chain.
+#include "catsim/step_jacobian.hpp"
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+namespace catsim {
+
+double chord_normal_derivative(double x) {
+    // (1 - cos x)/x = x/2 - x^3/24 + x^5/720 - x^7/40320 + x^9/3628800 - ...
+    const double x2 = x * x;
+    if (std::abs(x) < 0.1)
+        return 0.5 + x2 * (-1.0 / 8.0 + x2 * (1.0 / 144.0 + x2 * (-1.0 / 5760.0 + x2 * (1.0 / 403200.0))));
+    return (x * std::sin(x) - (1.0 - std::cos(x))) / x2;
+}
+
+double chord_tangent_derivative(double x) {
+    // sin(x)/x = 1 - x^2/6 + x^4/120 - x^6/5040 + x^8/362880 - x^10/39916800 + ...
+    const double x2 = x * x;
+    if (std::abs(x) < 0.1)
+        return x * (-1.0 / 3.0 + x2 * (1.0 / 30.0 + x2 * (-1.0 / 840.0 + x2 * (1.0 / 45360.0 - x2 / 3991680.0))));
+    return (x * std::cos(x) - std::sin(x)) / x2;
+}
+
+namespace {
+
+using Mat3X = Eigen::Matrix<double, 3, Eigen::Dynamic>;
+
+// How the action moves the base, to first order: dd translates the body along
+// `along` (the base frame is constant along a path segment), droll (when
+// `roll`) turns it about the base tangent.
+struct BaseDerivative {
+    Pose3 base;  // the base after the action
+    Vec3 along;
+    bool roll = false;
+};
+
+// The body after the action: points at the samples and at the tip, and their
+// 3 x n_variables Jacobians.
+class BodyJacobian {
+public:
+    BodyJacobian(const ArcChain& chain, const std::vector<double>& psi, const Eigen::VectorXd& moments,
+                 const BaseDerivative& base)
+        : chain_(chain), base_(base), n_(chain.n_sections()), nv_(n_ + (base.roll ? 2 : 1)) {
+        inv_ei_ = 1.0 / chain.bending_stiffness();
+        const auto un = static_cast<std::size_t>(n_);
+        points_.resize(un + 1);
+        frames_.resize(un + 1);
+        b_.resize(un);
+        a_.resize(un);
+        kappa_.resize(un);
+        end_.resize(un);
+        points_[0] = base.base.point;
+        frames_[0] = base.base.frame;
+        for (std::size_t i = 0; i < un; ++i) {
+            const double l = chain.section_lengths()[i];
+            kappa_[i] = moments[static_cast<Eigen::Index>(i)] * inv_ei_;
+            b_[i] = bending_vector(frames_[i], psi[i]);
+            a_[i] = frames_[i].col(2).cross(b_[i]);
+            const Pose3 start{points_[i], frames_[i]};
+            points_[i + 1] = arc_point3(start, b_[i], kappa_[i], l);
+            frames_[i + 1] = arc_frame3(frames_[i], psi[i], b_[i], kappa_[i], l);
+            const double x = kappa_[i] * l;
+            end_[i] = (l * l) * (chord_normal_derivative(x) * b_[i] + chord_tangent_derivative(x) * frames_[i].col(2));
+        }
+    }
+
+    int n_variables() const { return nv_; }
+    double length() const { return chain_.length(); }
+
+    // The tip (arc length = the catheter's length) and its Jacobian.
+    Vec3 tip(Mat3X& jac) const { return point(chain_.length(), jac); }
+
+    // Point at arc length sigma from the base and its Jacobian.
+    Vec3 point(double sigma, Mat3X& jac) const {
+        const int k = sigma >= chain_.length() ? n_ - 1 : chain_.section_of(sigma);
+        const auto uk = static_cast<std::size_t>(k);
+        const double tau = sigma - chain_.section_starts()[uk];
+        const Vec3 p = arc_point3({points_[uk], frames_[uk]}, b_[uk], kappa_[uk], tau);
+        jac.setZero(3, nv_);
+        for (std::size_t i = 0; i < uk; ++i) {
+            const double l = chain_.section_lengths()[i];
+            jac.col(static_cast<Eigen::Index>(i)) = inv_ei_ * (end_[i] + l * a_[i].cross(p - points_[i + 1]));
+        }
+        const double x = kappa_[uk] * tau;
+        jac.col(k) = inv_ei_ * (tau * tau) *
+                     (chord_normal_derivative(x) * b_[uk] + chord_tangent_derivative(x) * frames_[uk].col(2));
+        jac.col(n_) = base_.along;
+        if (base_.roll) jac.col(n_ + 1) = base_.base.frame.col(2).cross(p - base_.base.point);
+        return p;
+    }
+
+private:
+    const ArcChain& chain_;
+    BaseDerivative base_;
+    int n_, nv_;
+    double inv_ei_ = 0.0;
+    std::vector<Vec3> points_, b_, a_, end_;
+    std::vector<Mat3> frames_;
+    std::vector<double> kappa_;
+};
+
+// The distances and their gradients, given the body and a nearest-point query
+// nearest(p) -> (distance, nearest point of the prefix).
+template <class Nearest>
+StepJacobian assemble(const BodyJacobian& body, const Vec3& target, double gamma,
+                      const Eigen::Ref<const Eigen::VectorXd>& samples, Nearest&& nearest) {
+    const Eigen::Index S = samples.size();
+    const int nv = body.n_variables();
+    StepJacobian out;
+    out.body.resize(S);
+    out.body_jac.setZero(S, nv);
+    Mat3X jac(3, nv);
+    double sum = 0.0;
+    out.body_max = -1.0;
+    const double on_path = 1e-9 * body.length();
+    for (Eigen::Index j = 0; j < S; ++j) {
+        const Vec3 p = body.point(samples[j], jac);
+        Vec3 c;
+        const double d = nearest(p, c);
+        out.body[j] = d;
+        sum += d;
+        if (d > out.body_max) {
+            out.body_max = d;
+            out.body_max_sample = j;
+        }
+        // On the path (to rounding: b_j <= 1e-9 catheter lengths) p - c is
+        // noise: the subgradient 0 is used.
+        if (d > on_path) out.body_jac.row(j) = ((p - c) / d).transpose() * jac;
+    }
+    const Vec3 tip = body.tip(jac);
+    const Vec3 gap = tip - target;
+    out.tip_distance = gap.norm();
+    out.tip_grad = Eigen::VectorXd::Zero(nv);
+    if (out.tip_distance > on_path) out.tip_grad = (gap / out.tip_distance).transpose() * jac;
+    const double inv_s = 1.0 / static_cast<double>(S);
+    out.body_mean = sum * inv_s;
+    out.body_mean_grad = out.body_jac.colwise().sum().transpose() * inv_s;
+    out.body_max_grad = out.body_jac.row(out.body_max_sample).transpose();
+    out.objective = out.tip_distance + gamma * out.body_mean;
+    out.objective_grad = out.tip_grad + gamma * out.body_mean_grad;
+    return out;
+}
+
+void check_sizes(int n, int nv, Eigen::Index moments, Eigen::Index samples, Eigen::Index action) {
+    if (moments != n) throw std::invalid_argument("state has the wrong number of moments");
+    if (action != nv) throw std::invalid_argument("the action needs n_variables entries");
+    if (samples < 1) throw std::invalid_argument("need at least one body sample");
+}
+
+}  // namespace
+
+StepJacobian step_jacobian(const StepEvaluator& evaluator, const StepState& state, double target_arc,
+                           const Eigen::Ref<const Eigen::VectorXd>& body_samples,
+                           const Eigen::Ref<const Eigen::VectorXd>& action) {
+    const ArcChain& chain = evaluator.chain();
+    const Polyline& path = evaluator.path();
+    const int n = chain.n_sections();
+    check_sizes(n, n + 1, state.moments.size(), body_samples.size(), action.size());
+    const Eigen::VectorXd moments = state.moments + action.head(n);
+    const double dd = action[n];
+    const Pose base = advance_base(path, state, dd, target_arc, evaluator.base_motion());
+    const Vec2 along = evaluator.base_motion() == BaseMotion::Rail
+                           ? path.tangent(state.depth + dd)
+                           : Vec2(std::cos(state.base.heading), std::sin(state.base.heading));
+    BaseDerivative bd;
+    bd.base = {Vec3(base.point.x(), base.point.y(), 0.0), planar_frame(base.heading)};
+    bd.along = Vec3(along.x(), along.y(), 0.0);
+    // The planar evaluator's chain is planar whatever its directions say.
+    const BodyJacobian body(chain, std::vector<double>(static_cast<std::size_t>(n), 0.0), moments, bd);
+    const Vec2 q = path.point(target_arc);
+    return assemble(body, Vec3(q.x(), q.y(), 0.0), evaluator.gamma(), body_samples,
+                    [&](const Vec3& p, Vec3& c) {
+                        const NearestPoint np = path.nearest(Vec2(p.x(), p.y()), target_arc);
+                        const Vec2 foot = path.point(np.arc_length);
+                        c = Vec3(foot.x(), foot.y(), 0.0);
+                        return np.distance;
+                    });
+}
+
+StepJacobian step_jacobian(const StepEvaluator3& evaluator, const StepState3& state, double target_arc,
+                           const Eigen::Ref<const Eigen::VectorXd>& body_samples,
+                           const Eigen::Ref<const Eigen::VectorXd>& action) {
+    const ArcChain& chain = evaluator.chain();
+    const Polyline3& path = evaluator.path();
+    const int n = chain.n_sections();
+    check_sizes(n, evaluator.n_variables(), state.moments.size(), body_samples.size(), action.size());
+    const Eigen::VectorXd moments = state.moments + action.head(n);
+    const double dd = action[n];
+    const double droll = evaluator.roll() ? action[n + 1] : 0.0;
+    BaseDerivative bd;
+    bd.base = advance_base3(path, state, dd, droll, target_arc, evaluator.base_motion());
+    bd.along = evaluator.base_motion() == BaseMotion::Rail ? path.tangent(state.depth + dd)
+                                                           : Vec3(state.base.frame.col(2));
+    bd.roll = evaluator.roll();
+    const BodyJacobian body(chain, chain.bending_directions(), moments, bd);
+    return assemble(body, path.point(target_arc), evaluator.gamma(), body_samples, [&](const Vec3& p, Vec3& c) {
+        const NearestPoint np = path.nearest(p, target_arc);
+        c = path.point(np.arc_length);
+        return np.distance;
+    });
+}
+
+}  // namespace catsim
