@@ -19,6 +19,24 @@ from catsim.model.centerline import Centerline
 from catsim.units import CM_PER_METRE, cm_to_m, m_to_cm
 
 
+_VALUES = ("objective", "d_tip", "d_body_mean", "d_body_max")
+_GRADIENTS = ("objective_grad", "d_tip_grad", "d_body_mean_grad", "d_body_max_grad")
+
+
+def _jacobian_in_cm(r: dict, n: int) -> dict:
+    """The core's evaluate_jacobian dict (m, per N·m / m / rad) in scenario units:
+    lengths in cm, gradients per N·m, per cm of push and per rad of roll."""
+    out: dict = {k: float(r[k]) * CM_PER_METRE for k in _VALUES}
+    out["body"] = np.asarray(r["body"]) * CM_PER_METRE
+    out["body_max_sample"] = int(r["body_max_sample"])
+    # d(cm)/d(N·m) and d(cm)/d(rad) scale by 100; d(cm)/d(cm of push) is d(m)/d(m).
+    scale = np.full(np.asarray(r["objective_grad"]).size, CM_PER_METRE)
+    scale[n] = 1.0
+    for k in (*_GRADIENTS, "body_jac"):
+        out[k] = np.asarray(r[k]) * scale
+    return out
+
+
 class StepModel:
     """Evaluates tracking steps of ``catheter`` on the extended path ``path``.
 
@@ -91,6 +109,39 @@ class StepModel:
             u,
         )
         return {k: v * CM_PER_METRE for k, v in r.items()}
+
+    def evaluate_jacobian(
+        self,
+        moments: NDArray[np.float64],
+        depth: float,
+        base: ArrayLike,
+        heading: float,
+        target_arc: float,
+        samples: NDArray[np.float64],
+        action: ArrayLike,
+    ) -> dict:
+        """Values and exact gradients of one action (n + 1,) (dM in N·m, dd in cm).
+
+        As :meth:`evaluate` for one row, plus ``body`` (S,), ``body_max_sample``, the
+        gradients ``objective_grad``, ``d_tip_grad``, ``d_body_mean_grad``,
+        ``d_body_max_grad`` (n + 1,) and ``body_jac`` (S, n + 1): cm per N·m and
+        cm per cm of push (``_core.StepEvaluator.evaluate_jacobian``).
+        """
+        n = self.n_actuators
+        u = np.array(action, dtype=np.float64, copy=True)
+        if u.shape != (n + 1,):
+            raise ValueError(f"action must have shape ({n + 1},), got {u.shape}")
+        u[n] *= 1.0 / CM_PER_METRE
+        r = self._evaluator.evaluate_jacobian(
+            moments,
+            float(cm_to_m(depth)),
+            np.asarray(cm_to_m(base)),
+            heading,
+            float(cm_to_m(target_arc)),
+            np.asarray(cm_to_m(samples)),
+            u,
+        )
+        return _jacobian_in_cm(r, n)
 
     def base_after(
         self,
@@ -197,6 +248,36 @@ class StepModel3:
             u,
         )
         return {k: v * CM_PER_METRE for k, v in r.items()}
+
+    def evaluate_jacobian(
+        self,
+        moments: NDArray[np.float64],
+        depth: float,
+        roll_angle: float,
+        base_point: ArrayLike,
+        base_frame: ArrayLike,
+        target_arc: float,
+        samples: NDArray[np.float64],
+        action: ArrayLike,
+    ) -> dict:
+        """Values and exact gradients of one action (n_variables,): dM (N·m), dd (cm)
+        [, droll (rad)]; as :meth:`StepModel.evaluate_jacobian`, gradients per N·m,
+        per cm of push and per rad of roll."""
+        u = np.array(action, dtype=np.float64, copy=True)
+        if u.shape != (self.n_variables,):
+            raise ValueError(f"action must have shape ({self.n_variables},), got {u.shape}")
+        u[self.n_actuators] *= 1.0 / CM_PER_METRE
+        r = self._evaluator.evaluate_jacobian(
+            moments,
+            float(cm_to_m(depth)),
+            float(roll_angle),
+            np.asarray(cm_to_m(np.asarray(base_point, dtype=np.float64))),
+            np.ascontiguousarray(base_frame, dtype=np.float64),
+            float(cm_to_m(target_arc)),
+            np.asarray(cm_to_m(samples)),
+            u,
+        )
+        return _jacobian_in_cm(r, self.n_actuators)
 
     def base_after(
         self,

@@ -27,6 +27,7 @@ from catsim.optimizers.problem import (
     BatchEvaluation,
     Optimizer,
     OptimizerResult,
+    StepGradient,
     StepProblem,
 )
 from catsim.optimizers.ranking import (
@@ -54,6 +55,7 @@ __all__ = [
     "OptimizerOptions",
     "OptimizerPluginWarning",
     "OptimizerResult",
+    "StepGradient",
     "StepProblem",
     "available_optimizers",
     "check_at_least",

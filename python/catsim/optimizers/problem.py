@@ -27,6 +27,12 @@ An optimiser is any object with a ``name`` and a method
   feasible iff every entry of its row is ``<= 0``, and a positive entry is by how
   much the constraint is broken. catsim's constraints are ``d_tip - d_tip_thld``
   and ``d_body - d_body_thld``, both in the scenario's length unit.
+* ``problem.gradient`` is optional (None unless the caller provides it; catsim's
+  tracker does): ``gradient(x)`` for one ``(nvars,)`` action returns a
+  :class:`StepGradient`, the exact derivatives a gradient-based plugin uses. It is
+  not counted in the budget and does not feed the result: evaluate the point
+  through ``evaluate`` (or an :class:`~catsim.optimizers.Incumbent`) as well. A
+  plugin must work without it (e.g. with finite differences of ``evaluate``).
 * :class:`OptimizerResult` is what ``minimize`` returns: the best evaluated action
   with exactly the objective and constraint values its evaluation returned.
 
@@ -99,6 +105,7 @@ __all__ = [
     "BatchEvaluation",
     "Optimizer",
     "OptimizerResult",
+    "StepGradient",
     "StepProblem",
 ]
 
@@ -122,6 +129,43 @@ class BatchEvaluation:
 
     objective: np.ndarray
     constraints: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)  # arrays: compare fields explicitly
+class StepGradient:
+    """Values and exact first derivatives of one action (``StepProblem.gradient``).
+
+    Constraint ``j`` is the maximum of its smooth *pieces* (``piece_constraint ==
+    j``): catsim's ``d_body`` with ``body_metric = "max"`` is the max of one piece
+    per body sample, ``d_tip`` is one piece. A solver may constrain every piece
+    (``pieces <= 0``, which is the same feasible set and smooth almost
+    everywhere) or use ``constraints`` with the gradient of the active piece.
+
+    Attributes
+    ----------
+    objective : float
+        The objective J(x).
+    objective_grad : numpy.ndarray
+        ``(nvars,)`` its gradient.
+    constraints : numpy.ndarray
+        ``(m,)`` constraint values (as ``evaluate`` returns them, to rounding).
+    constraint_jac : numpy.ndarray
+        ``(m, nvars)``: row ``j`` the gradient of constraint ``j`` (of its active piece).
+    pieces : numpy.ndarray
+        ``(P,)`` values of the pieces, ``P >= m``.
+    piece_jac : numpy.ndarray
+        ``(P, nvars)`` their gradients.
+    piece_constraint : numpy.ndarray
+        ``(P,)`` int: the constraint column each piece belongs to.
+    """
+
+    objective: float
+    objective_grad: np.ndarray
+    constraints: np.ndarray
+    constraint_jac: np.ndarray
+    pieces: np.ndarray
+    piece_jac: np.ndarray
+    piece_constraint: np.ndarray
 
 
 def _float_vector(value: Any, name: str) -> np.ndarray:
@@ -162,6 +206,9 @@ class StepProblem:
         are clipped into the bounds.
     constraint_names : tuple of str
         Names of the ``m`` constraint columns, used in messages.
+    gradient : callable or None
+        ``gradient(x) -> StepGradient`` for one ``(nvars,)`` action inside the
+        bounds, or None (the default: no derivatives offered).
     """
 
     lower: np.ndarray
@@ -172,6 +219,7 @@ class StepProblem:
     max_evaluations: int
     hints: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
     constraint_names: tuple[str, ...] = CONSTRAINT_NAMES
+    gradient: Callable[[np.ndarray], StepGradient] | None = None
 
     def __post_init__(self) -> None:
         lower = _float_vector(self.lower, "lower")
@@ -219,6 +267,8 @@ class StepProblem:
 
         if not callable(self.evaluate):
             raise TypeError("StepProblem.evaluate must be callable (X) -> BatchEvaluation")
+        if self.gradient is not None and not callable(self.gradient):
+            raise TypeError("StepProblem.gradient must be None or callable (x) -> StepGradient")
         if not isinstance(self.rng, np.random.Generator):
             raise TypeError(
                 f"StepProblem.rng must be a numpy.random.Generator, got {type(self.rng).__name__}"

@@ -1,0 +1,276 @@
+"""SLSQP (NLopt ``LD_SLSQP``) with exact gradients, warm-started (plugin ``slsqp``).
+
+Why SLSQP: a tracking step is a small (n + 1 or n + 2 variables), smooth almost
+everywhere, constrained problem whose good solutions lie near the previous action.
+Sequential quadratic programming with a quasi-Newton Hessian converges on such
+problems in a few tens of evaluations and treats the constraints as constraints
+(active-set QP), where CCSA/MMA's conservative convex approximations need more
+outer iterations to reach an active constraint and are tuned for many variables
+and few constraints. SLSQP accepts one constraint per body sample directly.
+
+Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation)
+------------------------------------------------------------------------------
+* Starts: the warm start and the hints (the previous action, ...) are evaluated in
+  one batch and sorted by Deb's feasible-first rules.
+* From the best ``max_local_starts`` of them, in that order: one SLSQP run
+  minimising the objective subject to every constraint *piece*
+  (:class:`~catsim.optimizers.StepGradient`: ``d_tip - thr`` and, with
+  ``body_metric = "max"``, one ``b_j - thr`` per body sample) plus
+  ``constraint_margin``, with the derivatives of ``problem.gradient``. Without
+  ``problem.gradient`` (a problem not built by catsim's tracker) the derivatives
+  are forward differences of ``evaluate`` (``nvars`` more evaluations per point)
+  and the pieces are the constraints themselves.
+* With ``stop_when_feasible`` (default) no further start is tried once a feasible
+  point is known.
+* Fallback: when no local run found a feasible point, the registered optimiser
+  ``fallback`` (default ``ga``; ``"none"`` for none) runs on the same problem with
+  the remaining budget and the best point so far as an extra hint; if it finds a
+  feasible point, one more SLSQP run polishes it.
+* The result is the best evaluated point by Deb's rules (an
+  :class:`~catsim.optimizers.Incumbent` over every run and the fallback), with the
+  values ``evaluate`` returned for it.
+
+Every point SLSQP visits is evaluated through ``evaluate`` (counted in the
+budget); ``gradient`` calls are not counted (they are reported as
+``Slsqp.last_gradient_calls``). NLopt's SLSQP is deterministic, so equal inputs
+give bit-identical results; only the fallback draws from ``problem.rng``.
+``iterations`` counts local runs plus the fallback's own iterations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from catsim.optimizers import (
+    BatchEvaluation,
+    Incumbent,
+    OptimizerOptions,
+    OptimizerResult,
+    StepGradient,
+    StepProblem,
+    check_at_least,
+    check_positive,
+    resolve_optimizer,
+)
+
+__all__ = ["Slsqp", "SlsqpOptions"]
+
+_HUGE = 1e300  # stands in for non-finite values, which SLSQP cannot model
+_FD_STEP = 1e-7  # forward-difference step in the unit box (no problem.gradient)
+
+
+@dataclass(frozen=True)
+class SlsqpOptions(OptimizerOptions):
+    """Options of the ``slsqp`` optimiser (see the module docstring for their roles).
+
+    Attributes
+    ----------
+    max_local_starts : int
+        SLSQP runs from the warm start and the hints, best first.
+    max_evaluations_per_start : int
+        Evaluation cap of one SLSQP run.
+    x_tolerance : float
+        Absolute step tolerance in units of the range.
+    function_tolerance : float
+        Relative objective tolerance.
+    constraint_margin : float
+        Margin added to every constraint piece inside SLSQP (scenario length unit),
+        so that converged points lie on the feasible side of an active constraint.
+    stop_when_feasible : bool
+        Skip the remaining starts once a feasible point is known.
+    fallback : str
+        Registered optimiser run when no local run found a feasible point, or
+        ``"none"``.
+    max_evaluations : int or None
+        Budget cap below the problem's own; None = the problem's budget.
+    """
+
+    max_local_starts: int = 3
+    max_evaluations_per_start: int = 100
+    x_tolerance: float = 1e-8
+    function_tolerance: float = 1e-10
+    constraint_margin: float = 1e-6
+    stop_when_feasible: bool = True
+    fallback: str = "ga"
+    max_evaluations: int | None = None
+
+    def validate(self) -> None:
+        """Check ranges (see :class:`OptimizerOptions`)."""
+        check_positive(self, "x_tolerance", "max_evaluations", "max_evaluations_per_start")
+        check_at_least(self, 1, "max_local_starts")
+        check_at_least(self, 0, "function_tolerance", "constraint_margin")
+        if self.fallback == "slsqp":
+            raise ValueError("option 'fallback' must name another optimiser, got 'slsqp'")
+
+
+class Slsqp:
+    """NLopt SLSQP with exact gradients from the warm start and hints; a global fallback.
+
+    Parameters
+    ----------
+    **options
+        See :class:`SlsqpOptions`; values may be strings (``"4"``).
+    """
+
+    name = "slsqp"
+
+    def __init__(self, **options: Any) -> None:
+        self.options = SlsqpOptions.from_mapping(options, context="optimizer 'slsqp'")
+        if self.options.fallback != "none":
+            self._fallback = resolve_optimizer(self.options.fallback)
+        else:
+            self._fallback = None
+        self.last_gradient_calls = 0
+        self.last_used_fallback = False
+
+    def __repr__(self) -> str:
+        return f"Slsqp({self.options})"
+
+    def minimize(self, problem: StepProblem) -> OptimizerResult:
+        """Run SLSQP from the warm start and hints, then the fallback (module docstring)."""
+        opt = self.options
+        best = Incumbent(problem, opt.max_evaluations)
+        starts = np.vstack((problem.warm_start[None, :], problem.hints))[: best.remaining]
+        f, _, v = best.evaluate(starts)
+        order = np.lexsort((f, v))
+        local = _LocalSolver(problem, best, opt)
+        runs = 0
+        for k in order[: opt.max_local_starts]:
+            if best.remaining <= 0 or (runs and opt.stop_when_feasible and best.feasible):
+                break
+            local.run(problem.to_unit(starts[k]))
+            runs += 1
+        self.last_used_fallback = False
+        if not best.feasible and best.remaining > 0 and self._fallback is not None:
+            self.last_used_fallback = True
+            runs += self._run_fallback(problem, best)
+            if best.feasible and best.remaining > 0 and best.x is not None:
+                local.run(problem.to_unit(best.x))
+                runs += 1
+        self.last_gradient_calls = local.gradient_calls
+        return best.result(iterations=runs)
+
+    def _run_fallback(self, problem: StepProblem, best: Incumbent) -> int:
+        """The fallback optimiser on the same problem, its evaluations through ``best``."""
+        assert self._fallback is not None and best.x is not None
+
+        def counted(X: np.ndarray) -> BatchEvaluation:
+            obj, cons, _ = best.evaluate(X)
+            return BatchEvaluation(objective=obj, constraints=cons)
+
+        sub = StepProblem(
+            lower=problem.lower,
+            upper=problem.upper,
+            warm_start=problem.warm_start,
+            evaluate=counted,
+            rng=problem.rng,
+            max_evaluations=best.remaining,
+            hints=np.vstack((problem.hints, best.x[None, :])),
+            constraint_names=problem.constraint_names,
+            gradient=problem.gradient,
+        )
+        return self._fallback.create().minimize(sub).iterations
+
+
+class _LocalSolver:
+    """SLSQP runs sharing one incumbent; caches the values of the last point."""
+
+    def __init__(self, problem: StepProblem, best: Incumbent, opt: SlsqpOptions) -> None:
+        self.problem, self.best, self.opt = problem, best, opt
+        self.gradient_calls = 0
+        self._key = b""
+        self._f = 0.0
+        self._g = np.zeros(problem.nvars)
+        self._c = np.zeros(0)
+        self._jc = np.zeros((0, problem.nvars))
+        self._pieces: int | None = None
+
+    def _at(self, z: np.ndarray) -> None:
+        """Values and unit-box derivatives at z (cached)."""
+        key = z.tobytes()
+        if key == self._key:
+            return
+        import nlopt
+
+        p, best = self.problem, self.best
+        n = p.nvars
+        if best.remaining <= 0:
+            raise nlopt.ForcedStop
+        x = p.from_unit(z)
+        obj, cons, _ = best.evaluate(x[None, :])
+        if p.gradient is not None:
+            g: StepGradient = p.gradient(x)
+            self.gradient_calls += 1
+            grad_x, pieces, jac_x = g.objective_grad, g.pieces, g.piece_jac
+            f0 = float(obj[0])
+        else:
+            # Forward differences of evaluate in the unit box, one batch.
+            k = min(n, best.remaining)
+            if k < n:
+                raise nlopt.ForcedStop
+            zs = np.clip(z[None, :] + _FD_STEP * np.eye(n), 0.0, 1.0)
+            h = zs - z[None, :]
+            h[h == 0.0] = -_FD_STEP  # at the upper bound: step down
+            zs = z[None, :] + h
+            f1, c1, _ = best.evaluate(p.from_unit(zs))
+            f0 = float(obj[0])
+            hd = np.diag(h) * p.span
+            grad_x = (f1 - f0) / hd
+            pieces = cons[0]
+            jac_x = ((c1 - cons[0][None, :]) / hd[:, None]).T
+        if self._pieces is None:
+            self._pieces = int(np.asarray(pieces).size)
+        span = p.span
+        self._f = f0 if np.isfinite(f0) and f0 < _HUGE else _HUGE
+        self._g = np.nan_to_num(np.asarray(grad_x) * span, nan=0.0, posinf=0.0, neginf=0.0)
+        c = np.asarray(pieces, dtype=np.float64)
+        self._c = np.nan_to_num(c, nan=_HUGE, posinf=_HUGE) + self.opt.constraint_margin
+        self._jc = np.nan_to_num(
+            np.asarray(jac_x) * span[None, :], nan=0.0, posinf=0.0, neginf=0.0
+        )
+        self._key = key
+
+    def run(self, z0: np.ndarray) -> None:
+        """One SLSQP run from z0 (unit box)."""
+        import nlopt  # deferred so that listing plugins stays cheap
+
+        n = self.problem.nvars
+        z0 = np.clip(np.asarray(z0, dtype=np.float64), 0.0, 1.0)
+        try:
+            self._at(z0)
+        except nlopt.ForcedStop:
+            return
+        assert self._pieces is not None
+
+        def objective(z: np.ndarray, grad: np.ndarray) -> float:
+            self._at(z)
+            if grad.size:
+                grad[:] = self._g
+            return self._f
+
+        def constraints(result: np.ndarray, z: np.ndarray, grad: np.ndarray) -> None:
+            self._at(z)
+            result[:] = self._c
+            if grad.size:
+                grad[:] = self._jc
+
+        solver = nlopt.opt(nlopt.LD_SLSQP, n)
+        solver.set_lower_bounds(np.zeros(n))
+        solver.set_upper_bounds(np.ones(n))
+        solver.set_min_objective(objective)
+        solver.add_inequality_mconstraint(constraints, np.zeros(self._pieces))
+        solver.set_xtol_abs(self.opt.x_tolerance)
+        solver.set_ftol_rel(self.opt.function_tolerance)
+        solver.set_maxeval(max(1, min(self.best.remaining, self.opt.max_evaluations_per_start)))
+        try:
+            solver.optimize(z0)
+        except (nlopt.RoundoffLimited, nlopt.ForcedStop):
+            pass  # the incumbent already holds the best evaluated point
+        except RuntimeError as exc:
+            # NLopt's generic failure (e.g. SLSQP's "more than 3*n iterations in
+            # LSQ subproblem"); a budget overrun of ours is a bug and re-raised.
+            if "optimiser bug" in str(exc):
+                raise
