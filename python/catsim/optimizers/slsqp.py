@@ -197,8 +197,8 @@ class _LocalSolver:
 
         p, best = self.problem, self.best
         n = p.nvars
-        if best.remaining <= 0:
-            raise nlopt.ForcedStop
+        if best.remaining <= 0 or not np.isfinite(z).all():
+            raise nlopt.ForcedStop  # budget spent, or SLSQP broke down (NaN step)
         x = p.from_unit(z)
         obj, cons, _ = best.evaluate(x[None, :])
         if p.gradient is not None:
@@ -269,8 +269,9 @@ class _LocalSolver:
             solver.optimize(z0)
         except (nlopt.RoundoffLimited, nlopt.ForcedStop):
             pass  # the incumbent already holds the best evaluated point
-        except RuntimeError as exc:
+        except nlopt.runtime_error:
             # NLopt's generic failure (e.g. SLSQP's "more than 3*n iterations in
-            # LSQ subproblem"); a budget overrun of ours is a bug and re-raised.
-            if "optimiser bug" in str(exc):
-                raise
+            # LSQ subproblem" or a singular QP): the incumbent holds the best point.
+            import os
+            if os.environ.get("CATSIM_SLSQP_DEBUG"):
+                print("nlopt failure:", solver.get_errmsg())

@@ -12,6 +12,20 @@ section 9 bound the moments after the action: |M_i| <= moment_limit_Nm and
 r |M_i| / (E I) <= strain_max, i.e. |M_i| <= strain_max E I / r; both are box
 bounds on M_i + dM_i, so they intersect the action bounds (the tighter wins) and
 no candidate outside them is ever evaluated.
+
+Scale-free search (issue 14 item 3): the moment bounds are also cut to what the
+step can usefully do. For a straight catheter a curvature change dkappa of
+section i moves the tip by l_i (l - c_i) dkappa (c_i: the section's middle), so
+the change that moves the tip by the distance d_TN to the target is
+u_i = E I d_TN / (l_i (l - c_i)). Each dM_i is searched in
+[-max(F u_i, |M_i|), max(F u_i, |M_i|)] (F = :data:`USEFUL_FACTOR`; |M_i| keeps the
+release of a large moment in one step, as the raw bounds do), intersected with
+the raw bounds. A huge ``moment_step_max_Nm`` then searches the same box as any
+value above F u_i, instead of a box where every sampled action curls the catheter.
+
+The problem also carries ``gradient`` (:class:`~catsim.optimizers.StepGradient`):
+the exact derivatives of the motion's ``evaluate_jacobian`` for gradient-based
+optimisers, with one constraint piece per body sample when ``body_metric = "max"``.
 """
 
 from __future__ import annotations
@@ -24,9 +38,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from catsim import _core
-from catsim.optimizers import BatchEvaluation, StepProblem
+from catsim.optimizers import BatchEvaluation, StepGradient, StepProblem
 from catsim.optimizers.problem import CONSTRAINT_NAMES
 from catsim.planning.records import TrackState
+from catsim.units import m_to_cm
 
 if TYPE_CHECKING:
     from catsim.planning.kinematics import Motion
@@ -34,6 +49,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CONSTRAINTS",
+    "USEFUL_FACTOR",
     "Measure",
     "body_samples",
     "constraint_distances",
@@ -46,6 +62,9 @@ __all__ = [
 # The constraint names, in the order of StepProblem's constraint columns: one
 # definition, the optimizers room's.
 CONSTRAINTS = CONSTRAINT_NAMES
+
+USEFUL_FACTOR = 16.0
+"""F: the search box of dM_i is F times the change u_i that moves the tip by d_TN."""
 
 Measure = Callable[[NDArray[np.float64]], dict[str, NDArray[np.float64]]]
 """Full measurements of (K, n + 1) actions (n + 2 with roll): objective, d_tip,
@@ -65,6 +84,31 @@ def moment_limit(settings: TrackingSettings, strain_per_moment: float) -> float:
     if strain_max is not None:
         out = min(out, float(strain_max) / float(strain_per_moment))
     return out
+
+
+def useful_moment_steps(
+    section_lengths: NDArray[np.float64], bending_stiffness: float, tip_to_target: float
+) -> NDArray[np.float64]:
+    """u_i = E I d_TN / (l_i (l - c_i)) in N·m: the moment change of section i that
+    moves a straight catheter's tip by ``tip_to_target`` (lengths in cm, EI in N·m²)."""
+    lengths = np.asarray(section_lengths, dtype=np.float64)
+    middle = np.cumsum(lengths) - 0.5 * lengths
+    lever = lengths * (lengths.sum() - middle)  # cm²
+    reach = max(float(tip_to_target), 1e-6 * float(lengths.sum()))  # a tip on q_t still moves
+    return float(bending_stiffness) * reach * float(m_to_cm(1.0)) / lever
+
+
+def scale_free_bounds(
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    moments: NDArray[np.float64],
+    useful: NDArray[np.float64],
+) -> None:
+    """Cut the moment bounds (the first n entries, in place) to +-max(F u_i, |M_i|)."""
+    n = moments.size
+    radius = np.maximum(USEFUL_FACTOR * useful, np.abs(moments))
+    lower[:n] = np.maximum(lower[:n], -radius)
+    upper[:n] = np.minimum(upper[:n], radius)
 
 
 def body_samples(
@@ -149,6 +193,12 @@ def step_problem(
             limit,
             roll_step_max=float(model.roll_step_max),
         )
+    catheter = getattr(model, "catheter", None)
+    if catheter is not None:
+        useful = useful_moment_steps(
+            catheter.section_lengths, catheter.bending_stiffness, tip_to_target
+        )
+        scale_free_bounds(lower, upper, np.asarray(state.moments), useful)
     upper[n] = max(upper[n], lower[n] + 1e-12)  # degenerate only if the tip already sits on q_t
     optimizer_seed, sample_seed = step_seed(seed, n, t).spawn(2)
     sigma = body_samples(
@@ -166,6 +216,46 @@ def step_problem(
         r = measure(actions)
         return BatchEvaluation(
             objective=r["objective"], constraints=constraint_distances(r, settings) - limits
+        )
+
+    body_limit = float(limits[1])
+    body_grad = "d_body_max_grad" if settings.body_metric == "max" else "d_body_mean_grad"
+    jacobian = getattr(getattr(model, "model", None), "evaluate_jacobian", None)
+
+    def gradient(x: NDArray[np.float64]) -> StepGradient:
+        assert jacobian is not None
+        if model.dim == 2:
+            r = jacobian(
+                state.moments, state.depth, state.base, state.heading, target_arc, sigma, x
+            )
+        else:
+            r = jacobian(
+                state.moments,
+                state.depth,
+                state.roll,
+                state.base,
+                state.frame,
+                target_arc,
+                sigma,
+                x,
+            )
+        body = r["d_body_max"] if settings.body_metric == "max" else r["d_body_mean"]
+        if settings.body_metric == "max":
+            pieces = np.concatenate([[r["d_tip"] - limits[0]], r["body"] - body_limit])
+            piece_jac = np.vstack([r["d_tip_grad"][None, :], r["body_jac"]])
+        else:
+            pieces = np.array([r["d_tip"] - limits[0], body - body_limit])
+            piece_jac = np.vstack([r["d_tip_grad"], r["d_body_mean_grad"]])
+        owner = np.ones(pieces.size, dtype=np.int64)
+        owner[0] = 0
+        return StepGradient(
+            objective=float(r["objective"]),
+            objective_grad=np.asarray(r["objective_grad"]),
+            constraints=np.array([r["d_tip"] - limits[0], body - body_limit]),
+            constraint_jac=np.vstack([r["d_tip_grad"], r[body_grad]]),
+            pieces=pieces,
+            piece_jac=piece_jac,
+            piece_constraint=owner,
         )
 
     k = model.n_variables
@@ -188,5 +278,6 @@ def step_problem(
         max_evaluations=max_evaluations,
         hints=np.array(hints, dtype=np.float64).reshape(-1, k),
         constraint_names=CONSTRAINTS,
+        gradient=gradient if jacobian is not None else None,
     )
     return problem, measure
