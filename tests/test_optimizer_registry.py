@@ -166,7 +166,7 @@ def test_unknown_option_lists_valid_ones(name):
 def test_builtin_entry_points_match_pyproject():
     with open(ROOT / "pyproject.toml", "rb") as fh:
         declared = tomllib.load(fh)["project"]["entry-points"][ENTRY_POINT_GROUP]
-    assert set(declared) == {"ga", "cmaes", "cobyla"}
+    assert set(declared) == {"ga", "cmaes", "cobyla", "slsqp"}
     installed = {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP)}
     assert {k: installed.get(k) for k in declared} == declared
 

@@ -90,8 +90,8 @@ class SlsqpOptions(OptimizerOptions):
 
     max_local_starts: int = 3
     max_evaluations_per_start: int = 100
-    x_tolerance: float = 1e-8
-    function_tolerance: float = 1e-10
+    x_tolerance: float = 1e-5
+    function_tolerance: float = 1e-5
     constraint_margin: float = 1e-6
     stop_when_feasible: bool = True
     fallback: str = "ga"
@@ -181,6 +181,7 @@ class _LocalSolver:
     def __init__(self, problem: StepProblem, best: Incumbent, opt: SlsqpOptions) -> None:
         self.problem, self.best, self.opt = problem, best, opt
         self.gradient_calls = 0
+        self.failures = 0  # SLSQP runs NLopt ended with its generic failure
         self._key = b""
         self._f = 0.0
         self._g = np.zeros(problem.nvars)
@@ -211,26 +212,25 @@ class _LocalSolver:
             k = min(n, best.remaining)
             if k < n:
                 raise nlopt.ForcedStop
-            zs = np.clip(z[None, :] + _FD_STEP * np.eye(n), 0.0, 1.0)
-            h = zs - z[None, :]
-            h[h == 0.0] = -_FD_STEP  # at the upper bound: step down
-            zs = z[None, :] + h
-            f1, c1, _ = best.evaluate(p.from_unit(zs))
+            h = np.where(z + _FD_STEP <= 1.0, _FD_STEP, -_FD_STEP)  # step down at the top
+            f1, c1, _ = best.evaluate(p.from_unit(z[None, :] + np.diag(h)))
             f0 = float(obj[0])
-            hd = np.diag(h) * p.span
-            grad_x = (f1 - f0) / hd
+            hd = h * p.span
+            with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: zeroed below
+                grad_x = (f1 - f0) / hd
+                jac_x = ((c1 - cons[0][None, :]) / hd[:, None]).T
             pieces = cons[0]
-            jac_x = ((c1 - cons[0][None, :]) / hd[:, None]).T
         if self._pieces is None:
             self._pieces = int(np.asarray(pieces).size)
         span = p.span
         self._f = f0 if np.isfinite(f0) and f0 < _HUGE else _HUGE
-        self._g = np.nan_to_num(np.asarray(grad_x) * span, nan=0.0, posinf=0.0, neginf=0.0)
-        c = np.asarray(pieces, dtype=np.float64)
-        self._c = np.nan_to_num(c, nan=_HUGE, posinf=_HUGE) + self.opt.constraint_margin
-        self._jc = np.nan_to_num(
-            np.asarray(jac_x) * span[None, :], nan=0.0, posinf=0.0, neginf=0.0
-        )
+        g = np.asarray(grad_x) * span
+        c = np.asarray(pieces, dtype=np.float64) + self.opt.constraint_margin
+        jc = np.asarray(jac_x) * span[None, :]
+        # SLSQP needs finite numbers: non-finite values become huge, derivatives 0.
+        self._g = g if np.isfinite(g).all() else np.nan_to_num(g, nan=0.0, posinf=0.0, neginf=0.0)
+        self._c = c if np.isfinite(c).all() else np.nan_to_num(c, nan=_HUGE, posinf=_HUGE)
+        self._jc = jc if np.isfinite(jc).all() else np.nan_to_num(jc, nan=0.0, posinf=0.0, neginf=0.0)
         self._key = key
 
     def run(self, z0: np.ndarray) -> None:
@@ -272,6 +272,4 @@ class _LocalSolver:
         except nlopt.runtime_error:
             # NLopt's generic failure (e.g. SLSQP's "more than 3*n iterations in
             # LSQ subproblem" or a singular QP): the incumbent holds the best point.
-            import os
-            if os.environ.get("CATSIM_SLSQP_DEBUG"):
-                print("nlopt failure:", solver.get_errmsg())
+            self.failures += 1
