@@ -53,7 +53,9 @@ def main() -> None:
     )
     parser.add_argument("--scenarios", default="tree_a,tree_b,scenario_1,scenario_2,tree_a_3d")
     parser.add_argument("--optimizers", default="ga,slsqp")
-    parser.add_argument("--moment-step-max", default="", help="e.g. 5,1e6 (default: the scenario's)")
+    parser.add_argument(
+        "--moment-step-max", default="", help="e.g. 5,1e6 (default: the scenario's)"
+    )
     parser.add_argument("--actuators", default="", help="e.g. 1-4 (default: the scenario's)")
     parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args()
@@ -67,10 +69,7 @@ def main() -> None:
     if args.actuators:
         lo, _, hi = args.actuators.partition("-")
         counts = tuple(range(int(lo), int(hi or lo) + 1))
-    print(
-        "| scenario | M_max (N·m) | optimiser | n | branches tracked | evals / step "
-        "| wall (s) |"
-    )
+    print("| scenario | M_max (N·m) | optimiser | n | branches tracked | evals / step | wall (s) |")
     print("|---|---:|---|---:|---:|---:|---:|")
     for name in args.scenarios.split(","):
         base = load_scenario(name)
@@ -82,7 +81,9 @@ def main() -> None:
             m_max = scenario.tracking.moment_step_max_Nm
             for opt in args.optimizers.split(","):
                 started = time.perf_counter()
-                result = select(scenario, actuator_counts=counts, optimizer=opt, workers=args.workers)
+                result = select(
+                    scenario, actuator_counts=counts, optimizer=opt, workers=args.workers
+                )
                 wall = time.perf_counter() - started
                 for design, row in zip(result.designs, result.summary(), strict=True):
                     tracks = list(result.tracks[design].values())

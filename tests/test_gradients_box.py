@@ -67,7 +67,7 @@ def test_the_box_does_not_grow_with_the_raw_bound() -> None:
     np.testing.assert_allclose(hi6, [*(sp.USEFUL_FACTOR * useful), 0.4])
     np.testing.assert_allclose(lo6, [*(-sp.USEFUL_FACTOR * useful), 0.1])
     # A raw bound below F u_i is kept as it is.
-    lo, hi = step_bounds(0.5)
+    _, hi = step_bounds(0.5)
     np.testing.assert_allclose(hi[:2], [0.5, 0.5])
 
 

@@ -77,7 +77,9 @@ def test_active_linear_constraint_closed_form(with_gradient: bool) -> None:
 
 
 def test_margin_keeps_the_converged_point_feasible() -> None:
-    r = Slsqp(fallback="none", constraint_margin=1e-6).minimize(problem(quadratic, quadratic_gradient))
+    r = Slsqp(fallback="none", constraint_margin=1e-6).minimize(
+        problem(quadratic, quadratic_gradient)
+    )
     assert r.feasible and r.constraints[0] <= -1e-6 * 0.99
     assert r.x.sum() == pytest.approx(2.0 - 1e-6, abs=1e-8)
 

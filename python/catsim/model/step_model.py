@@ -18,7 +18,6 @@ from catsim.model.catheter import Catheter
 from catsim.model.centerline import Centerline
 from catsim.units import CM_PER_METRE, cm_to_m, m_to_cm
 
-
 _VALUES = ("objective", "d_tip", "d_body_mean", "d_body_max")
 _GRADIENTS = ("objective_grad", "d_tip_grad", "d_body_mean_grad", "d_body_max_grad")
 

@@ -230,7 +230,9 @@ class _LocalSolver:
         # SLSQP needs finite numbers: non-finite values become huge, derivatives 0.
         self._g = g if np.isfinite(g).all() else np.nan_to_num(g, nan=0.0, posinf=0.0, neginf=0.0)
         self._c = c if np.isfinite(c).all() else np.nan_to_num(c, nan=_HUGE, posinf=_HUGE)
-        self._jc = jc if np.isfinite(jc).all() else np.nan_to_num(jc, nan=0.0, posinf=0.0, neginf=0.0)
+        self._jc = (
+            jc if np.isfinite(jc).all() else np.nan_to_num(jc, nan=0.0, posinf=0.0, neginf=0.0)
+        )
         self._key = key
 
     def run(self, z0: np.ndarray) -> None:
