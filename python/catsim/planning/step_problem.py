@@ -63,7 +63,7 @@ __all__ = [
 # definition, the optimizers room's.
 CONSTRAINTS = CONSTRAINT_NAMES
 
-USEFUL_FACTOR = 16.0
+USEFUL_FACTOR = 32.0
 """F: the search box of dM_i is F times the change u_i that moves the tip by d_TN."""
 
 Measure = Callable[[NDArray[np.float64]], dict[str, NDArray[np.float64]]]
