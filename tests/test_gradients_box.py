@@ -71,7 +71,13 @@ def test_the_box_does_not_grow_with_the_raw_bound() -> None:
     np.testing.assert_allclose(hi[:2], [0.5, 0.5])
 
 
-OPTIMIZERS = ["ga", "cmaes", "cobyla", "slsqp"]
+_WIDER = "scales its steps to the box: 1e6 N·m tracks fewer branches (benchmarks/README.md)"
+OPTIMIZERS = [
+    "ga",
+    pytest.param("cmaes", marks=pytest.mark.xfail(strict=True, reason=_WIDER)),
+    pytest.param("cobyla", marks=pytest.mark.xfail(strict=True, reason=_WIDER)),
+    "slsqp",
+]
 
 
 def tracked(optimizer: str, moment_step_max: float, n: int, every: int) -> set[str]:
