@@ -272,10 +272,18 @@ def test_a_worker_killed_mid_run_is_retried_and_nothing_is_lost(tmp_path, uninte
     deadline = time.monotonic() + 30
     while victim is None and time.monotonic() < deadline and proc.poll() is None:
         kids = children(proc.pid)
-        victim = kids[0] if kids else None
-        time.sleep(0.2 if victim is None else 0.5)  # let it start a task
-    assert victim is not None, "no worker seen"
-    os.kill(victim, signal.SIGKILL)  # as the out-of-memory killer does
+        if not kids:
+            time.sleep(0.2)
+            continue
+        time.sleep(0.5)  # let it start a task
+        try:
+            os.kill(kids[0], signal.SIGKILL)  # as the out-of-memory killer does
+            victim = kids[0]
+        except ProcessLookupError:
+            # That pool has ended: designs run in stages (2 after 1), each with a pool
+            # of its own. Take a worker of the next one.
+            continue
+    assert victim is not None, "no worker seen alive"
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 3, err
     assert same_but_times(uninterrupted_a, results(out)) == []
