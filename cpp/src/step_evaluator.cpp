@@ -4,9 +4,9 @@
 #include <cmath>
 #include <numeric>
 #include <stdexcept>
-#include <thread>
 #include <vector>
 
+#include "parallel_chunks.hpp"
 #include "sample_layout.hpp"
 
 namespace catsim {
@@ -247,7 +247,7 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
                         1.0 / chain_.bending_stiffness(),
                         1.0 / static_cast<double>(body_samples.size()),
                         path_->prepare(target_arc),
-                        wall_offset_};
+                         wall_offset_};
 
     auto run_chunk = [&](Eigen::Index begin, Eigen::Index end) {
         CandidateBlock block(in);
@@ -255,18 +255,7 @@ StepEvaluation StepEvaluator::evaluate(const StepState& state, double target_arc
             block.evaluate(k, static_cast<int>(std::min<Eigen::Index>(CandidateBlock::kBodies, end - k)), out);
     };
 
-    const Eigen::Index threads = std::clamp<Eigen::Index>(n_threads, 1, std::max<Eigen::Index>(1, K / 64));
-    if (threads <= 1) {
-        run_chunk(0, K);
-    } else {
-        std::vector<std::thread> pool;
-        const Eigen::Index chunk = (K + threads - 1) / threads;
-        for (Eigen::Index t = 0; t < threads; ++t) {
-            const Eigen::Index b = t * chunk, e = std::min(K, b + chunk);
-            if (b < e) pool.emplace_back(run_chunk, b, e);
-        }
-        for (auto& th : pool) th.join();
-    }
+    detail::for_each_chunk(K, n_threads, run_chunk);
     return out;
 }
 
