@@ -222,3 +222,31 @@ def test_select_prints_impassable_branches(tmp_path, capsys) -> None:  # type: i
     ) in out
     assert main(["report", str(tmp_path / "run"), "--branch", "main", "--actuators", "1"]) == 0
     assert "main, 1 actuator: failed (impassable): lumen radius 0.05 cm" in capsys.readouterr().out
+
+
+def test_track_reports_an_impassable_branch_without_tracking_it(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """As select does: rho = 0.5 - 0.045 x falls to r + m = 0.15 cm from the vertex
+    x = 7.8 on (hand values as in the test above); no step is planned."""
+    import json
+
+    from catsim.cli import main
+    from catsim.io.folder import load_results
+
+    data = tube(taper=0.045)
+    lines = [
+        f"[{k}]\n" + "\n".join(f"{a} = {json.dumps(b)}" for a, b in v.items())
+        for k, v in data.items()
+    ]
+    (tmp_path / "narrow.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    out_dir = tmp_path / "run"
+    code = main(
+        ["track", "--scenario", str(tmp_path / "narrow.toml"), "--actuators", "1",
+         "--out", str(out_dir)]
+    )  # fmt: skip
+    out = capsys.readouterr().out
+    assert code == 3
+    assert "failed (impassable): lumen radius 0.05 cm <= r + m = 0.15 cm" in out
+    saved = load_results(out_dir)
+    (track,) = [t for by_branch in saved.tracks.values() for t in by_branch.values()]
+    assert track.steps == [] and track.failure is not None
+    assert track.failure.broken == ("impassable",)

@@ -130,6 +130,16 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     except ValueError as exc:  # e.g. a design that needs the 3D model
         raise UsageError(str(exc)) from None
     track = tracker.new_result()
+    # A branch too narrow for the catheter fails without tracking (method.md section 8),
+    # as in 'catsim select'. Only this branch's entry of the result is read.
+    from catsim.planning.records import StepFailure
+    from catsim.planning.selection import impassable_branches
+
+    index = [b.id for b in scenario.vessel.branches].index(branch.id)
+    last = float(tracker.targets[-1])
+    blocked = impassable_branches(scenario, [last] * len(scenario.vessel.branches))
+    if index in blocked:
+        track.add(StepFailure.from_impassable(blocked[index]))
     show = not args.quiet and render.is_tty(sys.stderr)
     stopped: KeyboardInterrupt | None = None
     with RunFolder.open(
