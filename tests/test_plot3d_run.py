@@ -1,10 +1,8 @@
 """The figures and the page of a real 3D run: a twisted tree (twist_deg = 90), base roll,
-planar and helical designs. Needs the 3D model and 3D planning (until they are merged
-into this branch the tests skip, saying so)."""
+planar and helical designs."""
 
 from __future__ import annotations
 
-import inspect
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -16,13 +14,7 @@ import pytest
 from catsim import plotting
 from catsim.cli import main
 from catsim.io import RunResults, load_results
-from catsim.model.catheter import Catheter
 from catsim.plotting.html import page_data
-
-pytestmark = pytest.mark.skipif(
-    "frame" not in inspect.signature(Catheter.shape).parameters,
-    reason="the 3D model (Catheter.shape(frame=)) is not in this build yet",
-)
 
 
 def _twisted(text: str) -> str:
@@ -92,3 +84,26 @@ def test_3d_figures_and_page(run: tuple[RunResults, dict[str, Any]], tmp_path: P
             [c[0] for c in steps[-1]["tip"]], rec[-1]["tip"], rtol=0, atol=5e-6
         )
         assert steps[-1]["roll_deg"] == pytest.approx(rec[-1]["roll_deg"], rel=1e-5, abs=1e-9)
+
+
+def test_plot_picks_the_pattern_and_names_it_in_the_files(
+    run: tuple[RunResults, dict[str, Any]], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data, raw = run
+    out = tmp_path / "fig"
+    args = ["plot", str(data.folder), "--actuators", "2", "--branch", "11", "--out", str(out)]
+    assert main([*args, "--bending", "helical"]) == 0
+    printed = capsys.readouterr().out.split()
+    assert str(out / "shapes_n2-helical_11.png") in printed
+    assert str(out / "plan_n2-helical_11.svg") in printed
+    assert main(args) == 0  # the planar design keeps the names it always had
+    assert str(out / "shapes_n2_11.png") in capsys.readouterr().out.split()
+    # the helical figure draws the helical plan: its shapes end at that plan's tips
+    helical = data.design(2, "helical")
+    geo = plotting.trajectory_geometry(data, helical, "11", track=data.track(2, "11", "helical"))
+    recorded = [s["tip"] for s in raw["tracks"]["2/helical"]["11"]["steps"]]
+    np.testing.assert_allclose([s[-1] for s in geo.shapes[1:]], recorded, atol=1e-9)
+    assert main([*args, "--bending", "helix"]) == 2
+    assert "helix" in capsys.readouterr().err
+    assert main([*args, "--bending", "planar,helical"]) == 2
+    assert "one pattern" in capsys.readouterr().err

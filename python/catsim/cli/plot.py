@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from catsim.cli.args import add_command, count_arg, positive_int
+from catsim.cli.args import add_command, count_arg, parse_patterns, positive_int
 from catsim.cli.common import EXIT_OK, UsageError, load_results, note
 from catsim.errors import CatsimError
 
@@ -18,9 +18,9 @@ EPILOG = """\
 writes into DIR/figures (or --out): tree.png/.svg (branches coloured by the first
 actuator count that tracks them), shapes_n<N>_<ID>.png/.svg (catheter shapes over
 the centerline), plan_n<N>_<ID>.png/.svg (moments, depth, distances per step), and
-with --animate animation_n<N>_<ID>.gif. A 3D run draws each geometry figure as the
-x-y, x-z and y-z projections and a 3D view; lumen walls are drawn where the vessel
-has radii.
+with --animate animation_n<N>_<ID>.gif; <N> is the design, e.g. 3 or 3-helical.
+A 3D run draws each geometry figure as the x-y, x-z and y-z projections and a 3D
+view; lumen walls are drawn where the vessel has radii.
 
 --html [OUT] writes instead one self-contained interactive page (default
 DIR/figures/catsim.html; needs plotly: pip install catsim[html]): turn the vessel
@@ -30,6 +30,7 @@ examples:
   catsim plot results/a
   catsim plot results/a --branch 01101 --actuators 2 --every 5 --animate 01101
   catsim plot results/a --html
+  catsim plot results/b3d --actuators 4 --bending helical
 """
 
 
@@ -53,6 +54,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="actuator count of the trajectory figures (default: the selected "
         "design, else the largest count)",
+    )
+    p.add_argument(
+        "--bending",
+        metavar="PATTERN",
+        help="bending pattern of the trajectory figures in a run of several patterns "
+        "(planar, alternating, helical; default: that of the default design)",
     )
     p.add_argument(
         "--every",
@@ -130,6 +137,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         print(_write_page(results, args, out))
         return EXIT_OK
     picked = _default_trajectory(results, args)
+    if picked is not None and args.bending is not None:
+        picked = (results.design(picked[0], _one_pattern(args.bending)), picked[1])
     if picked is None:
         written = plotting.save_figure(plotting.plot_tree(results), out / "tree")
     else:
@@ -148,11 +157,23 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return EXIT_OK
 
 
+def _one_pattern(text: str) -> str:
+    """``--bending``: exactly one pattern name."""
+    names = parse_patterns(text)
+    if len(names) != 1:
+        raise UsageError(f"--bending {text!r}: the figures show one pattern")
+    return names[0]
+
+
 def _write_page(results: RunResults, args: argparse.Namespace, out: Path) -> Path:
     """``--html``: the interactive page, opened at --actuators / --branch when given."""
     from catsim.plotting.html import write_html
 
-    for flag, value in (("--every", args.every), ("--animate", args.animate)):
+    for flag, value in (
+        ("--every", args.every),
+        ("--animate", args.animate),
+        ("--bending", args.bending),
+    ):
         if value is not None:
             raise CatsimError(
                 f"{flag} applies to the figures; --html writes the interactive page only",

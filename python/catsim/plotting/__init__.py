@@ -94,9 +94,11 @@ def make_figures(
     """
     out = Path(out_dir)
     written = save_figure(plot_tree(data), out / "tree")
-    tag = f"n{int(n)}_{branch}"
+    design = data.design(n)  # "3" or "3-helical" in the file names
+    tag = f"n{design.file_id}_{branch}"
     written += save_figure(plot_shapes(data, n, branch, every), out / f"shapes_{tag}")
     written += save_figure(plot_plan(data, n, branch), out / f"plan_{tag}")
     if animate is not None:
-        written.append(animate_branch(data, n, animate, out / f"animation_n{int(n)}_{animate}.gif"))
+        gif = out / f"animation_n{design.file_id}_{animate}.gif"
+        written.append(animate_branch(data, n, animate, gif))
     return written
