@@ -7,7 +7,6 @@ plotting"); expected points are computed in the tests by hand.
 
 from __future__ import annotations
 
-import inspect
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,7 +14,6 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-import pytest
 from numpy.typing import NDArray
 from PIL import Image
 
@@ -151,13 +149,6 @@ def test_3d_geometry_of_a_straight_catheter() -> None:
     np.testing.assert_allclose(geo.tips[0], [0.0, 0.0, 0.0], atol=1e-15)
 
 
-def _has_3d_model() -> bool:
-    return "frame" in inspect.signature(Catheter.shape).parameters
-
-
-@pytest.mark.skipif(
-    not _has_3d_model(), reason="Catheter.shape(frame=) of the 3D model is not in this build yet"
-)
 def test_3d_geometry_through_the_model() -> None:
     # The same records drawn with the real 3D catheter: straight at zero moments.
     geo, _ = _geometry()

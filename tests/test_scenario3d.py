@@ -113,11 +113,9 @@ def test_named_patterns_by_hand():
         pattern_directions("alternate", 2)
 
 
-def test_patterns_agree_with_the_model_when_it_has_them():
+def test_patterns_agree_with_the_model():
     from catsim.model import catheter as model_catheter
 
-    if not hasattr(model_catheter, "bending_directions"):
-        pytest.skip("catsim.model.catheter.bending_directions (core3d room) is not merged yet")
     for name in ("planar", "alternating", "helical"):
         for n in range(1, 7):
             expected = pattern_directions(name, n)
