@@ -1,15 +1,90 @@
-"""``catsim design``: design optimisation (issue 13, item 4) -- not implemented yet.
-
-The command exists so that its name is reserved and says so clearly; it runs nothing.
-"""
+"""``catsim design``: optimise the continuous parameters of a catheter design for one
+actuator count with CMA-ES, every evaluation a sweep case (:mod:`catsim.sweep.design`)."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import sys
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
-from catsim.cli.args import add_command
-from catsim.cli.common import UsageError
+from catsim.cli import render
+from catsim.cli.args import add_command, count_arg, workers_arg
+from catsim.cli.common import EXIT_OK, UsageError, note
+from catsim.cli.runs import EXIT_WORKER_LOST, add_folder_options, stop_status
+
+#: The machine-readable result in the run's folder.
+RESULT_FILE = "design.json"
+#: Default CMA-ES generations (with --population, or CMA-ES's own 4 + 3 ln d).
+DEFAULT_GENERATIONS = 4
+MAX_POPULATION = 10_000
+MAX_GENERATIONS = 10_000
+#: Bending directions need sweep cases that track them: run.py tracks every case
+#: planar today (stop 16, "design debt"); refuse rather than report planar numbers.
+SWEEP_TRACKS_DIRECTIONS = False
+
+EPILOG = """\
+The study file gives the cohort (its vessels: built-in scenarios, scenario files,
+network files), the base design (its first design; default each vessel's catheter),
+the step optimiser and seeds. CMA-ES varies, for --count N actuators:
+  section_lengths     N lengths that keep the catheter length, each >= --min-section
+                      (softmax weights: every vector is a valid design)
+  bending_directions  N directions in degrees (periodic)
+  radius, modulus     within --bounds (default the base value +/- 25 %%)
+and ranks designs by: branches tracked over the whole cohort, then the robust success
+probability (with an [uncertainty] table), then the smallest largest strain. The
+equal-sections design and the base design are evaluated too. Each generation's
+designs x vessels are sweep cases on a Dask LocalCluster (one worker per core), an
+existing cluster (--scheduler) or this process (--workers 1), stored in
+DIR/results.sqlite as they finish; the best design goes to DIR/design.json.
+
+examples:
+  catsim design study.toml --count 2 --out results/d2
+  catsim design study.toml --count 3 --vary section_lengths,radius --bounds radius=0.3:0.5
+  catsim design study.toml --count 2 --budget 24 --population 6 --seed 1
+  catsim design study.toml --count 2 --out results/d2 --resume results/d2
+
+exit status: 0 done, 2 bad input, 130 interrupted, 143 terminated (SIGTERM),
+1 Dask gave up on a task whose workers kept dying
+"""
+
+
+def _positive(limit: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if not 1 <= value <= limit:
+            raise argparse.ArgumentTypeError(f"must be from 1 to {limit}, got {value}")
+        return value
+
+    return parse
+
+
+def _seed(text: str) -> int:
+    from catsim.sweep.design import MAX_SEED
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"must be from 0 to {MAX_SEED}, got {value}")
+    return value
+
+
+def _length(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive length in cm, got {text!r}")
+    return value
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -18,17 +93,263 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         sub,
         "design",
         run,
-        summary="optimise a catheter design (not implemented yet)",
-        description="Optimise section lengths and bending directions for a given actuator "
-        "count with an outer CMA-ES over sweep tasks. Not implemented yet: use "
-        "'catsim sweep' with a grid of designs.",
+        summary="optimise a catheter design (CMA-ES over sweep cases)",
+        description="Optimise section lengths (and optionally bending directions, radius, "
+        "modulus) for a given actuator count over the vessels of a study file, and "
+        "report the best design against equal sections.",
+        epilog=EPILOG,
     )
-    p.add_argument("study", metavar="SWEEP.toml", nargs="?", help="the study file")
+    p.add_argument("study", metavar="STUDY.toml", help="the study file (vessels, base design)")
+    p.add_argument("--count", type=count_arg, required=True, metavar="N", help="actuator count")
+    p.add_argument(
+        "--vary",
+        default="section_lengths",
+        metavar="LIST",
+        help="parameters to optimise, comma-separated: section_lengths, bending_directions, "
+        "radius, modulus (default section_lengths)",
+    )
+    p.add_argument(
+        "--bounds",
+        metavar="SPEC",
+        help="bounds of radius (cm) and modulus (Pa): radius=0.3:0.5,modulus=5e7:2e8",
+    )
+    p.add_argument(
+        "--min-section",
+        type=_length,
+        metavar="CM",
+        help="shortest section length in cm (default a tenth of an equal section)",
+    )
+    p.add_argument(
+        "--population",
+        type=_positive(MAX_POPULATION),
+        metavar="P",
+        help="CMA-ES population (default 4 + 3 ln d, d the number of parameters; at least 2)",
+    )
+    group = p.add_mutually_exclusive_group()
+    group.add_argument(
+        "--generations",
+        type=_positive(MAX_GENERATIONS),
+        metavar="G",
+        help=f"CMA-ES generations (default {DEFAULT_GENERATIONS})",
+    )
+    group.add_argument(
+        "--budget",
+        type=_positive(MAX_POPULATION * MAX_GENERATIONS),
+        metavar="B",
+        help="designs CMA-ES may evaluate (generations = B // population, at least 1); "
+        "the baselines are extra",
+    )
+    p.add_argument("--seed", type=_seed, default=0, metavar="S", help="CMA-ES seed (default 0)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    p.add_argument(
+        "--workers",
+        type=workers_arg,
+        metavar="N",
+        help="LocalCluster worker processes (default: one per core); 1 = in this process",
+    )
+    p.add_argument("--out", metavar="DIR", help="results folder; default results/<study>-design")
+    add_folder_options(p)
+    p.add_argument("--quiet", action="store_true", help="no notes: print only the result")
+
+
+def settings_from(args: argparse.Namespace, study: Any) -> Any:
+    """The :class:`~catsim.sweep.design.DesignSettings` of the command line."""
+    from catsim.sweep.design import DesignSettings, base_cases
+    from catsim.sweep.design_space import DesignError, DesignSpace, parse_bounds, parse_vary
+
+    vary = parse_vary(args.vary)
+    if "bending_directions" in vary and not SWEEP_TRACKS_DIRECTIONS:
+        raise DesignError(
+            "bending_directions: not implemented yet: sweep cases are tracked with planar "
+            "catheters (sweep/run.py does not go through the bending patterns of select), "
+            "so varying directions would report planar numbers",
+            field="--vary",
+            value=args.vary,
+        )
+    bounds = parse_bounds(args.bounds) if args.bounds is not None else None
+    cohort = base_cases(study)
+    lengths = {c.vessel.id: c.scenario.catheter.length_cm for c in cohort}
+    if len(set(lengths.values())) > 1:
+        raise DesignError(
+            "the vessels' catheters have different lengths; a design is one catheter: "
+            "set length_cm in the study's design",
+            file=study.file,
+            field="vessels",
+            value=lengths,
+        )
+    base = cohort[0].scenario.catheter
+    space = DesignSpace.build(
+        args.count,
+        vary,
+        {
+            "length_cm": base.length_cm,
+            "radius_cm": base.radius_cm,
+            "youngs_modulus_pa": base.youngs_modulus_pa,
+        },
+        bounds,
+        args.min_section,
+    )
+    population = args.population or 4 + int(3 * math.log(space.dimension))
+    if population < 2:
+        raise UsageError("--population must be at least 2 (CMA-ES ranks candidates)")
+    generations = (
+        max(1, args.budget // population)
+        if args.budget is not None
+        else args.generations or DEFAULT_GENERATIONS
+    )
+    return DesignSettings(space, population, generations, args.seed)
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    """Refuse with a clear error (exit status 2)."""
-    raise UsageError(
-        "design optimisation is not implemented yet (issue 13, item 4); "
-        "compare designs with 'catsim sweep SWEEP.toml' and a [designs] grid instead"
+    """Run the optimisation; print and save the best design; exit 0 when it finished."""
+    from catsim.cli.sweep import _cluster, _folder
+    from catsim.io.atomic import atomic_open
+    from catsim.io.encoding import strict_json
+    from catsim.io.run_folder import RunFolder
+    from catsim.planning.process_guard import sigterm_as_interrupt
+    from catsim.sweep import load_study
+    from catsim.sweep.design import run_design
+
+    if args.scheduler is not None and args.workers is not None:
+        raise UsageError("--scheduler and --workers exclude each other")
+    if args.resume is not None and args.overwrite:
+        raise UsageError("--resume and --overwrite exclude each other")
+    study = load_study(args.study)
+    settings = settings_from(args, study)
+    if len(study.designs) > 1:
+        note(args, f"note: the study has {len(study.designs)} designs; the first is the base")
+    out = _folder(args, f"{study.name}-design")
+    header = study.header()
+    header["kind"] = "design"
+    header["settings"] = strict_json(settings.to_dict())
+    if args.resume is not None:
+        stored = RunFolder.stored_header(out, field="--resume")
+        if stored.get("kind") != "design":
+            raise UsageError(
+                f"--resume {args.resume!r} holds a {stored.get('kind', 'catsim')} run, "
+                "not a design run"
+            )
+    with (
+        sigterm_as_interrupt(),
+        _cluster(args) as client,
+        RunFolder.open(
+            out,
+            header,
+            resume=args.resume is not None,
+            overwrite=args.overwrite,
+            field="--resume" if args.resume is not None else "--out",
+        ) as rf,
+    ):
+        space = settings.space
+        note(
+            args,
+            f"catsim design: {study.name}, {space.count} actuators, varying "
+            f"{', '.join(space.vary)}; {settings.generations} generations of "
+            f"{settings.population} x {len(study.vessels)} vessel(s), seed {settings.seed}"
+            + (f"; resuming {out}" if rf.resumed else ""),
+        )
+
+        def on_generation(g: int, results: list[Any]) -> None:
+            best = min(results, key=lambda r: r.score.key())
+            s = best.score
+            note(
+                args,
+                f"  generation {g}: best {best.id} tracks {s.tracked}/{s.total}, "
+                f"largest strain {_percent(s.max_strain)}",
+            )
+
+        outcome = run_design(study, settings, rf.store, client=client, on_generation=on_generation)
+        status = stop_status(outcome.stopped_by)
+        if status is None:
+            report = strict_json(outcome.report(settings))
+            rf.store.put("result", "design", report)
+            with atomic_open(out / RESULT_FILE) as fh:
+                json.dump(report, fh, indent=2)
+            rf.store.mark_complete(True)
+    if status is not None:
+        reason = "interrupted" if status != EXIT_WORKER_LOST else outcome.stopped_by
+        print(f"catsim design: {reason}: finished work kept in {out}", file=sys.stderr)
+        print(
+            f"  continue with: catsim design {args.study} --count {args.count} "
+            f"(the same options) --resume {out}",
+            file=sys.stderr,
+        )
+        return status
+    print_report(report)
+    note(
+        args,
+        f"results saved to {out / RESULT_FILE} ({outcome.computed_units} units computed)",
     )
+    return EXIT_OK
+
+
+def _percent(x: float | None) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{100.0 * x:.1f} %"
+
+
+def _values_text(values: dict[str, Any], count: int) -> str:
+    n = str(count)
+    parts = []
+    if "section_lengths_cm" in values:
+        parts.append(
+            "section lengths ["
+            + ", ".join(f"{v:.3f}" for v in values["section_lengths_cm"][n])
+            + "] cm"
+        )
+    if "bending_directions_deg" in values:
+        dirs = values["bending_directions_deg"][n]
+        parts.append("bending directions [" + ", ".join(f"{v:.1f}" for v in dirs) + "] deg")
+    if "radius_cm" in values:
+        parts.append(f"radius {values['radius_cm']:.4g} cm")
+    if "youngs_modulus_pa" in values:
+        parts.append(f"modulus {values['youngs_modulus_pa']:.4g} Pa")
+    return ", ".join(parts)
+
+
+def print_report(report: dict[str, Any]) -> None:
+    """Print a design run's result (``design.json``): best design, table, improvement."""
+    count = report["settings"]["count"]
+    best, equal = report["best"], report["equal_sections"]
+    print(f"best design {best['design']}: {_values_text(best['values'], count)}")
+    rows = []
+    for label, entry in (("best", best), ("equal sections", equal)):
+        for v in entry["vessels"]:
+            rows.append(
+                [
+                    label,
+                    str(v["vessel"]),
+                    f"{v['passed']}/{v['total']}",
+                    "none" if v["selected"] is None else str(v["selected"]),
+                    _percent(v["max_strain"]),
+                ]
+            )
+    render.print_table(
+        ["design", "vessel", "branches tracked", "selected", "largest strain"],
+        rows,
+        title=f"{count} actuators: best design and equal sections",
+        left=(0, 1),
+    )
+    gain = report["improvement_over_equal_sections"]
+    b, e = best["score"], equal["score"]
+    robust = (
+        ""
+        if gain["robust_success"] is None
+        else f", robust success {_percent(e['robust_success'])} -> {_percent(b['robust_success'])}"
+    )
+    print(
+        f"improvement over equal sections: {gain['branches']:+d} branches "
+        f"({e['tracked']}/{e['total']} -> {b['tracked']}/{b['total']}){robust}, largest strain "
+        f"{_percent(e['max_strain'])} -> {_percent(b['max_strain'])} "
+        f"({report['evaluations']} designs evaluated)"
+    )
+
+
+def report_design(folder: Path) -> int:
+    """``catsim report DIR`` on a design folder: print its ``design.json`` again."""
+    from catsim.cli.common import UsageError as _Usage
+
+    path = Path(folder) / RESULT_FILE
+    if not path.is_file():
+        raise _Usage(f"{folder}: the design run did not finish (no {RESULT_FILE}); resume it")
+    print_report(json.loads(path.read_text(encoding="utf-8")))
+    return EXIT_OK

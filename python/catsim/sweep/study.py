@@ -442,3 +442,25 @@ def _case(
     run_seed = scenario.seed
     key = f"{design.id}|{vessel.id}|{run_seed}"
     return Case(key, design, vessel, run_seed, scenario, choice)
+
+
+def derived_case(
+    file: Path,
+    base: Case,
+    design_id: str,
+    values: Mapping[str, Any],
+    field: str,
+    resolved: dict[str, OptimizerChoice] | None = None,
+) -> Case:
+    """The case of ``base``'s vessel, seed and optimiser with ``values`` set over its design.
+
+    Used by ``catsim design``: a candidate's keys replace the base design's (its count
+    keys all go when ``values`` sets one); the scenario is checked as any case's, a
+    problem reported against ``file`` (the study file) and ``field``.
+    """
+    counts = any(k in values for k in _COUNT_KEYS)
+    merged = {k: v for k, v in base.design.values.items() if not (counts and k in _COUNT_KEYS)}
+    merged.update(values)
+    design = Design(design_id, merged, field)
+    spec = {"name": base.optimizer.name, "options": dict(base.optimizer.options)}
+    return _case(file, design, base.vessel, base.seed, spec, {} if resolved is None else resolved)
