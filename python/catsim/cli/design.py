@@ -160,9 +160,9 @@ def settings_from(args: argparse.Namespace, study: Any) -> Any:
     vary = parse_vary(args.vary)
     if "bending_directions" in vary and not SWEEP_TRACKS_DIRECTIONS:
         raise DesignError(
-            "bending_directions: not implemented yet: sweep cases are tracked with planar "
-            "catheters (sweep/run.py does not go through the bending patterns of select), "
-            "so varying directions would report planar numbers",
+            "varying bending directions is not implemented yet: sweep cases are tracked "
+            "with planar catheters (sweep/run.py does not go through the bending patterns "
+            "of select), so varying directions would report planar numbers",
             field="--vary",
             value=args.vary,
         )
@@ -191,7 +191,9 @@ def settings_from(args: argparse.Namespace, study: Any) -> Any:
     )
     population = args.population or 4 + int(3 * math.log(space.dimension))
     if population < 2:
-        raise UsageError("--population must be at least 2 (CMA-ES ranks candidates)")
+        raise UsageError(
+            f"--population {population}: must be at least 2 (CMA-ES ranks its candidates)"
+        )
     generations = (
         max(1, args.budget // population)
         if args.budget is not None
@@ -344,12 +346,28 @@ def print_report(report: dict[str, Any]) -> None:
     )
 
 
-def report_design(folder: Path) -> int:
-    """``catsim report DIR`` on a design folder: print its ``design.json`` again."""
-    from catsim.cli.common import UsageError as _Usage
+def is_design_folder(folder: str | Path) -> bool:
+    """True when ``folder`` holds the store of a ``catsim design`` run."""
+    from catsim.io.store import STORE_FILE, RunStore, StoreError
 
-    path = Path(folder) / RESULT_FILE
-    if not path.is_file():
-        raise _Usage(f"{folder}: the design run did not finish (no {RESULT_FILE}); resume it")
-    print_report(json.loads(path.read_text(encoding="utf-8")))
+    if not (Path(folder) / STORE_FILE).is_file():
+        return False
+    try:
+        with RunStore.open(folder) as store:
+            return store.header.get("kind") == "design"
+    except StoreError:
+        return False
+
+
+def report_design(folder: str | Path) -> int:
+    """``catsim report DIR`` on a design folder: print its result again (from the store)."""
+    from catsim.io.store import RunStore
+
+    with RunStore.open(folder) as store:
+        result = store.units("result").get("design")
+    if result is None:
+        raise UsageError(
+            f"{folder}: the design run did not finish; continue it with catsim design --resume"
+        )
+    print_report(result)
     return EXIT_OK

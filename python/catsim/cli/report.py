@@ -67,6 +67,10 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         from catsim.cli.sweep import report_sweep
 
         return report_sweep(args)
+    from catsim.cli.design import is_design_folder, report_design
+
+    if is_design_folder(args.folder):
+        return report_design(args.folder)
     results = load_results(args.folder)
     pattern = None
     if args.bending is not None:

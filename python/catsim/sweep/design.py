@@ -194,14 +194,17 @@ class _Stopped(Exception):
 
 @contextlib.contextmanager
 def _own_stream(state: list[Any]) -> Iterator[None]:
-    """Run with NumPy's global generator set to ``state[0]``; keep its new state."""
-    outer = np.random.get_state()
-    np.random.set_state(state[0])
+    """Run with NumPy's global generator set to ``state[0]``; keep its new state.
+
+    The legacy global generator because that is the one ``cma`` draws from.
+    """
+    outer = np.random.get_state()  # noqa: NPY002
+    np.random.set_state(state[0])  # noqa: NPY002
     try:
         yield
     finally:
-        state[0] = np.random.get_state()
-        np.random.set_state(outer)
+        state[0] = np.random.get_state()  # noqa: NPY002
+        np.random.set_state(outer)  # noqa: NPY002
 
 
 class _Evaluator:
@@ -352,8 +355,9 @@ def run_design(
                 results = results[len(baselines) :]
             for r, x in zip(results, xs, strict=True):
                 r.generation, r.x = g, [float(v) for v in x]
+            ranks = [float(k) for k in rank([r.score for r in results])]
             with _own_stream(stream):
-                es.tell([x.copy() for x in xs], [float(k) for k in rank([r.score for r in results])])
+                es.tell([x.copy() for x in xs], ranks)
             outcome.evaluated += results
             if on_generation is not None:
                 on_generation(g, results)

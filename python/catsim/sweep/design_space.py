@@ -76,10 +76,10 @@ def parse_bounds(text: str, field: str = "--bounds") -> dict[str, tuple[float, f
         name = name.strip()
         if name not in BOUNDED:
             raise DesignError(
-                f"{item!r}: bounds are for {' and '.join(BOUNDED)} (as radius=0.3:0.5, "
+                f"bounds are for {' and '.join(BOUNDED)} (as radius=0.3:0.5, "
                 "modulus=5e7:2e8: cm and Pa)",
                 field=field,
-                value=text,
+                value=item,
             )
         low_text, colon, high_text = span.partition(":")
         try:
@@ -88,11 +88,11 @@ def parse_bounds(text: str, field: str = "--bounds") -> dict[str, tuple[float, f
             low = high = math.nan
         if not eq or not colon or not (math.isfinite(low) and math.isfinite(high)):
             raise DesignError(
-                f"{item!r}: write {name}=LOW:HIGH with two finite numbers", field=field, value=text
+                f"write {name}=LOW:HIGH with two finite numbers", field=field, value=item
             )
         if not 0 < low < high:
             reason = "inverted (LOW must be below HIGH)" if low >= high else "must be positive"
-            raise DesignError(f"{item!r}: bounds {reason}", field=field, value=text)
+            raise DesignError(f"bounds {reason}", field=field, value=item)
         if name in out:
             raise DesignError(f"bounds {name} twice", field=field, value=text)
         out[name] = (low, high)
@@ -160,7 +160,10 @@ class DesignSpace:
         for name in bounds:
             if name not in vary:
                 raise DesignError(
-                    f"bounds {name}, which --vary does not name", field="--bounds", value=name
+                    f"bounds {name}, but --vary does not name it (only varied parameters "
+                    "have bounds)",
+                    field="--bounds",
+                    value=name,
                 )
         for name in BOUNDED:
             if name in vary and name not in bounds:
@@ -264,4 +267,3 @@ class DesignSpace:
             "min_section_cm": self.min_section_cm,
             "bounds": {k: list(v) for k, v in self.bounds.items()},
         }
-

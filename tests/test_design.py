@@ -1,0 +1,243 @@
+"""``catsim design`` (issue 13, item 4): the search space, the lexicographic ranking,
+the CMA-ES run over sweep cases, its folder and resume, and bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from catsim.cli import main
+from catsim.sweep.design import Score, rank, score
+from catsim.sweep.design_space import DesignError, DesignSpace, parse_bounds, parse_vary
+
+BASE = {"length_cm": 2.0, "radius_cm": 0.4, "youngs_modulus_pa": 1e8}
+
+
+def space(count: int = 2, vary=("section_lengths",), **kw) -> DesignSpace:
+    return DesignSpace.build(count, vary, BASE, **kw)
+
+
+# ------------------------------------------------------------------ the search space
+
+
+def test_zero_is_equal_sections_and_logits_are_shares_against_the_last() -> None:
+    s = space(2, min_section_cm=0.2)
+    assert s.dimension == 1
+    assert s.decode([0.0]) == {"section_lengths_cm": {"2": [1.0, 1.0]}}
+    # w = softmax(ln 3, 0) = (3/4, 1/4); l = 0.2 + (2 - 2 * 0.2) w = (1.4, 0.6).
+    lengths = s.decode([math.log(3.0)])["section_lengths_cm"]["2"]
+    assert lengths == pytest.approx([1.4, 0.6], rel=1e-12)
+
+
+def test_every_vector_keeps_the_length_and_the_minimum_section() -> None:
+    s = space(4)  # default minimum: a tenth of an equal section, 0.05 cm
+    assert s.min_section_cm == pytest.approx(0.05)
+    rng = np.random.default_rng(7)
+    for x in rng.normal(0.0, 30.0, size=(200, 3)):
+        lengths = s.decode(x)["section_lengths_cm"]["4"]
+        assert math.fsum(lengths) == pytest.approx(2.0, rel=1e-12)
+        assert min(lengths) >= 0.05 - 1e-15
+
+
+def test_encode_inverts_decode() -> None:
+    s = space(3, ("section_lengths", "bending_directions", "radius", "modulus"))
+    values = {
+        "section_lengths_cm": {"3": [0.5, 1.2, 0.3]},
+        "bending_directions_deg": {"3": [0.0, 90.0, -45.0]},
+        "radius_cm": 0.45,
+        "youngs_modulus_pa": 1.1e8,
+    }
+    back = s.decode(s.encode(values))
+    assert back["section_lengths_cm"]["3"] == pytest.approx([0.5, 1.2, 0.3], rel=1e-12)
+    assert back["bending_directions_deg"]["3"] == pytest.approx([0.0, 90.0, -45.0], abs=1e-12)
+    assert back["radius_cm"] == pytest.approx(0.45, rel=1e-12)
+    assert back["youngs_modulus_pa"] == pytest.approx(1.1e8, rel=1e-12)
+
+
+def test_directions_are_periodic_and_bounded_parameters_map_their_unit_interval() -> None:
+    s = space(1, ("bending_directions", "radius", "modulus"), bounds={"modulus": (1e8, 4e8)})
+    # 2.5 x 90 = 225 degrees = -135; radius default bounds 0.4 +/- 25 %: u = 0.5 -> 0.4;
+    # the modulus is geometric: u = 0.5 -> sqrt(1e8 * 4e8) = 2e8.
+    out = s.decode([2.5, 0.5, 0.5])
+    assert out["bending_directions_deg"]["1"] == pytest.approx([-135.0])
+    assert out["radius_cm"] == pytest.approx(0.4)
+    assert out["youngs_modulus_pa"] == pytest.approx(2e8)
+    assert s.decode([-1.5, 0.0, 1.0])["bending_directions_deg"]["1"] == pytest.approx([-135.0])
+    assert s.cma_bounds() == ([-math.inf, 0.0, 0.0], [math.inf, 1.0, 1.0])
+
+
+# ------------------------------------------------------------------ the objective
+
+
+def test_rank_is_lexicographic_branches_then_robust_then_strain() -> None:
+    scores = [
+        Score(31, 32, None, 0.1),  # fewer branches: worst whatever its strain
+        Score(32, 32, None, 1.2),
+        Score(32, 32, None, 0.9),  # same branches, smaller strain: best
+        Score(32, 32, None, 0.9),  # a tie shares the rank
+    ]
+    assert rank(scores) == [3, 2, 0, 0]
+    robust = [Score(32, 32, 0.8, 0.1), Score(32, 32, 0.9, 2.0), Score(30, 32, 1.0, 0.0)]
+    assert rank(robust) == [1, 0, 2]
+    assert rank([Score(4, 4, None, math.nan), Score(4, 4, None, 5.0)]) == [1, 0]
+
+
+def _summary(passed: int, total: int, strain: float, robust=None) -> dict:
+    s = {"by_count": {"2": {"passed": passed, "total": total, "max_strain": strain}}}
+    if robust is not None:
+        s["robust_success"] = {"2": robust}
+    return s
+
+
+def test_score_sums_the_cohort_and_reads_the_replanned_robust_success_first() -> None:
+    a = _summary(3, 4, 0.5, {"open_loop": 0.5, "replanned": 0.75})
+    b = _summary(10, 10, 0.7, {"open_loop": 0.25, "replanned": None})
+    assert score([a, b], 2) == Score(13, 14, (0.75 + 0.25) / 2, 0.7)
+    # A case without the robust reading: no robust criterion at all.
+    assert score([a, _summary(1, 1, 0.1)], 2).robust is None
+
+
+# ------------------------------------------------------------------ flags
+
+
+def test_parse_vary_and_bounds() -> None:
+    assert parse_vary("radius,section_lengths") == ("section_lengths", "radius")
+    assert parse_bounds("radius=0.3:0.5, modulus=5e7:2e8") == {
+        "radius": (0.3, 0.5),
+        "modulus": (5e7, 2e8),
+    }
+    with pytest.raises(DesignError, match="did you mean 'radius'"):
+        parse_vary("radis")
+    with pytest.raises(DesignError, match="inverted"):
+        parse_bounds("radius=0.5:0.3")
+
+
+@pytest.fixture(scope="module")
+def small_study(small_tree_file, tmp_path_factory) -> Path:
+    """A study of the 4-branch test tree (2 actuators track it; cobyla)."""
+    tree = small_tree_file("tree")
+    folder = tmp_path_factory.mktemp("design")
+    path = folder / "study.toml"
+    path.write_text(f'[vessels]\nscenarios = ["{tree}"]\n', encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--vary", "lengths"], '--vary = "lengths": unknown parameter'),
+        (["--count", "0"], "argument --count: must be from 1 to 64, got 0"),
+        (["--count", "65"], "argument --count: must be from 1 to 64, got 65"),
+        (
+            ["--vary", "radius", "--bounds", "radius=0.5:0.3"],
+            '--bounds = "radius=0.5:0.3": bounds inverted',
+        ),
+        (["--bounds", "radius=0.3:0.5"], "bounds radius, but --vary does not name it"),
+        (["--min-section", "1.5"], "2 sections of at least 1.5 cm do not fit"),
+        (["--vary", "bending_directions"], "varying bending directions is not implemented yet"),
+        (["--population", "1"], "--population 1: must be at least 2"),
+    ],
+)
+def test_bad_flags_exit_2_naming_the_flag(small_study, extra, message, capsys, tmp_path) -> None:
+    argv = ["design", str(small_study), "--count", "2", "--out", str(tmp_path / "o"), *extra]
+    if extra[0] == "--count":
+        argv = ["design", str(small_study), "--out", str(tmp_path / "o"), *extra]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_one_actuator_has_no_sections_to_vary(small_study, capsys, tmp_path) -> None:
+    assert main(["design", str(small_study), "--count", "1", "--out", str(tmp_path)]) == 2
+    assert "one actuator has one section" in capsys.readouterr().err
+
+
+def test_a_study_without_vessels_exits_2(tmp_path, capsys) -> None:
+    path = tmp_path / "empty.toml"
+    path.write_text('name = "x"\n', encoding="utf-8")
+    assert main(["design", str(path), "--count", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "vessels" in err and "missing" in err
+
+
+# ------------------------------------------------------------------ runs
+
+
+def _select_branches(scenario: str | Path, sections: list[float]) -> int:
+    """Branches tracked with 2 actuators and these sections, through select itself."""
+    from catsim.planning.selection import select
+    from catsim.scenario import load_scenario, scenario_from_dict
+
+    loaded = load_scenario(scenario)
+    assert loaded.source is not None
+    data = loaded.to_dict()
+    data.pop("source")
+    name = data.pop("name")
+    data["catheter"].pop("actuator_count_min", None)
+    data["catheter"].pop("actuator_count_max", None)
+    data["catheter"]["actuator_counts"] = [2]
+    data["catheter"]["section_lengths_cm"] = {"2": sections}
+    result = select(scenario_from_dict(data, name=name, base_dir=loaded.source.parent), workers=1)
+    (row,) = result.summary()
+    return row.branches_passed
+
+
+def test_a_small_run_reports_a_best_design_select_confirms_and_resumes(
+    small_study, small_tree_file, tmp_path, capsys
+) -> None:
+    out = tmp_path / "run"
+    argv = ["design", str(small_study), "--count", "2", "--population", "3"]
+    argv += ["--generations", "2", "--workers", "1", "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    report = json.loads((out / "design.json").read_text(encoding="utf-8"))
+    best, equal = report["best"], report["equal_sections"]
+    assert report["evaluations"] == 1 + 3 * 2  # equal sections + population x generations
+    assert equal["values"]["section_lengths_cm"] == {"2": [1.0, 1.0]}
+    assert best["score"]["tracked"] >= equal["score"]["tracked"]
+    sections = best["values"]["section_lengths_cm"]["2"]
+    assert math.fsum(sections) == pytest.approx(2.0, rel=1e-12)
+    assert min(sections) >= 0.1 - 1e-15
+    # The reported numbers, tracked again with select on the scenario with those sections.
+    assert best["vessels"][0]["vessel"] == "tree"
+    scenario_file = Path(small_study.read_text().split('"')[1])
+    assert _select_branches(scenario_file, sections) == best["vessels"][0]["passed"]
+    assert f"best design {best['design']}: section lengths" in printed
+    assert "improvement over equal sections" in printed
+    # Never overwritten; --resume replays every candidate from the store.
+    assert main(argv) == 2
+    assert "give --resume to continue it or --overwrite" in capsys.readouterr().err
+    assert main([*argv, "--resume", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "(0 units computed)" in err
+    assert json.loads((out / "design.json").read_text()) == report
+    # A resume with other settings is refused, naming the setting.
+    assert main([*argv[:-2], "--seed", "5", "--resume", str(out)]) == 2
+    assert "settings.seed: 0 before, 5 now" in capsys.readouterr().err
+    # catsim report on the folder prints the result again.
+    assert main(["report", str(out)]) == 0
+    assert f"best design {best['design']}" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_tree_a_two_actuators_tracks_at_least_as_many_branches_as_equal_sections(
+    tmp_path, capsys
+) -> None:
+    """The issue's acceptance: tree_a, 2 actuators; the best design re-run through select."""
+    study = tmp_path / "tree_a.toml"
+    study.write_text('[vessels]\nbuiltin = ["tree_a"]\n', encoding="utf-8")
+    out = tmp_path / "run"
+    argv = ["design", str(study), "--count", "2", "--budget", "8", "--population", "4"]
+    assert main([*argv, "--workers", "2", "--out", str(out)]) == 0
+    report = json.loads((out / "design.json").read_text(encoding="utf-8"))
+    best, equal = report["best"], report["equal_sections"]
+    assert equal["score"]["total"] == 32
+    assert best["score"]["tracked"] >= equal["score"]["tracked"]
+    sections = best["values"]["section_lengths_cm"]["2"]
+    assert _select_branches("tree_a", sections) == best["score"]["tracked"]
