@@ -241,3 +241,62 @@ def test_tree_a_two_actuators_tracks_at_least_as_many_branches_as_equal_sections
     assert best["score"]["tracked"] >= equal["score"]["tracked"]
     sections = best["values"]["section_lengths_cm"]["2"]
     assert _select_branches("tree_a", sections) == best["score"]["tracked"]
+
+
+def _cases(folder: Path) -> dict:
+    from catsim.io.store import RunStore
+    from catsim.sweep.summary import without_times
+
+    with RunStore.open(folder) as store:
+        return {k: without_times(v) for k, v in store.units("case").items()}
+
+
+@pytest.mark.slow
+def test_serial_a_local_cluster_and_a_sigkilled_resumed_run_agree(small_study, tmp_path) -> None:
+    """Same seed: the same candidates, cases and best design in this process, on a
+    LocalCluster of 2, and when the run is SIGKILLed mid-generation and resumed."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import catsim
+    from catsim.io.store import RunStore
+
+    argv = ["design", str(small_study), "--count", "2", "--population", "3"]
+    argv += ["--generations", "3", "--quiet"]
+    serial, cluster, killed = tmp_path / "serial", tmp_path / "cluster", tmp_path / "killed"
+    assert main([*argv, "--workers", "1", "--out", str(serial)]) == 0
+    assert main([*argv, "--workers", "2", "--out", str(cluster)]) == 0
+    expected = json.loads((serial / "design.json").read_text(encoding="utf-8"))
+    assert json.loads((cluster / "design.json").read_text(encoding="utf-8")) == expected
+    assert _cases(cluster) == _cases(serial)
+
+    env = dict(os.environ)
+    source = str(Path(catsim.__file__).resolve().parents[1])
+    env["PYTHONPATH"] = os.pathsep.join([source, *filter(None, [env.get("PYTHONPATH")])])
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "catsim", *argv, "--workers", "1", "--out", str(killed)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (killed / "results.sqlite").is_file():
+                with RunStore.open(killed) as store:
+                    if "g1.0" in store.units("candidate"):  # generation 0 done, 1 started
+                        break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert not (killed / "design.json").exists()
+    assert main([*argv, "--workers", "1", "--out", str(killed), "--resume", str(killed)]) == 0
+    assert json.loads((killed / "design.json").read_text(encoding="utf-8")) == expected
+    assert _cases(killed) == _cases(serial)
