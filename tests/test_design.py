@@ -262,7 +262,7 @@ def test_serial_a_local_cluster_and_a_sigkilled_resumed_run_agree(small_study, t
     import time
 
     import catsim
-    from catsim.io.store import RunStore
+    from catsim.io.store import RunStore, StoreError
 
     argv = ["design", str(small_study), "--count", "2", "--population", "3"]
     argv += ["--generations", "3", "--quiet"]
@@ -285,10 +285,12 @@ def test_serial_a_local_cluster_and_a_sigkilled_resumed_run_agree(small_study, t
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and proc.poll() is None:
-            if (killed / "results.sqlite").is_file():
+            try:
                 with RunStore.open(killed) as store:
                     if "g1.0" in store.units("candidate"):  # generation 0 done, 1 started
                         break
+            except StoreError:  # not there yet, or being created
+                pass
             time.sleep(0.05)
         assert proc.poll() is None, "the run ended before it could be killed"
         proc.send_signal(signal.SIGKILL)
