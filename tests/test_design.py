@@ -153,6 +153,11 @@ def test_bad_flags_exit_2_naming_the_flag(small_study, extra, message, capsys, t
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
 
 
+def test_the_study_and_the_count_are_required(capsys) -> None:
+    assert main(["design"]) == 2
+    assert "the following arguments are required: STUDY.toml, --count" in capsys.readouterr().err
+
+
 def test_one_actuator_has_no_sections_to_vary(small_study, capsys, tmp_path) -> None:
     assert main(["design", str(small_study), "--count", "1", "--out", str(tmp_path)]) == 2
     assert "one actuator has one section" in capsys.readouterr().err

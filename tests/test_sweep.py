@@ -190,11 +190,6 @@ def test_a_bad_study_is_exit_status_2_with_one_line(tmp_path, capsys) -> None:
     )
 
 
-def test_design_optimisation_is_refused_clearly(capsys) -> None:
-    assert main(["design"]) == 2
-    assert "design optimisation is not implemented yet" in capsys.readouterr().err
-
-
 # ------------------------------------------------------------------ summaries
 
 
