@@ -17,6 +17,7 @@ give the same case summaries (times aside), and prints the best design.
 from __future__ import annotations
 
 import argparse
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -38,7 +39,10 @@ def main() -> int:
     parser.add_argument("--population", type=int, default=4)
     parser.add_argument("--generations", type=int, default=3)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--reps", type=int, default=1, help="runs of each, alternating")
     args = parser.parse_args()
+    if args.reps < 1:
+        parser.error("--reps must be at least 1")
 
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -62,39 +66,46 @@ def main() -> int:
                 f"LocalCluster start-up: {time.perf_counter() - started:.1f} s, "
                 f"{cluster_size(client)} workers"
             )
-            (root / "design").mkdir()
-            with RunStore.create(root / "design", {"kind": "bench"}) as store:
-                t0 = time.perf_counter()
-                outcome = run_design(study, settings, store, client=client)
-                design_s = time.perf_counter() - t0
-                design_cases = {k: without_times(v) for k, v in store.units("case").items()}
-            assert outcome.best is not None and outcome.equal is not None
-            cases = [
-                derived_case(study_file, c, e.id, e.values, "bench")
-                for e in outcome.evaluated
-                for c in base_cases(study)
-            ]
-            flat = Study(
-                study.name,
-                study.description,
-                study.file,
-                tuple(dict.fromkeys(c.design for c in cases)),
-                study.vessels,
-                study.seeds,
-                tuple(cases),
-            )
-            (root / "sweep").mkdir()
-            with RunStore.create(root / "sweep", {"kind": "bench"}) as store:
-                t0 = time.perf_counter()
-                swept = run_sweep(flat, store, client=client)
-                sweep_s = time.perf_counter() - t0
-                sweep_cases = {k: without_times(v) for k, v in store.units("case").items()}
+            design_times: list[float] = []
+            sweep_times: list[float] = []
+            same = True
+            for rep in range(args.reps):  # alternating: design, sweep, design, sweep, ...
+                (root / f"design{rep}").mkdir()
+                with RunStore.create(root / f"design{rep}", {"kind": "bench"}) as store:
+                    t0 = time.perf_counter()
+                    outcome = run_design(study, settings, store, client=client)
+                    design_times.append(time.perf_counter() - t0)
+                    design_cases = {k: without_times(v) for k, v in store.units("case").items()}
+                assert outcome.best is not None and outcome.equal is not None
+                cases = [
+                    derived_case(study_file, c, e.id, e.values, "bench")
+                    for e in outcome.evaluated
+                    for c in base_cases(study)
+                ]
+                flat = Study(
+                    study.name,
+                    study.description,
+                    study.file,
+                    tuple({c.design.id: c.design for c in cases}.values()),
+                    study.vessels,
+                    study.seeds,
+                    tuple(cases),
+                )
+                (root / f"sweep{rep}").mkdir()
+                with RunStore.create(root / f"sweep{rep}", {"kind": "bench"}) as store:
+                    t0 = time.perf_counter()
+                    swept = run_sweep(flat, store, client=client)
+                    sweep_times.append(time.perf_counter() - t0)
+                    sweep_cases = {k: without_times(v) for k, v in store.units("case").items()}
+                same = same and design_cases == sweep_cases
+    design_s, sweep_s = statistics.median(design_times), statistics.median(sweep_times)
     n = len(outcome.evaluated)
     print(
         f"## catsim design: {args.vessel}, {args.count} actuators, population "
         f"{args.population} x {args.generations} generations + baseline(s): {n} designs, "
         f"{len(cases)} cases, LocalCluster of {args.workers}"
     )
+    print(f"{args.reps} run(s) each, median wall time")
     print("| run | wall (s) | units | cases/s |")
     print("|---|---:|---:|---:|")
     print(
@@ -106,7 +117,7 @@ def main() -> int:
         f"| {len(cases) / sweep_s:.2f} |"
     )
     print(f"design / sweep wall time: {design_s / sweep_s:.2f}")
-    print(f"same case summaries (times aside): {'yes' if design_cases == sweep_cases else 'NO'}")
+    print(f"same case summaries in every run (times aside): {'yes' if same else 'NO'}")
     b, e = outcome.best.score, outcome.equal.score
     lengths = ", ".join(
         f"{v:.3f}" for v in outcome.best.values["section_lengths_cm"][str(args.count)]
@@ -115,7 +126,7 @@ def main() -> int:
         f"best {outcome.best.id}: sections [{lengths}] cm, {b.tracked}/{b.total} branches "
         f"(equal sections {e.tracked}/{e.total})"
     )
-    return 0 if design_cases == sweep_cases else 1
+    return 0 if same else 1
 
 
 if __name__ == "__main__":
