@@ -307,3 +307,29 @@ def test_serial_a_local_cluster_and_a_sigkilled_resumed_run_agree(small_study, t
     assert main([*argv, "--workers", "1", "--out", str(killed), "--resume", str(killed)]) == 0
     assert json.loads((killed / "design.json").read_text(encoding="utf-8")) == expected
     assert _cases(killed) == _cases(serial)
+
+
+def test_candidates_do_not_depend_on_other_draws_from_numpys_global_generator(
+    small_study, tmp_path
+) -> None:
+    """CMA-ES draws from a stream of its own: draws elsewhere in the process between
+    its asks (here one per finished case) leave its candidates as they were."""
+    from catsim.io.store import RunStore
+    from catsim.sweep import load_study
+    from catsim.sweep.design import DesignSettings, base_cases, run_design
+
+    study = load_study(small_study)
+    cat = base_cases(study)[0].scenario.catheter
+    base = {"length_cm": cat.length_cm, "radius_cm": 0.4, "youngs_modulus_pa": 1e8}
+    settings = DesignSettings(DesignSpace.build(2, ("section_lengths",), base), 3, 2, 4)
+
+    def candidates(folder: Path, on_case) -> dict:
+        folder.mkdir()
+        with RunStore.create(folder, {"kind": "test"}) as store:
+            run_design(study, settings, store, on_case=on_case)
+            return store.units("candidate")
+
+    plain = candidates(tmp_path / "a", None)
+    noisy = candidates(tmp_path / "b", lambda key, summary: np.random.random(5))  # noqa: NPY002
+    assert noisy == plain
+    assert len(plain) == 3 * 2

@@ -32,8 +32,9 @@ network files), the base design (its first design; default each vessel's cathete
 the step optimiser and seeds. CMA-ES varies, for --count N actuators:
   section_lengths     N lengths that keep the catheter length, each >= --min-section
                       (softmax weights: every vector is a valid design)
-  bending_directions  N directions in degrees (periodic)
-  radius, modulus     within --bounds (default the base value +/- 25 %%)
+  bending_directions  N directions in degrees (periodic); refused until sweep
+                      cases track bending directions (they are planar today)
+  radius, modulus     within --bounds (default the base value +/- 25 %)
 and ranks designs by: branches tracked over the whole cohort, then the robust success
 probability (with an [uncertainty] table), then the smallest largest strain. The
 equal-sections design and the base design are evaluated too. Each generation's
@@ -45,7 +46,7 @@ examples:
   catsim design study.toml --count 2 --out results/d2
   catsim design study.toml --count 3 --vary section_lengths,radius --bounds radius=0.3:0.5
   catsim design study.toml --count 2 --budget 24 --population 6 --seed 1
-  catsim design study.toml --count 2 --out results/d2 --resume results/d2
+  catsim design study.toml --count 2 --resume results/d2   continue a killed run
 
 exit status: 0 done, 2 bad input, 130 interrupted, 143 terminated (SIGTERM),
 1 Dask gave up on a task whose workers kept dying
