@@ -158,6 +158,35 @@ def test_the_study_and_the_count_are_required(capsys) -> None:
     assert "the following arguments are required: STUDY.toml, --count" in capsys.readouterr().err
 
 
+def test_a_cohort_of_catheters_of_different_lengths_is_refused(
+    small_tree_file, tmp_path, capsys
+) -> None:
+    short = small_tree_file("short", edit=lambda t: t.replace("length_cm = 2.0", "length_cm = 1.5"))
+    long = small_tree_file("long")
+    study = tmp_path / "two.toml"
+    study.write_text(f'[vessels]\nscenarios = ["{short}", "{long}"]\n', encoding="utf-8")
+    assert main(["design", str(study), "--count", "2", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "vessels = {short = 1.5, long = 2.0}: the vessels' catheters have different" in err
+
+
+def test_a_budget_is_whole_generations_of_the_population(small_study) -> None:
+    import argparse
+
+    from catsim.cli.design import settings_from
+    from catsim.sweep import load_study
+
+    study = load_study(small_study)
+    args = argparse.Namespace(
+        count=2, vary="section_lengths", bounds=None, min_section=None, seed=3
+    )
+    one = settings_from(argparse.Namespace(**vars(args), population=3, budget=7), study)
+    assert (one.population, one.generations) == (3, 2)  # 7 // 3
+    # Default population for d = 1 parameter: 4 + int(3 ln 1) = 4; a budget below it: 1.
+    two = settings_from(argparse.Namespace(**vars(args), population=None, budget=2), study)
+    assert (two.population, two.generations) == (4, 1)
+
+
 def test_one_actuator_has_no_sections_to_vary(small_study, capsys, tmp_path) -> None:
     assert main(["design", str(small_study), "--count", "1", "--out", str(tmp_path)]) == 2
     assert "one actuator has one section" in capsys.readouterr().err
@@ -304,6 +333,7 @@ def test_serial_a_local_cluster_and_a_sigkilled_resumed_run_agree(small_study, t
         if proc.poll() is None:
             proc.kill()
     assert not (killed / "design.json").exists()
+    assert main(["report", str(killed)]) == 2  # unfinished: says so, prints no best design
     assert main([*argv, "--workers", "1", "--out", str(killed), "--resume", str(killed)]) == 0
     assert json.loads((killed / "design.json").read_text(encoding="utf-8")) == expected
     assert _cases(killed) == _cases(serial)
