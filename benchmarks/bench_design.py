@@ -10,8 +10,9 @@ the cluster together, and the next generation waits for the last case of this on
 (a barrier per generation). The same cases -- every design the run evaluated, on
 every vessel -- are then run as one sweep, all submitted at once, on the same
 LocalCluster. The ratio of the two wall times is the cost of the generations'
-barriers (and of CMA-ES's ask and tell, below a millisecond a generation here). The script checks that both runs
-give the same case summaries (times aside), and prints the best design.
+barriers (and of CMA-ES's ask and tell, below a millisecond a generation here). The
+script checks that both runs give the same case summaries (times aside), and prints
+the best design.
 """
 
 from __future__ import annotations
