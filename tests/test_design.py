@@ -153,9 +153,11 @@ def test_bad_flags_exit_2_naming_the_flag(small_study, extra, message, capsys, t
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
 
 
-def test_the_study_and_the_count_are_required(capsys) -> None:
+def test_the_study_and_the_count_are_required(small_study, capsys) -> None:
     assert main(["design"]) == 2
-    assert "the following arguments are required: STUDY.toml, --count" in capsys.readouterr().err
+    assert "the following arguments are required: STUDY.toml" in capsys.readouterr().err
+    assert main(["design", str(small_study)]) == 2
+    assert "--count is required" in capsys.readouterr().err
 
 
 def test_a_cohort_of_catheters_of_different_lengths_is_refused(
@@ -250,6 +252,10 @@ def test_a_small_run_reports_a_best_design_select_confirms_and_resumes(
     assert main([*argv, "--resume", str(out)]) == 0
     err = capsys.readouterr().err
     assert "(0 units computed)" in err
+    assert json.loads((out / "design.json").read_text()) == report
+    # Flags left out on --resume are the stored run's.
+    assert main(["design", str(small_study), "--workers", "1", "--resume", str(out)]) == 0
+    assert "(0 units computed)" in capsys.readouterr().err
     assert json.loads((out / "design.json").read_text()) == report
     # A resume with other settings is refused, naming the setting.
     assert main([*argv[:-2], "--seed", "5", "--resume", str(out)]) == 2

@@ -46,7 +46,7 @@ examples:
   catsim design study.toml --count 2 --out results/d2
   catsim design study.toml --count 3 --vary section_lengths,radius --bounds radius=0.3:0.5
   catsim design study.toml --count 2 --budget 24 --population 6 --seed 1
-  catsim design study.toml --count 2 --resume results/d2   continue a killed run
+  catsim design study.toml --resume results/d2    continue a killed run (its settings)
 
 exit status: 0 done, 2 bad input, 130 interrupted, 143 terminated (SIGTERM),
 1 Dask gave up on a task whose workers kept dying
@@ -101,10 +101,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         epilog=EPILOG,
     )
     p.add_argument("study", metavar="STUDY.toml", help="the study file (vessels, base design)")
-    p.add_argument("--count", type=count_arg, required=True, metavar="N", help="actuator count")
+    p.add_argument(
+        "--count",
+        type=count_arg,
+        metavar="N",
+        help="actuator count (required, except with --resume: the stored run's)",
+    )
     p.add_argument(
         "--vary",
-        default="section_lengths",
         metavar="LIST",
         help="parameters to optimise, comma-separated: section_lengths, bending_directions, "
         "radius, modulus (default section_lengths)",
@@ -140,7 +144,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="designs CMA-ES may evaluate (generations = B // population, at least 1); "
         "the baselines are extra",
     )
-    p.add_argument("--seed", type=_seed, default=0, metavar="S", help="CMA-ES seed (default 0)")
+    p.add_argument("--seed", type=_seed, metavar="S", help="CMA-ES seed (default 0)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
     p.add_argument(
         "--workers",
@@ -153,12 +157,34 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="no notes: print only the result")
 
 
+def with_stored(args: argparse.Namespace, stored: dict[str, Any]) -> argparse.Namespace:
+    """``args`` with the flags not given taken from a stored run's settings (--resume)."""
+    out = argparse.Namespace(**vars(args))
+    if out.count is None:
+        out.count = stored["count"]
+    if out.vary is None:
+        out.vary = ",".join(stored["vary"])
+    if out.bounds is None and stored["bounds"]:
+        out.bounds = ",".join(f"{k}={lo!r}:{hi!r}" for k, (lo, hi) in stored["bounds"].items())
+    if out.min_section is None:
+        out.min_section = stored["min_section_cm"]
+    if out.population is None:
+        out.population = stored["population"]
+    if out.generations is None and out.budget is None:
+        out.generations = stored["generations"]
+    if out.seed is None:
+        out.seed = stored["seed"]
+    return out
+
+
 def settings_from(args: argparse.Namespace, study: Any) -> Any:
     """The :class:`~catsim.sweep.design.DesignSettings` of the command line."""
     from catsim.sweep.design import DesignSettings, base_cases
     from catsim.sweep.design_space import DesignError, DesignSpace, parse_bounds, parse_vary
 
-    vary = parse_vary(args.vary)
+    if args.count is None:
+        raise UsageError("--count is required (the actuator count to design for)")
+    vary = parse_vary(args.vary if args.vary is not None else "section_lengths")
     if "bending_directions" in vary and not SWEEP_TRACKS_DIRECTIONS:
         raise DesignError(
             "varying bending directions is not implemented yet: sweep cases are tracked "
@@ -200,7 +226,7 @@ def settings_from(args: argparse.Namespace, study: Any) -> Any:
         if args.budget is not None
         else args.generations or DEFAULT_GENERATIONS
     )
-    return DesignSettings(space, population, generations, args.seed)
+    return DesignSettings(space, population, generations, args.seed or 0)
 
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -218,20 +244,21 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if args.resume is not None and args.overwrite:
         raise UsageError("--resume and --overwrite exclude each other")
     study = load_study(args.study)
-    settings = settings_from(args, study)
-    if len(study.designs) > 1:
-        note(args, f"note: the study has {len(study.designs)} designs; the first is the base")
     out = _folder(args, f"{study.name}-design")
-    header = study.header()
-    header["kind"] = "design"
-    header["settings"] = strict_json(settings.to_dict())
-    if args.resume is not None:
+    if args.resume is not None:  # the flags not given are the stored run's
         stored = RunFolder.stored_header(out, field="--resume")
         if stored.get("kind") != "design":
             raise UsageError(
                 f"--resume {args.resume!r} holds a {stored.get('kind', 'catsim')} run, "
                 "not a design run"
             )
+        args = with_stored(args, stored["settings"])
+    settings = settings_from(args, study)
+    if len(study.designs) > 1:
+        note(args, f"note: the study has {len(study.designs)} designs; the first is the base")
+    header = study.header()
+    header["kind"] = "design"
+    header["settings"] = strict_json(settings.to_dict())
     with (
         sigterm_as_interrupt(),
         _cluster(args) as client,
@@ -272,11 +299,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if status is not None:
         reason = "interrupted" if status != EXIT_WORKER_LOST else outcome.stopped_by
         print(f"catsim design: {reason}: finished work kept in {out}", file=sys.stderr)
-        print(
-            f"  continue with: catsim design {args.study} --count {args.count} "
-            f"(the same options) --resume {out}",
-            file=sys.stderr,
-        )
+        print(f"  continue with: catsim design {args.study} --resume {out}", file=sys.stderr)
         return status
     print_report(report)
     note(
