@@ -4,9 +4,12 @@
 // that file and evaluate() stay as they are.
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "catsim/step_jacobian.hpp"
 #include "checks.hpp"
+
+#include <pybind11/stl.h>
 
 namespace catsim::bindings {
 
@@ -58,9 +61,168 @@ constexpr const char* kDoc =
     "d_body_mean, d_body_max, body_max_sample (int), body (S,), the gradients objective_grad, d_tip_grad, "
     "d_body_mean_grad, d_body_max_grad (n_variables,) and body_jac (S, n_variables). SI units.";
 
+// A float64 C-contiguous array of `size` entries that the callee writes into
+// (NLopt's result and gradient buffers): checked, never copied.
+double* out_buffer(const py::array& a, py::ssize_t size, const char* name) {
+    if (!(a.dtype().kind() == 'f' && a.dtype().itemsize() == 8 && (a.flags() & py::array::c_style) &&
+          a.writeable()))
+        throw py::type_error(std::string(name) + " must be a writeable C-contiguous float64 array");
+    if (a.size() != size)
+        throw py::value_error(std::string(name) + " must have " + std::to_string(size) + " entries, got " +
+                              std::to_string(a.size()));
+    return static_cast<double*>(const_cast<void*>(a.data()));
+}
+
+const double* in_point(const StepLocalProblem& lp, const py::array& z) {
+    if (!(z.dtype().kind() == 'f' && z.dtype().itemsize() == 8 && (z.flags() & py::array::c_style)))
+        throw py::type_error("z must be a C-contiguous float64 array");
+    if (z.size() != lp.n_variables())
+        throw py::value_error("z must have " + std::to_string(lp.n_variables()) + " entries, got " +
+                              std::to_string(z.size()));
+    return static_cast<const double*>(z.data());
+}
+
+LocalOptions local_options(const py::object& length_scale, const py::object& tip_limit,
+                           const py::object& body_limit, const py::object& margin, bool body_max) {
+    LocalOptions o;
+    o.length_scale = checked_scalar(length_scale, "length_scale");
+    o.tip_limit = checked_scalar(tip_limit, "tip_limit");
+    o.body_limit = checked_scalar(body_limit, "body_limit");
+    o.margin = checked_scalar(margin, "margin");
+    o.body_max = body_max;
+    if (!(o.length_scale > 0.0)) throw py::value_error("length_scale must be > 0");
+    return o;
+}
+
+// lower, span (n_variables) with span > 0 and the turning of the whole box finite.
+std::pair<Eigen::VectorXd, Eigen::VectorXd> local_box(const ArcChain& chain, const py::array_t<double>& moments,
+                                                      const py::object& lower, const py::object& span, int nv) {
+    const auto lo = checked_array(lower, "lower", 1, nv);
+    const auto sp = checked_array(span, "span", 1, nv);
+    for (int i = 0; i < nv; ++i)
+        if (!(sp.data()[i] > 0.0)) throw py::value_error("span must be > 0 in every variable");
+    // The corner of the box farthest from zero bounds every candidate's turning.
+    Eigen::VectorXd far(nv);
+    for (int i = 0; i < nv; ++i)
+        far[i] = std::max(std::abs(lo.data()[i]), std::abs(lo.data()[i] + sp.data()[i]));
+    double turning = 0.0;
+    for (int i = 0; i < chain.n_sections(); ++i)
+        turning += (std::abs(moments.data()[i]) + far[i]) / chain.bending_stiffness() *
+                   chain.section_lengths()[static_cast<std::size_t>(i)];
+    if (!std::isfinite(turning))
+        throw py::value_error("moments + the action box too large: the catheter's turning M l / EI is not finite");
+    return {as_vector(lo), as_vector(sp)};
+}
+
+constexpr const char* kLocalDoc =
+    "The step as a local solver sees it (catsim/step_jacobian.hpp, StepLocalProblem): objective and "
+    "constraint pieces with their gradients in the unit box z, x = lower + z span (SI action units), "
+    "lengths times length_scale; NLopt-shaped callbacks objective(z, grad) and constraints(result, z, grad).";
+
 }  // namespace
 
 void bind_step_jacobian(py::module_& m) {
+    py::class_<StepLocalProblem>(m, "StepLocalProblem", "One step's values and unit-box gradients (see local_problem).")
+        .def_property_readonly("n_variables", &StepLocalProblem::n_variables)
+        .def_property_readonly("n_pieces", &StepLocalProblem::n_pieces)
+        .def_property_readonly("evaluations", &StepLocalProblem::evaluations)
+        .def_property_readonly("active", [](const StepLocalProblem& lp) {
+            std::vector<long long> out(lp.active().begin(), lp.active().end());
+            return out;
+        })
+        .def(
+            "set_active",
+            [](StepLocalProblem& lp, const std::vector<long long>& samples) {
+                lp.set_active(std::vector<Eigen::Index>(samples.begin(), samples.end()));
+            },
+            py::arg("samples"), "The body samples whose pieces the solver sees (sorted, unique).")
+        .def(
+            "at",
+            [](StepLocalProblem& lp, const py::array& z) { return lp.at(in_point(lp, z)); }, py::arg("z"),
+            "Evaluate z (unless it is the last point); False when z is not finite.")
+        .def(
+            "objective",
+            [](StepLocalProblem& lp, const py::array& z, const py::array& grad) {
+                const double* zz = in_point(lp, z);
+                double* g = grad.size() ? out_buffer(grad, lp.n_variables(), "grad") : nullptr;
+                return lp.objective(zz, g);
+            },
+            py::arg("z"), py::arg("grad"), "NLopt objective callback: the objective at z, its gradient into grad.")
+        .def(
+            "constraints",
+            [](StepLocalProblem& lp, const py::array& result, const py::array& z, const py::array& grad) {
+                const double* zz = in_point(lp, z);
+                double* r = out_buffer(result, lp.n_pieces(), "result");
+                double* g = grad.size() ? out_buffer(grad, static_cast<py::ssize_t>(lp.n_pieces()) * lp.n_variables(),
+                                                     "grad")
+                                        : nullptr;
+                lp.pieces(zz, r, g);
+            },
+            py::arg("result"), py::arg("z"), py::arg("grad"),
+            "NLopt constraint callback: the pieces at z into result, their gradients into grad.")
+        .def_property_readonly("last_body",
+                               [](const StepLocalProblem& lp) { return Eigen::VectorXd(lp.last_body()); },
+                               "b_j * length_scale - body_limit at the last point (S,).")
+        .def(
+            "best",
+            [](const StepLocalProblem& lp) -> py::object {
+                if (!lp.has_best()) return py::none();
+                return py::make_tuple(Eigen::VectorXd(lp.best_z()), lp.best_objective(), lp.best_violation(),
+                                      Eigen::VectorXd(lp.best_constraints()));
+            },
+            "(z, objective, violation, constraints (2,)) of the best point by Deb's rules, or None.");
+
+    auto planar_local = py::reinterpret_borrow<py::class_<StepEvaluator>>(m.attr("StepEvaluator"));
+    planar_local.def(
+        "local_problem",
+        [](const StepEvaluator& e, const py::object& moments, const py::object& depth, const py::object& base,
+           const py::object& heading, const py::object& target, const py::object& body_samples,
+           const py::object& lower, const py::object& span, const py::object& length_scale,
+           const py::object& tip_limit, const py::object& body_limit, const py::object& margin, bool body_max) {
+            const int n = e.chain().n_sections();
+            const auto mom = checked_array(moments, "moments", 1, n);
+            const auto samples = jacobian_samples(body_samples, e.chain().length());
+            auto box = local_box(e.chain(), mom, lower, span, n + 1);
+            StepState st{as_vector(mom), checked_scalar(depth, "depth"), checked_pose(base, heading)};
+            const double target_arc = checked_scalar(target, "target_arc");
+            const Eigen::VectorXd sigma = as_vector(samples);
+            const StepEvaluator* ev = &e;
+            return StepLocalProblem(
+                [ev, st, target_arc, sigma](const Eigen::VectorXd& a) { return step_jacobian(*ev, st, target_arc, sigma, a); },
+                std::move(box.first), std::move(box.second),
+                local_options(length_scale, tip_limit, body_limit, margin, body_max), sigma.size());
+        },
+        py::arg("moments"), py::arg("depth"), py::arg("base"), py::arg("heading"), py::arg("target_arc"),
+        py::arg("body_samples"), py::arg("lower"), py::arg("span"), py::arg("length_scale"), py::arg("tip_limit"),
+        py::arg("body_limit"), py::arg("margin"), py::arg("body_max"), py::keep_alive<0, 1>(), kLocalDoc);
+
+    auto spatial_local = py::reinterpret_borrow<py::class_<StepEvaluator3>>(m.attr("StepEvaluator3"));
+    spatial_local.def(
+        "local_problem",
+        [](const StepEvaluator3& e, const py::object& moments, const py::object& depth, const py::object& roll_angle,
+           const py::object& point, const py::object& frame, const py::object& target,
+           const py::object& body_samples, const py::object& lower, const py::object& span,
+           const py::object& length_scale, const py::object& tip_limit, const py::object& body_limit,
+           const py::object& margin, bool body_max) {
+            const int n = e.chain().n_sections();
+            const auto mom = checked_array(moments, "moments", 1, n);
+            const auto samples = jacobian_samples(body_samples, e.chain().length());
+            auto box = local_box(e.chain(), mom, lower, span, e.n_variables());
+            StepState3 st{as_vector(mom), checked_scalar(depth, "depth"), checked_scalar(roll_angle, "roll_angle"),
+                          checked_pose3(point, frame)};
+            const double target_arc = checked_scalar(target, "target_arc");
+            const Eigen::VectorXd sigma = as_vector(samples);
+            const StepEvaluator3* ev = &e;
+            return StepLocalProblem(
+                [ev, st, target_arc, sigma](const Eigen::VectorXd& a) { return step_jacobian(*ev, st, target_arc, sigma, a); },
+                std::move(box.first), std::move(box.second),
+                local_options(length_scale, tip_limit, body_limit, margin, body_max), sigma.size());
+        },
+        py::arg("moments"), py::arg("depth"), py::arg("roll_angle"), py::arg("base_point"), py::arg("base_frame"),
+        py::arg("target_arc"), py::arg("body_samples"), py::arg("lower"), py::arg("span"), py::arg("length_scale"),
+        py::arg("tip_limit"), py::arg("body_limit"), py::arg("margin"), py::arg("body_max"), py::keep_alive<0, 1>(),
+        kLocalDoc);
+
     auto planar = py::reinterpret_borrow<py::class_<StepEvaluator>>(m.attr("StepEvaluator"));
     planar.def(
         "evaluate_jacobian",

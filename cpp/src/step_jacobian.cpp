@@ -6,7 +6,11 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <algorithm>
+#include <cstring>
+#include <limits>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace catsim {
@@ -204,6 +208,113 @@ StepJacobian step_jacobian(const StepEvaluator3& evaluator, const StepState3& st
         c = path.point(np.arc_length);
         return np.distance;
     });
+}
+
+namespace {
+
+double finite_or_huge(double v) { return std::isfinite(v) ? v : kLocalHuge; }
+double finite_or_zero(double v) { return std::isfinite(v) ? v : 0.0; }
+
+}  // namespace
+
+StepLocalProblem::StepLocalProblem(Evaluate evaluate, Eigen::VectorXd lower, Eigen::VectorXd span,
+                                   LocalOptions options, Eigen::Index n_samples)
+    : evaluate_(std::move(evaluate)), lower_(std::move(lower)), span_(std::move(span)), opt_(options) {
+    if (lower_.size() != span_.size() || lower_.size() < 1)
+        throw std::invalid_argument("lower and span need the same, non-zero size");
+    if (n_samples < 1) throw std::invalid_argument("need at least one body sample");
+    n_samples_ = n_samples;
+    active_.resize(static_cast<std::size_t>(n_samples));
+    for (Eigen::Index j = 0; j < n_samples; ++j) active_[static_cast<std::size_t>(j)] = j;
+    z_.resize(lower_.size());
+    x_.resize(lower_.size());
+    best_z_.setZero(lower_.size());
+}
+
+void StepLocalProblem::set_active(std::vector<Eigen::Index> samples) {
+    const Eigen::Index S = n_samples_;
+    std::sort(samples.begin(), samples.end());
+    samples.erase(std::unique(samples.begin(), samples.end()), samples.end());
+    for (const Eigen::Index j : samples)
+        if (j < 0 || j >= S) throw std::invalid_argument("an active sample index lies outside [0, S)");
+    active_ = std::move(samples);
+}
+
+bool StepLocalProblem::at(const double* z) {
+    const Eigen::Index nv = lower_.size();
+    if (has_point_ && std::memcmp(z, z_.data(), sizeof(double) * static_cast<std::size_t>(nv)) == 0) return true;
+    for (Eigen::Index i = 0; i < nv; ++i)
+        if (!std::isfinite(z[i])) return false;
+    for (Eigen::Index i = 0; i < nv; ++i) {
+        z_[i] = z[i];
+        x_[i] = std::clamp(lower_[i] + z[i] * span_[i], lower_[i], lower_[i] + span_[i]);
+    }
+    StepJacobian r = evaluate_(x_);
+    ++evaluations_;
+    has_point_ = true;
+    const double s = opt_.length_scale;
+    // d(value * s)/dz_i = s * dvalue/dx_i * span_i.
+    const Eigen::RowVectorXd unit = (s * span_).transpose();
+    f_ = finite_or_huge(r.objective * s);
+    tip_ = r.tip_distance * s - opt_.tip_limit;
+    body_metric_ = (opt_.body_max ? r.body_max : r.body_mean) * s - opt_.body_limit;
+    body_ = (r.body * s).array() - opt_.body_limit;
+    f_grad_ = (r.objective_grad.transpose().array() * unit.array()).unaryExpr(&finite_or_zero).transpose();
+    tip_grad_ = (r.tip_grad.transpose().array() * unit.array()).unaryExpr(&finite_or_zero).transpose();
+    mean_grad_ = (r.body_mean_grad.transpose().array() * unit.array()).unaryExpr(&finite_or_zero).transpose();
+    body_jac_ = (r.body_jac.array().rowwise() * unit.array()).unaryExpr(&finite_or_zero).matrix();
+    // Deb's rules on the full constraints (NaN violation ranks last).
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    double v = 0.0;
+    for (const double c : {tip_, body_metric_}) {
+        if (c > 0.0) v += c;
+        else if (c != c) v = inf;
+    }
+    if (v != v) v = inf;
+    const double f = std::isnan(r.objective) ? inf : r.objective * s;
+    if (!has_best_ || v < best_v_ || (v == best_v_ && f < best_f_)) {
+        has_best_ = true;
+        best_z_ = z_;
+        best_f_ = f;
+        best_v_ = v;
+        best_c_ = Eigen::Vector2d(tip_, body_metric_);
+    }
+    return true;
+}
+
+double StepLocalProblem::objective(const double* z, double* grad) {
+    if (!at(z)) {
+        if (grad) std::fill(grad, grad + lower_.size(), 0.0);
+        return kLocalHuge;
+    }
+    if (grad) std::copy(f_grad_.data(), f_grad_.data() + f_grad_.size(), grad);
+    return f_;
+}
+
+void StepLocalProblem::pieces(const double* z, double* result, double* grad) {
+    const Eigen::Index nv = lower_.size();
+    const int m = n_pieces();
+    if (!at(z)) {
+        std::fill(result, result + m, kLocalHuge);
+        if (grad) std::fill(grad, grad + m * nv, 0.0);
+        return;
+    }
+    const double margin = opt_.margin;
+    result[0] = finite_or_huge(tip_ + margin);
+    if (grad) std::copy(tip_grad_.data(), tip_grad_.data() + nv, grad);
+    if (!opt_.body_max) {
+        result[1] = finite_or_huge(body_metric_ + margin);
+        if (grad) std::copy(mean_grad_.data(), mean_grad_.data() + nv, grad + nv);
+        return;
+    }
+    for (std::size_t k = 0; k < active_.size(); ++k) {
+        const Eigen::Index j = active_[k];
+        result[k + 1] = finite_or_huge(body_[j] + margin);
+        if (grad) {
+            const double* row = body_jac_.data() + j * nv;
+            std::copy(row, row + nv, grad + static_cast<Eigen::Index>(k + 1) * nv);
+        }
+    }
 }
 
 }  // namespace catsim

@@ -26,6 +26,9 @@
 // the evaluator uses (the arc length's segment, see Polyline::segment_of).
 #pragma once
 
+#include <functional>
+#include <vector>
+
 #include "catsim/step_evaluator.hpp"
 #include "catsim/step_evaluator3.hpp"
 
@@ -55,6 +58,78 @@ StepJacobian step_jacobian(const StepEvaluator& evaluator, const StepState& stat
 StepJacobian step_jacobian(const StepEvaluator3& evaluator, const StepState3& state, double target_arc,
                            const Eigen::Ref<const Eigen::VectorXd>& body_samples,
                            const Eigen::Ref<const Eigen::VectorXd>& action);
+
+// One step as a local solver sees it (issue 14): values and unit-box gradients of
+// the objective and of the constraint pieces at z in [0, 1]^nv, in one call.
+//
+// The action is x = lower + z span (clipped into [lower, lower + span]), in the
+// evaluator's units (SI); every returned length is multiplied by length_scale
+// (e.g. 100: cm), so the derivatives are d(value * length_scale)/dz. Pieces
+// (each <= 0 when satisfied, margin added): d_tip - tip_limit, then with
+// body_max one b_j - body_limit per *active* body sample (set_active; default
+// every sample), otherwise d_body_mean - body_limit. Every point also updates
+// a count of evaluations and the best point by Deb's feasible-first rules on
+// the full constraints (d_tip - tip_limit, d_body_metric - body_limit): the
+// inactive samples count there, so a point is never called feasible on the
+// subset the solver sees. Non-finite values become huge (kLocalHuge) and
+// non-finite derivatives 0, which is what SLSQP can model.
+struct LocalOptions {
+    double length_scale = 1.0;
+    double tip_limit = 0.0;   // in scaled units
+    double body_limit = 0.0;  // in scaled units
+    double margin = 0.0;      // added to every piece
+    bool body_max = true;     // d_body_max (pieces per sample) or d_body_mean
+};
+
+constexpr double kLocalHuge = 1e300;
+
+class StepLocalProblem {
+public:
+    using Evaluate = std::function<StepJacobian(const Eigen::VectorXd& action)>;
+
+    StepLocalProblem(Evaluate evaluate, Eigen::VectorXd lower, Eigen::VectorXd span, LocalOptions options,
+                     Eigen::Index n_samples);
+
+    int n_variables() const { return static_cast<int>(lower_.size()); }
+    // 1 + the active samples (body_max) or 2.
+    int n_pieces() const { return 1 + (opt_.body_max ? static_cast<int>(active_.size()) : 1); }
+    void set_active(std::vector<Eigen::Index> samples);  // sorted, unique, in [0, S)
+    const std::vector<Eigen::Index>& active() const { return active_; }
+
+    // Values at z (evaluated unless z is the last point). False when z is not
+    // finite (nothing evaluated).
+    bool at(const double* z);
+    // Objective at z; grad (n_variables) may be null.
+    double objective(const double* z, double* grad);
+    // Pieces at z into result (n_pieces); grad (n_pieces x n_variables, row-major) may be null.
+    void pieces(const double* z, double* result, double* grad);
+
+    long evaluations() const { return evaluations_; }
+    // Body values b_j * length_scale - body_limit at the last point (S).
+    const Eigen::VectorXd& last_body() const { return body_; }
+    bool has_best() const { return has_best_; }
+    const Eigen::VectorXd& best_z() const { return best_z_; }
+    double best_objective() const { return best_f_; }
+    double best_violation() const { return best_v_; }
+    const Eigen::Vector2d& best_constraints() const { return best_c_; }
+
+private:
+    Evaluate evaluate_;
+    Eigen::VectorXd lower_, span_;
+    LocalOptions opt_;
+    Eigen::Index n_samples_ = 0;
+    std::vector<Eigen::Index> active_;
+    Eigen::VectorXd z_, x_;
+    bool has_point_ = false;
+    long evaluations_ = 0;
+    double f_ = 0.0, tip_ = 0.0, body_metric_ = 0.0;
+    Eigen::VectorXd body_, f_grad_, tip_grad_, mean_grad_;
+    RowMatrixXd body_jac_;
+    bool has_best_ = false;
+    Eigen::VectorXd best_z_;
+    double best_f_ = 0.0, best_v_ = 0.0;
+    Eigen::Vector2d best_c_ = Eigen::Vector2d::Zero();
+};
 
 // d/dx (1 - cos x)/x and d/dx sin(x)/x, exact to double precision at every x.
 double chord_normal_derivative(double x);

@@ -36,6 +36,15 @@ def _jacobian_in_cm(r: dict, n: int) -> dict:
     return out
 
 
+def _box_in_si(lower: ArrayLike, span: ArrayLike, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """An action box (lower, span) in scenario units with the push (column n) in metres."""
+    lo = np.array(lower, dtype=np.float64, copy=True)
+    sp = np.array(span, dtype=np.float64, copy=True)
+    lo[n] *= 1.0 / CM_PER_METRE
+    sp[n] *= 1.0 / CM_PER_METRE
+    return lo, sp
+
+
 class StepModel:
     """Evaluates tracking steps of ``catheter`` on the extended path ``path``.
 
@@ -154,6 +163,41 @@ class StepModel:
             u,
         )
         return _jacobian_in_cm(r, n)
+
+    def local_problem(
+        self,
+        moments: NDArray[np.float64],
+        depth: float,
+        base: ArrayLike,
+        heading: float,
+        target_arc: float,
+        samples: NDArray[np.float64],
+        lower: ArrayLike,
+        span: ArrayLike,
+        limits: tuple[float, float],
+        margin: float,
+        body_max: bool,
+    ) -> _core.StepLocalProblem:
+        """The step as a local solver sees it: values and unit-box gradients in cm
+        (``_core.StepEvaluator.local_problem``). ``lower``, ``span``: the action box
+        (N·m, cm); ``limits``: the tip and body thresholds (cm); ``margin`` (cm) is
+        added to every constraint piece."""
+        lo, sp = _box_in_si(lower, span, self.n_actuators)
+        return self._evaluator.local_problem(
+            moments,
+            float(cm_to_m(depth)),
+            np.asarray(cm_to_m(base)),
+            heading,
+            float(cm_to_m(target_arc)),
+            np.asarray(cm_to_m(samples)),
+            lo,
+            sp,
+            CM_PER_METRE,
+            float(limits[0]),
+            float(limits[1]),
+            float(margin),
+            bool(body_max),
+        )
 
     def base_after(
         self,
@@ -315,6 +359,40 @@ class StepModel3:
             u,
         )
         return _jacobian_in_cm(r, self.n_actuators)
+
+    def local_problem(
+        self,
+        moments: NDArray[np.float64],
+        depth: float,
+        roll_angle: float,
+        base_point: ArrayLike,
+        base_frame: ArrayLike,
+        target_arc: float,
+        samples: NDArray[np.float64],
+        lower: ArrayLike,
+        span: ArrayLike,
+        limits: tuple[float, float],
+        margin: float,
+        body_max: bool,
+    ) -> _core.StepLocalProblem:
+        """As :meth:`StepModel.local_problem`, for the 3D step (droll in rad)."""
+        lo, sp = _box_in_si(lower, span, self.n_actuators)
+        return self._evaluator.local_problem(
+            moments,
+            float(cm_to_m(depth)),
+            float(roll_angle),
+            np.asarray(cm_to_m(np.asarray(base_point, dtype=np.float64))),
+            np.ascontiguousarray(base_frame, dtype=np.float64),
+            float(cm_to_m(target_arc)),
+            np.asarray(cm_to_m(samples)),
+            lo,
+            sp,
+            CM_PER_METRE,
+            float(limits[0]),
+            float(limits[1]),
+            float(margin),
+            bool(body_max),
+        )
 
     def base_after(
         self,

@@ -33,6 +33,14 @@ An optimiser is any object with a ``name`` and a method
   not counted in the budget and does not feed the result: evaluate the point
   through ``evaluate`` (or an :class:`~catsim.optimizers.Incumbent`) as well. A
   plugin must work without it (e.g. with finite differences of ``evaluate``).
+* ``problem.local`` is optional too (None unless the caller provides it; catsim's
+  tracker does, except with the lumen clearance): ``local(margin)`` returns the
+  core's :class:`catsim._core.StepLocalProblem`, values and derivatives in the unit
+  box in *one* compiled call per point, with NLopt-shaped callbacks
+  ``objective(z, grad)`` and ``constraints(result, z, grad)`` (the pieces of
+  :class:`StepGradient`, ``margin`` added). Its points *are* evaluations: it counts
+  them and keeps the best by Deb's rules on the full constraints; a plugin hands
+  them to its :class:`~catsim.optimizers.Incumbent` with ``Incumbent.record``.
 * :class:`OptimizerResult` is what ``minimize`` returns: the best evaluated action
   with exactly the objective and constraint values its evaluation returned.
 
@@ -209,6 +217,8 @@ class StepProblem:
     gradient : callable or None
         ``gradient(x) -> StepGradient`` for one ``(nvars,)`` action inside the
         bounds, or None (the default: no derivatives offered).
+    local : callable or None
+        ``local(margin) -> StepLocalProblem`` (module docstring), or None.
     """
 
     lower: np.ndarray
@@ -220,6 +230,7 @@ class StepProblem:
     hints: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
     constraint_names: tuple[str, ...] = CONSTRAINT_NAMES
     gradient: Callable[[np.ndarray], StepGradient] | None = None
+    local: Callable[[float], Any] | None = None
 
     def __post_init__(self) -> None:
         lower = _float_vector(self.lower, "lower")
@@ -269,6 +280,8 @@ class StepProblem:
             raise TypeError("StepProblem.evaluate must be callable (X) -> BatchEvaluation")
         if self.gradient is not None and not callable(self.gradient):
             raise TypeError("StepProblem.gradient must be None or callable (x) -> StepGradient")
+        if self.local is not None and not callable(self.local):
+            raise TypeError("StepProblem.local must be None or callable (margin) -> StepLocalProblem")
         if not isinstance(self.rng, np.random.Generator):
             raise TypeError(
                 f"StepProblem.rng must be a numpy.random.Generator, got {type(self.rng).__name__}"

@@ -178,6 +178,38 @@ class Incumbent:
                 self.constraints = cons[i].copy()
         return obj, cons, viol
 
+    def record(
+        self, x: np.ndarray, objective: float, constraints: np.ndarray, evaluations: int
+    ) -> None:
+        """Count ``evaluations`` made outside :meth:`evaluate` and offer their best point.
+
+        For the core's local problem (``StepProblem.local``), which evaluates points
+        itself: ``x`` is its best point, with the objective and ``(m,)`` constraint
+        values its evaluation returned.
+
+        Raises
+        ------
+        RuntimeError
+            If the evaluations exceed the remaining budget.
+        """
+        k = int(evaluations)
+        if k < 0 or k > self.budget - self.evaluations:
+            raise RuntimeError(
+                f"optimiser bug: {k} evaluations exceed the remaining budget of "
+                f"{self.budget - self.evaluations} evaluations"
+            )
+        self.evaluations += k
+        cons = np.array(constraints, dtype=np.float64).reshape(self._m)
+        f0 = float(objective)
+        if f0 != f0:
+            f0 = math.inf
+        v0 = float(total_violation(cons[None, :])[0])
+        if v0 < self.violation or (v0 == self.violation and (f0 < self.objective or self.x is None)):
+            self.x = np.array(x, dtype=np.float64)
+            self.objective = f0
+            self.violation = v0
+            self.constraints = cons
+
     def result(self, iterations: int) -> OptimizerResult:
         """The best point so far as an :class:`OptimizerResult`."""
         if self.x is None:

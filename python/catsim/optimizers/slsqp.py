@@ -39,6 +39,7 @@ give bit-identical results; only the fallback draws from ``problem.rng``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -86,6 +87,20 @@ class SlsqpOptions(OptimizerOptions):
         ``"none"``.
     max_evaluations : int or None
         Budget cap below the problem's own; None = the problem's budget.
+    active_band : float
+        With the core's local problem (``StepProblem.local``): SLSQP sees the body
+        samples within ``active_band`` (scenario length unit) of the body threshold
+        at the start point, and at least the ``active_min`` largest; samples
+        violated at the end of a run are added and the run repeated. ``inf`` = every
+        sample.
+    active_min : int
+        See ``active_band``.
+    random_starts : int
+        When no run from the warm start and hints found a feasible point: this many
+        uniform random points (from ``problem.rng``) are evaluated in one batch and
+        SLSQP runs from the best ``random_runs`` of them, before the fallback.
+    random_runs : int
+        See ``random_starts``.
     """
 
     max_local_starts: int = 3
@@ -96,12 +111,18 @@ class SlsqpOptions(OptimizerOptions):
     stop_when_feasible: bool = True
     fallback: str = "ga"
     max_evaluations: int | None = None
+    active_band: float = math.inf
+    active_min: int = 8
+    random_starts: int = 0
+    random_runs: int = 4
 
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
         check_positive(self, "x_tolerance", "max_evaluations", "max_evaluations_per_start")
         check_at_least(self, 1, "max_local_starts")
-        check_at_least(self, 0, "function_tolerance", "constraint_margin")
+        check_at_least(self, 0, "function_tolerance", "constraint_margin", "active_band")
+        check_at_least(self, 1, "active_min", "random_runs")
+        check_at_least(self, 0, "random_starts")
         if self.fallback == "slsqp":
             raise ValueError("option 'fallback' must name another optimiser, got 'slsqp'")
 
@@ -136,13 +157,26 @@ class Slsqp:
         starts = np.vstack((problem.warm_start[None, :], problem.hints))[: best.remaining]
         f, _, v = best.evaluate(starts)
         order = np.lexsort((f, v))
-        local = _LocalSolver(problem, best, opt)
+        local: _LocalSolver | _CoreLocalSolver
+        if problem.local is not None:
+            local = _CoreLocalSolver(problem, best, opt)
+        else:
+            local = _LocalSolver(problem, best, opt)
         runs = 0
         for k in order[: opt.max_local_starts]:
             if best.remaining <= 0 or (runs and opt.stop_when_feasible and best.feasible):
                 break
             local.run(problem.to_unit(starts[k]))
             runs += 1
+        if not best.feasible and opt.random_starts > 0 and best.remaining > 0:
+            k = min(opt.random_starts, best.remaining)
+            Z = problem.rng.random((k, problem.nvars))
+            f, _, v = best.evaluate(problem.from_unit(Z))
+            for i in np.lexsort((f, v))[: opt.random_runs]:
+                if best.remaining <= 0 or best.feasible:
+                    break
+                local.run(Z[i])
+                runs += 1
         self.last_used_fallback = False
         if not best.feasible and best.remaining > 0 and self._fallback is not None:
             self.last_used_fallback = True
@@ -275,3 +309,88 @@ class _LocalSolver:
             # NLopt's generic failure (e.g. SLSQP's "more than 3*n iterations in
             # LSQ subproblem" or a singular QP): the incumbent holds the best point.
             self.failures += 1
+
+
+_ACTIVE_ROUNDS = 3  # SLSQP runs per start while inactive samples end up violated
+
+
+class _CoreLocalSolver:
+    """SLSQP runs on the core's local problem (``StepProblem.local``): NLopt calls the
+    compiled callbacks directly, one core call per point, no Python in between."""
+
+    def __init__(self, problem: StepProblem, best: Incumbent, opt: SlsqpOptions) -> None:
+        assert problem.local is not None
+        self.problem, self.best, self.opt = problem, best, opt
+        self.lp = problem.local(opt.constraint_margin)
+        self.gradient_calls = 0
+        self.failures = 0
+        self._recorded = 0  # the local problem's evaluations already counted in best
+
+    def _sync(self) -> None:
+        """Hand the local problem's new evaluations and best point to the incumbent."""
+        lp, best = self.lp, self.best
+        new = lp.evaluations - self._recorded
+        if new <= 0:
+            return
+        self._recorded = lp.evaluations
+        self.gradient_calls += new
+        found = lp.best()
+        assert found is not None
+        z, f, _, cons = found
+        best.record(self.problem.from_unit(z), f, cons, new)
+
+    def _choose_active(self) -> None:
+        """The body samples SLSQP sees, from the values at the last point."""
+        opt = self.opt
+        if math.isinf(opt.active_band):
+            return
+        body = self.lp.last_body
+        near = np.flatnonzero(body > -opt.active_band)
+        top = np.argsort(body)[-opt.active_min :]
+        self.lp.set_active(sorted(set(near.tolist()) | set(top.tolist())))
+
+    def run(self, z0: np.ndarray) -> None:
+        """One SLSQP run from z0 (unit box), repeated with the samples it violated."""
+        import nlopt  # deferred so that listing plugins stays cheap
+
+        lp, best, opt = self.lp, self.best, self.opt
+        n = self.problem.nvars
+        z = np.clip(np.asarray(z0, dtype=np.float64), 0.0, 1.0)
+        cap = min(best.remaining, opt.max_evaluations_per_start)
+        used = lp.evaluations
+        if cap <= 0 or not lp.at(z):
+            return
+        self._choose_active()
+        for _ in range(_ACTIVE_ROUNDS):
+            left = cap - (lp.evaluations - used)
+            if left <= 0:
+                break
+            solver = nlopt.opt(nlopt.LD_SLSQP, n)
+            solver.set_lower_bounds(np.zeros(n))
+            solver.set_upper_bounds(np.ones(n))
+            solver.set_min_objective(lp.objective)
+            solver.add_inequality_mconstraint(lp.constraints, np.zeros(lp.n_pieces))
+            solver.set_xtol_abs(opt.x_tolerance)
+            solver.set_ftol_rel(opt.function_tolerance)
+            # The start is cached in lp: NLopt's first call costs nothing.
+            solver.set_maxeval(max(1, left + (lp.evaluations > used)))
+            end = z
+            try:
+                end = solver.optimize(z)
+            except (nlopt.RoundoffLimited, nlopt.ForcedStop):
+                pass
+            except nlopt.runtime_error:
+                self.failures += 1  # NLopt's generic failure; the best point is kept
+            self._sync()
+            if math.isinf(opt.active_band) or best.feasible:
+                break
+            # Samples SLSQP did not see that are violated where it ended: add them.
+            if not lp.at(np.clip(np.asarray(end, dtype=np.float64), 0.0, 1.0)):
+                break
+            self._sync()
+            body = lp.last_body
+            hidden = np.setdiff1d(np.flatnonzero(body + opt.constraint_margin > 0.0), lp.active)
+            if hidden.size == 0:
+                break
+            lp.set_active(sorted(set(lp.active) | set(hidden.tolist())))
+            z = np.clip(np.asarray(end, dtype=np.float64), 0.0, 1.0)

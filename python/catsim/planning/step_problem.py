@@ -31,8 +31,10 @@ value above F u_i, instead of a box where every sampled action curls the cathete
 The problem also carries ``gradient`` (:class:`~catsim.optimizers.StepGradient`):
 the exact derivatives of the motion's ``evaluate_jacobian`` for gradient-based
 optimisers, with one constraint piece per body sample when ``body_metric = "max"``;
-not with the lumen clearance, whose wall term (through rho(s*_j)) the Jacobian does
-not cover: gradient-based optimisers then difference the values themselves.
+and ``local``, the same values and derivatives in the unit box in one compiled call
+per point (``StepModel.local_problem``); neither with the lumen clearance, whose
+wall term (through rho(s*_j)) the Jacobian does not cover: gradient-based
+optimisers then difference the values themselves.
 """
 
 from __future__ import annotations
@@ -287,6 +289,27 @@ def step_problem(
             piece_constraint=owner,
         )
 
+    local_problem = getattr(getattr(model, "model", None), "local_problem", None)
+    body_max = settings.body_metric == "max"
+
+    def local(margin: float) -> _core.StepLocalProblem:
+        assert local_problem is not None
+        box = (problem.lower, problem.span, (float(limits[0]), body_limit), margin, body_max)
+        if model.dim == 2:
+            return local_problem(
+                state.moments, state.depth, state.base, state.heading, target_arc, sigma, *box
+            )
+        return local_problem(
+            state.moments,
+            state.depth,
+            state.roll,
+            state.base,
+            state.frame,
+            target_arc,
+            sigma,
+            *box,
+        )
+
     k = model.n_variables
     extra = np.zeros(k - n - 1)  # droll = 0 (no roll) in the warm start
     warm = np.concatenate([np.zeros(n), [tip_to_target], extra])
@@ -311,5 +334,6 @@ def step_problem(
         constraint_names=constraint_names(lumen),
         # The Jacobian covers d_tip and the body distances, not the wall excess.
         gradient=gradient if jacobian is not None and not lumen else None,
+        local=local if local_problem is not None and not lumen else None,
     )
     return problem, measure
