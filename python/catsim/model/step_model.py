@@ -36,7 +36,9 @@ def _jacobian_in_cm(r: dict, n: int) -> dict:
     return out
 
 
-def _box_in_si(lower: ArrayLike, span: ArrayLike, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _box_in_si(
+    lower: ArrayLike, span: ArrayLike, n: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """An action box (lower, span) in scenario units with the push (column n) in metres."""
     lo = np.array(lower, dtype=np.float64, copy=True)
     sp = np.array(span, dtype=np.float64, copy=True)

@@ -281,7 +281,9 @@ class StepProblem:
         if self.gradient is not None and not callable(self.gradient):
             raise TypeError("StepProblem.gradient must be None or callable (x) -> StepGradient")
         if self.local is not None and not callable(self.local):
-            raise TypeError("StepProblem.local must be None or callable (margin) -> StepLocalProblem")
+            raise TypeError(
+                "StepProblem.local must be None or callable (margin) -> StepLocalProblem"
+            )
         if not isinstance(self.rng, np.random.Generator):
             raise TypeError(
                 f"StepProblem.rng must be a numpy.random.Generator, got {type(self.rng).__name__}"

@@ -204,7 +204,9 @@ class Incumbent:
         if f0 != f0:
             f0 = math.inf
         v0 = float(total_violation(cons[None, :])[0])
-        if v0 < self.violation or (v0 == self.violation and (f0 < self.objective or self.x is None)):
+        if v0 < self.violation or (
+            v0 == self.violation and (f0 < self.objective or self.x is None)
+        ):
             self.x = np.array(x, dtype=np.float64)
             self.objective = f0
             self.violation = v0
