@@ -4,7 +4,9 @@ and huge moment bounds (item 3).
 Usage::
 
     python benchmarks/bench_gradient.py [--scenarios tree_a,tree_b,scenario_1,scenario_2,tree_a_3d]
-        [--optimizers ga,slsqp] [--moment-step-max 5] [--workers 1]
+        [--optimizers ga,slsqp] [--moment-step-max 5] [--workers 1] [--branches]
+
+``--optimizers`` takes names or ``name:key=value;key=value`` (plugin options).
 
 For every scenario, optimiser, moment bound and actuator count of the scenario:
 branches tracked, evaluations per step (evaluations of every branch's steps over
@@ -47,6 +49,21 @@ def _register_slsqp() -> None:
     )
 
 
+def _spec(spec: str) -> tuple[str, dict[str, str] | None]:
+    """``name`` or ``name:key=value;key=value`` (options separated by ``;``)."""
+    name, _, rest = spec.partition(":")
+    options = dict(kv.split("=", 1) for kv in rest.split(";") if kv)
+    return name, options or None
+
+
+def _children_cpu() -> float:
+    """CPU seconds of finished worker processes so far (for the CPU column)."""
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
@@ -58,6 +75,9 @@ def main() -> None:
     )
     parser.add_argument("--actuators", default="", help="e.g. 1-4 (default: the scenario's)")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument(
+        "--branches", action="store_true", help="also print each design's branch outcomes"
+    )
     args = parser.parse_args()
     _register_slsqp()
 
@@ -69,8 +89,11 @@ def main() -> None:
     if args.actuators:
         lo, _, hi = args.actuators.partition("-")
         counts = tuple(range(int(lo), int(hi or lo) + 1))
-    print("| scenario | M_max (N·m) | optimiser | n | branches tracked | evals / step | wall (s) |")
-    print("|---|---:|---|---:|---:|---:|---:|")
+    print(
+        "| scenario | M_max (N·m) | optimiser | n | branches tracked | evals / step "
+        "| wall (s) | CPU (s) | load |"
+    )
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|")
     for name in args.scenarios.split(","):
         base = load_scenario(name)
         for bound in bounds:
@@ -79,12 +102,20 @@ def main() -> None:
                 tracking = dataclasses.replace(base.tracking, moment_step_max_Nm=bound)
                 scenario = dataclasses.replace(base, tracking=tracking)
             m_max = scenario.tracking.moment_step_max_Nm
-            for opt in args.optimizers.split(","):
+            for spec in args.optimizers.split(","):
+                opt, options = _spec(spec)
                 started = time.perf_counter()
+                cpu = time.process_time() + _children_cpu()
                 result = select(
-                    scenario, actuator_counts=counts, optimizer=opt, workers=args.workers
+                    scenario,
+                    actuator_counts=counts,
+                    optimizer=opt,
+                    optimizer_options=options,
+                    workers=args.workers,
                 )
                 wall = time.perf_counter() - started
+                cpu = time.process_time() + _children_cpu() - cpu
+                load = os.getloadavg()[0]
                 for design, row in zip(result.designs, result.summary(), strict=True):
                     tracks = list(result.tracks[design].values())
                     steps = sum(len(t.steps) + (t.failure is not None) for t in tracks)
@@ -92,9 +123,13 @@ def main() -> None:
                     print(
                         f"| {name} | {m_max:g} | {opt} | {row.n} {row.pattern} | "
                         f"{row.branches_passed} / {row.branches_total} | "
-                        f"{evals / max(steps, 1):.0f} | {wall:.1f} |",
+                        f"{evals / max(steps, 1):.0f} | {wall:.1f} | {cpu:.1f} | {load:.1f} |",
                         flush=True,
                     )
+                if args.branches:
+                    for design, tracks in result.tracks.items():
+                        passed = "".join(str(int(t.success)) for t in tracks.values())
+                        print(f"<!-- {name} {spec} {design} {passed} -->", flush=True)
 
 
 if __name__ == "__main__":

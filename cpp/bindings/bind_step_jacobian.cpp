@@ -126,6 +126,9 @@ void bind_step_jacobian(py::module_& m) {
         .def_property_readonly("n_variables", &StepLocalProblem::n_variables)
         .def_property_readonly("n_pieces", &StepLocalProblem::n_pieces)
         .def_property_readonly("evaluations", &StepLocalProblem::evaluations)
+        .def_property_readonly(
+            "body_limit", [](const StepLocalProblem& lp) { return lp.options().body_limit; },
+            "The body threshold the pieces subtract (scaled units).")
         .def_property_readonly("active", [](const StepLocalProblem& lp) {
             std::vector<long long> out(lp.active().begin(), lp.active().end());
             return out;
@@ -188,7 +191,9 @@ void bind_step_jacobian(py::module_& m) {
             const Eigen::VectorXd sigma = as_vector(samples);
             const StepEvaluator* ev = &e;
             return StepLocalProblem(
-                [ev, st, target_arc, sigma](const Eigen::VectorXd& a) { return step_jacobian(*ev, st, target_arc, sigma, a); },
+                [ev, st, target_arc, sigma](const Eigen::VectorXd& a) {
+                    return step_jacobian(*ev, st, target_arc, sigma, a);
+                },
                 std::move(box.first), std::move(box.second),
                 local_options(length_scale, tip_limit, body_limit, margin, body_max), sigma.size());
         },
@@ -214,7 +219,9 @@ void bind_step_jacobian(py::module_& m) {
             const Eigen::VectorXd sigma = as_vector(samples);
             const StepEvaluator3* ev = &e;
             return StepLocalProblem(
-                [ev, st, target_arc, sigma](const Eigen::VectorXd& a) { return step_jacobian(*ev, st, target_arc, sigma, a); },
+                [ev, st, target_arc, sigma](const Eigen::VectorXd& a) {
+                    return step_jacobian(*ev, st, target_arc, sigma, a);
+                },
                 std::move(box.first), std::move(box.second),
                 local_options(length_scale, tip_limit, body_limit, margin, body_max), sigma.size());
         },

@@ -179,8 +179,10 @@ StepJacobian step_jacobian(const StepEvaluator& evaluator, const StepState& stat
     const BodyJacobian body(chain, std::vector<double>(static_cast<std::size_t>(n), 0.0), moments, bd);
     const Vec2 q = path.point(target_arc);
     return assemble(body, Vec3(q.x(), q.y(), 0.0), evaluator.gamma(), body_samples,
-                    [&](const Vec3& p, Vec3& c) {
-                        const NearestPoint np = path.nearest(Vec2(p.x(), p.y()), target_arc);
+                    [&, hint = Eigen::Index{-1}](const Vec3& p, Vec3& c) mutable {
+                        // The previous sample's segment: coherent queries (exact either way).
+                        const NearestPoint np = path.nearest(Vec2(p.x(), p.y()), target_arc, hint);
+                        hint = np.segment;
                         const Vec2 foot = path.point(np.arc_length);
                         c = Vec3(foot.x(), foot.y(), 0.0);
                         return np.distance;
@@ -203,8 +205,10 @@ StepJacobian step_jacobian(const StepEvaluator3& evaluator, const StepState3& st
                                                            : Vec3(state.base.frame.col(2));
     bd.roll = evaluator.roll();
     const BodyJacobian body(chain, chain.bending_directions(), moments, bd);
-    return assemble(body, path.point(target_arc), evaluator.gamma(), body_samples, [&](const Vec3& p, Vec3& c) {
-        const NearestPoint np = path.nearest(p, target_arc);
+    return assemble(body, path.point(target_arc), evaluator.gamma(), body_samples,
+                    [&, hint = Eigen::Index{-1}](const Vec3& p, Vec3& c) mutable {
+        const NearestPoint np = path.nearest(p, target_arc, hint);  // as the planar step
+        hint = np.segment;
         c = path.point(np.arc_length);
         return np.distance;
     });

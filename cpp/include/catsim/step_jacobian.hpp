@@ -104,6 +104,7 @@ public:
     // Pieces at z into result (n_pieces); grad (n_pieces x n_variables, row-major) may be null.
     void pieces(const double* z, double* result, double* grad);
 
+    const LocalOptions& options() const { return opt_; }
     long evaluations() const { return evaluations_; }
     // Body values b_j * length_scale - body_limit at the last point (S).
     const Eigen::VectorXd& last_body() const { return body_; }

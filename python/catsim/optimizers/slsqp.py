@@ -39,6 +39,7 @@ give bit-identical results; only the fallback draws from ``problem.rng``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -48,6 +49,7 @@ import numpy as np
 from catsim.optimizers import (
     BatchEvaluation,
     Incumbent,
+    OptimizerChoice,
     OptimizerOptions,
     OptimizerResult,
     StepGradient,
@@ -89,8 +91,9 @@ class SlsqpOptions(OptimizerOptions):
         Budget cap below the problem's own; None = the problem's budget.
     active_band : float
         With the core's local problem (``StepProblem.local``): SLSQP sees the body
-        samples within ``active_band`` (scenario length unit) of the body threshold
-        at the start point, and at least the ``active_min`` largest; samples
+        samples within ``active_band`` body thresholds of the body threshold at the
+        start point (b_j > (1 - active_band) thr), and at least the ``active_min``
+        largest; samples
         violated at the end of a run are added and the run repeated. ``inf`` = every
         sample.
     active_min : int
@@ -101,20 +104,23 @@ class SlsqpOptions(OptimizerOptions):
         SLSQP runs from the best ``random_runs`` of them, before the fallback.
     random_runs : int
         See ``random_starts``.
+    fallback_share : float
+        The fallback may spend at most this share of the step's budget (0, 1].
     """
 
     max_local_starts: int = 3
     max_evaluations_per_start: int = 100
-    x_tolerance: float = 1e-5
+    x_tolerance: float = 1e-3
     function_tolerance: float = 1e-5
     constraint_margin: float = 1e-6
     stop_when_feasible: bool = True
     fallback: str = "ga"
     max_evaluations: int | None = None
-    active_band: float = math.inf
+    active_band: float = 0.5
     active_min: int = 8
-    random_starts: int = 0
+    random_starts: int = 32
     random_runs: int = 4
+    fallback_share: float = 0.25
 
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
@@ -123,8 +129,19 @@ class SlsqpOptions(OptimizerOptions):
         check_at_least(self, 0, "function_tolerance", "constraint_margin", "active_band")
         check_at_least(self, 1, "active_min", "random_runs")
         check_at_least(self, 0, "random_starts")
+        if not 0.0 < self.fallback_share <= 1.0:
+            raise ValueError(
+                f"option 'fallback_share' must lie in (0, 1], got {self.fallback_share!r}"
+            )
         if self.fallback == "slsqp":
             raise ValueError("option 'fallback' must name another optimiser, got 'slsqp'")
+
+
+@functools.cache
+def _resolved(name: str) -> OptimizerChoice:
+    """The fallback by name, resolved once per process: scanning the entry points costs
+    about 20 ms, and a selection builds one optimiser per tracker."""
+    return resolve_optimizer(name)
 
 
 class Slsqp:
@@ -141,7 +158,7 @@ class Slsqp:
     def __init__(self, **options: Any) -> None:
         self.options = SlsqpOptions.from_mapping(options, context="optimizer 'slsqp'")
         if self.options.fallback != "none":
-            self._fallback = resolve_optimizer(self.options.fallback)
+            self._fallback = _resolved(self.options.fallback)
         else:
             self._fallback = None
         self.last_gradient_calls = 0
@@ -201,7 +218,9 @@ class Slsqp:
             warm_start=problem.warm_start,
             evaluate=counted,
             rng=problem.rng,
-            max_evaluations=best.remaining,
+            max_evaluations=max(
+                1, min(best.remaining, math.ceil(self.options.fallback_share * best.budget))
+            ),
             hints=np.vstack((problem.hints, best.x[None, :])),
             constraint_names=problem.constraint_names,
             gradient=problem.gradient,
@@ -342,10 +361,10 @@ class _CoreLocalSolver:
     def _choose_active(self) -> None:
         """The body samples SLSQP sees, from the values at the last point."""
         opt = self.opt
-        if math.isinf(opt.active_band):
-            return
-        body = self.lp.last_body
-        near = np.flatnonzero(body > -opt.active_band)
+        if opt.active_band >= 1.0:
+            return  # b_j - thr >= -thr: every sample
+        body = self.lp.last_body  # b_j - thr
+        near = np.flatnonzero(body > -opt.active_band * self.lp.body_limit)
         top = np.argsort(body)[-opt.active_min :]
         self.lp.set_active(sorted(set(near.tolist()) | set(top.tolist())))
 
@@ -382,7 +401,7 @@ class _CoreLocalSolver:
             except nlopt.runtime_error:
                 self.failures += 1  # NLopt's generic failure; the best point is kept
             self._sync()
-            if math.isinf(opt.active_band) or best.feasible:
+            if opt.active_band >= 1.0 or best.feasible:
                 break
             # Samples SLSQP did not see that are violated where it ended: add them.
             if not lp.at(np.clip(np.asarray(end, dtype=np.float64), 0.0, 1.0)):
