@@ -105,4 +105,43 @@ TEST(planar_and_3d_jacobians_match_central_differences) {
     }
 }
 
+TEST(local_problem_is_the_jacobian_in_the_unit_box) {
+    // x = lower + z span; values times the length scale; d/dz = scale * d/dx * span.
+    Points2d v(3, 2);
+    v << 0.0, -0.02, 0.0, 0.0, 0.01, 0.03;
+    auto path = std::make_shared<Polyline>(v);
+    const int n = 2;
+    const ArcChain chain(std::vector<double>(n, 0.01), kEI);
+    const StepEvaluator e(chain, path, 0.8, BaseMotion::Rail);
+    const Eigen::VectorXd s = samples(0.02, 20);
+    StepState st{Eigen::Vector2d(0.3, -0.2), 0.021, path->pose(0.021)};
+    Eigen::VectorXd lower(3), span(3);
+    lower << -1.0, -1.0, 0.0;
+    span << 2.0, 2.0, 4e-3;
+    LocalOptions o;
+    o.length_scale = 100.0;
+    o.tip_limit = 0.1;
+    o.body_limit = 0.2;
+    o.margin = 1e-6;
+    StepLocalProblem lp([&](const Eigen::VectorXd& a) { return step_jacobian(e, st, 0.03, s, a); }, lower, span,
+                        o, s.size());
+    const double z[3] = {0.6, 0.4, 0.3};
+    Eigen::VectorXd x(3);
+    for (int i = 0; i < 3; ++i) x[i] = lower[i] + z[i] * span[i];
+    const StepJacobian r = step_jacobian(e, st, 0.03, s, x);
+    double grad[3];
+    CHECK_CLOSE(lp.objective(z, grad), 100.0 * r.objective, 1e-14);
+    for (int i = 0; i < 3; ++i) CHECK_CLOSE(grad[i], 100.0 * r.objective_grad[i] * span[i], 1e-14);
+    lp.set_active({5, 19});
+    CHECK(lp.n_pieces() == 3);
+    double c[3], jc[9];
+    lp.pieces(z, c, jc);
+    CHECK_CLOSE(c[0], 100.0 * r.tip_distance - 0.1 + 1e-6, 1e-14);
+    CHECK_CLOSE(c[2], 100.0 * r.body[19] - 0.2 + 1e-6, 1e-14);
+    for (int i = 0; i < 3; ++i) CHECK_CLOSE(jc[3 + i], 100.0 * r.body_jac(5, i) * span[i], 1e-14);
+    CHECK(lp.evaluations() == 1);  // objective and pieces at one point: one evaluation
+    CHECK(lp.has_best());
+    CHECK_CLOSE(lp.best_constraints()[1], 100.0 * r.body_max - 0.2, 1e-14);
+}
+
 TEST_MAIN()
