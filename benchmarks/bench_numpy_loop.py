@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/bench_numpy_loop.py [--branches 4] [--counts 2,3] [--tree tree_a]
+        [--optimizers ga,slsqp]
 
 The baseline is what a researcher writes without catsim: the step of method.md
 section 3 solved by CMA-ES (``cma``, the library's ask/tell loop, constraints as a
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 
 import cma
@@ -122,40 +124,47 @@ def main() -> None:
     parser.add_argument("--branches", type=int, default=4, help="every k-th branch, this many")
     parser.add_argument("--counts", default="2,3")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--optimizers", default="", help="catsim optimisers, e.g. ga,slsqp (default the scenario's)"
+    )
     args = parser.parse_args()
     scenario = load_scenario(args.tree)
     all_branches = scenario.vessel.branches
     stride = max(1, len(all_branches) // args.branches)
     branches = all_branches[::stride][: args.branches]
-    choice = resolve_optimizer(scenario.optimizer.name, dict(scenario.optimizer.options))
+    names = [o for o in args.optimizers.split(",") if o] or [scenario.optimizer.name]
+    own = dict(scenario.optimizer.options)
+    choices = [resolve_optimizer(o, own if o == scenario.optimizer.name else {}) for o in names]
+    print(f"{args.tree}: branches {', '.join(b.id for b in branches)}; catsim optimisers {names}")
     print(
-        f"{args.tree}: branches {', '.join(b.id for b in branches)}; catsim optimiser {choice.name}"
+        "| n | branch | catsim optimiser | catsim ok | catsim steps | catsim evals/step "
+        "| catsim s (CPU s) | numpy+cma ok | numpy+cma steps | numpy+cma evals/step "
+        "| numpy+cma s (CPU s) | ratio wall (CPU) | load |"
     )
-    print(
-        "| n | branch | catsim ok | catsim steps | catsim evals/step | catsim s "
-        "| numpy+cma ok | numpy+cma steps | numpy+cma evals/step | numpy+cma s | ratio |"
-    )
-    print("|---:|---|---|---:|---:|---:|---|---:|---:|---:|---:|")
+    print("|---:|---|---|---|---:|---:|---:|---|---:|---:|---:|---:|---:|")
     for n in (int(c) for c in args.counts.split(",")):
         catheter = Catheter.from_spec(scenario.catheter, n)
         for b in branches:
             centerline = Centerline(b.points)
-            tracker = Tracker(
-                centerline, catheter, scenario.tracking, choice.create(), args.seed, None, b.id
-            )
-            t = time.perf_counter()
-            result = tracker.track()
-            t_cat = time.perf_counter() - t
-            t = time.perf_counter()
+            # Both loops branch by branch in this one process: noise hits them alike.
+            t, c = time.perf_counter(), time.process_time()
             ok, steps, evals = numpy_track(b.points, catheter, scenario.tracking, args.seed)
-            t_np = time.perf_counter() - t
-            cat_steps = max(result.steps_completed, 1)
-            print(
-                f"| {n} | {b.id} | {result.success} | {result.steps_completed} "
-                f"| {result.evaluations / cat_steps:.0f} | {t_cat:.2f} | {ok} | {steps} "
-                f"| {evals / max(steps, 1):.0f} | {t_np:.2f} | {t_np / t_cat:.1f}x |",
-                flush=True,
-            )
+            t_np, c_np = time.perf_counter() - t, time.process_time() - c
+            for choice in choices:
+                tracker = Tracker(
+                    centerline, catheter, scenario.tracking, choice.create(), args.seed, None, b.id
+                )
+                t, c = time.perf_counter(), time.process_time()
+                result = tracker.track()
+                t_cat, c_cat = time.perf_counter() - t, time.process_time() - c
+                cat_steps = max(result.steps_completed + (result.failure is not None), 1)
+                print(
+                    f"| {n} | {b.id} | {choice.name} | {result.success} | {result.steps_completed} "
+                    f"| {result.evaluations / cat_steps:.0f} | {t_cat:.3f} ({c_cat:.3f}) "
+                    f"| {ok} | {steps} | {evals / max(steps, 1):.0f} | {t_np:.2f} ({c_np:.2f}) "
+                    f"| {t_np / t_cat:.0f}x ({c_np / c_cat:.0f}x) | {os.getloadavg()[0]:.1f} |",
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":

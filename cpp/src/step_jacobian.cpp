@@ -15,20 +15,37 @@
 
 namespace catsim {
 
-double chord_normal_derivative(double x) {
-    // (1 - cos x)/x = x/2 - x^3/24 + x^5/720 - x^7/40320 + x^9/3628800 - ...
+namespace {
+
+// Both chord derivatives at x from sh = sin(x/2), ch = cos(x/2): sin x = 2 sh ch
+// and 1 - cos x = 2 sh^2 (no cancellation), so one sincos serves a body point
+// and its derivatives. Below |x| = 0.1 their Taylor series.
+void chord_derivatives(double x, double sh, double ch, double& normal, double& tangent) {
     const double x2 = x * x;
-    if (std::abs(x) < 0.1)
-        return 0.5 + x2 * (-1.0 / 8.0 + x2 * (1.0 / 144.0 + x2 * (-1.0 / 5760.0 + x2 * (1.0 / 403200.0))));
-    return (x * std::sin(x) - (1.0 - std::cos(x))) / x2;
+    if (std::abs(x) < 0.1) {
+        // (1 - cos x)/x = x/2 - x^3/24 + x^5/720 - x^7/40320 + x^9/3628800 - ...
+        normal = 0.5 + x2 * (-1.0 / 8.0 + x2 * (1.0 / 144.0 + x2 * (-1.0 / 5760.0 + x2 * (1.0 / 403200.0))));
+        // sin(x)/x = 1 - x^2/6 + x^4/120 - x^6/5040 + x^8/362880 - x^10/39916800 + ...
+        tangent = x * (-1.0 / 3.0 + x2 * (1.0 / 30.0 + x2 * (-1.0 / 840.0 + x2 * (1.0 / 45360.0 - x2 / 3991680.0))));
+        return;
+    }
+    const double sin_x = 2.0 * sh * ch, one_minus_cos = 2.0 * sh * sh;
+    normal = (x * sin_x - one_minus_cos) / x2;
+    tangent = (x * (1.0 - one_minus_cos) - sin_x) / x2;
+}
+
+}  // namespace
+
+double chord_normal_derivative(double x) {
+    double normal, tangent;
+    chord_derivatives(x, std::sin(0.5 * x), std::cos(0.5 * x), normal, tangent);
+    return normal;
 }
 
 double chord_tangent_derivative(double x) {
-    // sin(x)/x = 1 - x^2/6 + x^4/120 - x^6/5040 + x^8/362880 - x^10/39916800 + ...
-    const double x2 = x * x;
-    if (std::abs(x) < 0.1)
-        return x * (-1.0 / 3.0 + x2 * (1.0 / 30.0 + x2 * (-1.0 / 840.0 + x2 * (1.0 / 45360.0 - x2 / 3991680.0))));
-    return (x * std::cos(x) - std::sin(x)) / x2;
+    double normal, tangent;
+    chord_derivatives(x, std::sin(0.5 * x), std::cos(0.5 * x), normal, tangent);
+    return tangent;
 }
 
 namespace {
@@ -70,7 +87,9 @@ public:
             points_[i + 1] = arc_point3(start, b_[i], kappa_[i], l);
             frames_[i + 1] = arc_frame3(frames_[i], psi[i], b_[i], kappa_[i], l);
             const double x = kappa_[i] * l;
-            end_[i] = (l * l) * (chord_normal_derivative(x) * b_[i] + chord_tangent_derivative(x) * frames_[i].col(2));
+            double normal, tangent;
+            chord_derivatives(x, std::sin(0.5 * x), std::cos(0.5 * x), normal, tangent);
+            end_[i] = (l * l) * (normal * b_[i] + tangent * frames_[i].col(2));
         }
     }
 
@@ -85,15 +104,19 @@ public:
         const int k = sigma >= chain_.length() ? n_ - 1 : chain_.section_of(sigma);
         const auto uk = static_cast<std::size_t>(k);
         const double tau = sigma - chain_.section_starts()[uk];
-        const Vec3 p = arc_point3({points_[uk], frames_[uk]}, b_[uk], kappa_[uk], tau);
+        // arc_point3 written out with the one sincos the derivatives below share.
+        const double x = kappa_[uk] * tau, half = 0.5 * x;
+        const double sh = std::sin(half), ch = std::cos(half);
+        const double chord = tau * (half * half < 1e-8 ? sinc(half) : sh / half);
+        const Vec3 p = points_[uk] + (chord * sh) * b_[uk] + (chord * ch) * frames_[uk].col(2);
         jac.setZero(3, nv_);
         for (std::size_t i = 0; i < uk; ++i) {
             const double l = chain_.section_lengths()[i];
             jac.col(static_cast<Eigen::Index>(i)) = inv_ei_ * (end_[i] + l * a_[i].cross(p - points_[i + 1]));
         }
-        const double x = kappa_[uk] * tau;
-        jac.col(k) = inv_ei_ * (tau * tau) *
-                     (chord_normal_derivative(x) * b_[uk] + chord_tangent_derivative(x) * frames_[uk].col(2));
+        double normal, tangent;
+        chord_derivatives(x, sh, ch, normal, tangent);
+        jac.col(k) = inv_ei_ * (tau * tau) * (normal * b_[uk] + tangent * frames_[uk].col(2));
         jac.col(n_) = base_.along;
         if (base_.roll) jac.col(n_ + 1) = base_.base.frame.col(2).cross(p - base_.base.point);
         return p;

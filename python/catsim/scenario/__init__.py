@@ -51,7 +51,7 @@ modulus in Pa, moments in N·m, written ``_Nm``, angles in degrees)::
     roll_step_max_deg = 45.0     # bound on each step's roll
 
     [optimizer]
-    name = "ga"
+    name = "slsqp"
     options = {}                 # free-form, passed to the optimiser plugin
 
 Every field is checked on loading. A problem raises :class:`ScenarioError`, whose

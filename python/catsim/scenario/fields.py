@@ -513,7 +513,9 @@ TARGET: Schema = (
     ),
 )
 OPTIMIZER: Schema = (
-    Field("name", "string", 'optimiser plugin name (default "ga")', default="ga", nonempty=True),
+    Field(
+        "name", "string", 'optimiser plugin name (default "slsqp")', default="slsqp", nonempty=True
+    ),
     Field("options", "table", "table of options passed to the optimiser", default=None),
 )
 

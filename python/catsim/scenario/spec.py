@@ -531,7 +531,7 @@ class OptimizerSpec:
         Free-form options passed to the plugin.
     """
 
-    name: str = "ga"
+    name: str = "slsqp"
     options: Mapping[str, Any] = field(default_factory=lambda: FrozenMapping({}))
 
     def __post_init__(self) -> None:

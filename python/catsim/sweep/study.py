@@ -427,7 +427,7 @@ def _case(
             exc.value if exc.has_value else NO_VALUE,
         ) from None
     spec = optimizer if optimizer is not None else scenario.optimizer.to_dict()
-    name, options = spec.get("name", "ga"), spec.get("options", {}) or {}
+    name, options = spec.get("name", "slsqp"), spec.get("options", {}) or {}
     try:
         memo = json.dumps([name, options], sort_keys=True, default=repr)
         if memo not in resolved:
