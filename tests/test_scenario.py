@@ -70,7 +70,7 @@ def test_builtin_values_match_method_table(name):
         "max",
         "rail",
     )
-    assert s.optimizer.name == "ga" and dict(s.optimizer.options) == {}
+    assert s.optimizer.name == "slsqp" and dict(s.optimizer.options) == {}
     assert s.seed == 0
 
 
@@ -120,7 +120,7 @@ def test_minimal_file_gets_the_defaults():
         "rail",
     )
     assert t.moment_limit_Nm is None
-    assert s.optimizer == OptimizerSpec("ga", {})
+    assert s.optimizer == OptimizerSpec("slsqp", {})
     assert (s.seed, s.description) == (0, "")
     assert s.vessel.name == "minimal" and s.vessel.branch_ids == ("main",)
 
@@ -261,7 +261,7 @@ def test_describe_summarises_on_one_screen():
         "M_max = 5 N·m",
         "spacing 0.2 cm",
         "S = 100",
-        "ga",
+        "slsqp",
         "Seed       0",
     ):
         assert needle in text, needle

@@ -206,8 +206,9 @@ def _builtin(name: str) -> Path:
 
 
 def _compare_selections(flat: SelectionResult, deep: SelectionResult) -> None:
-    """Same table, same selected design, every plan the same to 1e-9 (the scenarios'
-    optimiser, GA, takes the same path through rounding-level differences)."""
+    """Same table, same selected design, every plan the same to 1e-9 (GA, which the
+    callers pin, takes the same path through rounding-level differences; slsqp's
+    stopping tests can turn such differences into a different last iterate)."""
     assert deep.selected_actuators == flat.selected_actuators
     assert [(r.n, r.branches_passed) for r in deep.summary()] == [
         (r.n, r.branches_passed) for r in flat.summary()
@@ -224,10 +225,10 @@ def test_todays_centerline_scenarios_through_the_3d_code(
     name: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     scenario = load_scenario(_builtin(name))
-    flat = select(scenario, workers=1)
+    flat = select(scenario, workers=1, optimizer="ga")
     # The same centerline given as 3D points (z = 0).
     monkeypatch.setattr(walk, "branch_centerline", lambda sc, b: Centerline(b.points).as_3d())
-    _compare_selections(flat, select(scenario, workers=1))
+    _compare_selections(flat, select(scenario, workers=1, optimizer="ga"))
 
 
 @pytest.mark.slow
@@ -240,7 +241,9 @@ def test_todays_trees_through_the_3d_code(name: str, tmp_path: Path) -> None:
     flat_3d.write_text(text.replace("\n[tracking]", "twist_deg = 0.0\n\n[tracking]"), "utf-8")
     deep = load_scenario(flat_3d)
     assert deep.vessel.branches[0].points.shape[1] == 3
-    _compare_selections(select(load_scenario(_builtin(name))), select(deep))
+    _compare_selections(
+        select(load_scenario(_builtin(name)), optimizer="ga"), select(deep, optimizer="ga")
+    )
 
 
 # -------------------------------------------------- designs on a 3D tree, command line

@@ -315,6 +315,25 @@ class StepEvaluator3:
         (cpp/include/catsim/step_jacobian.hpp). Releases the GIL.
         """
 
+    def local_problem(
+        self,
+        moments: _F64,
+        depth: float,
+        roll_angle: float,
+        base_point: _F64,
+        base_frame: _F64,
+        target_arc: float,
+        body_samples: _F64,
+        lower: _F64,
+        span: _F64,
+        length_scale: float,
+        tip_limit: float,
+        body_limit: float,
+        margin: float,
+        body_max: bool,
+    ) -> StepLocalProblem:
+        """The step as a local solver sees it (see :class:`StepLocalProblem`)."""
+
 class StepEvaluator:
     """Batch objective and constraints of one tracking step (SI units).
 
@@ -429,6 +448,64 @@ class StepEvaluator:
         or a path vertex a one-sided gradient, 0 for a point on the path
         (cpp/include/catsim/step_jacobian.hpp). Releases the GIL.
         """
+
+    def local_problem(
+        self,
+        moments: _F64,
+        depth: float,
+        base: _F64,
+        heading: float,
+        target_arc: float,
+        body_samples: _F64,
+        lower: _F64,
+        span: _F64,
+        length_scale: float,
+        tip_limit: float,
+        body_limit: float,
+        margin: float,
+        body_max: bool,
+    ) -> StepLocalProblem:
+        """The step as a local solver sees it (see :class:`StepLocalProblem`)."""
+
+class StepLocalProblem:
+    """One step's values and unit-box gradients in one call (issue 14).
+
+    x = lower + z span (clipped; SI action units); lengths are multiplied by
+    ``length_scale``. Pieces: d_tip - tip_limit, then one b_j - body_limit per
+    active body sample (``body_max``) or d_body_mean - body_limit, each plus
+    ``margin``. Every new point counts as an evaluation and competes for
+    :meth:`best` by Deb's rules on the full constraints (all samples). Non-finite
+    values become 1e300, non-finite derivatives 0
+    (cpp/include/catsim/step_jacobian.hpp).
+    """
+
+    def __init__(self) -> None:
+        """Not constructible from Python (TypeError): ``local_problem`` makes one."""
+    @property
+    def n_variables(self) -> int: ...
+    @property
+    def n_pieces(self) -> int:
+        """1 + the active samples (``body_max``), else 2."""
+    @property
+    def evaluations(self) -> int: ...
+    @property
+    def body_limit(self) -> float: ...
+    @property
+    def active(self) -> list[int]: ...
+    @property
+    def last_body(self) -> _F64:
+        """b_j * length_scale - body_limit at the last point (S,)."""
+    def set_active(self, samples: list[int]) -> None:
+        """The body samples whose pieces the solver sees (sorted, deduplicated)."""
+    def at(self, z: _F64) -> bool:
+        """Evaluate z unless it is the last point; False when z is not finite."""
+    def objective(self, z: _F64, grad: _F64) -> float:
+        """NLopt objective callback: the objective, its gradient into ``grad``."""
+    def constraints(self, result: _F64, z: _F64, grad: _F64) -> None:
+        """NLopt constraint callback: the pieces into ``result``, (n_pieces, n_variables)
+        gradients into ``grad``."""
+    def best(self) -> tuple[_F64, float, float, _F64] | None:
+        """(z, objective, violation, constraints (2,)) of the best point, or None."""
 
 def set_distance_mode(mode: Literal["certified", "hierarchy"]) -> None:
     """Diagnostic: how dense distance queries are answered, process-wide.
