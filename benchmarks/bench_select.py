@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import time
 
 from catsim.planning.selection import SelectionResult, select
@@ -29,14 +30,24 @@ def independent_steps(result: SelectionResult) -> int:
     )
 
 
+def cpu_seconds() -> float:
+    """CPU seconds of this process and its finished worker processes."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    workers = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + workers.ru_utime + workers.ru_stime
+
+
 def run(tree: str, shared: bool, workers: int, counts: tuple[int, ...]) -> SelectionResult:
     scenario = load_scenario(tree)
-    started = time.perf_counter()
+    load = os.getloadavg()[0]
+    started, cpu = time.perf_counter(), cpu_seconds()
     result = select(scenario, actuator_counts=counts, workers=workers, shared_prefixes=shared)
     wall = time.perf_counter() - started
+    cpu = cpu_seconds() - cpu
     rates = " ".join(f"{r.success_rate:5.1f}" for r in result.summary())
     print(
-        f"| {tree} | {'shared' if shared else 'independent'} | {workers} | {wall:8.1f} | "
+        f"| {tree} | {'shared' if shared else 'independent'} | {workers} | {wall:8.2f} | "
+        f"{cpu:6.2f} | {load:4.1f} | "
         f"{sum(result.steps_solved.values()):6d} | {independent_steps(result):6d} | {rates} | "
         f"{result.selected_actuators} |",
         flush=True,
@@ -53,18 +64,20 @@ def main() -> None:
         "--tree-b-independent", action="store_true", help="also run tree_b alone-mode"
     )
     parser.add_argument("--skip-tree-b", action="store_true")
+    parser.add_argument("--skip-independent", action="store_true", help="no tree_a alone-mode")
     args = parser.parse_args()
     lo, _, hi = args.actuators.partition("-")
     counts = tuple(range(int(lo), int(hi or lo) + 1))
     print(f"cores: {os.cpu_count()}, actuators {counts}, default optimiser of each scenario")
     print(
-        "| tree | mode | workers | wall (s) | steps solved | steps if independent "
-        "| success % by n | selected |"
+        "| tree | mode | workers | wall (s) | CPU (s) | load | steps solved "
+        "| steps if independent | success % by n | selected |"
     )
-    print("|---|---|---:|---:|---:|---:|---|---|")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---|---|")
     run("tree_a", True, 1, counts)
     run("tree_a", True, 2, counts)
-    run("tree_a", False, 2, counts)
+    if not args.skip_independent:
+        run("tree_a", False, 2, counts)
     if not args.skip_tree_b:
         run("tree_b", True, 2, counts)
         run("tree_b", True, 1, counts)
