@@ -135,8 +135,8 @@ class SlsqpOptions(OptimizerOptions):
     max_evaluations: int | None = None
     active_band: float = 0.5
     active_min: int = 8
-    random_starts: int = 128
-    random_runs: int = 8
+    random_starts: int = 256
+    random_runs: int = 16
     fallback_share: float = 0.25
 
     def validate(self) -> None:
