@@ -12,7 +12,7 @@ from catsim.scenario import load_scenario
 pytestmark = pytest.mark.slow
 
 
-@pytest.mark.parametrize("optimizer", ["ga", "cmaes", "cobyla"])
+@pytest.mark.parametrize("optimizer", ["ga", "cmaes", "cobyla", "slsqp"])
 @pytest.mark.parametrize("tree", ["tree_a", "tree_b"])
 def test_success_of_twice_the_sections_contains_success(tree, optimizer):
     result = select(load_scenario(tree), [1, 2, 4], optimizer=optimizer, workers=2)

@@ -26,7 +26,7 @@ def tree_a():
 
 @pytest.fixture(scope="module")
 def shared_run(tree_a):
-    # ga: the quickest built-in (and the default); the equivalence holds
+    # ga (the default until session 4); the equivalence holds
     # for any optimiser because steps depend only on (state, prefix, seed).
     return select(tree_a, actuator_counts=(1, 2, 3), optimizer="ga", workers=1)
 
