@@ -92,10 +92,28 @@ def plateau(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return X[:, 0] ** 2 + X[:, 1] ** 2, np.column_stack([inside, inside])
 
 
+def wide_plateau(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """As :func:`plateau` with a disc of radius 2: 12.6 % of the box [-5, 5]^2, so 256
+    uniform points all miss it with probability 0.874^256 < 1e-14."""
+    r = np.hypot(X[:, 0] - 4.0, X[:, 1] - 4.0)
+    inside = np.where(r <= 2.0, -1.0, 1.0)
+    return X[:, 0] ** 2 + X[:, 1] ** 2, np.column_stack([inside, inside])
+
+
+def test_random_starts_run_when_the_starts_find_nothing_feasible() -> None:
+    opt = Slsqp(fallback="none", random_starts=256, max_local_starts=1)
+    p = problem(wide_plateau, budget=3000)
+    r = opt.minimize(p)
+    assert r.feasible and not opt.last_used_fallback
+    assert np.hypot(r.x[0] - 4.0, r.x[1] - 4.0) <= 2.0
+    assert 256 < r.evaluations == p.evaluate.rows <= 3000  # type: ignore[attr-defined]
+
+
 def test_fallback_runs_only_when_the_local_solve_finds_nothing_feasible() -> None:
     local = Slsqp(fallback="none")
     r = local.minimize(problem(plateau, budget=3000))
     assert not r.feasible and not local.last_used_fallback
+    # The multi-start leaves the fallback a quarter of the budget (fallback_share).
     fallback = Slsqp(fallback="ga")
     r = fallback.minimize(problem(plateau, budget=3000))
     assert fallback.last_used_fallback and r.feasible

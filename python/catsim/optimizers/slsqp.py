@@ -42,7 +42,8 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
   of its evaluations.
 * Fallback: when still nothing is feasible, the registered optimiser ``fallback``
   (default ``ga``; ``"none"`` for none) runs on the same problem with at most
-  ``fallback_share`` of the budget and the best point so far as an extra hint; if
+  ``fallback_share`` of the budget (the multi-start stops where only that share is
+  left) and the best point so far as an extra hint; if
   it finds a feasible point, one more SLSQP run polishes it.
 * The result is the best evaluated point by Deb's rules (an
   :class:`~catsim.optimizers.Incumbent` over every run and the fallback), with the
@@ -202,12 +203,14 @@ class Slsqp:
                 break
             local.run(problem.to_unit(starts[k]))
             runs += 1
-        if not best.feasible and opt.random_starts > 0 and best.remaining > 0:
-            k = min(opt.random_starts, best.remaining)
+        # The multi-start leaves the fallback its share of the budget.
+        reserve = 0 if self._fallback is None else math.ceil(opt.fallback_share * best.budget)
+        if not best.feasible and opt.random_starts > 0 and best.remaining > reserve:
+            k = min(opt.random_starts, best.remaining - reserve)
             Z = problem.rng.random((k, problem.nvars))
             f, _, v = best.evaluate(problem.from_unit(Z))
             for i in np.lexsort((f, v))[: opt.random_runs]:
-                if best.remaining <= 0 or best.feasible:
+                if best.remaining <= reserve or best.feasible:
                     break
                 local.run(Z[i])
                 runs += 1
