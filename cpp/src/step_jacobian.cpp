@@ -6,25 +6,46 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <algorithm>
+#include <cstring>
+#include <limits>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace catsim {
 
-double chord_normal_derivative(double x) {
-    // (1 - cos x)/x = x/2 - x^3/24 + x^5/720 - x^7/40320 + x^9/3628800 - ...
+namespace {
+
+// Both chord derivatives at x from sh = sin(x/2), ch = cos(x/2): sin x = 2 sh ch
+// and 1 - cos x = 2 sh^2 (no cancellation), so one sincos serves a body point
+// and its derivatives. Below |x| = 0.1 their Taylor series.
+void chord_derivatives(double x, double sh, double ch, double& normal, double& tangent) {
     const double x2 = x * x;
-    if (std::abs(x) < 0.1)
-        return 0.5 + x2 * (-1.0 / 8.0 + x2 * (1.0 / 144.0 + x2 * (-1.0 / 5760.0 + x2 * (1.0 / 403200.0))));
-    return (x * std::sin(x) - (1.0 - std::cos(x))) / x2;
+    if (std::abs(x) < 0.1) {
+        // (1 - cos x)/x = x/2 - x^3/24 + x^5/720 - x^7/40320 + x^9/3628800 - ...
+        normal = 0.5 + x2 * (-1.0 / 8.0 + x2 * (1.0 / 144.0 + x2 * (-1.0 / 5760.0 + x2 * (1.0 / 403200.0))));
+        // sin(x)/x = 1 - x^2/6 + x^4/120 - x^6/5040 + x^8/362880 - x^10/39916800 + ...
+        tangent = x * (-1.0 / 3.0 + x2 * (1.0 / 30.0 + x2 * (-1.0 / 840.0 + x2 * (1.0 / 45360.0 - x2 / 3991680.0))));
+        return;
+    }
+    const double sin_x = 2.0 * sh * ch, one_minus_cos = 2.0 * sh * sh;
+    normal = (x * sin_x - one_minus_cos) / x2;
+    tangent = (x * (1.0 - one_minus_cos) - sin_x) / x2;
+}
+
+}  // namespace
+
+double chord_normal_derivative(double x) {
+    double normal, tangent;
+    chord_derivatives(x, std::sin(0.5 * x), std::cos(0.5 * x), normal, tangent);
+    return normal;
 }
 
 double chord_tangent_derivative(double x) {
-    // sin(x)/x = 1 - x^2/6 + x^4/120 - x^6/5040 + x^8/362880 - x^10/39916800 + ...
-    const double x2 = x * x;
-    if (std::abs(x) < 0.1)
-        return x * (-1.0 / 3.0 + x2 * (1.0 / 30.0 + x2 * (-1.0 / 840.0 + x2 * (1.0 / 45360.0 - x2 / 3991680.0))));
-    return (x * std::cos(x) - std::sin(x)) / x2;
+    double normal, tangent;
+    chord_derivatives(x, std::sin(0.5 * x), std::cos(0.5 * x), normal, tangent);
+    return tangent;
 }
 
 namespace {
@@ -66,7 +87,9 @@ public:
             points_[i + 1] = arc_point3(start, b_[i], kappa_[i], l);
             frames_[i + 1] = arc_frame3(frames_[i], psi[i], b_[i], kappa_[i], l);
             const double x = kappa_[i] * l;
-            end_[i] = (l * l) * (chord_normal_derivative(x) * b_[i] + chord_tangent_derivative(x) * frames_[i].col(2));
+            double normal, tangent;
+            chord_derivatives(x, std::sin(0.5 * x), std::cos(0.5 * x), normal, tangent);
+            end_[i] = (l * l) * (normal * b_[i] + tangent * frames_[i].col(2));
         }
     }
 
@@ -81,15 +104,19 @@ public:
         const int k = sigma >= chain_.length() ? n_ - 1 : chain_.section_of(sigma);
         const auto uk = static_cast<std::size_t>(k);
         const double tau = sigma - chain_.section_starts()[uk];
-        const Vec3 p = arc_point3({points_[uk], frames_[uk]}, b_[uk], kappa_[uk], tau);
+        // arc_point3 written out with the one sincos the derivatives below share.
+        const double x = kappa_[uk] * tau, half = 0.5 * x;
+        const double sh = std::sin(half), ch = std::cos(half);
+        const double chord = tau * (half * half < 1e-8 ? sinc(half) : sh / half);
+        const Vec3 p = points_[uk] + (chord * sh) * b_[uk] + (chord * ch) * frames_[uk].col(2);
         jac.setZero(3, nv_);
         for (std::size_t i = 0; i < uk; ++i) {
             const double l = chain_.section_lengths()[i];
             jac.col(static_cast<Eigen::Index>(i)) = inv_ei_ * (end_[i] + l * a_[i].cross(p - points_[i + 1]));
         }
-        const double x = kappa_[uk] * tau;
-        jac.col(k) = inv_ei_ * (tau * tau) *
-                     (chord_normal_derivative(x) * b_[uk] + chord_tangent_derivative(x) * frames_[uk].col(2));
+        double normal, tangent;
+        chord_derivatives(x, sh, ch, normal, tangent);
+        jac.col(k) = inv_ei_ * (tau * tau) * (normal * b_[uk] + tangent * frames_[uk].col(2));
         jac.col(n_) = base_.along;
         if (base_.roll) jac.col(n_ + 1) = base_.base.frame.col(2).cross(p - base_.base.point);
         return p;
@@ -175,8 +202,10 @@ StepJacobian step_jacobian(const StepEvaluator& evaluator, const StepState& stat
     const BodyJacobian body(chain, std::vector<double>(static_cast<std::size_t>(n), 0.0), moments, bd);
     const Vec2 q = path.point(target_arc);
     return assemble(body, Vec3(q.x(), q.y(), 0.0), evaluator.gamma(), body_samples,
-                    [&](const Vec3& p, Vec3& c) {
-                        const NearestPoint np = path.nearest(Vec2(p.x(), p.y()), target_arc);
+                    [&, hint = Eigen::Index{-1}](const Vec3& p, Vec3& c) mutable {
+                        // The previous sample's segment: coherent queries (exact either way).
+                        const NearestPoint np = path.nearest(Vec2(p.x(), p.y()), target_arc, hint);
+                        hint = np.segment;
                         const Vec2 foot = path.point(np.arc_length);
                         c = Vec3(foot.x(), foot.y(), 0.0);
                         return np.distance;
@@ -199,11 +228,120 @@ StepJacobian step_jacobian(const StepEvaluator3& evaluator, const StepState3& st
                                                            : Vec3(state.base.frame.col(2));
     bd.roll = evaluator.roll();
     const BodyJacobian body(chain, chain.bending_directions(), moments, bd);
-    return assemble(body, path.point(target_arc), evaluator.gamma(), body_samples, [&](const Vec3& p, Vec3& c) {
-        const NearestPoint np = path.nearest(p, target_arc);
+    return assemble(body, path.point(target_arc), evaluator.gamma(), body_samples,
+                    [&, hint = Eigen::Index{-1}](const Vec3& p, Vec3& c) mutable {
+        const NearestPoint np = path.nearest(p, target_arc, hint);  // as the planar step
+        hint = np.segment;
         c = path.point(np.arc_length);
         return np.distance;
     });
+}
+
+namespace {
+
+double finite_or_huge(double v) { return std::isfinite(v) ? v : kLocalHuge; }
+double finite_or_zero(double v) { return std::isfinite(v) ? v : 0.0; }
+
+}  // namespace
+
+StepLocalProblem::StepLocalProblem(Evaluate evaluate, Eigen::VectorXd lower, Eigen::VectorXd span,
+                                   LocalOptions options, Eigen::Index n_samples)
+    : evaluate_(std::move(evaluate)), lower_(std::move(lower)), span_(std::move(span)), opt_(options) {
+    if (lower_.size() != span_.size() || lower_.size() < 1)
+        throw std::invalid_argument("lower and span need the same, non-zero size");
+    if (n_samples < 1) throw std::invalid_argument("need at least one body sample");
+    n_samples_ = n_samples;
+    active_.resize(static_cast<std::size_t>(n_samples));
+    for (Eigen::Index j = 0; j < n_samples; ++j) active_[static_cast<std::size_t>(j)] = j;
+    z_.resize(lower_.size());
+    x_.resize(lower_.size());
+    best_z_.setZero(lower_.size());
+}
+
+void StepLocalProblem::set_active(std::vector<Eigen::Index> samples) {
+    const Eigen::Index S = n_samples_;
+    std::sort(samples.begin(), samples.end());
+    samples.erase(std::unique(samples.begin(), samples.end()), samples.end());
+    for (const Eigen::Index j : samples)
+        if (j < 0 || j >= S) throw std::invalid_argument("an active sample index lies outside [0, S)");
+    active_ = std::move(samples);
+}
+
+bool StepLocalProblem::at(const double* z) {
+    const Eigen::Index nv = lower_.size();
+    if (has_point_ && std::memcmp(z, z_.data(), sizeof(double) * static_cast<std::size_t>(nv)) == 0) return true;
+    for (Eigen::Index i = 0; i < nv; ++i)
+        if (!std::isfinite(z[i])) return false;
+    for (Eigen::Index i = 0; i < nv; ++i) {
+        z_[i] = z[i];
+        x_[i] = std::clamp(lower_[i] + z[i] * span_[i], lower_[i], lower_[i] + span_[i]);
+    }
+    StepJacobian r = evaluate_(x_);
+    ++evaluations_;
+    has_point_ = true;
+    const double s = opt_.length_scale;
+    // d(value * s)/dz_i = s * dvalue/dx_i * span_i.
+    const Eigen::RowVectorXd unit = (s * span_).transpose();
+    f_ = finite_or_huge(r.objective * s);
+    tip_ = r.tip_distance * s - opt_.tip_limit;
+    body_metric_ = (opt_.body_max ? r.body_max : r.body_mean) * s - opt_.body_limit;
+    body_ = (r.body * s).array() - opt_.body_limit;
+    f_grad_ = (r.objective_grad.transpose().array() * unit.array()).unaryExpr(&finite_or_zero).transpose();
+    tip_grad_ = (r.tip_grad.transpose().array() * unit.array()).unaryExpr(&finite_or_zero).transpose();
+    mean_grad_ = (r.body_mean_grad.transpose().array() * unit.array()).unaryExpr(&finite_or_zero).transpose();
+    body_jac_ = (r.body_jac.array().rowwise() * unit.array()).unaryExpr(&finite_or_zero).matrix();
+    // Deb's rules on the full constraints (NaN violation ranks last).
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    double v = 0.0;
+    for (const double c : {tip_, body_metric_}) {
+        if (c > 0.0) v += c;
+        else if (c != c) v = inf;
+    }
+    if (v != v) v = inf;
+    const double f = std::isnan(r.objective) ? inf : r.objective * s;
+    if (!has_best_ || v < best_v_ || (v == best_v_ && f < best_f_)) {
+        has_best_ = true;
+        best_z_ = z_;
+        best_f_ = f;
+        best_v_ = v;
+        best_c_ = Eigen::Vector2d(tip_, body_metric_);
+    }
+    return true;
+}
+
+double StepLocalProblem::objective(const double* z, double* grad) {
+    if (!at(z)) {
+        if (grad) std::fill(grad, grad + lower_.size(), 0.0);
+        return kLocalHuge;
+    }
+    if (grad) std::copy(f_grad_.data(), f_grad_.data() + f_grad_.size(), grad);
+    return f_;
+}
+
+void StepLocalProblem::pieces(const double* z, double* result, double* grad) {
+    const Eigen::Index nv = lower_.size();
+    const int m = n_pieces();
+    if (!at(z)) {
+        std::fill(result, result + m, kLocalHuge);
+        if (grad) std::fill(grad, grad + m * nv, 0.0);
+        return;
+    }
+    const double margin = opt_.margin;
+    result[0] = finite_or_huge(tip_ + margin);
+    if (grad) std::copy(tip_grad_.data(), tip_grad_.data() + nv, grad);
+    if (!opt_.body_max) {
+        result[1] = finite_or_huge(body_metric_ + margin);
+        if (grad) std::copy(mean_grad_.data(), mean_grad_.data() + nv, grad + nv);
+        return;
+    }
+    for (std::size_t k = 0; k < active_.size(); ++k) {
+        const Eigen::Index j = active_[k];
+        result[k + 1] = finite_or_huge(body_[j] + margin);
+        if (grad) {
+            const double* row = body_jac_.data() + j * nv;
+            std::copy(row, row + nv, grad + static_cast<Eigen::Index>(k + 1) * nv);
+        }
+    }
 }
 
 }  // namespace catsim

@@ -16,29 +16,52 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
   minimising the objective subject to every constraint *piece*
   (:class:`~catsim.optimizers.StepGradient`: ``d_tip - thr`` and, with
   ``body_metric = "max"``, one ``b_j - thr`` per body sample) plus
-  ``constraint_margin``, with the derivatives of ``problem.gradient``. Without
-  ``problem.gradient`` (a problem not built by catsim's tracker) the derivatives
-  are forward differences of ``evaluate`` (``nvars`` more evaluations per point)
-  and the pieces are the constraints themselves.
+  ``constraint_margin``.
+
+  - With ``problem.local`` (catsim's tracker, no lumen clearance) NLopt calls the
+    core's compiled callbacks directly: one core call per point gives the values
+    and the unit-box derivatives, and no Python runs between NLopt and the core.
+    SLSQP then sees only the *active* body samples: those within
+    ``active_band`` thresholds of the threshold at the start, and the
+    ``active_min`` largest. The others are at least half a threshold inside the
+    limit and a step moves the body by about d_TN, so they rarely matter; every
+    point is still judged on *all* samples (the core keeps the best by Deb's
+    rules on the full constraints), and samples violated where a run ended are
+    added and the run repeated (up to 3 times). Chosen over an aggregated smooth
+    max (KS / p-norm): that is conservative by up to ln(S)/rho or ill-conditioned
+    for large rho, while the active set keeps the exact feasible set.
+  - Otherwise the derivatives come from ``problem.gradient`` or, without it (a
+    problem not built by catsim's tracker), forward differences of ``evaluate``
+    (``nvars`` more evaluations per point), and the pieces are the constraints.
 * With ``stop_when_feasible`` (default) no further start is tried once a feasible
   point is known.
-* Fallback: when no local run found a feasible point, the registered optimiser
-  ``fallback`` (default ``ga``; ``"none"`` for none) runs on the same problem with
-  the remaining budget and the best point so far as an extra hint; if it finds a
-  feasible point, one more SLSQP run polishes it.
+* Multi-start: when no run from the warm start and hints is feasible,
+  ``random_starts`` uniform points (from ``problem.rng``) are evaluated in one
+  batch and SLSQP runs from the best ``random_runs`` of them. On tree_a_3d this
+  tracks more branches than a GA fallback with the whole budget, at a fraction
+  of its evaluations.
+* Fallback: when still nothing is feasible, the registered optimiser ``fallback``
+  (default ``ga``; ``"none"`` for none) runs on the same problem with at most
+  ``fallback_share`` of the budget (the multi-start stops where only that share is
+  left) and the best point so far as an extra hint; if
+  it finds a feasible point, one more SLSQP run polishes it.
 * The result is the best evaluated point by Deb's rules (an
   :class:`~catsim.optimizers.Incumbent` over every run and the fallback), with the
-  values ``evaluate`` returned for it.
+  values its evaluation returned.
 
-Every point SLSQP visits is evaluated through ``evaluate`` (counted in the
-budget); ``gradient`` calls are not counted (they are reported as
-``Slsqp.last_gradient_calls``). NLopt's SLSQP is deterministic, so equal inputs
-give bit-identical results; only the fallback draws from ``problem.rng``.
+Every point SLSQP visits is an evaluation counted in the budget: through
+``evaluate`` or, with ``problem.local``, by the core (handed to the incumbent with
+``Incumbent.record``; its values equal ``evaluate``'s to rounding, and the tracker
+re-measures the returned action anyway). ``Slsqp.last_gradient_calls`` counts the
+points with derivatives. NLopt's SLSQP is deterministic and the random starts and
+the fallback draw from ``problem.rng``, so equal inputs give bit-identical results.
 ``iterations`` counts local runs plus the fallback's own iterations.
 """
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -47,19 +70,17 @@ import numpy as np
 from catsim.optimizers import (
     BatchEvaluation,
     Incumbent,
+    OptimizerChoice,
     OptimizerOptions,
     OptimizerResult,
-    StepGradient,
     StepProblem,
     check_at_least,
     check_positive,
     resolve_optimizer,
 )
+from catsim.optimizers.slsqp_runs import CoreLocalSolver, LocalSolver
 
 __all__ = ["Slsqp", "SlsqpOptions"]
-
-_HUGE = 1e300  # stands in for non-finite values, which SLSQP cannot model
-_FD_STEP = 1e-7  # forward-difference step in the unit box (no problem.gradient)
 
 
 @dataclass(frozen=True)
@@ -86,24 +107,59 @@ class SlsqpOptions(OptimizerOptions):
         ``"none"``.
     max_evaluations : int or None
         Budget cap below the problem's own; None = the problem's budget.
+    active_band : float
+        With the core's local problem (``StepProblem.local``): SLSQP sees the body
+        samples within ``active_band`` body thresholds of the body threshold at the
+        start point (b_j > (1 - active_band) thr), and at least the ``active_min``
+        largest; samples
+        violated at the end of a run are added and the run repeated. ``inf`` = every
+        sample.
+    active_min : int
+        See ``active_band``.
+    random_starts : int
+        When no run from the warm start and hints found a feasible point: this many
+        uniform random points (from ``problem.rng``) are evaluated in one batch and
+        SLSQP runs from the best ``random_runs`` of them, before the fallback.
+    random_runs : int
+        See ``random_starts``.
+    fallback_share : float
+        The fallback may spend at most this share of the step's budget (0, 1].
     """
 
     max_local_starts: int = 3
     max_evaluations_per_start: int = 100
-    x_tolerance: float = 1e-5
+    x_tolerance: float = 1e-3
     function_tolerance: float = 1e-5
     constraint_margin: float = 1e-6
     stop_when_feasible: bool = True
     fallback: str = "ga"
     max_evaluations: int | None = None
+    active_band: float = 0.5
+    active_min: int = 8
+    random_starts: int = 256
+    random_runs: int = 16
+    fallback_share: float = 0.25
 
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
         check_positive(self, "x_tolerance", "max_evaluations", "max_evaluations_per_start")
         check_at_least(self, 1, "max_local_starts")
-        check_at_least(self, 0, "function_tolerance", "constraint_margin")
+        check_at_least(self, 0, "function_tolerance", "constraint_margin", "active_band")
+        check_at_least(self, 1, "active_min", "random_runs")
+        check_at_least(self, 0, "random_starts")
+        if not 0.0 < self.fallback_share <= 1.0:
+            raise ValueError(
+                f"option 'fallback_share' must lie in (0, 1], got {self.fallback_share!r}"
+            )
         if self.fallback == "slsqp":
             raise ValueError("option 'fallback' must name another optimiser, got 'slsqp'")
+
+
+@functools.cache
+def _resolved(name: str) -> OptimizerChoice:
+    """The fallback by name, resolved once per process: scanning the entry points costs
+    about 20 ms, and a selection builds one optimiser per tracker."""
+    return resolve_optimizer(name)
 
 
 class Slsqp:
@@ -120,7 +176,7 @@ class Slsqp:
     def __init__(self, **options: Any) -> None:
         self.options = SlsqpOptions.from_mapping(options, context="optimizer 'slsqp'")
         if self.options.fallback != "none":
-            self._fallback = resolve_optimizer(self.options.fallback)
+            self._fallback = _resolved(self.options.fallback)
         else:
             self._fallback = None
         self.last_gradient_calls = 0
@@ -136,13 +192,28 @@ class Slsqp:
         starts = np.vstack((problem.warm_start[None, :], problem.hints))[: best.remaining]
         f, _, v = best.evaluate(starts)
         order = np.lexsort((f, v))
-        local = _LocalSolver(problem, best, opt)
+        local: LocalSolver | CoreLocalSolver
+        if problem.local is not None:
+            local = CoreLocalSolver(problem, best, opt)
+        else:
+            local = LocalSolver(problem, best, opt)
         runs = 0
         for k in order[: opt.max_local_starts]:
             if best.remaining <= 0 or (runs and opt.stop_when_feasible and best.feasible):
                 break
             local.run(problem.to_unit(starts[k]))
             runs += 1
+        # The multi-start leaves the fallback its share of the budget.
+        reserve = 0 if self._fallback is None else math.ceil(opt.fallback_share * best.budget)
+        if not best.feasible and opt.random_starts > 0 and best.remaining > reserve:
+            k = min(opt.random_starts, best.remaining - reserve)
+            Z = problem.rng.random((k, problem.nvars))
+            f, _, v = best.evaluate(problem.from_unit(Z))
+            for i in np.lexsort((f, v))[: opt.random_runs]:
+                if best.remaining <= reserve or best.feasible:
+                    break
+                local.run(Z[i])
+                runs += 1
         self.last_used_fallback = False
         if not best.feasible and best.remaining > 0 and self._fallback is not None:
             self.last_used_fallback = True
@@ -167,111 +238,11 @@ class Slsqp:
             warm_start=problem.warm_start,
             evaluate=counted,
             rng=problem.rng,
-            max_evaluations=best.remaining,
+            max_evaluations=max(
+                1, min(best.remaining, math.ceil(self.options.fallback_share * best.budget))
+            ),
             hints=np.vstack((problem.hints, best.x[None, :])),
             constraint_names=problem.constraint_names,
             gradient=problem.gradient,
         )
         return self._fallback.create().minimize(sub).iterations
-
-
-class _LocalSolver:
-    """SLSQP runs sharing one incumbent; caches the values of the last point."""
-
-    def __init__(self, problem: StepProblem, best: Incumbent, opt: SlsqpOptions) -> None:
-        self.problem, self.best, self.opt = problem, best, opt
-        self.gradient_calls = 0
-        self.failures = 0  # SLSQP runs NLopt ended with its generic failure
-        self._key = b""
-        self._f = 0.0
-        self._g = np.zeros(problem.nvars)
-        self._c = np.zeros(0)
-        self._jc = np.zeros((0, problem.nvars))
-        self._pieces: int | None = None
-
-    def _at(self, z: np.ndarray) -> None:
-        """Values and unit-box derivatives at z (cached)."""
-        key = z.tobytes()
-        if key == self._key:
-            return
-        import nlopt
-
-        p, best = self.problem, self.best
-        n = p.nvars
-        if best.remaining <= 0 or not np.isfinite(z).all():
-            raise nlopt.ForcedStop  # budget spent, or SLSQP broke down (NaN step)
-        x = p.from_unit(z)
-        obj, cons, _ = best.evaluate(x[None, :])
-        if p.gradient is not None:
-            g: StepGradient = p.gradient(x)
-            self.gradient_calls += 1
-            grad_x, pieces, jac_x = g.objective_grad, g.pieces, g.piece_jac
-            f0 = float(obj[0])
-        else:
-            # Forward differences of evaluate in the unit box, one batch.
-            k = min(n, best.remaining)
-            if k < n:
-                raise nlopt.ForcedStop
-            h = np.where(z + _FD_STEP <= 1.0, _FD_STEP, -_FD_STEP)  # step down at the top
-            f1, c1, _ = best.evaluate(p.from_unit(z[None, :] + np.diag(h)))
-            f0 = float(obj[0])
-            hd = h * p.span
-            with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: zeroed below
-                grad_x = (f1 - f0) / hd
-                jac_x = ((c1 - cons[0][None, :]) / hd[:, None]).T
-            pieces = cons[0]
-        if self._pieces is None:
-            self._pieces = int(np.asarray(pieces).size)
-        span = p.span
-        self._f = f0 if np.isfinite(f0) and f0 < _HUGE else _HUGE
-        g = np.asarray(grad_x) * span
-        c = np.asarray(pieces, dtype=np.float64) + self.opt.constraint_margin
-        jc = np.asarray(jac_x) * span[None, :]
-        # SLSQP needs finite numbers: non-finite values become huge, derivatives 0.
-        self._g = g if np.isfinite(g).all() else np.nan_to_num(g, nan=0.0, posinf=0.0, neginf=0.0)
-        self._c = c if np.isfinite(c).all() else np.nan_to_num(c, nan=_HUGE, posinf=_HUGE)
-        self._jc = (
-            jc if np.isfinite(jc).all() else np.nan_to_num(jc, nan=0.0, posinf=0.0, neginf=0.0)
-        )
-        self._key = key
-
-    def run(self, z0: np.ndarray) -> None:
-        """One SLSQP run from z0 (unit box)."""
-        import nlopt  # deferred so that listing plugins stays cheap
-
-        n = self.problem.nvars
-        z0 = np.clip(np.asarray(z0, dtype=np.float64), 0.0, 1.0)
-        try:
-            self._at(z0)
-        except nlopt.ForcedStop:
-            return
-        assert self._pieces is not None
-
-        def objective(z: np.ndarray, grad: np.ndarray) -> float:
-            self._at(z)
-            if grad.size:
-                grad[:] = self._g
-            return self._f
-
-        def constraints(result: np.ndarray, z: np.ndarray, grad: np.ndarray) -> None:
-            self._at(z)
-            result[:] = self._c
-            if grad.size:
-                grad[:] = self._jc
-
-        solver = nlopt.opt(nlopt.LD_SLSQP, n)
-        solver.set_lower_bounds(np.zeros(n))
-        solver.set_upper_bounds(np.ones(n))
-        solver.set_min_objective(objective)
-        solver.add_inequality_mconstraint(constraints, np.zeros(self._pieces))
-        solver.set_xtol_abs(self.opt.x_tolerance)
-        solver.set_ftol_rel(self.opt.function_tolerance)
-        solver.set_maxeval(max(1, min(self.best.remaining, self.opt.max_evaluations_per_start)))
-        try:
-            solver.optimize(z0)
-        except (nlopt.RoundoffLimited, nlopt.ForcedStop):
-            pass  # the incumbent already holds the best evaluated point
-        except nlopt.runtime_error:
-            # NLopt's generic failure (e.g. SLSQP's "more than 3*n iterations in
-            # LSQ subproblem" or a singular QP): the incumbent holds the best point.
-            self.failures += 1
