@@ -6,9 +6,10 @@ Side by side in one run, with interleaved repetitions (medians reported):
 * ``3D z=0``: ``catsim._core.StepEvaluator3`` on the same path given as 3D points in
   the plane z = 0, psi = 0, no roll (what a 2D scenario run through the 3D code does);
 * ``3D rotated``: the same path and state rotated rigidly out of the plane z = 0 (a
-  path in a general plane: distances through the 3D hierarchy, not the planar index);
+  path in a general plane: the polyline finds its plane at load and answers
+  distances through the planar index after rotating each query point into it);
 * ``2D hierarchy``: the 2D evaluator with ``_core.set_distance_mode("hierarchy")``,
-  the like-for-like reference for ``3D rotated`` on the dense path.
+  the 2D code without its certified index, for scale.
 
 Geometry and step as ``bench_evaluator.py``: a tree_a-like branch behind a 2 cm
 access segment (8 vertices), the same geometry resampled to 10^4 vertices, and the

@@ -326,8 +326,9 @@ def test_planar_polyline3_distances_equal_the_2d_ones_bit_for_bit() -> None:
 
 
 def _rotated_dense_tree() -> np.ndarray:
-    """The tree_a-like branch of test_core3d_evaluator, resampled to ~10^4 vertices
-    and rotated out of the plane z = 0."""
+    """The tree_a-like branch of test_core3d_evaluator, resampled to ~10^4 vertices,
+    bent out of its plane (z = 2 x^2 / cm, up to about 0.5 mm: so that no plane
+    holds it and the tube certificate answers, not the planar index) and rotated."""
     theta, length = math.pi / 2, 0.04
     corners = [np.array([0.0, -0.02, 0.0]), np.zeros(3)]
     corners.append(corners[-1] + length * np.array([math.cos(theta), math.sin(theta), 0.0]))
@@ -342,7 +343,9 @@ def _rotated_dense_tree() -> np.ndarray:
     for a, b in itertools.pairwise(corners):
         k = max(1, round(np.linalg.norm(b - a) / 0.16 * 10_000))
         pts.extend(a + (b - a) * (np.arange(1, k + 1) / k)[:, None])
-    return np.array(pts) @ axis_angle(np.array([1.0, 2.0, 3.0]) / math.sqrt(14), 0.9).T
+    pts = np.array(pts)
+    pts[:, 2] = 2.0 * pts[:, 0] ** 2
+    return pts @ axis_angle(np.array([1.0, 2.0, 3.0]) / math.sqrt(14), 0.9).T
 
 
 @pytest.mark.parametrize("shape", ["helix", "tree"])
@@ -356,7 +359,7 @@ def test_dense_3d_distances_are_the_same_in_both_distance_modes(shape: str) -> N
     else:
         v = _rotated_dense_tree()
     path = _core.Polyline3(v)
-    assert not path.is_planar_z
+    assert not path.is_planar
     s0 = rng.uniform(0, path.length - 0.02, 12)
     body = path.points_at((s0[:, None] + np.linspace(0, 0.02, 25)).ravel())
     q = body + rng.normal(size=body.shape) * rng.choice([1e-4, 1e-3, 5e-3], size=(len(body), 1))

@@ -141,6 +141,15 @@ void bind_centerline(py::module_& m) {
              "Lumen radius (m) at arc lengths s, linear between vertices, clamped to [0, length].")
         .def_property_readonly("vertices", [](const Polyline3& p) { return Points3d(p.vertices()); })
         .def_property_readonly("arc_lengths", [](const Polyline3& p) { return Eigen::VectorXd(p.arc_lengths()); })
+        .def_property_readonly("is_planar", &Polyline3::is_planar,
+                               "Whether the path lies in one plane (within 1e-12 of its extent): distances "
+                               "then take the planar index, after the rigid rotation of that plane to z = 0.")
+        .def_property_readonly("plane_rotation", [](const Polyline3& p) { return Mat3(p.plane_rotation()); },
+                               "Rows: two in-plane axes and the unit normal of the path's plane (is_planar).")
+        .def_property_readonly("plane_origin", [](const Polyline3& p) { return Vec3(p.plane_origin()); },
+                               "A point of the path's plane (m; is_planar).")
+        .def_property_readonly("plane_deviation", &Polyline3::plane_deviation,
+                               "Largest distance of a vertex from the path's plane (m; is_planar).")
         .def_property_readonly("is_planar_z", &Polyline3::is_planar_z,
                                "Whether every vertex has the same z (distances in that plane take the planar index).")
         .def(

@@ -92,10 +92,114 @@ Polyline3::Polyline3(Points3d vertices, std::optional<Vec3> reference_normal) : 
     }
     hierarchy_ = std::make_unique<detail::SegmentHierarchy<3>>();
     hierarchy_->build(&vertices_, &directions_, &segment_lengths_);
-    plane_z_ = vertices_(0, 2);
-    if ((vertices_.col(2).array() == plane_z_).all()) {
+    build_plane();
+}
+
+// --------------------------------------------------------------------------- planar paths
+//
+// A polyline whose vertices lie within h = plane_deviation_ <= kPlaneTolerance *
+// extent of a plane P keeps the planar Polyline of its in-plane coordinates
+// q_i = R (v_i - c) (R: rows u, v, n with n the unit normal of P, c a point of
+// P; a rotation, det R = u . (v x n) = 1). Claim: for every point p and prefix,
+// |d(p) - sqrt(d2(q)^2 + q_z^2)| <= h, with q = R (p - c), d the distance to
+// the 3D prefix and d2 the planar polyline's distance of (q_x, q_y) to the
+// planar prefix ending at the image of the 3D prefix's end.
+// Proof. The distance is invariant under the rigid motion p -> R (p - c). Let
+// pi drop the third coordinate: the planar prefix, set at z = 0, is pi of the
+// rotated 3D prefix (pi is affine, so it maps segment k's point at length u to
+// the planar segment k's point at length u |pi(d_k)| / |d_k|, planar_arc), and
+// every point x of the rotated prefix is within |x_z| <= h of pi(x) (x is a
+// convex combination of two vertices, each within h). So the two prefixes are
+// within Hausdorff distance h, and distances to them differ by at most h.
+// The distance of q to a set in the plane z = 0 is sqrt(d2^2 + q_z^2)
+// (Pythagoras: q - y = (q_xy - y_xy, q_z) for every y in that plane).
+// For a plane z = const the vertices are in it exactly (h = 0, R = I, no
+// arithmetic on x, y): runs of points in the plane get d2 itself, which is the
+// hierarchy's value to the bit; such paths send points off the plane the 3D way,
+// as before. Rounding of R (orthonormal to a few ulps) and of q adds a few
+// ulps of |p - c|.
+
+void Polyline3::build_plane() {
+    const Eigen::Index n = n_vertices();
+    const double z0 = vertices_(0, 2);
+    if ((vertices_.col(2).array() == z0).all()) {
         Points2d xy = vertices_.leftCols<2>();
         planar_ = std::make_unique<Polyline>(std::move(xy));
+        plane_is_z_ = true;
+        plane_origin_ = Vec3(0.0, 0.0, z0);
+        return;
+    }
+    double extent2 = 0.0;
+    for (int c = 0; c < 3; ++c) {
+        const double w = vertices_.col(c).maxCoeff() - vertices_.col(c).minCoeff();
+        extent2 += w * w;
+    }
+    const double extent = std::sqrt(extent2);
+    const Eigen::RowVector3d mean = vertices_.colwise().mean();
+    const Eigen::Matrix<double, Eigen::Dynamic, 3> centred = vertices_.rowwise() - mean;
+    const Eigen::SelfAdjointEigenSolver<Mat3> eig(centred.transpose() * centred);
+    if (eig.info() != Eigen::Success) return;
+    const Vec3 normal = eig.eigenvectors().col(0).normalized();  // smallest eigenvalue
+    const Vec3 major = eig.eigenvectors().col(2);
+    const Vec3 u = (major - major.dot(normal) * normal).normalized();
+    Mat3 r;
+    r.row(0) = u.transpose();
+    r.row(1) = normal.cross(u).transpose();
+    r.row(2) = normal.transpose();
+    const Points3d q = centred * r.transpose();  // rows R (v_i - c)
+    const double deviation = q.col(2).cwiseAbs().maxCoeff();
+    if (!(deviation <= kPlaneTolerance * extent)) return;
+    std::unique_ptr<Polyline> flat;
+    try {
+        flat = std::make_unique<Polyline>(Points2d(q.leftCols<2>()));
+    } catch (const std::invalid_argument&) {
+        return;  // a segment (nearly) along the normal: no planar path
+    }
+    for (Eigen::Index k = 0; k + 1 < n; ++k) {
+        const double flat_length = flat->arc_lengths()[k + 1] - flat->arc_lengths()[k];
+        if (!(flat_length >= 0.5 * segment_lengths_[k])) return;
+    }
+    planar_ = std::move(flat);
+    plane_rotation_ = r;
+    plane_origin_ = mean.transpose();
+    plane_deviation_ = deviation;
+    window_slack_ = 2.0 * deviation + 1e-13 * extent;
+}
+
+double Polyline3::planar_arc(Eigen::Index k, double usable) const {
+    const Eigen::VectorXd& a = planar_->arc_lengths();
+    return a[k] + usable * ((a[k + 1] - a[k]) / segment_lengths_[k]);
+}
+
+void Polyline3::planar_runs(const Prefix& pre, const Run* runs, int n_runs) const {
+    // In-plane coordinates of every run, then sqrt(d2^2 + q_z^2) (see above).
+    Eigen::Index total = 0;
+    for (int r = 0; r < n_runs; ++r) total += runs[r].count;
+    thread_local std::vector<double> buffer;
+    buffer.resize(static_cast<std::size_t>(3 * total));
+    Polyline::Run flat[kMaxRuns];
+    double* next = buffer.data();
+    const Mat3& m = plane_rotation_;
+    const double cx = plane_origin_.x(), cy = plane_origin_.y(), cz = plane_origin_.z();
+    for (int r = 0; r < n_runs; ++r) {
+        const Run& run = runs[r];
+        double* qx = next;
+        double* qy = next + run.count;
+        double* qz = next + 2 * run.count;
+        next += 3 * run.count;
+        for (Eigen::Index j = 0; j < run.count; ++j) {
+            const double x = run.xs[j] - cx, y = run.ys[j] - cy, z = run.zs[j] - cz;
+            qx[j] = m(0, 0) * x + m(0, 1) * y + m(0, 2) * z;
+            qy[j] = m(1, 0) * x + m(1, 1) * y + m(1, 2) * z;
+            qz[j] = m(2, 0) * x + m(2, 1) * y + m(2, 2) * z;
+        }
+        flat[r] = {qx, qy, run.count, run.out, run.hint};
+    }
+    planar_->distances(pre.planar, flat, n_runs);
+    for (int r = 0; r < n_runs; ++r) {
+        const double* qz = flat[r].xs + 2 * runs[r].count;
+        double* out = runs[r].out;
+        for (Eigen::Index j = 0; j < runs[r].count; ++j) out[j] = std::sqrt(out[j] * out[j] + qz[j] * qz[j]);
     }
 }
 
@@ -132,7 +236,9 @@ bool Polyline3::nearest_in_window(const Prefix& pre, const Vec3& p, double dista
         if (k < 0 || k > last) continue;
         double t;
         const double d2 = hierarchy_->segment_distance2(p, k, usable(k), &t);
-        if (std::sqrt(d2) == distance) {
+        // (On a tilted plane `distance` came through the planar index: within
+        // window_slack_ of the exact one, see above; a segment that near it is taken.)
+        if (std::abs(std::sqrt(d2) - distance) <= window_slack_) {  // 0: exactly
             *out = {distance, d2, arc_lengths_[k] + t, k};
             return true;
         }
@@ -265,7 +371,7 @@ Polyline3::Prefix Polyline3::prepare(double s_max) const {
     const Eigen::Index k = segment_of(s);
     const double usable = std::clamp(s - arc_lengths_[k], 0.0, segment_lengths_[k]);
     Prefix pre{s, k, usable, {}};
-    if (planar_) pre.planar = planar_->prepare(s_max);
+    if (planar_) pre.planar = planar_->prepare(plane_is_z_ ? s_max : planar_arc(k, usable));
     // A dense prefix builds the clearances here (once), before any worker thread
     // of an evaluation starts.
     if (!planar_ && k + 1 > kScanSegments && distance_mode() == DistanceMode::Certified) clearances();
@@ -520,13 +626,18 @@ bool Polyline3::certified_distance2(const Vec3& p, double s_max, Eigen::Index* h
 
 void Polyline3::distances(const Prefix& pre, const Run* runs, int n_runs) const {
     if (n_runs < 0 || n_runs > kMaxRuns) throw std::invalid_argument("distances: 0 to kMaxRuns runs");
+    if (planar_ && !plane_is_z_) {
+        planar_runs(pre, runs, n_runs);
+        return;
+    }
     Polyline::Run flat[kMaxRuns];
     int n_flat = 0;
     for (int r = 0; r < n_runs; ++r) {
         const Run& run = runs[r];
         if (planar_) {
             bool in_plane = true;
-            for (Eigen::Index j = 0; j < run.count && in_plane; ++j) in_plane = run.zs[j] == plane_z_;
+            const double plane_z = plane_origin_.z();
+            for (Eigen::Index j = 0; j < run.count && in_plane; ++j) in_plane = run.zs[j] == plane_z;
             if (in_plane) {
                 flat[n_flat++] = {run.xs, run.ys, run.count, run.out, run.hint};
                 continue;

@@ -21,11 +21,18 @@
 // clearances are built lazily, once (std::call_once), on the first dense
 // query; the distance mode "hierarchy" (set_distance_mode) switches the
 // certificate off, as for the planar polyline.
-// A polyline lying in a plane z = const also holds the planar Polyline of its
-// (x, y) and answers runs of points in that plane through it (with its
-// certified clearance index on dense paths): the same values, to the bit, as
-// the hierarchy (the segment distance arithmetic is the same with a zero
-// added), only faster.
+// A polyline lying in one plane (any plane, within kPlaneTolerance of its
+// extent) also holds the planar Polyline of its in-plane coordinates: at load,
+// the rigid rotation R and origin c that take the plane to z = 0; a query point
+// p becomes q = R (p - c) (9 multiply-adds), and its distance is
+// sqrt(d2(q_x, q_y)^2 + q_z^2), d2 the planar polyline's (with its certified
+// clearance index on dense paths). Distances are invariant under the rotation;
+// the vertices' distance from the fitted plane, at most kPlaneTolerance times
+// the extent, bounds the difference from the exact 3D value (see centerline3.cpp).
+// A plane z = const is the exact case (R = identity, c = (0, 0, z)): runs of
+// points in that plane get the planar values, to the bit, the same values as
+// the hierarchy's (the segment distance arithmetic is the same with a zero
+// added); points off it take the 3D way, as in any non-planar path.
 #pragma once
 
 #include <cstdint>
@@ -60,8 +67,19 @@ public:
     double length() const { return arc_lengths_[n_vertices() - 1]; }
     const Points3d& vertices() const { return vertices_; }
     const Eigen::VectorXd& arc_lengths() const { return arc_lengths_; }
-    // Whether every vertex has the same z (the planar fast path is in use).
-    bool is_planar_z() const { return static_cast<bool>(planar_); }
+    // Whether every vertex has the same z (the exact planar embedding).
+    bool is_planar_z() const { return static_cast<bool>(planar_) && plane_is_z_; }
+    // Whether the polyline lies in one plane within kPlaneTolerance of its
+    // extent, so that distances take the planar index.
+    bool is_planar() const { return static_cast<bool>(planar_); }
+    // The plane's rotation (rows: two in-plane axes, then the unit normal) and
+    // origin: in-plane coordinates of p are (R (p - c)).head<2>(). Identity and
+    // (0, 0, z) for a plane z = const; meaningful only when is_planar().
+    const Mat3& plane_rotation() const { return plane_rotation_; }
+    const Vec3& plane_origin() const { return plane_origin_; }
+    // Largest distance of a vertex from that plane (0 for z = const).
+    double plane_deviation() const { return plane_deviation_; }
+    static constexpr double kPlaneTolerance = 1e-12;
 
     // Lumen radius per vertex, as Polyline::set_radii / radius_on / radius.
     void set_radii(Eigen::VectorXd radii);
@@ -144,8 +162,16 @@ private:
     Eigen::VectorXd radii_;  // per vertex, empty when none
     std::vector<Mat3> frames_;  // per segment
     std::unique_ptr<detail::SegmentHierarchy<3>> hierarchy_;
-    std::unique_ptr<Polyline> planar_;  // the (x, y) polyline when every z is equal
-    double plane_z_ = 0.0;
+    void build_plane();
+    double planar_arc(Eigen::Index k, double usable) const;
+    void planar_runs(const Prefix& pre, const Run* runs, int n_runs) const;
+
+    std::unique_ptr<Polyline> planar_;  // the in-plane polyline when the path is planar
+    bool plane_is_z_ = false;           // the plane is z = const: in-plane coordinates (x, y), exactly
+    Mat3 plane_rotation_ = Mat3::Identity();
+    Vec3 plane_origin_ = Vec3::Zero();
+    double plane_deviation_ = 0.0;
+    double window_slack_ = 0.0;  // nearest_in_window's tolerance on a tilted plane
     std::vector<std::int32_t> bucket_segment_;  // dense polylines: segment at each arc-length bucket
     double bucket_scale_ = 0.0;                 // buckets per metre
     mutable std::once_flag clearance_once_;
