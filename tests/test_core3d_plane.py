@@ -197,3 +197,27 @@ def test_the_evaluator_on_a_tilted_plane_gives_the_2d_numbers_with_the_wall() ->
         b = e3.evaluate(moments, depth, 0.0, base3, rot @ frame2, target, samples, u)
         for key in (*KEYS, "wall_excess"):
             np.testing.assert_allclose(b[key], a[key], rtol=0, atol=1e-11, err_msg=key)
+
+
+@pytest.mark.parametrize("n_vertices", [3, 8, 17])
+def test_short_paths_scan_only_the_segments_that_can_matter_with_the_same_values(
+    n_vertices: int,
+) -> None:
+    # Short prefixes (<= 16 segments) are scanned nearest box first and stop when
+    # no further segment can be nearer to any point of the run: the values of a
+    # run of nearby points, of each point alone (a run of one, pruned differently)
+    # and of a run spread over the whole path (nothing pruned) are the same
+    # numbers, and the brute force's.
+    rng = np.random.default_rng(n_vertices)
+    steps = rng.normal(size=(n_vertices - 1, 3)) * 0.01
+    v = np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+    path = _core.Polyline3(v)
+    assert not path.is_planar or n_vertices == 3
+    for s_max in (0.4 * path.length, path.length):
+        spread = np.vstack([queries(rng, path, 200), rng.normal(size=(20, 3))])
+        alone = np.array([path.distance(p[None], s_max)[0] for p in spread])
+        whole = path.distance(spread, s_max)
+        assert np.array_equal(alone, whole)
+        for rows in np.split(np.arange(160), 10):  # catheter-like runs of 16 points
+            assert np.array_equal(path.distance(spread[rows], s_max), alone[rows])
+        np.testing.assert_allclose(whole, brute_distance(v, spread, s_max), rtol=1e-12, atol=1e-18)

@@ -69,6 +69,10 @@ Polyline3::Polyline3(Points3d vertices, std::optional<Vec3> reference_normal) : 
         }
         if (!std::isfinite(ext2))
             throw std::invalid_argument("vertices span too large a range: squared distances would overflow");
+        extent_ = std::sqrt(ext2);
+        // Rounding of coordinates and distances is a few ulps of the largest
+        // coordinate: 1e-9 of it and of the extent bounds it many times over.
+        scan_margin_ = 1e-9 * (extent_ + vertices_.cwiseAbs().maxCoeff());
     }
     for (Eigen::Index k = 1; k + 1 < n; ++k) {
         const double c = directions_.row(k - 1).dot(directions_.row(k));
@@ -129,12 +133,7 @@ void Polyline3::build_plane() {
         plane_origin_ = Vec3(0.0, 0.0, z0);
         return;
     }
-    double extent2 = 0.0;
-    for (int c = 0; c < 3; ++c) {
-        const double w = vertices_.col(c).maxCoeff() - vertices_.col(c).minCoeff();
-        extent2 += w * w;
-    }
-    const double extent = std::sqrt(extent2);
+    const double extent = extent_;
     const Eigen::RowVector3d mean = vertices_.colwise().mean();
     const Eigen::Matrix<double, Eigen::Dynamic, 3> centred = vertices_.rowwise() - mean;
     const Eigen::SelfAdjointEigenSolver<Mat3> eig(centred.transpose() * centred);
@@ -384,11 +383,75 @@ NearestPoint Polyline3::nearest(const Vec3& p, double s_max, Eigen::Index hint) 
     return {std::sqrt(np.d2), np.d2, arc_lengths_[np.segment] + np.t, np.segment};
 }
 
+namespace {
+// Running minimum and maximum of x[0..count) in four lanes each (independent
+// chains the compiler keeps in vector registers), then folded.
+void min_max(const double* x, Eigen::Index count, double* lo, double* hi) {
+    double a[4] = {x[0], x[0], x[0], x[0]}, b[4] = {x[0], x[0], x[0], x[0]};
+    Eigen::Index j = 0;
+    for (; j + 4 <= count; j += 4)
+        for (int l = 0; l < 4; ++l) {
+            a[l] = x[j + l] < a[l] ? x[j + l] : a[l];
+            b[l] = x[j + l] > b[l] ? x[j + l] : b[l];
+        }
+    for (; j < count; ++j) {
+        a[0] = x[j] < a[0] ? x[j] : a[0];
+        b[0] = x[j] > b[0] ? x[j] : b[0];
+    }
+    *lo = std::min({a[0], a[1], a[2], a[3]});
+    *hi = std::max({b[0], b[1], b[2], b[3]});
+}
+
+double max_of(const double* x, Eigen::Index count) {
+    double lo, hi;
+    min_max(x, count, &lo, &hi);
+    return hi;
+}
+}  // namespace
+
 void Polyline3::scan(const Prefix& pre, const Run& run) const {
+    // Segments in the order of their boxes' distance from the run's box, a lower
+    // bound of every sample's distance to them; once that bound exceeds the
+    // largest distance found so far (by scan_margin_, far more than the rounding
+    // of either), no later segment can lower any sample's minimum, and the scan
+    // stops. The minimum over the segments scanned is then the minimum over all
+    // of them: the same number as a full scan.
     const Eigen::Index count = run.count;
     double* out = run.out;
     for (Eigen::Index j = 0; j < count; ++j) out[j] = std::numeric_limits<double>::infinity();
-    for (Eigen::Index i = 0; i <= pre.last_segment; ++i) {
+    if (count == 0) return;
+    double lo[3], hi[3];
+    min_max(run.xs, count, &lo[0], &hi[0]);
+    min_max(run.ys, count, &lo[1], &hi[1]);
+    min_max(run.zs, count, &lo[2], &hi[2]);
+    const auto ns = static_cast<int>(pre.last_segment + 1);  // <= kScanSegments
+    std::array<double, kScanSegments> gap{};
+    std::array<int, kScanSegments> order{};
+    for (int i = 0; i < ns; ++i) {
+        const double usable = i == pre.last_segment ? pre.last_length : segment_lengths_[i];
+        double g2 = 0.0;
+        for (int c = 0; c < 3; ++c) {
+            const double a = vertices_(i, c), b = a + usable * directions_(i, c);
+            const double g = std::max({std::min(a, b) - hi[c], 0.0, lo[c] - std::max(a, b)});
+            g2 += g * g;
+        }
+        const double gi = std::sqrt(g2);
+        int k = i;  // insertion sort by gap (at most kScanSegments entries)
+        for (; k > 0 && gap[static_cast<std::size_t>(k - 1)] > gi; --k) {
+            gap[static_cast<std::size_t>(k)] = gap[static_cast<std::size_t>(k - 1)];
+            order[static_cast<std::size_t>(k)] = order[static_cast<std::size_t>(k - 1)];
+        }
+        gap[static_cast<std::size_t>(k)] = gi;
+        order[static_cast<std::size_t>(k)] = i;
+    }
+    // The largest distance so far, recomputed only when a stale (larger) value
+    // does not already stop the scan.
+    double worst = std::numeric_limits<double>::infinity();
+    for (int o = 0; o < ns; ++o) {
+        const double bound = gap[static_cast<std::size_t>(o)] - scan_margin_;
+        if (o > 0 && !(bound > worst)) worst = std::sqrt(max_of(out, count));
+        if (bound > worst) break;
+        const int i = order[static_cast<std::size_t>(o)];
         const double ax = vertices_(i, 0), ay = vertices_(i, 1), az = vertices_(i, 2);
         const double dx = directions_(i, 0), dy = directions_(i, 1), dz = directions_(i, 2);
         const double usable = i == pre.last_segment ? pre.last_length : segment_lengths_[i];
@@ -477,14 +540,9 @@ double segment_segment2(const Vec3& p1, const Vec3& q1, const Vec3& p2, const Ve
 void Polyline3::build_clearances() const {
     const Eigen::Index ns = n_segments();
     clearance_.assign(static_cast<std::size_t>(ns), Clearance{});
-    double extent2 = 0.0;
-    for (int c = 0; c < 3; ++c) {
-        const double w = vertices_.col(c).maxCoeff() - vertices_.col(c).minCoeff();
-        extent2 += w * w;
-    }
     // Clearances are capped at a quarter of the extent (as the planar index's):
     // body samples farther than that from the path take the hierarchy.
-    const double cap = 0.25 * std::sqrt(extent2);
+    const double cap = 0.25 * extent_;
     using Node = detail::SegmentHierarchy<3>::Node;
     for (Eigen::Index k = 0; k < ns; ++k) {
         const Vec3 a = vertices_.row(k).transpose(), b = vertices_.row(k + 1).transpose();

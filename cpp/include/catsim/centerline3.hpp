@@ -171,6 +171,8 @@ private:
     Mat3 plane_rotation_ = Mat3::Identity();
     Vec3 plane_origin_ = Vec3::Zero();
     double plane_deviation_ = 0.0;
+    double extent_ = 0.0;       // the diagonal of the vertices' bounding box
+    double scan_margin_ = 0.0;  // scan(): safety margin of its segment bound (m)
     double window_slack_ = 0.0;  // nearest_in_window's tolerance on a tilted plane
     std::vector<std::int32_t> bucket_segment_;  // dense polylines: segment at each arc-length bucket
     double bucket_scale_ = 0.0;                 // buckets per metre
