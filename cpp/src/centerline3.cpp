@@ -171,12 +171,12 @@ double Polyline3::planar_arc(Eigen::Index k, double usable) const {
 }
 
 void Polyline3::planar_runs(const Prefix& pre, const Run* runs, int n_runs) const {
-    // In-plane coordinates of every run, then sqrt(d2^2 + q_z^2) (see above).
+    // In-plane coordinates of every run, then plane_distances.
     Eigen::Index total = 0;
     for (int r = 0; r < n_runs; ++r) total += runs[r].count;
     thread_local std::vector<double> buffer;
     buffer.resize(static_cast<std::size_t>(3 * total));
-    Polyline::Run flat[kMaxRuns];
+    Run rotated[kMaxRuns];
     double* next = buffer.data();
     const Mat3& m = plane_rotation_;
     const double cx = plane_origin_.x(), cy = plane_origin_.y(), cz = plane_origin_.z();
@@ -192,11 +192,20 @@ void Polyline3::planar_runs(const Prefix& pre, const Run* runs, int n_runs) cons
             qy[j] = m(1, 0) * x + m(1, 1) * y + m(1, 2) * z;
             qz[j] = m(2, 0) * x + m(2, 1) * y + m(2, 2) * z;
         }
-        flat[r] = {qx, qy, run.count, run.out, run.hint};
+        rotated[r] = {qx, qy, qz, run.count, run.out, run.hint};
     }
+    plane_distances(pre, rotated, n_runs);
+}
+
+void Polyline3::plane_distances(const Prefix& pre, const Run* runs, int n_runs) const {
+    if (!is_tilted_plane()) throw std::logic_error("plane_distances: the path is not in a tilted plane");
+    if (n_runs < 0 || n_runs > kMaxRuns) throw std::invalid_argument("distances: 0 to kMaxRuns runs");
+    // sqrt(d2^2 + q_z^2), d2 the planar polyline's distance of (q_x, q_y) (see above).
+    Polyline::Run flat[kMaxRuns] = {};
+    for (int r = 0; r < n_runs; ++r) flat[r] = {runs[r].xs, runs[r].ys, runs[r].count, runs[r].out, runs[r].hint};
     planar_->distances(pre.planar, flat, n_runs);
     for (int r = 0; r < n_runs; ++r) {
-        const double* qz = flat[r].xs + 2 * runs[r].count;
+        const double* qz = runs[r].zs;
         double* out = runs[r].out;
         for (Eigen::Index j = 0; j < runs[r].count; ++j) out[j] = std::sqrt(out[j] * out[j] + qz[j] * qz[j]);
     }

@@ -74,7 +74,16 @@ struct StepInputs3 {
     double inv_s;
     Polyline3::Prefix prefix;
     double wall_offset;  // NaN: no wall term
+    // A path in a tilted plane: bodies are built in the plane's coordinates
+    // q = R (p - c) (the base pose moved once per candidate; the chain and the
+    // distances are invariant under the rigid motion), so that its distances
+    // skip rotating every sample. `target` is then in those coordinates too.
+    bool in_plane;
 };
+
+Vec3 to_plane(const Polyline3& path, const Vec3& p) {
+    return path.plane_rotation() * (p - path.plane_origin());
+}
 
 // As the planar CandidateBlock (step_evaluator.cpp): bodies, distances, reduce,
 // for up to kBodies candidates at a time.
@@ -105,7 +114,8 @@ private:
         for (int i = 0; i < n; ++i) moments_[static_cast<std::size_t>(i)] = in_.state.moments[i] + actions(k, i);
         const double dd = actions(k, n);
         const double droll = in_.roll ? actions(k, n + 1) : 0.0;
-        const Pose3 base = advance_base3(in_.path, in_.state, dd, droll, in_.target_arc, in_.motion);
+        Pose3 base = advance_base3(in_.path, in_.state, dd, droll, in_.target_arc, in_.motion);
+        if (in_.in_plane) base = {to_plane(in_.path, base.point), in_.path.plane_rotation() * base.frame};
         in_.chain.section_poses3(moments_.data(), base, poses_.data());
 
         double* bx = xs_.data() + r * samples_;
@@ -164,7 +174,10 @@ private:
         for (int r = 0; r < count; ++r)
             runs[r] = {xs_.data() + r * samples_, ys_.data() + r * samples_, zs_.data() + r * samples_, S,
                        dist_.data() + r * samples_, &hints_[r]};
-        in_.path.distances(in_.prefix, runs, count);
+        if (in_.in_plane)
+            in_.path.plane_distances(in_.prefix, runs, count);
+        else
+            in_.path.distances(in_.prefix, runs, count);
     }
 
     void reduce(Eigen::Index k, int r, StepEvaluation& out) const {
@@ -198,7 +211,8 @@ private:
         Vec3 previous = Vec3::Zero();
         double previous_arc = 0.0;
         for (std::size_t q = 0; q < samples_; ++q) {
-            const Vec3 p(x[q], y[q], z[q]);
+            Vec3 p(x[q], y[q], z[q]);
+            if (in_.in_plane) p = in_.path.plane_rotation().transpose() * p + in_.path.plane_origin();
             if (q > 0) h = in_.path.segment_of(std::min(previous_arc + (p - previous).norm(), in_.prefix.s_max));
             NearestPoint np;
             if (!in_.path.nearest_in_window(in_.prefix, p, d[q], h, &np)) np = in_.path.nearest(p, in_.target_arc, h);
@@ -233,6 +247,8 @@ StepEvaluation StepEvaluator3::evaluate(const StepState3& state, double target_a
                        Eigen::VectorXd(has_wall() ? K : 0)};
     // Preparing the prefix builds a planar path's clearance index on its first
     // dense query (once), here, before any worker thread starts.
+    const bool in_plane = path_->is_tilted_plane();
+    const Vec3 target = path_->point(target_arc);
     const StepInputs3 in{chain_,
                          *path_,
                          state,
@@ -242,11 +258,12 @@ StepEvaluation StepEvaluator3::evaluate(const StepState3& state, double target_a
                          roll_,
                          gamma_,
                          layout_samples(chain_, body_samples),
-                         path_->point(target_arc),
+                         in_plane ? to_plane(*path_, target) : target,
                          1.0 / chain_.bending_stiffness(),
                          1.0 / static_cast<double>(body_samples.size()),
                          path_->prepare(target_arc),
-                         wall_offset_};
+                         wall_offset_,
+                         in_plane};
 
     auto run_chunk = [&](Eigen::Index begin, Eigen::Index end) {
         CandidateBlock3 block(in);

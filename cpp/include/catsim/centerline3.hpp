@@ -123,6 +123,12 @@ public:
     };
     static constexpr int kMaxRuns = Polyline::kMaxRuns;
     void distances(const Prefix& prefix, const Run* runs, int n_runs) const;
+    // A planar path in a plane other than z = const: callers that build their
+    // points in the plane's coordinates q = R (p - c) (plane_rotation,
+    // plane_origin) give them here and skip the rotation; the same values as
+    // distances() of the points p, up to the rounding of the rotation.
+    bool is_tilted_plane() const { return static_cast<bool>(planar_) && !plane_is_z_; }
+    void plane_distances(const Prefix& prefix, const Run* runs, int n_runs) const;
     void distances(const double* xs, const double* ys, const double* zs, Eigen::Index count, double s_max,
                    double* out) const {
         const Run run{xs, ys, zs, count, out, nullptr};
@@ -164,7 +170,7 @@ private:
     std::unique_ptr<detail::SegmentHierarchy<3>> hierarchy_;
     void build_plane();
     double planar_arc(Eigen::Index k, double usable) const;
-    void planar_runs(const Prefix& pre, const Run* runs, int n_runs) const;
+    void planar_runs(const Prefix& pre, const Run* runs, int n_runs) const;  // rotate, plane_distances
 
     std::unique_ptr<Polyline> planar_;  // the in-plane polyline when the path is planar
     bool plane_is_z_ = false;           // the plane is z = const: in-plane coordinates (x, y), exactly
