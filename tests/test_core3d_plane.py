@@ -18,42 +18,10 @@ import numpy as np
 import pytest
 
 from catsim import _core
+from test_core3d_evaluator import EI, L_CAT, lift, rotation, tree_branch
+from test_core3d_evaluator import dense as resampled
 
-L_CAT = 0.02
-EI = 1e6 * math.pi * 0.001**4 / 4.0
 KEYS = ("objective", "d_tip", "d_body_mean", "d_body_max")
-
-
-def rotation(rng: np.random.Generator) -> np.ndarray:
-    """A uniformly random rotation (det +1)."""
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q @ np.diag(np.sign(np.diag(r)))
-    return q if np.linalg.det(q) > 0 else -q
-
-
-def tree_branch() -> np.ndarray:
-    """Access segment + a tree_a-like branch (root 4 cm up, then 5 corners), in m."""
-    pts = [np.array([0.0, -L_CAT]), np.zeros(2)]
-    theta, length = math.pi / 2, 0.04
-    pts.append(pts[-1] + length * np.array([math.cos(theta), math.sin(theta)]))
-    for choice in "01101":
-        theta, length = (
-            (theta + 5 * math.pi / 12, 0.75 * length)
-            if choice == "0"
-            else (theta - math.pi / 6, 0.8 * length)
-        )
-        pts.append(pts[-1] + length * np.array([math.cos(theta), math.sin(theta)]))
-    return np.array(pts)
-
-
-def resampled(v: np.ndarray, n: int) -> np.ndarray:
-    """v resampled to about n vertices, every corner kept."""
-    seg = np.linalg.norm(np.diff(v, axis=0), axis=1)
-    per = np.maximum(1, np.round(seg / seg.sum() * (n - 1)).astype(int))
-    out = [v[:1]]
-    for a, b, k in zip(v[:-1], v[1:], per, strict=True):
-        out.append(a + (b - a) * (np.arange(1, k + 1) / k)[:, None])
-    return np.vstack(out)
 
 
 def curved(n: int) -> np.ndarray:
@@ -87,10 +55,6 @@ def brute_distance(v: np.ndarray, points: np.ndarray, s_max: float) -> np.ndarra
         dist = np.linalg.norm(rel - t[..., None] * d[sl], axis=2)
         best = np.minimum(best, dist.min(axis=1))
     return best
-
-
-def lift(v2: np.ndarray) -> np.ndarray:
-    return np.column_stack([v2, np.zeros(len(v2))])
 
 
 def queries(rng: np.random.Generator, path: _core.Polyline3, n: int) -> np.ndarray:
