@@ -188,6 +188,20 @@ class Polyline3:
     def is_planar_z(self) -> bool:
         """Whether every vertex has the same z: distances from points in that plane
         are then answered by the planar index (the same values, to the bit)."""
+    @property
+    def is_planar(self) -> bool:
+        """Whether the path lies in one plane, any plane, within 1e-12 of its extent:
+        distances are then answered by the planar index after the rigid rotation of
+        that plane to z = 0 (within plane_deviation of the exact values)."""
+    @property
+    def plane_rotation(self) -> _F64:
+        """Rows: two in-plane axes and the unit normal of the path's plane (3, 3)."""
+    @property
+    def plane_origin(self) -> _F64:
+        """A point of the path's plane (3,), m."""
+    @property
+    def plane_deviation(self) -> float:
+        """Largest distance of a vertex from the path's plane, m (0 for z = const)."""
     def points_at(self, s: _F64) -> _F64:
         """Points (len(s), 3) at arc lengths s; the end segments extend beyond [0, length]."""
     def tangents_at(self, s: _F64) -> _F64:
