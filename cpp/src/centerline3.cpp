@@ -69,6 +69,10 @@ Polyline3::Polyline3(Points3d vertices, std::optional<Vec3> reference_normal) : 
         }
         if (!std::isfinite(ext2))
             throw std::invalid_argument("vertices span too large a range: squared distances would overflow");
+        extent_ = std::sqrt(ext2);
+        // Rounding of coordinates and distances is a few ulps of the largest
+        // coordinate: 1e-9 of it and of the extent bounds it many times over.
+        scan_margin_ = 1e-9 * (extent_ + vertices_.cwiseAbs().maxCoeff());
     }
     for (Eigen::Index k = 1; k + 1 < n; ++k) {
         const double c = directions_.row(k - 1).dot(directions_.row(k));
@@ -92,10 +96,118 @@ Polyline3::Polyline3(Points3d vertices, std::optional<Vec3> reference_normal) : 
     }
     hierarchy_ = std::make_unique<detail::SegmentHierarchy<3>>();
     hierarchy_->build(&vertices_, &directions_, &segment_lengths_);
-    plane_z_ = vertices_(0, 2);
-    if ((vertices_.col(2).array() == plane_z_).all()) {
+    build_plane();
+}
+
+// --------------------------------------------------------------------------- planar paths
+//
+// A polyline whose vertices lie within h = plane_deviation_ <= kPlaneTolerance *
+// extent of a plane P keeps the planar Polyline of its in-plane coordinates
+// q_i = R (v_i - c) (R: rows u, v, n with n the unit normal of P, c a point of
+// P; a rotation, det R = u . (v x n) = 1). Claim: for every point p and prefix,
+// |d(p) - sqrt(d2(q)^2 + q_z^2)| <= h, with q = R (p - c), d the distance to
+// the 3D prefix and d2 the planar polyline's distance of (q_x, q_y) to the
+// planar prefix ending at the image of the 3D prefix's end.
+// Proof. The distance is invariant under the rigid motion p -> R (p - c). Let
+// pi drop the third coordinate: the planar prefix, set at z = 0, is pi of the
+// rotated 3D prefix (pi is affine, so it maps segment k's point at length u to
+// the planar segment k's point at length u |pi(d_k)| / |d_k|, planar_arc), and
+// every point x of the rotated prefix is within |x_z| <= h of pi(x) (x is a
+// convex combination of two vertices, each within h). So the two prefixes are
+// within Hausdorff distance h, and distances to them differ by at most h.
+// The distance of q to a set in the plane z = 0 is sqrt(d2^2 + q_z^2)
+// (Pythagoras: q - y = (q_xy - y_xy, q_z) for every y in that plane).
+// For a plane z = const the vertices are in it exactly (h = 0, R = I, no
+// arithmetic on x, y): runs of points in the plane get d2 itself, which is the
+// hierarchy's value to the bit; such paths send points off the plane the 3D way,
+// as before. Rounding of R (orthonormal to a few ulps) and of q adds a few
+// ulps of |p - c|.
+
+void Polyline3::build_plane() {
+    const Eigen::Index n = n_vertices();
+    const double z0 = vertices_(0, 2);
+    if ((vertices_.col(2).array() == z0).all()) {
         Points2d xy = vertices_.leftCols<2>();
         planar_ = std::make_unique<Polyline>(std::move(xy));
+        plane_is_z_ = true;
+        plane_origin_ = Vec3(0.0, 0.0, z0);
+        return;
+    }
+    const double extent = extent_;
+    const Eigen::RowVector3d mean = vertices_.colwise().mean();
+    const Eigen::Matrix<double, Eigen::Dynamic, 3> centred = vertices_.rowwise() - mean;
+    const Eigen::SelfAdjointEigenSolver<Mat3> eig(centred.transpose() * centred);
+    if (eig.info() != Eigen::Success) return;
+    const Vec3 normal = eig.eigenvectors().col(0).normalized();  // smallest eigenvalue
+    const Vec3 major = eig.eigenvectors().col(2);
+    const Vec3 u = (major - major.dot(normal) * normal).normalized();
+    Mat3 r;
+    r.row(0) = u.transpose();
+    r.row(1) = normal.cross(u).transpose();
+    r.row(2) = normal.transpose();
+    const Points3d q = centred * r.transpose();  // rows R (v_i - c)
+    const double deviation = q.col(2).cwiseAbs().maxCoeff();
+    if (!(deviation <= kPlaneTolerance * extent)) return;
+    std::unique_ptr<Polyline> flat;
+    try {
+        flat = std::make_unique<Polyline>(Points2d(q.leftCols<2>()));
+    } catch (const std::invalid_argument&) {
+        return;  // a segment (nearly) along the normal: no planar path
+    }
+    for (Eigen::Index k = 0; k + 1 < n; ++k) {
+        const double flat_length = flat->arc_lengths()[k + 1] - flat->arc_lengths()[k];
+        if (!(flat_length >= 0.5 * segment_lengths_[k])) return;
+    }
+    planar_ = std::move(flat);
+    plane_rotation_ = r;
+    plane_origin_ = mean.transpose();
+    plane_deviation_ = deviation;
+    window_slack_ = 2.0 * deviation + 1e-13 * extent;
+}
+
+double Polyline3::planar_arc(Eigen::Index k, double usable) const {
+    const Eigen::VectorXd& a = planar_->arc_lengths();
+    return a[k] + usable * ((a[k + 1] - a[k]) / segment_lengths_[k]);
+}
+
+void Polyline3::planar_runs(const Prefix& pre, const Run* runs, int n_runs) const {
+    // In-plane coordinates of every run, then plane_distances.
+    Eigen::Index total = 0;
+    for (int r = 0; r < n_runs; ++r) total += runs[r].count;
+    thread_local std::vector<double> buffer;
+    buffer.resize(static_cast<std::size_t>(3 * total));
+    Run rotated[kMaxRuns];
+    double* next = buffer.data();
+    const Mat3& m = plane_rotation_;
+    const double cx = plane_origin_.x(), cy = plane_origin_.y(), cz = plane_origin_.z();
+    for (int r = 0; r < n_runs; ++r) {
+        const Run& run = runs[r];
+        double* qx = next;
+        double* qy = next + run.count;
+        double* qz = next + 2 * run.count;
+        next += 3 * run.count;
+        for (Eigen::Index j = 0; j < run.count; ++j) {
+            const double x = run.xs[j] - cx, y = run.ys[j] - cy, z = run.zs[j] - cz;
+            qx[j] = m(0, 0) * x + m(0, 1) * y + m(0, 2) * z;
+            qy[j] = m(1, 0) * x + m(1, 1) * y + m(1, 2) * z;
+            qz[j] = m(2, 0) * x + m(2, 1) * y + m(2, 2) * z;
+        }
+        rotated[r] = {qx, qy, qz, run.count, run.out, run.hint};
+    }
+    plane_distances(pre, rotated, n_runs);
+}
+
+void Polyline3::plane_distances(const Prefix& pre, const Run* runs, int n_runs) const {
+    if (!is_tilted_plane()) throw std::logic_error("plane_distances: the path is not in a tilted plane");
+    if (n_runs < 0 || n_runs > kMaxRuns) throw std::invalid_argument("distances: 0 to kMaxRuns runs");
+    // sqrt(d2^2 + q_z^2), d2 the planar polyline's distance of (q_x, q_y) (see above).
+    Polyline::Run flat[kMaxRuns] = {};
+    for (int r = 0; r < n_runs; ++r) flat[r] = {runs[r].xs, runs[r].ys, runs[r].count, runs[r].out, runs[r].hint};
+    planar_->distances(pre.planar, flat, n_runs);
+    for (int r = 0; r < n_runs; ++r) {
+        const double* qz = runs[r].zs;
+        double* out = runs[r].out;
+        for (Eigen::Index j = 0; j < runs[r].count; ++j) out[j] = std::sqrt(out[j] * out[j] + qz[j] * qz[j]);
     }
 }
 
@@ -132,7 +244,9 @@ bool Polyline3::nearest_in_window(const Prefix& pre, const Vec3& p, double dista
         if (k < 0 || k > last) continue;
         double t;
         const double d2 = hierarchy_->segment_distance2(p, k, usable(k), &t);
-        if (std::sqrt(d2) == distance) {
+        // (On a tilted plane `distance` came through the planar index: within
+        // window_slack_ of the exact one, see above; a segment that near it is taken.)
+        if (std::abs(std::sqrt(d2) - distance) <= window_slack_) {  // 0: exactly
             *out = {distance, d2, arc_lengths_[k] + t, k};
             return true;
         }
@@ -265,7 +379,7 @@ Polyline3::Prefix Polyline3::prepare(double s_max) const {
     const Eigen::Index k = segment_of(s);
     const double usable = std::clamp(s - arc_lengths_[k], 0.0, segment_lengths_[k]);
     Prefix pre{s, k, usable, {}};
-    if (planar_) pre.planar = planar_->prepare(s_max);
+    if (planar_) pre.planar = planar_->prepare(plane_is_z_ ? s_max : planar_arc(k, usable));
     // A dense prefix builds the clearances here (once), before any worker thread
     // of an evaluation starts.
     if (!planar_ && k + 1 > kScanSegments && distance_mode() == DistanceMode::Certified) clearances();
@@ -278,11 +392,75 @@ NearestPoint Polyline3::nearest(const Vec3& p, double s_max, Eigen::Index hint) 
     return {std::sqrt(np.d2), np.d2, arc_lengths_[np.segment] + np.t, np.segment};
 }
 
+namespace {
+// Running minimum and maximum of x[0..count) in four lanes each (independent
+// chains the compiler keeps in vector registers), then folded.
+void min_max(const double* x, Eigen::Index count, double* lo, double* hi) {
+    double a[4] = {x[0], x[0], x[0], x[0]}, b[4] = {x[0], x[0], x[0], x[0]};
+    Eigen::Index j = 0;
+    for (; j + 4 <= count; j += 4)
+        for (int l = 0; l < 4; ++l) {
+            a[l] = x[j + l] < a[l] ? x[j + l] : a[l];
+            b[l] = x[j + l] > b[l] ? x[j + l] : b[l];
+        }
+    for (; j < count; ++j) {
+        a[0] = x[j] < a[0] ? x[j] : a[0];
+        b[0] = x[j] > b[0] ? x[j] : b[0];
+    }
+    *lo = std::min({a[0], a[1], a[2], a[3]});
+    *hi = std::max({b[0], b[1], b[2], b[3]});
+}
+
+double max_of(const double* x, Eigen::Index count) {
+    double lo, hi;
+    min_max(x, count, &lo, &hi);
+    return hi;
+}
+}  // namespace
+
 void Polyline3::scan(const Prefix& pre, const Run& run) const {
+    // Segments in the order of their boxes' distance from the run's box, a lower
+    // bound of every sample's distance to them; once that bound exceeds the
+    // largest distance found so far (by scan_margin_, far more than the rounding
+    // of either), no later segment can lower any sample's minimum, and the scan
+    // stops. The minimum over the segments scanned is then the minimum over all
+    // of them: the same number as a full scan.
     const Eigen::Index count = run.count;
     double* out = run.out;
     for (Eigen::Index j = 0; j < count; ++j) out[j] = std::numeric_limits<double>::infinity();
-    for (Eigen::Index i = 0; i <= pre.last_segment; ++i) {
+    if (count == 0) return;
+    double lo[3], hi[3];
+    min_max(run.xs, count, &lo[0], &hi[0]);
+    min_max(run.ys, count, &lo[1], &hi[1]);
+    min_max(run.zs, count, &lo[2], &hi[2]);
+    const auto ns = static_cast<int>(pre.last_segment + 1);  // <= kScanSegments
+    std::array<double, kScanSegments> gap{};
+    std::array<int, kScanSegments> order{};
+    for (int i = 0; i < ns; ++i) {
+        const double usable = i == pre.last_segment ? pre.last_length : segment_lengths_[i];
+        double g2 = 0.0;
+        for (int c = 0; c < 3; ++c) {
+            const double a = vertices_(i, c), b = a + usable * directions_(i, c);
+            const double g = std::max({std::min(a, b) - hi[c], 0.0, lo[c] - std::max(a, b)});
+            g2 += g * g;
+        }
+        const double gi = std::sqrt(g2);
+        int k = i;  // insertion sort by gap (at most kScanSegments entries)
+        for (; k > 0 && gap[static_cast<std::size_t>(k - 1)] > gi; --k) {
+            gap[static_cast<std::size_t>(k)] = gap[static_cast<std::size_t>(k - 1)];
+            order[static_cast<std::size_t>(k)] = order[static_cast<std::size_t>(k - 1)];
+        }
+        gap[static_cast<std::size_t>(k)] = gi;
+        order[static_cast<std::size_t>(k)] = i;
+    }
+    // The largest distance so far, recomputed only when a stale (larger) value
+    // does not already stop the scan.
+    double worst = std::numeric_limits<double>::infinity();
+    for (int o = 0; o < ns; ++o) {
+        const double bound = gap[static_cast<std::size_t>(o)] - scan_margin_;
+        if (o > 0 && !(bound > worst)) worst = std::sqrt(max_of(out, count));
+        if (bound > worst) break;
+        const int i = order[static_cast<std::size_t>(o)];
         const double ax = vertices_(i, 0), ay = vertices_(i, 1), az = vertices_(i, 2);
         const double dx = directions_(i, 0), dy = directions_(i, 1), dz = directions_(i, 2);
         const double usable = i == pre.last_segment ? pre.last_length : segment_lengths_[i];
@@ -371,14 +549,9 @@ double segment_segment2(const Vec3& p1, const Vec3& q1, const Vec3& p2, const Ve
 void Polyline3::build_clearances() const {
     const Eigen::Index ns = n_segments();
     clearance_.assign(static_cast<std::size_t>(ns), Clearance{});
-    double extent2 = 0.0;
-    for (int c = 0; c < 3; ++c) {
-        const double w = vertices_.col(c).maxCoeff() - vertices_.col(c).minCoeff();
-        extent2 += w * w;
-    }
     // Clearances are capped at a quarter of the extent (as the planar index's):
     // body samples farther than that from the path take the hierarchy.
-    const double cap = 0.25 * std::sqrt(extent2);
+    const double cap = 0.25 * extent_;
     using Node = detail::SegmentHierarchy<3>::Node;
     for (Eigen::Index k = 0; k < ns; ++k) {
         const Vec3 a = vertices_.row(k).transpose(), b = vertices_.row(k + 1).transpose();
@@ -520,13 +693,18 @@ bool Polyline3::certified_distance2(const Vec3& p, double s_max, Eigen::Index* h
 
 void Polyline3::distances(const Prefix& pre, const Run* runs, int n_runs) const {
     if (n_runs < 0 || n_runs > kMaxRuns) throw std::invalid_argument("distances: 0 to kMaxRuns runs");
+    if (planar_ && !plane_is_z_) {
+        planar_runs(pre, runs, n_runs);
+        return;
+    }
     Polyline::Run flat[kMaxRuns];
     int n_flat = 0;
     for (int r = 0; r < n_runs; ++r) {
         const Run& run = runs[r];
         if (planar_) {
             bool in_plane = true;
-            for (Eigen::Index j = 0; j < run.count && in_plane; ++j) in_plane = run.zs[j] == plane_z_;
+            const double plane_z = plane_origin_.z();
+            for (Eigen::Index j = 0; j < run.count && in_plane; ++j) in_plane = run.zs[j] == plane_z;
             if (in_plane) {
                 flat[n_flat++] = {run.xs, run.ys, run.count, run.out, run.hint};
                 continue;
