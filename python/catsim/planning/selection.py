@@ -23,6 +23,11 @@ Durability. Each finished unit of work (a :class:`~catsim.planning.walk.GroupOut
 is handed to ``on_unit`` before anything is reported, so that a caller can store
 it; ``finished`` gives such outcomes back to a new run, which replays them instead
 of computing them again: a resumed run ends with the same numbers.
+
+One selection is a :class:`SelectionRun` (designs, stages, assembler, impassable
+branches); :func:`select` runs one with one runner, a sweep (:mod:`catsim.sweep.run`)
+drives many on one cluster. (Over 400 lines for that reason: the run, its stages and
+the assembler are one concept, shared by ``select`` and the sweep.)
 """
 
 from __future__ import annotations
@@ -73,6 +78,8 @@ __all__ = [
     "GroupOutcome",
     "ProgressCallback",
     "SelectionResult",
+    "SelectionRun",
+    "StageRunner",
     "WorkerLostError",
     "select",
     "unit_key",
@@ -221,6 +228,147 @@ def _check_counts(actuator_counts: Sequence[int] | None, scenario: Scenario) -> 
     return counts
 
 
+#: Runs a stage's root tasks: ``runner(ctx, roots, small, assembler)`` (for example
+#: :func:`~catsim.planning.runners.run_serial` wrapped, or a pool or a Dask cluster).
+StageRunner = Callable[[WalkContext, list[Task], int, Assembler], Any]
+
+
+class SelectionRun:
+    """One selection, as stages of root tasks that any runner can execute.
+
+    Built from the arguments of :func:`select` (see there; ``scheduler`` excepted:
+    the caller chooses the runner). It knows the run's designs, their stages
+    (:func:`~catsim.planning.monotone.stages`), the assembler that collects the
+    outcomes, the impassable branches (recorded as failed when it is built) and
+    the context the workers build their trackers from. Drive it stage by stage::
+
+        for k in range(len(run.stages)):
+            runner(run.ctx, run.roots(k), run.small, run.assembler)
+            run.finish_stage(k)
+        result = run.finish()
+
+    :meth:`roots` hands stage k its hints (the mapped plans of stage k - 1);
+    :meth:`finish_stage` keeps the better of each branch's search and mapped plan
+    and plans failed branches with look-ahead. :meth:`run` does exactly this with
+    one runner (what :func:`select` calls); a sweep drives many runs' stage k on
+    one cluster at once, then stage k + 1.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        actuator_counts: Sequence[int] | None = None,
+        optimizer: str | OptimizerChoice | None = None,
+        optimizer_options: dict[str, Any] | None = None,
+        seed: int | None = None,
+        workers: int | None = None,
+        shared_prefixes: bool = True,
+        max_evaluations: int | None = None,
+        on_progress: ProgressCallback | None = None,
+        on_unit: Callable[[GroupOutcome], Any] | None = None,
+        finished: Mapping[str, GroupOutcome] | None = None,
+        patterns: Sequence[str] | None = None,
+        plan: str | BeamPlan | None = None,
+    ) -> None:
+        counts = _check_counts(actuator_counts, scenario)
+        self.beam = parse_plan(plan, "plan")
+        names = check_patterns(
+            scenario_patterns(scenario.catheter) if patterns is None else patterns, "patterns"
+        )
+        designs = list(run_designs(scenario.catheter, counts, names))
+        check_buildable(scenario.catheter, designs)  # before any work: never a planar stand-in
+        directions = {d: design_directions(scenario.catheter, d) for d in designs}
+        seed = optional_integer(seed, "seed", 0, 2**63 - 1)
+        workers = optional_integer(workers, "workers", 1)
+        max_evaluations = optional_integer(max_evaluations, "max_evaluations", 1)
+        self.shared_prefixes = flag(shared_prefixes, "shared_prefixes")
+        if isinstance(optimizer, OptimizerChoice):
+            choice = optimizer
+        else:  # validated once, here, in this process: a bad name or option fails fast
+            options = {**dict(scenario.optimizer.options), **(optimizer_options or {})}
+            choice = resolve_optimizer(optimizer or scenario.optimizer.name, options)
+        run_seed = scenario.seed if seed is None else int(seed)
+        #: Worker processes the run is sized for (default the number of cores).
+        self.n_workers = max(1, int(workers if workers is not None else (os.cpu_count() or 1)))
+        self.designs = designs
+        self.result = SelectionResult(
+            scenario,
+            choice.name,
+            dict(choice.options),
+            run_seed,
+            counts,
+            self.shared_prefixes,
+            self.n_workers,
+            patterns=names,
+            designs=tuple(designs),
+        )
+        self.ctx = WalkContext(scenario, choice, run_seed, max_evaluations)
+        branches = scenario.vessel.branches
+        # The number of targets of a branch depends on its geometry and spacing, not on
+        # the design; building the first design's trackers also checks that it can run.
+        trackers = [self.ctx.tracker(designs[0], b) for b in range(len(branches))]
+        n_targets = [t.n_targets for t in trackers]
+        clearance = "lumen" if scenario.uses_lumen else "fixed"
+        self.assembler = Assembler(
+            self.result, n_targets, on_progress, on_unit, finished or {}, directions, clearance
+        )
+        # Branches too narrow for the catheter fail without tracking (method.md section 8).
+        self.blocked = impassable_branches(scenario, [float(t.targets[-1]) for t in trackers])
+        self.assembler.impassable(designs, self.blocked)
+        self.passable = tuple(b for b in range(len(branches)) if b not in self.blocked)
+        self.sources = embeddings(scenario.catheter, designs)
+        self.result.embedded = dict(self.sources)
+        self.result.plan = GREEDY if self.beam is None else self.beam.label
+        #: The designs in stages: a design that embeds a smaller one runs after it.
+        self.stages = stages(designs, self.sources)
+        #: Groups at most this large are solved depth-first in one task.
+        self.small = max(1, len(branches) // (4 * self.n_workers))
+        self._started: float | None = None
+
+    def roots(self, k: int) -> list[Task]:
+        """The root tasks of stage ``k``, its hints handed over first (in ``ctx``)."""
+        if self._started is None:
+            self._started = time.perf_counter()
+        stage = self.stages[k]
+        _hand_hints(self.ctx, self.result, stage, self.sources)
+        if not self.passable:
+            return []
+        if self.shared_prefixes:
+            return [(d, self.passable, None) for d in stage]
+        return [(d, (b,), None) for d in stage for b in self.passable]
+
+    def finish_stage(self, k: int) -> None:
+        """After stage ``k`` ran: the better of search and mapped plan, then look-ahead."""
+        stage = self.stages[k]
+        _keep_better(self.ctx, self.result, stage, self.sources)
+        if self.beam is not None:
+            _look_ahead(self.ctx, self.result, stage, self.beam, self.passable)
+
+    def finish(self) -> SelectionResult:
+        """The result: its wall time set, ``complete`` False if a branch is missing."""
+        result = self.result
+        if self._started is not None:
+            result.wall_time_s = time.perf_counter() - self._started
+        n_branches = len(result.scenario.vessel.branches)
+        if any(len(result.tracks.get(d, {})) < n_branches for d in self.designs):
+            result.complete = False
+        return result
+
+    def run(self, runner: StageRunner) -> SelectionResult:
+        """Every stage with ``runner``; an interrupt or a lost worker keeps what finished."""
+        try:
+            for k in range(len(self.stages)):
+                runner(self.ctx, self.roots(k), self.small, self.assembler)
+                self.finish_stage(k)
+        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: keep what is finished
+            self.result.complete = False
+            self.result.stopped_by = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+        except WorkerLostError as exc:
+            self.result.complete = False
+            self.result.stopped_by = str(exc)
+        return self.finish()
+
+
 def select(
     scenario: Scenario,
     actuator_counts: Sequence[int] | None = None,
@@ -291,84 +439,32 @@ def select(
         naming it; a bad optimiser name or option; an unknown pattern, or a
         non-planar one when this catsim has no 3D model.
     """
-    counts = _check_counts(actuator_counts, scenario)
-    beam = parse_plan(plan, "plan")
-    names = check_patterns(
-        scenario_patterns(scenario.catheter) if patterns is None else patterns, "patterns"
-    )
-    designs = list(run_designs(scenario.catheter, counts, names))
-    check_buildable(scenario.catheter, designs)  # before any work: never a planar stand-in
-    directions = {d: design_directions(scenario.catheter, d) for d in designs}
-    seed = optional_integer(seed, "seed", 0, 2**63 - 1)
-    workers = optional_integer(workers, "workers", 1)
-    max_evaluations = optional_integer(max_evaluations, "max_evaluations", 1)
-    shared_prefixes = flag(shared_prefixes, "shared_prefixes")
-    if isinstance(optimizer, OptimizerChoice):
-        choice = optimizer
-    else:  # validated once, here, in this process: a bad name or option fails fast
-        options = {**dict(scenario.optimizer.options), **(optimizer_options or {})}
-        choice = resolve_optimizer(optimizer or scenario.optimizer.name, options)
-    run_seed = scenario.seed if seed is None else int(seed)
-    n_workers = max(1, int(workers if workers is not None else (os.cpu_count() or 1)))
-    result = SelectionResult(
+    run = SelectionRun(
         scenario,
-        choice.name,
-        dict(choice.options),
-        run_seed,
-        counts,
+        actuator_counts,
+        optimizer,
+        optimizer_options,
+        seed,
+        workers,
         shared_prefixes,
-        n_workers,
-        patterns=names,
-        designs=tuple(designs),
+        max_evaluations,
+        on_progress,
+        on_unit,
+        finished,
+        patterns,
+        plan,
     )
-    ctx = WalkContext(scenario, choice, run_seed, max_evaluations)
-    branches = scenario.vessel.branches
-    # The number of targets of a branch depends on its geometry and spacing, not on
-    # the design; building the first design's trackers also checks that it can run.
-    trackers = [ctx.tracker(designs[0], b) for b in range(len(branches))]
-    n_targets = [t.n_targets for t in trackers]
-    clearance = "lumen" if scenario.uses_lumen else "fixed"
-    assembler = Assembler(
-        result, n_targets, on_progress, on_unit, finished or {}, directions, clearance
-    )
-    # Branches too narrow for the catheter fail without tracking (method.md section 8).
-    blocked = impassable_branches(scenario, [float(t.targets[-1]) for t in trackers])
-    assembler.impassable(designs, blocked)
-    passable = tuple(b for b in range(len(branches)) if b not in blocked)
-    sources = embeddings(scenario.catheter, designs)
-    result.embedded = dict(sources)
-    result.plan = GREEDY if beam is None else beam.label
-    # Groups at most this large are solved depth-first in one task.
-    small = max(1, len(branches) // (4 * n_workers))
-    started = time.perf_counter()
-    try:
-        # A design that embeds a smaller one runs after it: the smaller design's final
-        # plans are its hints and its fallback (catsim.planning.monotone).
-        for stage in stages(designs, sources):
-            _hand_hints(ctx, result, stage, sources)
-            if shared_prefixes:
-                roots: list[Task] = [(d, passable, None) for d in stage] if passable else []
-            else:
-                roots = [(d, (b,), None) for d in stage for b in passable]
-            if scheduler is not None:
-                run_dask(ctx, roots, small, scheduler, assembler)
-            elif n_workers == 1:
-                run_serial(ctx, roots, assembler)
-            else:
-                run_pool(ctx, roots, small, n_workers, assembler)
-            _keep_better(ctx, result, stage, sources)
-            if beam is not None:
-                _look_ahead(ctx, result, stage, beam, passable)
-    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: keep what is finished
-        result.complete = False
-        result.stopped_by = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
-    except WorkerLostError as exc:
-        result.complete = False
-        result.stopped_by = str(exc)
-    result.wall_time_s = time.perf_counter() - started
-    if any(len(result.tracks.get(d, {})) < len(branches) for d in designs):
-        result.complete = False
-    return result
+    n_workers = run.n_workers
+
+    def runner(ctx: WalkContext, roots: list[Task], small: int, assembler: Assembler) -> None:
+        if scheduler is not None:
+            run_dask(ctx, roots, small, scheduler, assembler)
+        elif n_workers == 1:
+            run_serial(ctx, roots, assembler)
+        else:
+            run_pool(ctx, roots, small, n_workers, assembler)
+
+    return run.run(runner)
 
 
 def _hand_hints(

@@ -4,8 +4,11 @@ Each case (design, vessel, seed) is a selection over the vessel's branches, walk
 as units of work (:mod:`catsim.planning.walk`) by the same runners as ``select``: in
 this process (serially), or on a Dask cluster (:mod:`catsim.planning.dask_runner`),
 all cases at once. Every finished unit is stored at once (kind ``"unit"``, key
-``"<case>/<unit>"``) and, when a case's last branch is in, its summary (kind
-``"case"``, :func:`catsim.sweep.summary.case_summary`). A resumed sweep skips the
+``"<case>/<unit>"``) and, when a case's last stage is done, its summary (kind
+``"case"``, :func:`catsim.sweep.summary.case_summary`). A case is a
+:class:`~catsim.planning.selection.SelectionRun`, exactly as ``select`` runs it
+(monotone stages, impassable branches, bending patterns); on a cluster stage k of
+every case runs at once, then stage k + 1. A resumed sweep skips the
 cases with a summary and replays the stored units of the others, so it ends with the
 same numbers as an uninterrupted one.
 """
@@ -21,7 +24,6 @@ from catsim.sweep.summary import case_summary
 
 if TYPE_CHECKING:
     from catsim.io.store import RunStore
-    from catsim.planning.selection import SelectionResult
     from catsim.sweep.study import Case, Study
 
 __all__ = ["SweepOutcome", "WorkEstimate", "estimate", "run_sweep"]
@@ -94,52 +96,40 @@ def _length(points: Any) -> float:
 
 
 class _CaseRun:
-    """The pieces of one case's selection: context, roots, assembler (as in ``select``)."""
+    """One case's selection (:class:`~catsim.planning.selection.SelectionRun`), its
+    units streamed into the store under ``"<case>/<unit>"`` and replayed from it."""
 
     def __init__(
-        self,
-        case: Case,
-        store: RunStore,
-        stored_units: dict[str, Any],
-        on_done: Callable[[str, dict[str, Any]], None],
-        n_workers: int,
+        self, case: Case, store: RunStore, stored_units: dict[str, Any], n_workers: int
     ) -> None:
         from catsim.io.run_units import decode_outcome, encode_outcome
-        from catsim.planning.records import SelectionResult
-        from catsim.planning.selection import Assembler
-        from catsim.planning.walk import WalkContext
+        from catsim.planning.selection import SelectionRun
 
         self.case = case
-        scenario = case.scenario
-        counts = tuple(int(n) for n in scenario.catheter.actuator_counts)
-        self.result: SelectionResult = SelectionResult(
-            scenario, case.optimizer.name, dict(case.optimizer.options), case.seed, counts, True, 1
-        )
-        self.ctx = WalkContext(scenario, case.optimizer, case.seed, None)
-        n_branches = len(scenario.vessel.branches)
-        n_targets = [self.ctx.tracker(counts[0], b).n_targets for b in range(n_branches)]
         prefix = case.key + "/"
         finished = {
             k.removeprefix(prefix): decode_outcome(v)
             for k, v in stored_units.items()
             if k.startswith(prefix)
         }
-        self.expected = n_branches * len(counts)
-        self.done = 0
         self.computed = 0
 
         def on_unit(out: Any) -> None:
             store.put("unit", prefix + out.key, encode_outcome(out))
             self.computed += 1
 
-        def on_progress(n: int, k: int) -> None:
-            self.done += k
-            if self.done == self.expected:
-                on_done(case.key, case_summary(case, self.result))
+        self.run = SelectionRun(
+            case.scenario,
+            optimizer=case.optimizer,
+            seed=case.seed,
+            workers=n_workers,
+            on_unit=on_unit,
+            finished=finished,
+        )
 
-        self.assembler = Assembler(self.result, n_targets, on_progress, on_unit, finished)
-        self.roots = [(n, tuple(range(n_branches)), None) for n in counts]
-        self.small = max(1, n_branches // (4 * max(1, n_workers)))
+    def summary(self) -> dict[str, Any]:
+        """The case summary, once every stage ran."""
+        return case_summary(self.case, self.run.finish())
 
 
 def run_sweep(
@@ -184,15 +174,30 @@ def run_sweep(
     try:
         if client is None:
             for case in todo:
-                run = _CaseRun(case, store, stored_units, done, 1)
+                run = _CaseRun(case, store, stored_units, 1)
                 runs.append(run)
-                run_serial(run.ctx, run.roots, run.assembler)
+                sel = run.run
+                for k in range(len(sel.stages)):
+                    run_serial(sel.ctx, sel.roots(k), sel.assembler)
+                    sel.finish_stage(k)
+                done(case.key, run.summary())
         else:
             from catsim.planning.dask_runner import Job, cluster_size, run_jobs
 
             size = cluster_size(client)
-            runs = [_CaseRun(c, store, stored_units, done, size) for c in todo]
-            run_jobs(client, [Job(r.ctx, r.roots, r.small, r.assembler) for r in runs])
+            runs = [_CaseRun(c, store, stored_units, size) for c in todo]
+            # Stage k of every case on the cluster at once, then stage k + 1: a stage's
+            # hints are the finished plans of the stage before.
+            for k in range(max((len(r.run.stages) for r in runs), default=0)):
+                active = [r for r in runs if k < len(r.run.stages)]
+                jobs = [
+                    Job(r.run.ctx, r.run.roots(k), r.run.small, r.run.assembler) for r in active
+                ]
+                run_jobs(client, jobs)
+                for r in active:
+                    r.run.finish_stage(k)
+                    if k == len(r.run.stages) - 1:
+                        done(r.case.key, r.summary())
     except KeyboardInterrupt as exc:
         outcome.stopped_by = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
     except WorkerLostError as exc:

@@ -51,9 +51,9 @@ def case_summary(case: Case, result: SelectionResult) -> dict[str, Any]:
     spec = case.scenario.catheter
     by_count: dict[str, Any] = {}
     for row in result.summary():
-        tracks = list(result.tracks.get(row.n, {}).values())
+        tracks = list(result.tracks.get(row.design, {}).values())
         strains = [max_strain(t, spec.radius_cm, spec.bending_stiffness_nm2) for t in tracks]
-        by_count[str(row.n)] = {
+        by_count[str(row.design)] = {  # "2" for a planar design, "2/helical" else
             "passed": row.branches_passed,
             "total": row.branches_total,
             "max_strain": max(strains, default=0.0),
@@ -68,6 +68,7 @@ def case_summary(case: Case, result: SelectionResult) -> dict[str, Any]:
         "counts": list(result.actuator_counts),
         "by_count": by_count,
         "selected": result.selected_actuators,
+        "selected_design": None if result.selected_design is None else str(result.selected_design),
         "plan_digest": plan_digest(result),
     }
 
@@ -88,10 +89,11 @@ def headline(summary: Mapping[str, Any]) -> tuple[float, int | None, float]:
     strain is that of the selected count's plans, else of the best count's.
     """
     rows = summary["by_count"]
-    best = max(rows, key=lambda n: (rows[n]["passed"], -int(n)))
+    best = max(rows, key=lambda n: (rows[n]["passed"], -int(n.split("/")[0])))
     share = rows[best]["passed"] / rows[best]["total"] if rows[best]["total"] else 0.0
     selected = summary["selected"]
-    strain = rows[str(selected) if selected is not None else best]["max_strain"]
+    chosen = summary.get("selected_design", None if selected is None else str(selected))
+    strain = rows[chosen if chosen is not None else best]["max_strain"]
     return share, selected, strain
 
 
