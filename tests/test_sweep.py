@@ -161,8 +161,8 @@ BAD_STUDIES = [
     ),
     (
         "[vessels]\nbuiltin = ['tree_a']\n[uncertainty]\nmodulus = 0.1\n",
-        "study.toml: uncertainty: robustness studies (open loop / re-planned, Wilson intervals) "
-        "are not implemented yet",
+        "study.toml: uncertainty.modulus: unknown key; did you mean 'modulus_rel_sd'? allowed "
+        "here: modulus_rel_sd, radius_rel_sd,",
     ),
     (
         "[vessels]\nscenarios = ['{tree}']\n[[designs.list]]\nname = 'a'\n[[designs.list]]\n"

@@ -20,10 +20,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from catsim.sweep.summary import case_summary
+from catsim.sweep.summary import case_summary, plan_digest
 
 if TYPE_CHECKING:
     from catsim.io.store import RunStore
+    from catsim.scenario import Scenario
     from catsim.sweep.study import Case, Study
 
 __all__ = ["SweepOutcome", "WorkEstimate", "estimate", "run_sweep"]
@@ -95,31 +96,37 @@ def _length(points: Any) -> float:
     return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
 
 
-class _CaseRun:
-    """One case's selection (:class:`~catsim.planning.selection.SelectionRun`), its
-    units streamed into the store under ``"<case>/<unit>"`` and replayed from it."""
+class _Selection:
+    """One selection of the sweep (a case's nominal one, or a re-planned sample's), its
+    units streamed into the store as ``kind`` under ``"<prefix>/<unit>"`` and replayed
+    from it."""
 
     def __init__(
-        self, case: Case, store: RunStore, stored_units: dict[str, Any], n_workers: int
+        self,
+        case: Case,
+        scenario: Scenario,
+        store: RunStore,
+        stored: dict[str, Any],
+        kind: str,
+        prefix: str,
+        n_workers: int,
     ) -> None:
         from catsim.io.run_units import decode_outcome, encode_outcome
         from catsim.planning.selection import SelectionRun
 
         self.case = case
-        prefix = case.key + "/"
+        head = prefix + "/"
         finished = {
-            k.removeprefix(prefix): decode_outcome(v)
-            for k, v in stored_units.items()
-            if k.startswith(prefix)
+            k.removeprefix(head): decode_outcome(v) for k, v in stored.items() if k.startswith(head)
         }
         self.computed = 0
 
         def on_unit(out: Any) -> None:
-            store.put("unit", prefix + out.key, encode_outcome(out))
+            store.put(kind, head + out.key, encode_outcome(out))
             self.computed += 1
 
         self.run = SelectionRun(
-            case.scenario,
+            scenario,
             optimizer=case.optimizer,
             seed=case.seed,
             workers=n_workers,
@@ -127,9 +134,167 @@ class _CaseRun:
             finished=finished,
         )
 
+
+class _CaseWork:
+    """Everything a case still needs: its nominal selection, its re-planned samples
+    (not yet stored), then the open-loop samples; its summary when all are in."""
+
+    def __init__(
+        self, case: Case, study: Study, store: RunStore, stored: dict[str, Any], size: int
+    ) -> None:
+        from catsim.sweep.uncertainty import perturbed_scenario
+
+        self.case = case
+        self.store = store
+        self.spec = study.uncertainty
+        self.nominal = _Selection(
+            case, case.scenario, store, stored["unit"], "unit", case.key, size
+        )
+        self.samples: dict[int, _Selection] = {}
+        self.replanned = dict(stored["replanned"]) if self.spec is not None else {}
+        self.open_loop = dict(stored["open_loop"]) if self.spec is not None else {}
+        if self.spec is not None and self.spec.replanned:
+            for j in range(self.spec.samples):
+                key = sample_key(case.key, j)
+                if key in self.replanned:
+                    continue
+                scenario = perturbed_scenario(self.spec, j, case.scenario)
+                self.samples[j] = _Selection(
+                    case, scenario, store, stored["replanned_unit"], "replanned_unit", key, size
+                )
+
+    @property
+    def selections(self) -> list[_Selection]:
+        return [self.nominal, *self.samples.values()]
+
+    def sample_done(self, j: int) -> None:
+        """Store a finished re-planned sample: success per design and branch, and its digest."""
+        result = self.samples[j].run.finish()
+        ids = result.branch_ids
+        record = {
+            "success": {str(d): [result.tracks[d][b].success for b in ids] for d in result.designs},
+            "plan_digest": plan_digest(result),
+        }
+        key = sample_key(self.case.key, j)
+        self.store.put("replanned", key, record)
+        self.replanned[key] = record
+
+    def open_loop_todo(self) -> list[int]:
+        if self.spec is None:
+            return []
+        keys = [sample_key(self.case.key, j) for j in range(self.spec.samples)]
+        return [j for j, k in enumerate(keys) if k not in self.open_loop]
+
+    def open_loop_done(self, j: int, bits: dict[str, list[bool]]) -> None:
+        key = sample_key(self.case.key, j)
+        self.store.put("open_loop", key, bits)
+        self.open_loop[key] = bits
+
     def summary(self) -> dict[str, Any]:
-        """The case summary, once every stage ran."""
-        return case_summary(self.case, self.run.finish())
+        """The case summary, once every selection and sample is in."""
+        from catsim.sweep.uncertainty_reading import robust_record
+
+        result = self.nominal.run.finish()
+        out = case_summary(self.case, result)
+        if self.spec is not None:
+            keys = [sample_key(self.case.key, j) for j in range(self.spec.samples)]
+            replanned = (
+                [self.replanned[k]["success"] for k in keys] if self.spec.replanned else None
+            )
+            record, success = robust_record(
+                self.spec, result.branch_ids, [self.open_loop[k] for k in keys], replanned
+            )
+            if replanned is not None:
+                record["sample_plan_digests"] = [self.replanned[k]["plan_digest"] for k in keys]
+            out["robust"] = record
+            out["robust_success"] = success
+        return out
+
+
+def sample_key(case_key: str, sample: int) -> str:
+    """The store key of one sample of a case: ``"<case>/s<j>"``."""
+    return f"{case_key}/s{sample}"
+
+
+def _nominal_tracks(work: _CaseWork) -> dict[Any, Any]:
+    result = work.nominal.run.result
+    return {d: result.tracks[d] for d in result.designs}
+
+
+def _run_open_loop(works: list[_CaseWork], client: Any) -> None:
+    """The open-loop samples of every case: in this process, or as cluster tasks."""
+    from catsim.sweep.uncertainty_reading import open_loop_sample
+
+    todo = [(w, j) for w in works for j in w.open_loop_todo()]
+    if not todo:
+        return
+    if client is None:
+        for w, j in todo:
+            assert w.spec is not None
+            w.open_loop_done(j, open_loop_sample(w.spec, j, w.case.scenario, _nominal_tracks(w)))
+        return
+    from distributed import as_completed
+    from distributed.scheduler import KilledWorker
+
+    from catsim.planning.dask_runner import cluster_size
+    from catsim.planning.runners import WorkerLostError
+
+    # Blocks of samples per task, a few tasks per worker and case: each task carries its
+    # case's scenario and nominal plans once.
+    block = max(1, len(todo) // (4 * max(1, cluster_size(client)) * len(works)))
+    owner: dict[str, tuple[_CaseWork, list[int]]] = {}
+    futures = []
+    for w in works:
+        mine = w.open_loop_todo()
+        for i in range(0, len(mine), block):
+            js = mine[i : i + block]
+            payload = (w.spec, js, w.case.scenario, _nominal_tracks(w))
+            fut = client.submit(_open_loop_task, payload, pure=False, retries=1)
+            owner[fut.key] = (w, js)
+            futures.append(fut)
+    for fut in as_completed(futures):
+        if fut.status == "error":
+            exc = fut.exception()
+            if isinstance(exc, KilledWorker):
+                raise WorkerLostError(
+                    "Dask workers died too often while executing open-loop samples; "
+                    "everything else finished and is kept"
+                )
+            raise exc
+        w, js = owner[fut.key]
+        for j, bits in zip(js, fut.result(), strict=True):
+            w.open_loop_done(j, bits)
+
+
+def _open_loop_task(payload: tuple[Any, list[int], Any, Any]) -> list[dict[str, list[bool]]]:
+    """A cluster task: the open-loop samples ``js`` of one case."""
+    from catsim.sweep.uncertainty_reading import open_loop_sample
+
+    spec, js, scenario, tracks = payload
+    return [open_loop_sample(spec, j, scenario, tracks) for j in js]
+
+
+def _drive(selections: list[_Selection], client: Any) -> list[_Selection]:
+    """Every stage of every selection: stage k of all of them at once, then k + 1.
+    Returns them (finished)."""
+    from catsim.planning.runners import run_serial
+
+    depth = max((len(s.run.stages) for s in selections), default=0)
+    for k in range(depth):
+        active = [s for s in selections if k < len(s.run.stages)]
+        if client is None:
+            for s in active:
+                run_serial(s.run.ctx, s.run.roots(k), s.run.assembler)
+        else:
+            from catsim.planning.dask_runner import Job, run_jobs
+
+            run_jobs(
+                client,
+                [Job(s.run.ctx, s.run.roots(k), s.run.small, s.run.assembler) for s in active],
+            )
+        for s in active:
+            s.run.finish_stage(k)
+    return selections
 
 
 def run_sweep(
@@ -140,6 +305,12 @@ def run_sweep(
     on_case: Callable[[str, dict[str, Any]], Any] | None = None,
 ) -> SweepOutcome:
     """Run the cases of ``study`` not yet summarised in ``store``.
+
+    With an ``[uncertainty]`` table a case also runs its re-planned samples (each a
+    selection, on the cluster with the nominal ones) and its open-loop samples (after
+    the nominal plans; cluster tasks too); every finished sample is stored
+    (kinds ``"replanned"``, ``"open_loop"``, key ``"<case>/s<j>"``) before the case
+    summary that counts them.
 
     Parameters
     ----------
@@ -154,55 +325,51 @@ def run_sweep(
         ``complete`` False when stopped early (``stopped_by``: ``"SIGINT"``,
         ``"SIGTERM"``, or why workers were lost); what finished is in the store.
     """
+    from catsim.planning.dask_runner import cluster_size
     from catsim.planning.process_guard import Terminated
-    from catsim.planning.runners import WorkerLostError, run_serial
+    from catsim.planning.runners import WorkerLostError
 
     outcome = SweepOutcome()
     outcome.summaries = dict(store.units("case"))
     outcome.replayed_cases = len(outcome.summaries)
-    stored_units = store.units("unit")
+    stored = {k: store.units(k) for k in ("unit", "replanned_unit", "replanned", "open_loop")}
 
-    def done(key: str, summary: dict[str, Any]) -> None:
-        store.put("case", key, summary)
-        outcome.summaries[key] = summary
+    def done(work: _CaseWork) -> None:
+        summary = work.summary()
+        store.put("case", work.case.key, summary)
+        outcome.summaries[work.case.key] = summary
         if on_case is not None:
-            on_case(key, summary)
+            on_case(work.case.key, summary)
 
     todo = [c for c in study.cases if c.key not in outcome.summaries]
     started = time.perf_counter()
-    runs: list[_CaseRun] = []
+    works: list[_CaseWork] = []
     try:
         if client is None:
-            for case in todo:
-                run = _CaseRun(case, store, stored_units, 1)
-                runs.append(run)
-                sel = run.run
-                for k in range(len(sel.stages)):
-                    run_serial(sel.ctx, sel.roots(k), sel.assembler)
-                    sel.finish_stage(k)
-                done(case.key, run.summary())
+            for case in todo:  # case after case: each summary as soon as it can be
+                work = _CaseWork(case, study, store, stored, 1)
+                works.append(work)
+                _drive([work.nominal], None)
+                _run_open_loop([work], None)
+                for j in sorted(work.samples):
+                    _drive([work.samples[j]], None)
+                    work.sample_done(j)
+                done(work)
         else:
-            from catsim.planning.dask_runner import Job, cluster_size, run_jobs
-
             size = cluster_size(client)
-            runs = [_CaseRun(c, store, stored_units, size) for c in todo]
-            # Stage k of every case on the cluster at once, then stage k + 1: a stage's
-            # hints are the finished plans of the stage before.
-            for k in range(max((len(r.run.stages) for r in runs), default=0)):
-                active = [r for r in runs if k < len(r.run.stages)]
-                jobs = [
-                    Job(r.run.ctx, r.run.roots(k), r.run.small, r.run.assembler) for r in active
-                ]
-                run_jobs(client, jobs)
-                for r in active:
-                    r.run.finish_stage(k)
-                    if k == len(r.run.stages) - 1:
-                        done(r.case.key, r.summary())
+            works = [_CaseWork(c, study, store, stored, size) for c in todo]
+            _drive([s for w in works for s in w.selections], client)
+            for w in works:
+                for j in w.samples:
+                    w.sample_done(j)
+            _run_open_loop(works, client)
+            for w in works:
+                done(w)
     except KeyboardInterrupt as exc:
         outcome.stopped_by = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
     except WorkerLostError as exc:
         outcome.stopped_by = str(exc)
-    outcome.computed_units = sum(r.computed for r in runs)
+    outcome.computed_units = sum(s.computed for w in works for s in w.selections)
     outcome.wall_time_s = time.perf_counter() - started
     outcome.complete = all(c.key in outcome.summaries for c in study.cases)
     return outcome

@@ -26,6 +26,10 @@ A study is a TOML file (units in the key names, as in scenario files)::
     name = "cobyla"
     options = {random_starts = 2}
 
+    [uncertainty]                    # optional: robustness (catsim.sweep.uncertainty)
+    modulus_rel_sd = 0.05
+    samples = 50
+
 A design sets keys of a scenario's ``[catheter]`` table (counts, section lengths,
 radius, modulus, and whatever else the scenario schema has: bending patterns where
 they exist) and the limit keys of its ``[tracking]`` table (moment limit, moment step,
@@ -52,6 +56,7 @@ from catsim.errors import NO_VALUE, CatsimError
 if TYPE_CHECKING:
     from catsim.optimizers import OptimizerChoice
     from catsim.scenario import Scenario
+    from catsim.sweep.uncertainty import Uncertainty
 
 __all__ = ["Case", "Design", "Study", "StudyError", "VesselEntry", "design_keys", "load_study"]
 
@@ -122,6 +127,8 @@ class Study:
     vessels: tuple[VesselEntry, ...]
     seeds: tuple[int, ...] | None
     cases: tuple[Case, ...]
+    #: The ``[uncertainty]`` table (:mod:`catsim.sweep.uncertainty`), or None.
+    uncertainty: Uncertainty | None = None
 
     def header(self) -> dict[str, Any]:
         """Everything that decides the sweep's numbers (compared on ``--resume``)."""
@@ -153,6 +160,11 @@ class Study:
                 "designs": {d.id: dict(d.values) for d in self.designs},
                 "vessels": [v.id for v in self.vessels],
                 "cases": cases,
+                **(
+                    {"uncertainty": self.uncertainty.to_dict()}
+                    if self.uncertainty is not None
+                    else {}
+                ),
                 "versions": {"catsim": __version__, "numpy": numpy.__version__},
                 "provenance": {"source": str(self.file)},
             }
@@ -213,13 +225,11 @@ def load_study(path: str | Path) -> Study:
     except tomllib.TOMLDecodeError as exc:
         raise _err(file, None, f"not valid TOML: {exc}") from None
     _check_keys(file, data, _TOP_KEYS, "")
+    uncertainty = None
     if "uncertainty" in data:
-        raise _err(
-            file,
-            "uncertainty",
-            "robustness studies (open loop / re-planned, Wilson intervals) are not "
-            "implemented yet (issue 13, item 3); remove the table to run the nominal sweep",
-        )
+        from catsim.sweep.uncertainty import parse_uncertainty
+
+        uncertainty = parse_uncertainty(file, data["uncertainty"])
     name = data.get("name", file.stem)
     if not isinstance(name, str) or not name.strip():
         raise _err(file, "name", "must be a non-empty string", name)
@@ -244,7 +254,7 @@ def load_study(path: str | Path) -> Study:
         for v in vessels
         for s in (seeds if seeds else (None,))
     ]
-    return Study(name, description, file, designs, vessels, seeds, tuple(cases))
+    return Study(name, description, file, designs, vessels, seeds, tuple(cases), uncertainty)
 
 
 def _seeds(file: Path, value: Any) -> tuple[int, ...] | None:
