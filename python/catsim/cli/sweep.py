@@ -201,6 +201,18 @@ def _dry_run(study: Any) -> int:
         f"work: {work.trajectories} trajectories, at most {work.max_steps} step problems "
         "(each branch tracked alone to its end; shared prefixes are solved once)"
     )
+    if work.samples:
+        replanned = (
+            f"{work.replanned} re-planned selections ({work.replanned_roots} root tasks, at most "
+            f"{work.samples * work.max_units} branch-group tasks, "
+            f"{work.samples * work.max_steps} step problems)"
+            if work.replanned
+            else "no re-planning (replanned = false)"
+        )
+        print(
+            f"robustness: {work.samples} samples per case: {work.open_loop} open-loop plan "
+            f"executions (evaluation only), {replanned}"
+        )
     return EXIT_OK
 
 

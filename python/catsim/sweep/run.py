@@ -51,6 +51,10 @@ class WorkEstimate:
     max_units: int  # branch groups, if no branch fails early
     trajectories: int  # (case, count, branch)
     max_steps: int  # step problems if every branch were tracked alone to its end
+    samples: int = 0  # robustness samples per case ([uncertainty])
+    open_loop: int = 0  # open-loop plan executions: samples x trajectories
+    replanned: int = 0  # re-planned selections: samples x cases (0 without re-planning)
+    replanned_roots: int = 0  # their root tasks: samples x selections
 
 
 def _units_bound(points: list[Any], group: tuple[int, ...]) -> int:
@@ -77,7 +81,7 @@ def estimate(study: Study) -> WorkEstimate:
     selections = units = trajectories = steps = 0
     for case in study.cases:
         branches = case.scenario.vessel.branches
-        counts = case.scenario.catheter.actuator_counts
+        counts = case.scenario.catheter.designs()  # (count, pattern)
         points = [b.points for b in branches]
         per_count = _units_bound(points, tuple(range(len(branches))))
         targets = sum(
@@ -87,7 +91,21 @@ def estimate(study: Study) -> WorkEstimate:
         units += per_count * len(counts)
         trajectories += len(branches) * len(counts)
         steps += targets * len(counts)
-    return WorkEstimate(len(study.cases), selections, units, trajectories, steps)
+    spec = study.uncertainty
+    if spec is None:
+        return WorkEstimate(len(study.cases), selections, units, trajectories, steps)
+    again = spec.samples if spec.replanned else 0
+    return WorkEstimate(
+        len(study.cases),
+        selections,
+        units,
+        trajectories,
+        steps,
+        spec.samples,
+        spec.samples * trajectories,
+        again * len(study.cases),
+        again * selections,
+    )
 
 
 def _length(points: Any) -> float:

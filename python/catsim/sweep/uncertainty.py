@@ -158,21 +158,21 @@ def parse_uncertainty(file: Path, table: Any) -> Uncertainty:
     for key, what in _SPREADS.items():
         if key not in table:
             continue
-        v = table[key]
-        if isinstance(v, bool) or not is_number(v) or not math.isfinite(float(v)):
-            raise fail(key, f"must be a finite number: the {what}", v)
-        v = float(v)
+        raw = table[key]
+        if isinstance(raw, bool) or not is_number(raw) or not math.isfinite(float(raw)):
+            raise fail(key, f"must be a finite number: the {what}", raw)
+        v = float(raw)
         if key == "centerline_correlation_cm":
             if v <= 0.0:
-                raise fail(key, "must be > 0 (cm)", v)
+                raise fail(key, "must be > 0 (cm)", raw)
         elif v < 0.0:
-            raise fail(key, f"must be >= 0: the {what}", v)
+            raise fail(key, f"must be >= 0: the {what}", raw)
         if key in _RELATIVE and v >= 1.0 / TRUNCATION:
             raise fail(
                 key,
                 "must be below 1/3: the normal is truncated at +-3 sigma and the "
                 "quantity must stay positive",
-                v,
+                raw,
             )
         values[key] = v
     if "samples" in table:
