@@ -50,7 +50,7 @@ def test_a_lumen_case_fails_its_impassable_branch_as_select_does(tmp_path, capsy
         if r.startswith("right,"):
             k = right.index(r)
             radius = 4.0 - 3.1 * k / (len(right) - 1)
-            r = ",".join(r.split(",")[:4] + [repr(radius)])
+            r = ",".join([*r.split(",")[:4], repr(radius)])
         out_rows.append(r)
     (tmp_path / "y.csv").write_text("\n".join(out_rows) + "\n", encoding="utf-8")
     study = tmp_path / "study.toml"
