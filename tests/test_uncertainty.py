@@ -57,6 +57,35 @@ def test_the_wilson_interval_matches_hand_computed_values() -> None:
     assert wilson_interval(0, 0) == (0.0, 1.0)
 
 
+def test_the_pareto_front_uses_the_robust_success_when_present() -> None:
+    from catsim.sweep.figures import pareto_front, pareto_points, robust_reading
+
+    def case(design: str, robust: dict) -> dict:
+        rows = {n: {"passed": 4, "total": 4} for n in robust}
+        return {"design": design, "by_count": rows, "robust_success": robust}
+
+    def p(open_loop: float, replanned: float) -> dict:
+        return {"open_loop": open_loop, "replanned": replanned}
+
+    summaries = {
+        "a|v|0": case("a", {"1": p(0.5, 0.75), "2": p(0.9, 1.0)}),
+        "a|w|0": case("a", {"1": p(0.3, 0.25), "2": p(0.7, 1.0)}),
+        "b|v|0": case("b", {"1": p(0.6, 0.5)}),
+        "b|w|0": case("b", {"1": p(0.6, 0.7)}),
+    }
+    assert robust_reading(summaries) == "replanned"
+    # Means over the cases: a1 = (0.75 + 0.25) / 2 = 0.5, a2 = 1.0, b1 = 0.6.
+    points = pareto_points(summaries)
+    assert points == pytest.approx({("a", 1): 0.5, ("a", 2): 1.0, ("b", 1): 0.6})
+    assert pareto_front(points) == [("b", 1), ("a", 2)]
+    summaries["b|w|0"]["robust_success"]["1"]["replanned"] = None
+    assert robust_reading(summaries) == "open_loop"
+    assert pareto_points(summaries)[("a", 2)] == pytest.approx(0.8)  # (0.9 + 0.7) / 2
+    del summaries["b|w|0"]["robust_success"]
+    assert robust_reading(summaries) is None
+    assert pareto_points(summaries)[("a", 2)] == 1.0  # the share of branches tracked
+
+
 # ------------------------------------------------------------------ the table
 
 
@@ -103,7 +132,7 @@ def test_the_dry_run_counts_the_robustness_tasks(tree, tmp_path, capsys) -> None
 # ------------------------------------------------------------------ zero spreads
 
 
-def test_zero_spreads_give_the_nominal_result_exactly(tree, tmp_path) -> None:
+def test_zero_spreads_give_the_nominal_result_exactly(tree, tmp_path, capsys) -> None:
     study = write(
         tmp_path,
         f'[vessels]\nscenarios = ["{tree}"]\n[uncertainty]\nsamples = 3\nseed = 5\n',
@@ -126,6 +155,18 @@ def test_zero_spreads_give_the_nominal_result_exactly(tree, tmp_path) -> None:
         share = sum(t.success for t in tracks.values()) / len(tracks)
         assert summary["robust_success"][str(n)] == {"open_loop": share, "replanned": share}
     assert 0 < sum(t.success for t in nominal.tracks[1].values()) < 4  # not a trivial case
+    # The report: the robust columns for the selected design (2 actuators, every branch
+    # 3 / 3). Wilson for 3 of 3: 1 + z^2/3 = 2.280486, centre (1 + z^2/6) / 2.280486 =
+    # 0.719252, half (z^2/6) / 2.280486 = 0.280749: [0.438503, 1].
+    capsys.readouterr()
+    assert main(["report", str(tmp_path / "out")]) == 0
+    header, _, row = capsys.readouterr().out.splitlines()[:3]
+    assert [c.strip() for c in header.split(" | ")[-2:]] == [
+        "robust open loop",
+        "robust re-planned",
+    ]
+    assert [c.strip() for c in row.split(" | ")[-2:]] == ["1.00; worst 1.00 [0.44, 1.00]"] * 2
+    assert wilson_interval(3, 3) == pytest.approx((0.438503, 1.0), abs=1e-6)
 
 
 # ------------------------------------------------------------------ a stiffness spread

@@ -119,7 +119,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         record = read_sweep(out)
         write_views(record)
     render.print_table(
-        list(_header()),
+        list(record.columns),
         record.rows(),
         title=f"{study.name}: design x vessel",
         left=(0, 1),
@@ -136,12 +136,6 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         f"wall time {outcome.wall_time_s:.1f} s)",
     )
     return EXIT_OK
-
-
-def _header() -> tuple[str, ...]:
-    from catsim.sweep.summary import TABLE_HEADER
-
-    return TABLE_HEADER
 
 
 def _folder(args: argparse.Namespace, name: str) -> Path:
@@ -223,7 +217,7 @@ def report_sweep(args: argparse.Namespace) -> int:
     record = read_sweep(args.folder)
     written = write_views(record)
     render.print_table(
-        list(_header()),
+        list(record.columns),
         record.rows(),
         title=f"{record.header.get('name', 'sweep')}: design x vessel",
         left=(0, 1),

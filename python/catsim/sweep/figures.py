@@ -3,8 +3,9 @@
 * :func:`plot_heatmap` -- design x vessel: the share of branches tracked by the best
   actuator count (mean over seeds), each cell labelled with the selected count.
 * :func:`plot_pareto` -- actuator count against the share of branches tracked (over
-  every vessel and seed), one point per (design, count); the Pareto front (fewer
-  actuators, more branches) drawn as a line.
+  every vessel and seed), or in a robustness study the robust success (re-planned
+  when the study re-plans, else open loop), one point per (design, count); the
+  Pareto front (fewer actuators, more success) drawn as a line.
 * :func:`make_sweep_figures` -- both, as PNG and SVG files.
 """
 
@@ -20,7 +21,14 @@ from matplotlib.figure import Figure
 from catsim.plotting.style import figure, style
 from catsim.sweep.summary import headline
 
-__all__ = ["make_sweep_figures", "pareto_front", "pareto_points", "plot_heatmap", "plot_pareto"]
+__all__ = [
+    "make_sweep_figures",
+    "pareto_front",
+    "pareto_points",
+    "plot_heatmap",
+    "plot_pareto",
+    "robust_reading",
+]
 
 Summaries = Mapping[str, Mapping[str, Any]]
 
@@ -59,15 +67,41 @@ def plot_heatmap(summaries: Summaries, designs: Sequence[str], vessels: Sequence
     return fig
 
 
+def robust_reading(summaries: Summaries) -> str | None:
+    """Which robust success the Pareto front uses: ``"replanned"`` when every case has
+    it, else ``"open_loop"`` when every case has a robust record, else None (the
+    nominal share of branches tracked)."""
+    if not summaries or not all("robust_success" in s for s in summaries.values()):
+        return None
+    every = all(
+        v.get("replanned") is not None
+        for s in summaries.values()
+        for v in s["robust_success"].values()
+    )
+    return "replanned" if every else "open_loop"
+
+
 def pareto_points(summaries: Summaries) -> dict[tuple[str, int], float]:
-    """(design, count) -> share of branches tracked over every vessel and seed."""
-    passed: dict[tuple[str, int], list[int]] = {}
+    """(study design, actuator count) -> its success over every vessel and seed: the
+    robust success (mean over the cases of ``robust_success``, :func:`robust_reading`)
+    when the study has one, else the share of branches tracked. A count tried with
+    several bending patterns counts its best pattern."""
+    reading = robust_reading(summaries)
+    acc: dict[tuple[str, str], list[float]] = {}
     for s in summaries.values():
-        for n, row in s["by_count"].items():
-            acc = passed.setdefault((str(s["design"]), int(n)), [0, 0])
-            acc[0] += int(row["passed"])
-            acc[1] += int(row["total"])
-    return {k: (v[0] / v[1] if v[1] else 0.0) for k, v in passed.items()}
+        for d, row in s["by_count"].items():
+            entry = acc.setdefault((str(s["design"]), d), [0.0, 0.0])
+            if reading is None:
+                entry[0] += int(row["passed"])
+                entry[1] += int(row["total"])
+            else:
+                entry[0] += float(s["robust_success"][d][reading])
+                entry[1] += 1.0
+    out: dict[tuple[str, int], float] = {}
+    for (design, d), (num, den) in acc.items():
+        key = (design, int(d.split("/")[0]))
+        out[key] = max(out.get(key, 0.0), num / den if den else 0.0)
+    return out
 
 
 def pareto_front(points: Mapping[tuple[str, int], float]) -> list[tuple[str, int]]:
@@ -88,6 +122,7 @@ def pareto_front(points: Mapping[tuple[str, int], float]) -> list[tuple[str, int
 def plot_pareto(summaries: Summaries) -> Figure:
     """Actuator count vs success share, with the Pareto front (see the module docstring)."""
     points = pareto_points(summaries)
+    reading = robust_reading(summaries)
     front = pareto_front(points)
     with style():
         fig = figure(figsize=(4.5, 3.2))
@@ -114,7 +149,11 @@ def plot_pareto(summaries: Summaries) -> Figure:
             ax.annotate(text, (n, 100.0 * share), textcoords="offset points", xytext=(4, -10))
         ax.xaxis.get_major_locator().set_params(integer=True)
         ax.set_xlabel("actuator count")
-        ax.set_ylabel("branches tracked (%)")
+        ax.set_ylabel(
+            "branches tracked (%)"
+            if reading is None
+            else f"robust success, {reading.replace('_', ' ')} (%)"
+        )
         ax.set_ylim(-5.0, 105.0)
         ax.legend(loc="lower right")
     return fig

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from catsim.io.store import STORE_FILE, RunStore, StoreError
-from catsim.sweep.summary import TABLE_HEADER, table_rows
+from catsim.sweep.summary import table_header, table_rows
 
 __all__ = ["TABLE_FILE", "SweepRecord", "is_sweep_folder", "read_sweep", "write_views"]
 
@@ -49,6 +49,11 @@ class SweepRecord:
     def rows(self) -> list[list[str]]:
         return table_rows(self.summaries, self.order)
 
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """The table's header (robust columns included when the study has them)."""
+        return table_header(self.summaries)
+
 
 def is_sweep_folder(folder: str | Path) -> bool:
     """True when ``folder`` holds the store of a sweep."""
@@ -79,7 +84,7 @@ def write_views(record: SweepRecord) -> list[Path]:
     table = record.folder / TABLE_FILE
     with table.open("w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)
-        writer.writerow(TABLE_HEADER)
+        writer.writerow(record.columns)
         writer.writerows(record.rows())
     written = [table]
     if record.summaries:

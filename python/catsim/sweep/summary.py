@@ -20,7 +20,17 @@ if TYPE_CHECKING:
     from catsim.planning.records import SelectionResult, TrackResult
     from catsim.sweep.study import Case
 
-__all__ = ["TABLE_HEADER", "case_summary", "max_strain", "plan_digest", "table_rows"]
+__all__ = [
+    "ROBUST_HEADER",
+    "TABLE_HEADER",
+    "case_summary",
+    "headline_design",
+    "max_strain",
+    "plan_digest",
+    "robust_cells",
+    "table_header",
+    "table_rows",
+]
 
 
 def max_strain(track: TrackResult, radius_cm: float, stiffness_nm2: float) -> float:
@@ -82,6 +92,16 @@ def without_times(summary: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def headline_design(summary: Mapping[str, Any]) -> str:
+    """The design a case is summed up by: the selected one, else the one tracking the
+    most branches (the smaller count on a tie)."""
+    rows = summary["by_count"]
+    best = max(rows, key=lambda n: (rows[n]["passed"], -int(n.split("/")[0])))
+    selected = summary["selected"]
+    chosen = summary.get("selected_design", None if selected is None else str(selected))
+    return str(chosen) if chosen is not None else str(best)
+
+
 def headline(summary: Mapping[str, Any]) -> tuple[float, int | None, float]:
     """(success share, selected count, largest strain) of a case.
 
@@ -91,19 +111,49 @@ def headline(summary: Mapping[str, Any]) -> tuple[float, int | None, float]:
     rows = summary["by_count"]
     best = max(rows, key=lambda n: (rows[n]["passed"], -int(n.split("/")[0])))
     share = rows[best]["passed"] / rows[best]["total"] if rows[best]["total"] else 0.0
-    selected = summary["selected"]
-    chosen = summary.get("selected_design", None if selected is None else str(selected))
-    strain = rows[chosen if chosen is not None else best]["max_strain"]
-    return share, selected, strain
+    strain = rows[headline_design(summary)]["max_strain"]
+    return share, summary["selected"], strain
 
 
 TABLE_HEADER = ("design", "vessel", "seed", "success", "selected", "largest strain")
+#: The columns a robustness study adds (:func:`robust_cells`).
+ROBUST_HEADER = ("robust open loop", "robust re-planned")
+
+
+def table_header(summaries: Mapping[str, Mapping[str, Any]]) -> tuple[str, ...]:
+    """The table's columns: the robust ones too when a case has them."""
+    robust = any("robust" in s for s in summaries.values())
+    return TABLE_HEADER + (ROBUST_HEADER if robust else ())
+
+
+def _robust_cell(reading: Mapping[str, Any] | None) -> str:
+    """``"0.94; worst 0.80 [0.71, 0.87]"``: the mean over the branches of the success
+    probability, and the least robust branch with its 95 % Wilson interval."""
+    if reading is None:
+        return "-"
+    branches = reading["branches"]
+    if not branches:
+        return f"{reading['p']:.2f}"
+    worst = min(branches.values(), key=lambda v: v["successes"])
+    p = worst["successes"] / worst["samples"] if worst["samples"] else 0.0
+    return f"{reading['p']:.2f}; worst {p:.2f} [{worst['low']:.2f}, {worst['high']:.2f}]"
+
+
+def robust_cells(summary: Mapping[str, Any]) -> list[str]:
+    """The robust columns of a case, for its headline design (empty without them)."""
+    robust = summary.get("robust")
+    if robust is None:
+        return ["-", "-"]
+    entry = robust["by_design"].get(headline_design(summary), {})
+    return [_robust_cell(entry.get("open_loop")), _robust_cell(entry.get("replanned"))]
 
 
 def table_rows(
     summaries: Mapping[str, Mapping[str, Any]], order: Sequence[str] | None = None
 ) -> list[list[str]]:
-    """One row per case: the design x vessel table (``order``: case keys, default sorted)."""
+    """One row per case: the design x vessel table (``order``: case keys, default sorted);
+    with the robust columns when a case has them (:func:`table_header`)."""
+    robust = len(table_header(summaries)) > len(TABLE_HEADER)
     rows = []
     for key in order if order is not None else sorted(summaries):
         if key not in summaries:
@@ -119,5 +169,6 @@ def table_rows(
                 "none" if selected is None else str(selected),
                 "n/a" if not math.isfinite(strain) else f"{100.0 * strain:.1f} %",
             ]
+            + (robust_cells(s) if robust else [])
         )
     return rows
