@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.special import ndtr, ndtri
 
 from catsim.cli import main
 from catsim.io.store import RunStore
@@ -218,11 +217,23 @@ def test_a_stiffness_spread_open_loop_agrees_with_a_direct_computation(tree, tmp
     nominal = select(scenario, optimizer=case.optimizer, seed=case.seed, workers=1)
     assert summary["plan_digest"] == plan_digest(nominal)
     assert scenario.tracking.moment_limit_Nm is None and scenario.tracking.strain_max is None
-    # The documented rule: u from stream (j, 0), z = Phi^-1(Phi(-3) + u (Phi(3) - Phi(-3))).
+
+    # The documented rule: u from stream (j, 0), z = Phi^-1(Phi(-3) + u (Phi(3) - Phi(-3))),
+    # Phi from the error function, its inverse by bisection (no code of catsim's).
+    def phi(x: float) -> float:
+        return 0.5 * math.erfc(-x / math.sqrt(2.0))
+
+    def phi_inv(q: float) -> float:
+        lo, hi = -10.0, 10.0
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if phi(mid) < q else (lo, mid)
+        return 0.5 * (lo + hi)
+
     moduli = []
     for j in range(samples):
         u = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(j, 0))).random()
-        z = ndtri(ndtr(-3.0) + u * (ndtr(3.0) - ndtr(-3.0)))
+        z = phi_inv(phi(-3.0) + u * (phi(3.0) - phi(-3.0)))
         moduli.append(scenario.catheter.youngs_modulus_pa * (1.0 + sd * z))
     r = scenario.catheter.radius_cm / 100.0
     total = 0

@@ -17,8 +17,9 @@ Keys (all optional; a spread of 0 leaves its quantity at the nominal value)::
 
 The sampling rule, exactly (so that a test can redraw it with NumPy alone). Every
 spread is the standard deviation of a normal truncated at +-3 sigma: a variate is
-``z = ndtri(Phi(-3) + u (Phi(3) - Phi(-3)))`` with ``u`` uniform in [0, 1) from
-``Generator.random`` (inverse CDF; ``Phi`` the standard normal CDF), so a relative
+``z = Phi^-1(Phi(-3) + u (Phi(3) - Phi(-3)))`` with ``u`` uniform in [0, 1) from
+``Generator.random`` (inverse CDF; ``Phi`` the standard normal CDF, here
+``statistics.NormalDist``), so a relative
 spread must be below 1/3 to keep every quantity positive. Sample ``j`` (0-based)
 draws from three streams ``default_rng(SeedSequence(seed, spawn_key=(j, c)))``:
 
@@ -199,10 +200,13 @@ def parse_uncertainty(file: Path, table: Any) -> Uncertainty:
 def truncated_normal(u: NDArray[np.float64]) -> NDArray[np.float64]:
     """Standard normal variates truncated at +-3 from uniforms ``u`` in [0, 1)
     (inverse CDF, see the module docstring)."""
-    from scipy.special import ndtr, ndtri
+    from statistics import NormalDist
 
-    lo, hi = ndtr(-TRUNCATION), ndtr(TRUNCATION)
-    return np.asarray(ndtri(lo + np.asarray(u, dtype=np.float64) * (hi - lo)), dtype=np.float64)
+    normal = NormalDist()
+    lo, hi = normal.cdf(-TRUNCATION), normal.cdf(TRUNCATION)
+    x = np.asarray(u, dtype=np.float64)
+    flat = [normal.inv_cdf(lo + float(v) * (hi - lo)) for v in x.reshape(-1)]
+    return np.array(flat, dtype=np.float64).reshape(x.shape)
 
 
 def _stream(spec: Uncertainty, sample: int, c: int) -> np.random.Generator:

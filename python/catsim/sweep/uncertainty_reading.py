@@ -50,10 +50,21 @@ def execute_open_loop(
 ) -> bool:
     """Whether ``track``'s plan, with the moment errors ``gain``/``offset`` ((T, n)
     each, default none), passes every step on ``tracker``'s catheter and centerline
-    (see the module docstring; ``tracker``'s targets are set to the plan's)."""
+    (see the module docstring; ``tracker``'s targets are set to the plan's).
+
+    Each step is one call of the core step evaluator with the step's body samples
+    (those of the tracked step: grid, or drawn from the step's seed), the numbers the
+    tracker's own check of a step computes.
+    """
     from catsim.planning.monotone import plan_actions
     from catsim.planning.records import strain_per_moment
-    from catsim.planning.step_problem import constraint_distances, moment_limit, thresholds
+    from catsim.planning.step_problem import (
+        body_samples,
+        constraint_distances,
+        moment_limit,
+        step_seed,
+        thresholds,
+    )
 
     if not track.success:
         return False
@@ -63,31 +74,36 @@ def execute_open_loop(
     tracker.targets = np.minimum(targets, tracker.centerline.length)
     tracker.target_points = tracker.path.point(tracker.access + tracker.targets)
     actions = plan_actions(track)[:, : tracker.motion.n_variables]
-    moments = np.array([s.moments for s in steps], dtype=np.float64).reshape(len(steps), n)
-    error = np.zeros_like(moments)
-    if gain is not None:
-        error = error + gain[: len(steps)] * moments
-    if offset is not None:
-        error = error + offset[: len(steps)]
+    if gain is not None or offset is not None:
+        moments = np.array([s.moments for s in steps], dtype=np.float64).reshape(len(steps), n)
+        error = np.zeros_like(moments)
+        if gain is not None:
+            error = error + gain[: len(steps)] * moments
+        if offset is not None:
+            error = error + offset[: len(steps)]
+        # The action that reaches M'_t from M'_{t-1}: dM_t + e_t - e_{t-1}.
+        actions[:, :n] += np.diff(error, axis=0, prepend=np.zeros((1, n)))
     settings = tracker.settings
     lumen = tracker.motion.lumen
     limits = thresholds(settings, lumen)
     cat = tracker.catheter
     limit = moment_limit(settings, strain_per_moment(cat.radius, cat.bending_stiffness))
+    scheme, count = settings.sample_scheme, int(settings.body_samples)
+    grid = scheme == "grid"
+    sigma = body_samples(scheme, count, cat.length, np.random.default_rng(0)) if grid else None
     state = tracker.initial_state()
-    before = np.zeros(n)
     for t in range(len(steps)):
-        x = actions[t].copy()
-        if gain is not None or offset is not None:
-            x[:n] += error[t] - before
-            before = error[t]
-        _, measure = tracker.problem(state)
-        full = measure(x[None, :])
-        if np.any(constraint_distances(full, settings, lumen)[0] > limits):
-            return False
+        x = actions[t]
         if np.any(np.abs(state.moments + x[:n]) > limit * (1.0 + MOMENT_RTOL)):
             return False
-        state = tracker.motion.apply(state, x, tracker.access + float(tracker.targets[t]))
+        if not grid:  # the step's own draw (catsim.planning.step_problem.step_problem)
+            rng = np.random.default_rng(step_seed(tracker.seed, n, t).spawn(2)[1])
+            sigma = body_samples(scheme, count, cat.length, rng)
+        target_arc = tracker.path_arc(t)
+        full = tracker.motion.evaluate(state, target_arc, sigma, x[None, :])
+        if np.any(constraint_distances(full, settings, lumen)[0] > limits):
+            return False
+        state = tracker.motion.apply(state, x, target_arc)
     return True
 
 
