@@ -8,7 +8,16 @@ all cases at once. Every finished unit is stored at once (kind ``"unit"``, key
 ``"case"``, :func:`catsim.sweep.summary.case_summary`). A case is a
 :class:`~catsim.planning.selection.SelectionRun`, exactly as ``select`` runs it
 (monotone stages, impassable branches, bending patterns); on a cluster stage k of
-every case runs at once, then stage k + 1. A resumed sweep skips the
+every case runs at once, then stage k + 1.
+
+With an ``[uncertainty]`` table (:mod:`catsim.sweep.uncertainty`) a case also has
+samples: open-loop ones (the nominal plans executed on a perturbed catheter and
+vessel, :mod:`catsim.sweep.uncertainty_reading`; cluster tasks, in blocks) and, with
+``replanned``, re-planned ones (each a selection of the perturbed scenario, its units
+stored as kind ``"replanned_unit"`` under ``"<case>/s<j>/<unit>"``, run on the cluster
+in batches). Each finished sample is stored (kinds ``"open_loop"`` and
+``"replanned"``, key ``"<case>/s<j>"``) before the case summary that counts them,
+so a resumed robustness sweep also computes only what is missing. A resumed sweep skips the
 cases with a summary and replays the stored units of the others, so it ends with the
 same numbers as an uninterrupted one.
 """
@@ -27,7 +36,10 @@ if TYPE_CHECKING:
     from catsim.scenario import Scenario
     from catsim.sweep.study import Case, Study
 
-__all__ = ["SweepOutcome", "WorkEstimate", "estimate", "run_sweep"]
+__all__ = ["SweepOutcome", "WorkEstimate", "estimate", "run_sweep", "sample_key"]
+
+#: Re-planned samples (whole selections) held and run at once, per cluster worker.
+REPLANNED_BATCH_PER_WORKER = 8
 
 
 @dataclass
@@ -155,39 +167,45 @@ class _Selection:
 
 class _CaseWork:
     """Everything a case still needs: its nominal selection, its re-planned samples
-    (not yet stored), then the open-loop samples; its summary when all are in."""
+    (those not yet stored, built when they run), the open-loop samples; its summary
+    when all are in."""
 
     def __init__(
         self, case: Case, study: Study, store: RunStore, stored: dict[str, Any], size: int
     ) -> None:
-        from catsim.sweep.uncertainty import perturbed_scenario
-
         self.case = case
         self.store = store
+        self.stored = stored
+        self.size = size
         self.spec = study.uncertainty
         self.nominal = _Selection(
             case, case.scenario, store, stored["unit"], "unit", case.key, size
         )
-        self.samples: dict[int, _Selection] = {}
-        self.replanned = dict(stored["replanned"]) if self.spec is not None else {}
-        self.open_loop = dict(stored["open_loop"]) if self.spec is not None else {}
-        if self.spec is not None and self.spec.replanned:
-            for j in range(self.spec.samples):
-                key = sample_key(case.key, j)
-                if key in self.replanned:
-                    continue
-                scenario = perturbed_scenario(self.spec, j, case.scenario)
-                self.samples[j] = _Selection(
-                    case, scenario, store, stored["replanned_unit"], "replanned_unit", key, size
-                )
+        self.computed = 0  # units of the finished re-planned samples
+        mine = [sample_key(case.key, j) for j in range(self.spec.samples if self.spec else 0)]
+        self.replanned = {k: stored["replanned"][k] for k in mine if k in stored["replanned"]}
+        self.open_loop = {k: stored["open_loop"][k] for k in mine if k in stored["open_loop"]}
 
-    @property
-    def selections(self) -> list[_Selection]:
-        return [self.nominal, *self.samples.values()]
+    def replan_todo(self) -> list[int]:
+        """The re-planned samples not yet stored."""
+        if self.spec is None or not self.spec.replanned:
+            return []
+        keys = [sample_key(self.case.key, j) for j in range(self.spec.samples)]
+        return [j for j, k in enumerate(keys) if k not in self.replanned]
 
-    def sample_done(self, j: int) -> None:
+    def sample(self, j: int) -> _Selection:
+        """The selection of re-planned sample ``j`` (its perturbed scenario)."""
+        from catsim.sweep.uncertainty import perturbed_scenario
+
+        assert self.spec is not None
+        key = sample_key(self.case.key, j)
+        scenario = perturbed_scenario(self.spec, j, self.case.scenario)
+        units = self.stored["replanned_unit"]
+        return _Selection(self.case, scenario, self.store, units, "replanned_unit", key, self.size)
+
+    def sample_done(self, j: int, selection: _Selection) -> None:
         """Store a finished re-planned sample: success per design and branch, and its digest."""
-        result = self.samples[j].run.finish()
+        result = selection.run.finish()
         ids = result.branch_ids
         record = {
             "success": {str(d): [result.tracks[d][b].success for b in ids] for d in result.designs},
@@ -196,6 +214,7 @@ class _CaseWork:
         key = sample_key(self.case.key, j)
         self.store.put("replanned", key, record)
         self.replanned[key] = record
+        self.computed += selection.computed
 
     def open_loop_todo(self) -> list[int]:
         if self.spec is None:
@@ -369,25 +388,29 @@ def run_sweep(
                 works.append(work)
                 _drive([work.nominal], None)
                 _run_open_loop([work], None)
-                for j in sorted(work.samples):
-                    _drive([work.samples[j]], None)
-                    work.sample_done(j)
+                for j in work.replan_todo():
+                    work.sample_done(j, _drive([work.sample(j)], None)[0])
                 done(work)
         else:
             size = cluster_size(client)
             works = [_CaseWork(c, study, store, stored, size) for c in todo]
-            _drive([s for w in works for s in w.selections], client)
-            for w in works:
-                for j in w.samples:
-                    w.sample_done(j)
+            _drive([w.nominal for w in works], client)
             _run_open_loop(works, client)
+            # Re-planned samples in batches: a bounded number of selections in memory.
+            pending = [(w, j) for w in works for j in w.replan_todo()]
+            batch = max(1, REPLANNED_BATCH_PER_WORKER * size)
+            for i in range(0, len(pending), batch):
+                chunk = pending[i : i + batch]
+                selections = _drive([w.sample(j) for w, j in chunk], client)
+                for (w, j), sel in zip(chunk, selections, strict=True):
+                    w.sample_done(j, sel)
             for w in works:
                 done(w)
     except KeyboardInterrupt as exc:
         outcome.stopped_by = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
     except WorkerLostError as exc:
         outcome.stopped_by = str(exc)
-    outcome.computed_units = sum(s.computed for w in works for s in w.selections)
+    outcome.computed_units = sum(w.nominal.computed + w.computed for w in works)
     outcome.wall_time_s = time.perf_counter() - started
     outcome.complete = all(c.key in outcome.summaries for c in study.cases)
     return outcome
