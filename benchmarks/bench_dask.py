@@ -5,13 +5,17 @@ Usage::
     python benchmarks/bench_dask.py                  # tree_b: pool vs LocalCluster, 2 workers
     python benchmarks/bench_dask.py --tree tree_a --reps 1
     python benchmarks/bench_dask.py --sweep          # also 24 designs on tree_a + the aorta
+    python benchmarks/bench_dask.py --skip-select --robust 4   # a robustness study
 
 The select runs use the same settings and the same number of worker processes (one
 per core by default); the LocalCluster is started once before its runs (its start-up
 is reported on its own line). Runs alternate (pool, Dask, pool, Dask, ...) and the
 median wall time of each is reported, with the units of work per second. Both must
 give the same plans (checked). The sweep runs ``catsim sweep`` on a LocalCluster and
-reports its wall time, units and units per second.
+reports its wall time, units and units per second. ``--robust SAMPLES`` times the
+open-loop reading per sample in one process, then runs a robustness study (tree_a, 2
+and 3 actuators, every sample re-planned) serially and on a LocalCluster, checks
+that both give the same summary and reports both wall times.
 """
 
 from __future__ import annotations
@@ -135,6 +139,76 @@ def bench_sweep(workers: int) -> None:
         )
 
 
+ROBUST_STUDY = """\
+name = "robust"
+[vessels]
+builtin = ["tree_a"]
+[[designs.list]]
+name = "n23"
+actuator_counts = [2, 3]
+[uncertainty]
+modulus_rel_sd = 0.05
+centerline_amplitude_cm = 0.01
+centerline_correlation_cm = 2.0
+samples = {samples}
+seed = 0
+"""
+
+
+def bench_robust(workers: int, samples: int) -> None:
+    """Open-loop throughput, and a robustness sweep serial against a LocalCluster."""
+    import json
+    import sqlite3
+
+    from catsim.cli import main
+    from catsim.sweep.summary import without_times
+    from catsim.sweep.uncertainty import Uncertainty
+    from catsim.sweep.uncertainty_reading import open_loop_sample
+
+    print(f"## robustness: tree_a, 2 and 3 actuators, {samples} samples")
+    scenario = load_scenario("tree_a")
+    result = select(scenario, actuator_counts=(2, 3), workers=1)
+    tracks = {d: result.tracks[d] for d in result.designs}
+    spec = Uncertainty(
+        modulus_rel_sd=0.05,
+        centerline_amplitude_cm=0.01,
+        centerline_correlation_cm=2.0,
+        samples=samples,
+    )
+    open_loop_sample(spec, 0, scenario, tracks)  # imports, first-use costs
+    nominal = Uncertainty(samples=samples)
+    plans = sum(t.success for d in tracks for t in tracks[d].values())
+    steps = sum(len(t.steps) for d in tracks for t in tracks[d].values() if t.success)
+    for name, s in (("no spread (every step evaluated)", nominal), ("the study's spreads", spec)):
+        started = time.perf_counter()
+        for j in range(samples):
+            open_loop_sample(s, j, scenario, tracks)
+        wall = (time.perf_counter() - started) / samples
+        print(
+            f"open loop, {name}: {wall:.3f} s per sample ({plans} plans, {steps} steps when "
+            f"all pass: {steps / wall:,.0f} steps/s), one process"
+        )
+    walls, found = {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        study = Path(tmp) / "robust.toml"
+        study.write_text(ROBUST_STUDY.format(samples=samples), encoding="utf-8")
+        for label, n in (("serial (--workers 1)", 1), (f"LocalCluster of {workers}", workers)):
+            out = f"{tmp}/{n}"
+            started = time.perf_counter()
+            status = main(["sweep", str(study), "--workers", str(n), "--out", out, "--quiet"])
+            walls[label] = time.perf_counter() - started
+            with sqlite3.connect(f"{out}/results.sqlite") as db:
+                (value,) = db.execute("SELECT value FROM units WHERE kind = 'case'").fetchone()
+                kinds = dict(db.execute("SELECT kind, count(*) FROM units GROUP BY kind"))
+            found[label] = without_times(json.loads(value))
+            print(f"sweep {label}: exit {status}, wall {walls[label]:.1f} s, stored {kinds}")
+    first, second = found.values()
+    print(f"serial and LocalCluster summaries identical: {'yes' if first == second else 'NO'}")
+    serial, cluster = walls.values()
+    print(f"LocalCluster / serial wall: {cluster / serial:.2f}")
+    print("robust_success:", json.dumps(first["robust_success"]))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
@@ -144,6 +218,9 @@ def main() -> None:
     parser.add_argument("--reps", type=int, default=2)
     parser.add_argument("--sweep", action="store_true", help="also the 24-design sweep")
     parser.add_argument("--skip-select", action="store_true")
+    parser.add_argument(
+        "--robust", type=int, metavar="SAMPLES", help="also a robustness study (tree_a)"
+    )
     args = parser.parse_args()
     if args.reps < 1 or args.workers < 1:
         parser.error("--reps and --workers must be >= 1")
@@ -152,6 +229,8 @@ def main() -> None:
         bench_select(args.tree, args.workers, args.reps)
     if args.sweep:
         bench_sweep(args.workers)
+    if args.robust:
+        bench_robust(args.workers, args.robust)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,11 @@ README, 'Design studies'. Each (design, vessel, seed) is a selection; its branch
 groups are the tasks, run on a Dask LocalCluster of one worker process per core,
 on an existing cluster (--scheduler), or in this process (--workers 1). Every
 finished task is stored at once in DIR/results.sqlite: a sweep killed at any
-moment continues with --resume DIR and ends with the same results.
+moment continues with --resume DIR and ends with the same results. An
+[uncertainty] table adds samples of a perturbed catheter and vessel: the nominal
+plans executed open loop on each and (replanned = true) each tracked again; the
+table gains the success probabilities with 95 % Wilson intervals (README,
+'Robustness under uncertainty').
 
 examples:
   catsim sweep study.toml --dry-run                 count the tasks and the work

@@ -5,8 +5,10 @@ them (in this process, or on a Dask cluster through
 :mod:`catsim.planning.dask_runner`) streaming every finished unit into one durable
 store; :mod:`.summary` is the record of a finished case and the design x vessel
 table; :mod:`.folder` reads a sweep folder back and writes its views (table and
-:mod:`.figures`). Robustness under uncertainty and design optimisation are not
-implemented yet: an ``[uncertainty]`` table is refused with a clear error.
+:mod:`.figures`). Robustness under uncertainty: :mod:`.uncertainty` (the
+``[uncertainty]`` table, the sampling rule, a sample's perturbed catheter and vessel,
+the Wilson interval) and :mod:`.uncertainty_reading` (the open-loop and re-planned
+readings). Design optimisation is not implemented yet (``catsim design`` says so).
 """
 
 from __future__ import annotations
