@@ -289,7 +289,7 @@ def _run_open_loop(works: list[_CaseWork], client: Any) -> None:
             fut = client.submit(_open_loop_task, payload, pure=False, retries=1)
             owner[fut.key] = (w, js)
             futures.append(fut)
-    for fut in as_completed(futures):
+    for fut in as_completed(futures, loop=client.loop):
         if fut.status == "error":
             exc = fut.exception()
             if isinstance(exc, KilledWorker):
