@@ -141,14 +141,13 @@ class _Selection:
         prefix: str,
         n_workers: int,
     ) -> None:
+        """``stored``: this selection's stored units, by unit key (without ``prefix``)."""
         from catsim.io.run_units import decode_outcome, encode_outcome
         from catsim.planning.selection import SelectionRun
 
         self.case = case
         head = prefix + "/"
-        finished = {
-            k.removeprefix(head): decode_outcome(v) for k, v in stored.items() if k.startswith(head)
-        }
+        finished = {k: decode_outcome(v) for k, v in stored.items()}
         self.computed = 0
 
         def on_unit(out: Any) -> None:
@@ -175,12 +174,17 @@ class _CaseWork:
     ) -> None:
         self.case = case
         self.store = store
-        self.stored = stored
         self.size = size
         self.spec = study.uncertainty
-        self.nominal = _Selection(
-            case, case.scenario, store, stored["unit"], "unit", case.key, size
-        )
+        head = case.key + "/"
+        units = {k[len(head) :]: v for k, v in stored["unit"].items() if k.startswith(head)}
+        self.nominal = _Selection(case, case.scenario, store, units, "unit", case.key, size)
+        # Stored units of the re-planned samples, by sample: "<case>/s<j>/<unit>".
+        self.sample_units: dict[int, dict[str, Any]] = {}
+        for k, v in stored["replanned_unit"].items():
+            if k.startswith(head + "s"):
+                j, _, unit = k[len(head) + 1 :].partition("/")
+                self.sample_units.setdefault(int(j), {})[unit] = v
         self.computed = 0  # units of the finished re-planned samples
         mine = [sample_key(case.key, j) for j in range(self.spec.samples if self.spec else 0)]
         self.replanned = {k: stored["replanned"][k] for k in mine if k in stored["replanned"]}
@@ -200,7 +204,7 @@ class _CaseWork:
         assert self.spec is not None
         key = sample_key(self.case.key, j)
         scenario = perturbed_scenario(self.spec, j, self.case.scenario)
-        units = self.stored["replanned_unit"]
+        units = self.sample_units.pop(j, {})
         return _Selection(self.case, scenario, self.store, units, "replanned_unit", key, self.size)
 
     def sample_done(self, j: int, selection: _Selection) -> None:
