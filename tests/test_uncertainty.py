@@ -293,3 +293,63 @@ def test_every_spread_is_reproducible_serial_equals_local_cluster_and_resumes(
         assert 0 < outcome.computed_units
     resumed = read_sweep(folder).summaries[key]
     assert without_times(resumed) == without_times(serial[key])
+
+
+# ------------------------------------------------------------------ the draws
+
+
+def test_a_sample_moves_the_vessel_by_the_documented_field_and_shared_prefixes_alike(
+    tree,
+) -> None:
+    from catsim.scenario import load_scenario
+    from catsim.sweep.uncertainty import Uncertainty, perturbed_scenario
+
+    scenario = load_scenario(tree)
+    spec = Uncertainty(centerline_amplitude_cm=0.2, centerline_correlation_cm=1.5, seed=9)
+    moved = perturbed_scenario(spec, 4, scenario)
+    assert moved.catheter == scenario.catheter
+    # The field, redrawn from the rule: stream (4, 2); W, b, V in this order; F = 64.
+    g = np.random.default_rng(np.random.SeedSequence(9, spawn_key=(4, 2)))
+    w = g.standard_normal((64, 2)) / 1.5
+    b = g.uniform(0.0, 2.0 * math.pi, 64)
+    v = g.standard_normal((64, 2))
+
+    def f(x: np.ndarray) -> np.ndarray:
+        return math.sqrt(2.0 / 64) * np.cos(x @ w.T + b) @ v
+
+    x0 = scenario.vessel.branches[0].points[0]
+    for before, after in zip(scenario.vessel.branches, moved.vessel.branches, strict=True):
+        expected = before.points + 0.2 * (f(before.points) - f(x0[None, :]))
+        assert np.allclose(after.points, expected, rtol=0, atol=1e-12)
+        assert np.array_equal(after.points[0], before.points[0])  # the insertion point stays
+        assert np.max(np.abs(after.points - before.points)) > 1e-3  # and the rest moves
+    # Branches that share vertices share them bitwise after the move (shared prefixes).
+    a, c = (b.points for b in scenario.vessel.branches[:2])
+    common = int(np.flatnonzero(np.any(a[: len(c)] != c[: len(a)], axis=1))[0])
+    assert common >= 2  # the root segment and more
+    a2, c2 = (b.points for b in moved.vessel.branches[:2])
+    assert np.array_equal(a2[:common], c2[:common])
+
+
+def test_a_sample_catheter_follows_the_rule_and_keeps_its_length(tree) -> None:
+    from statistics import NormalDist
+
+    from catsim.scenario import load_scenario
+    from catsim.sweep.uncertainty import Uncertainty, perturbed_scenario
+
+    scenario = load_scenario(tree)
+    spec = Uncertainty(modulus_rel_sd=0.1, radius_rel_sd=0.05, section_length_rel_sd=0.2, seed=3)
+    cat = perturbed_scenario(spec, 1, scenario).catheter
+    u = np.random.default_rng(np.random.SeedSequence(3, spawn_key=(1, 0))).random(66)
+    nd = NormalDist()
+    z = [nd.inv_cdf(nd.cdf(-3) + x * (nd.cdf(3) - nd.cdf(-3))) for x in u[:4]]
+    nominal = scenario.catheter
+    assert cat.youngs_modulus_pa == pytest.approx(nominal.youngs_modulus_pa * (1 + 0.1 * z[0]))
+    assert cat.radius_cm == pytest.approx(nominal.radius_cm * (1 + 0.05 * z[1]))
+    # Two sections of 1 cm each moved by 20 % sd, then scaled to the 2 cm length.
+    raw = [1.0 * (1 + 0.2 * z[2]), 1.0 * (1 + 0.2 * z[3])]
+    assert cat.sections_for(2) == pytest.approx(tuple(2.0 * r / sum(raw) for r in raw))
+    assert cat.sections_for(1) == pytest.approx((2.0,))
+    assert cat.length_cm == nominal.length_cm
+    # Zero spreads leave the scenario itself.
+    assert perturbed_scenario(Uncertainty(), 1, scenario) is scenario

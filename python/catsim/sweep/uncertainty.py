@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -65,6 +65,7 @@ __all__ = [
     "KEYS",
     "MAX_SAMPLES",
     "Uncertainty",
+    "feature_field",
     "moment_errors",
     "parse_uncertainty",
     "perturbed_scenario",
@@ -239,9 +240,11 @@ def _perturbed_catheter(spec: Uncertainty, sample: int, catheter: Any) -> Any:
     return dataclasses.replace(catheter, **changes)
 
 
-def displacement_field(spec: Uncertainty, sample: int, dim: int, origin: NDArray[np.float64]):  # type: ignore[no-untyped-def]
-    """The centerline displacement of sample ``sample``: a function of (N, dim)
-    points (cm) returning their (N, dim) displacements (module docstring)."""
+def feature_field(
+    spec: Uncertainty, sample: int, dim: int
+) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+    """The random-feature field ``f`` of sample ``sample`` (module docstring): a
+    function of (N, dim) points (cm) returning (N, dim) values of variance about 1."""
     g = _stream(spec, sample, 2)
     ell = spec.centerline_correlation_cm
     w = g.standard_normal((FEATURES, dim)) / ell
@@ -250,14 +253,9 @@ def displacement_field(spec: Uncertainty, sample: int, dim: int, origin: NDArray
     scale = math.sqrt(2.0 / FEATURES)
 
     def f(x: NDArray[np.float64]) -> NDArray[np.float64]:
-        return scale * (np.cos(x @ w.T + b) @ v)
+        return scale * (np.cos(np.asarray(x, dtype=np.float64) @ w.T + b) @ v)
 
-    at_origin = f(np.asarray(origin, dtype=np.float64)[None, :])
-
-    def u(x: NDArray[np.float64]) -> NDArray[np.float64]:
-        return spec.centerline_amplitude_cm * (f(np.asarray(x, dtype=np.float64)) - at_origin)
-
-    return u
+    return f
 
 
 def _perturbed_vessel(spec: Uncertainty, sample: int, vessel: Any) -> Any:
@@ -266,11 +264,18 @@ def _perturbed_vessel(spec: Uncertainty, sample: int, vessel: Any) -> Any:
     from catsim.vessels.tree import Branch, TreeSegment, Vessel
 
     origin = vessel.branches[0].points[0]
-    u = displacement_field(spec, sample, origin.size, origin)
-    # Every distinct vertex moved once: equal vertices stay bitwise equal (shared prefixes).
-    every = np.vstack([b.points for b in vessel.branches] + [s.points for s in vessel.segments])
+    f = feature_field(spec, sample, origin.size)
+    # Every distinct vertex moved once, in one batch with the insertion point: equal
+    # vertices stay bitwise equal (shared prefixes) and the insertion point stays put.
+    every = np.vstack(
+        [origin[None, :]]
+        + [b.points for b in vessel.branches]
+        + [s.points for s in vessel.segments]
+    )
     unique, inverse = np.unique(every, axis=0, return_inverse=True)
-    moved = (unique + u(unique))[np.asarray(inverse).reshape(-1)]
+    values = f(unique)
+    shift = spec.centerline_amplitude_cm * (values - values[np.asarray(inverse).reshape(-1)[0]])
+    moved = (unique + shift)[np.asarray(inverse).reshape(-1)][1:]
     out, k = [], 0
     for b in vessel.branches:
         out.append(Branch(b.id, moved[k : k + len(b.points)], b.radius_cm))
