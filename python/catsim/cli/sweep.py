@@ -112,6 +112,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             f"({len(study.designs)} designs x {len(study.vessels)} vessels"
             + (f" x {len(study.seeds)} seeds" if study.seeds else "")
             + ")"
+            + _robust_note(study)
             + (f"; resuming {out}" if rf.resumed else ""),
         )
 
@@ -140,6 +141,14 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         f"wall time {outcome.wall_time_s:.1f} s)",
     )
     return EXIT_OK
+
+
+def _robust_note(study: Any) -> str:
+    spec = study.uncertainty
+    if spec is None:
+        return ""
+    readings = "open loop and re-planned" if spec.replanned else "open loop"
+    return f"; {spec.samples} uncertainty samples per case ({readings})"
 
 
 def _folder(args: argparse.Namespace, name: str) -> Path:
