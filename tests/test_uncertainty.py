@@ -353,3 +353,57 @@ def test_a_sample_catheter_follows_the_rule_and_keeps_its_length(tree) -> None:
     assert cat.length_cm == nominal.length_cm
     # Zero spreads leave the scenario itself.
     assert perturbed_scenario(Uncertainty(), 1, scenario) is scenario
+
+
+@pytest.mark.slow
+def test_a_robustness_sweep_sigkilled_mid_sample_resumes_to_the_same_summary(
+    tree, tmp_path, capsys
+) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import catsim
+
+    study = write(tmp_path, f'[vessels]\nscenarios = ["{tree}"]\n{SPREAD}')
+    (serial,) = sweep(study, tmp_path / "serial", "--workers", "1").values()
+    out = tmp_path / "killed"
+    env = dict(os.environ)
+    source = str(Path(catsim.__file__).resolve().parents[1])
+    env["PYTHONPATH"] = os.pathsep.join([source, *filter(None, [env.get("PYTHONPATH")])])
+    command = [sys.executable, "-m", "catsim", "sweep", str(study), "--workers", "1"]
+    proc = subprocess.Popen(
+        [*command, "--out", str(out), "--quiet"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+    def replanned_units() -> int:
+        try:
+            with sqlite3.connect(out / "results.sqlite", timeout=0.1) as db:
+                return db.execute(
+                    "SELECT count(*) FROM units WHERE kind = 'replanned_unit'"
+                ).fetchone()[0]
+        except sqlite3.Error:
+            return 0
+
+    try:
+        deadline = time.monotonic() + 300
+        while replanned_units() < 2 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    with RunStore.open(out) as store:
+        assert store.units("case") == {}  # killed mid-case, inside a re-planned sample
+        assert len(store.units("open_loop")) == 3  # the open loop runs before re-planning
+    capsys.readouterr()
+    assert main(["sweep", str(study), "--resume", str(out), "--workers", "1", "--quiet"]) == 0
+    (resumed,) = read_sweep(out).summaries.values()
+    assert without_times(resumed) == without_times(serial)
