@@ -17,7 +17,10 @@ vessel, :mod:`catsim.sweep.uncertainty_reading`; cluster tasks, in blocks) and, 
 stored as kind ``"replanned_unit"`` under ``"<case>/s<j>/<unit>"``, run on the cluster
 in batches). Each finished sample is stored (kinds ``"open_loop"`` and
 ``"replanned"``, key ``"<case>/s<j>"``) before the case summary that counts them,
-so a resumed robustness sweep also computes only what is missing. A resumed sweep skips the
+so a resumed robustness sweep also computes only what is missing.
+
+(A little over 400 lines: the work estimate, a case's selections and samples, and the
+two drivers (serial and cluster) belong together, as what a sweep runs.) A resumed sweep skips the
 cases with a summary and replays the stored units of the others, so it ends with the
 same numbers as an uninterrupted one.
 """
