@@ -166,6 +166,14 @@ def test_zero_spreads_give_the_nominal_result_exactly(tree, tmp_path, capsys) ->
     ]
     assert [c.strip() for c in row.split(" | ")[-2:]] == ["1.00; worst 1.00 [0.44, 1.00]"] * 2
     assert wilson_interval(3, 3) == pytest.approx((0.438503, 1.0), abs=1e-6)
+    # robust.csv: one row per (count, branch, reading), 2 counts x 4 branches x 2 readings.
+    import csv
+
+    with (tmp_path / "out" / "robust.csv").open(newline="", encoding="utf-8") as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == 16
+    row = next(r for r in table if r["count"] == "2" and r["reading"] == "replanned")
+    assert (row["successes"], row["samples"], row["probability"]) == ("3", "3", "1.0")
 
 
 # ------------------------------------------------------------------ a stiffness spread

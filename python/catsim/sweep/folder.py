@@ -2,8 +2,8 @@
 
 The store is the record: its header is the study (every case's scenario and
 optimiser), its units the finished branch groups, its ``case`` entries the case
-summaries. ``sweep.csv`` and ``figures/`` are views, rebuilt from it
-(:func:`write_views`, which ``catsim report`` calls too).
+summaries. ``sweep.csv``, ``robust.csv`` (robustness studies) and ``figures/`` are
+views, rebuilt from it (:func:`write_views`, which ``catsim report`` calls too).
 """
 
 from __future__ import annotations
@@ -13,11 +13,13 @@ from pathlib import Path
 from typing import Any
 
 from catsim.io.store import STORE_FILE, RunStore, StoreError
-from catsim.sweep.summary import table_header, table_rows
+from catsim.sweep.summary import ROBUST_ROWS_HEADER, robust_rows, table_header, table_rows
 
 __all__ = ["TABLE_FILE", "SweepRecord", "is_sweep_folder", "read_sweep", "write_views"]
 
 TABLE_FILE = "sweep.csv"
+#: Per branch of a robustness study: successes, probability, Wilson interval.
+ROBUST_FILE = "robust.csv"
 FIGURES_DIR = "figures"
 
 
@@ -87,6 +89,14 @@ def write_views(record: SweepRecord) -> list[Path]:
         writer.writerow(record.columns)
         writer.writerows(record.rows())
     written = [table]
+    robust = robust_rows(record.summaries, record.order)
+    if robust:  # a robustness study: per branch, the success probability and interval
+        path = record.folder / ROBUST_FILE
+        with path.open("w", newline="", encoding="utf-8") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(ROBUST_ROWS_HEADER)
+            writer.writerows(robust)
+        written.append(path)
     if record.summaries:
         written += make_sweep_figures(
             record.summaries, record.designs, record.vessels, record.folder / FIGURES_DIR

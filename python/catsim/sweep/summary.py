@@ -22,12 +22,14 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ROBUST_HEADER",
+    "ROBUST_ROWS_HEADER",
     "TABLE_HEADER",
     "case_summary",
     "headline_design",
     "max_strain",
     "plan_digest",
     "robust_cells",
+    "robust_rows",
     "table_header",
     "table_rows",
 ]
@@ -171,4 +173,40 @@ def table_rows(
             ]
             + (robust_cells(s) if robust else [])
         )
+    return rows
+
+
+ROBUST_ROWS_HEADER = (
+    "design",
+    "vessel",
+    "seed",
+    "count",
+    "branch",
+    "reading",
+    "successes",
+    "samples",
+    "probability",
+    "wilson_low",
+    "wilson_high",
+)
+
+
+def robust_rows(
+    summaries: Mapping[str, Mapping[str, Any]], order: Sequence[str] | None = None
+) -> list[list[Any]]:
+    """One row per (case, design count, branch, reading) of a robustness study: the
+    successes over the samples, their share and its 95 % Wilson interval."""
+    rows: list[list[Any]] = []
+    for key in order if order is not None else sorted(summaries):
+        s = summaries.get(key)
+        if s is None or "robust" not in s:
+            continue
+        for design, entry in s["robust"]["by_design"].items():
+            for reading in ("open_loop", "replanned"):
+                if reading not in entry:
+                    continue
+                for branch, v in entry[reading]["branches"].items():
+                    p = v["successes"] / v["samples"] if v["samples"] else 0.0
+                    case = [s["design"], s["vessel"], s["seed"], design, branch, reading]
+                    rows.append([*case, v["successes"], v["samples"], p, v["low"], v["high"]])
     return rows
