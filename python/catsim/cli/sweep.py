@@ -22,7 +22,11 @@ README, 'Design studies'. Each (design, vessel, seed) is a selection; its branch
 groups are the tasks, run on a Dask LocalCluster of one worker process per core,
 on an existing cluster (--scheduler), or in this process (--workers 1). Every
 finished task is stored at once in DIR/results.sqlite: a sweep killed at any
-moment continues with --resume DIR and ends with the same results.
+moment continues with --resume DIR and ends with the same results. An
+[uncertainty] table adds samples of a perturbed catheter and vessel: the nominal
+plans executed open loop on each and (replanned = true) each tracked again; the
+table gains the success probabilities with 95 % Wilson intervals (README,
+'Robustness under uncertainty').
 
 examples:
   catsim sweep study.toml --dry-run                 count the tasks and the work
@@ -108,6 +112,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             f"({len(study.designs)} designs x {len(study.vessels)} vessels"
             + (f" x {len(study.seeds)} seeds" if study.seeds else "")
             + ")"
+            + _robust_note(study)
             + (f"; resuming {out}" if rf.resumed else ""),
         )
 
@@ -119,7 +124,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         record = read_sweep(out)
         write_views(record)
     render.print_table(
-        list(_header()),
+        list(record.columns),
         record.rows(),
         title=f"{study.name}: design x vessel",
         left=(0, 1),
@@ -138,10 +143,12 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return EXIT_OK
 
 
-def _header() -> tuple[str, ...]:
-    from catsim.sweep.summary import TABLE_HEADER
-
-    return TABLE_HEADER
+def _robust_note(study: Any) -> str:
+    spec = study.uncertainty
+    if spec is None:
+        return ""
+    readings = "open loop and re-planned" if spec.replanned else "open loop"
+    return f"; {spec.samples} uncertainty samples per case ({readings})"
 
 
 def _folder(args: argparse.Namespace, name: str) -> Path:
@@ -201,6 +208,18 @@ def _dry_run(study: Any) -> int:
         f"work: {work.trajectories} trajectories, at most {work.max_steps} step problems "
         "(each branch tracked alone to its end; shared prefixes are solved once)"
     )
+    if work.samples:
+        replanned = (
+            f"{work.replanned} re-planned selections ({work.replanned_roots} root tasks, at most "
+            f"{work.samples * work.max_units} branch-group tasks, "
+            f"{work.samples * work.max_steps} step problems)"
+            if work.replanned
+            else "no re-planning (replanned = false)"
+        )
+        print(
+            f"robustness: {work.samples} samples per case: {work.open_loop} open-loop plan "
+            f"executions (evaluation only), {replanned}"
+        )
     return EXIT_OK
 
 
@@ -211,7 +230,7 @@ def report_sweep(args: argparse.Namespace) -> int:
     record = read_sweep(args.folder)
     written = write_views(record)
     render.print_table(
-        list(_header()),
+        list(record.columns),
         record.rows(),
         title=f"{record.header.get('name', 'sweep')}: design x vessel",
         left=(0, 1),
