@@ -415,3 +415,31 @@ def test_results_json_round_trip_is_exact(live: tuple[SelectionResult, Path]) ->
     # Read and written again, results.json is the same JSON (the format is unchanged).
     raw = json.loads((live[1] / "results.json").read_text(encoding="utf-8"))
     assert load_results(live[1]).to_dict() == raw
+
+
+def test_track_dict_is_the_strict_json_of_the_dataclass(live: tuple[SelectionResult, Path]) -> None:
+    """The one-pass conversion gives what ``strict_json(dataclasses.asdict(...))`` gives
+    (the reference form, written here from the standard library), for every live track
+    and a failure with an impassable part."""
+    import dataclasses
+
+    from catsim.planning.records import Impassable
+
+    result, _ = live
+    failed = TrackResult("b", 1, 3)
+    failed.add(StepFailure.from_impassable(Impassable(7.8, 10.0, 10.0, 0.05, 0.15)))
+    tracks = [t for by in result.tracks.values() for t in by.values()] + [failed]
+    for track in tracks:
+        got = track_to_dict(track)
+        ref = strict_json(dataclasses.asdict(track))
+        # Keys left out on purpose (3D-only fields of planar records, lumen fields of
+        # other runs, a planar design's pattern) are absent; every key written agrees.
+        for key, value in ref.items():
+            if key == "steps":
+                for g, r in zip(got["steps"], value, strict=True):
+                    assert g == {k: v for k, v in r.items() if k in g}
+            elif isinstance(value, dict):
+                assert got[key] == {k: v for k, v in value.items() if k in got[key]}, key
+                assert all(value[k] is None for k in value if k not in got[key]), key
+            elif key in got:
+                assert got[key] == value, key

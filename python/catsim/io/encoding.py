@@ -177,6 +177,22 @@ def _only_3d(cls: type) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(cls) if f.metadata.get("only_3d"))
 
 
+def _json_fields(value: Any) -> Any:
+    """:func:`strict_json` of a value that may hold dataclasses, in one pass.
+
+    The same result as ``strict_json(dataclasses.asdict(value))`` without the deep
+    copy that ``asdict`` makes first (a results file converts every step of every
+    plan: the copy was most of the time of saving a selection).
+    """
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _json_fields(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (list, tuple)):
+        return [_json_fields(v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): _json_fields(v) for k, v in value.items()}
+    return strict_json(value)
+
+
 def record_to_dict(record: Any) -> dict[str, Any]:
     """A record dataclass as a JSON-ready dict with its field names.
 
@@ -184,7 +200,7 @@ def record_to_dict(record: Any) -> dict[str, Any]:
     ``is_3d`` that is False), and fields marked ``only_lumen`` when they are None
     (a run without the lumen clearance).
     """
-    out = strict_json(dataclasses.asdict(record))
+    out = _json_fields(record)
     if not getattr(record, "is_3d", True):
         for name in _only_3d(type(record)):
             out.pop(name, None)
@@ -242,8 +258,14 @@ def track_to_dict(
         "max_moment_Nm": track.max_moment_Nm,
         "max_strain": track.max_moment_Nm * strain_per_moment,
     }
-    fields = strict_json(dataclasses.asdict(track))
-    fields["steps"] = [record_to_dict(s) for s in track.steps]
+    fields = {
+        f.name: (
+            [record_to_dict(s) for s in track.steps]
+            if f.name == "steps"
+            else _json_fields(getattr(track, f.name))
+        )
+        for f in dataclasses.fields(track)
+    }
     if track.pattern == "planar" and not any(track.bending_directions_deg):
         del fields["pattern"], fields["bending_directions_deg"]
     if track.clearance == "fixed":  # files of runs without the lumen clearance stay as they were
@@ -252,7 +274,7 @@ def track_to_dict(
         for key in ("wall_excess", "impassable"):
             if fields["failure"][key] is None:
                 del fields["failure"][key]
-    return strict_json({**fields, **derived})
+    return {**fields, **strict_json(derived)}
 
 
 def track_from_dict(data: Mapping[str, Any]) -> TrackResult:
