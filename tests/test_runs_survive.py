@@ -290,7 +290,10 @@ def test_a_worker_killed_mid_run_is_retried_and_nothing_is_lost(tmp_path, uninte
 
 
 def test_track_killed_then_resumed_gives_the_uninterrupted_plan(tmp_path) -> None:
+    # ga, not the default slsqp: its ~0.3 s plan outlasts the 0.1 s before the kill
+    # (slsqp tracks these 18 steps in a few hundredths of a second).
     args = ["track", "--scenario", "scenario_1", "--actuators", "2", "--quiet"]
+    args += ["--optimizer", "ga"]
     whole = tmp_path / "whole"
     code, err = run_cli(*args, "--out", str(whole))
     assert code == 0, err
@@ -329,7 +332,9 @@ def test_ten_kill_9_moments_on_tree_b_each_resumed_equal_one_uninterrupted_run(t
     killed = 0
     for i in range(10):
         out = tmp_path / f"run{i}"
-        moment = rng.uniform(0.05, 0.9) * whole_s
+        # Within the first half: whole_s counts the start-up too, and a loaded machine
+        # makes one run slower than the next.
+        moment = rng.uniform(0.05, 0.5) * whole_s
         code, workers = kill_at([*args, "--out", str(out)], moment, folder=out)
         killed += code == -signal.SIGKILL
         deadline = time.monotonic() + 5
