@@ -599,3 +599,23 @@ def test_cli_import_is_light() -> None:
         check=True,
     )
     assert proc.stdout.strip() == "[]"
+
+
+def test_warnings_print_as_one_catsim_line_without_source(tmp_path: Path) -> None:
+    """A warning about the input reads ``catsim: warning: <message>``, not Python's
+    ``file.py:NN: Category: message`` followed by a source line. The path is
+    sqrt(1 + 0.25) * 2 + 1 = 3.236 m: over the 2 m of a plausible vessel path."""
+    path = tmp_path / "long.csv"
+    path.write_text("X,Y,Z\n0,0,0\n1,0,0\n2,0.5,0\n3,1,0\n", encoding="utf-8")
+    proc = subprocess.run(
+        [sys.executable, "-m", "catsim", "validate", str(path), "--units", "m"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=_env(),
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == (
+        f"catsim: warning: {path}: line '0' is 323.6 cm long read in 'm' (more than 200 cm "
+        "for one vessel path): is the unit right?\n"
+    )

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -118,6 +119,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    plain = warnings.formatwarning
+    warnings.formatwarning = _format_warning
     try:
         return int(args.func(args, args_list))
     except CatsimError as exc:  # bad input: usage, scenario, results folder
@@ -128,3 +131,17 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         print(f"catsim {args.command}: interrupted", file=sys.stderr)
         return 143 if isinstance(exc, Terminated) else EXIT_INTERRUPTED
+    finally:
+        warnings.formatwarning = plain
+
+
+def _format_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    line: str | None = None,
+) -> str:
+    """A warning for a user: ``catsim: warning: <message>`` (no source file or line:
+    the message names the input it is about)."""
+    return f"catsim: warning: {message}\n"
