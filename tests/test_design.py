@@ -96,9 +96,25 @@ def _summary(passed: int, total: int, strain: float, robust=None) -> dict:
 def test_score_sums_the_cohort_and_reads_the_replanned_robust_success_first() -> None:
     a = _summary(3, 4, 0.5, {"open_loop": 0.5, "replanned": 0.75})
     b = _summary(10, 10, 0.7, {"open_loop": 0.25, "replanned": None})
-    assert score([a, b], 2) == Score(13, 14, (0.75 + 0.25) / 2, 0.7)
+    assert score([a, b], "2") == Score(13, 14, (0.75 + 0.25) / 2, 0.7)
     # A case without the robust reading: no robust criterion at all.
-    assert score([a, _summary(1, 1, 0.1)], 2).robust is None
+    assert score([a, _summary(1, 1, 0.1)], "2").robust is None
+
+
+def test_score_reads_each_summary_under_its_design_text() -> None:
+    # A case tracked with explicit directions is keyed "2/custom", not "2": its row and
+    # its robust reading are those of that key (the planar "2" row here is a decoy).
+    custom = {
+        "by_count": {
+            "2": {"passed": 0, "total": 4, "max_strain": 9.0},
+            "2/custom": {"passed": 3, "total": 4, "max_strain": 0.25},
+        },
+        "robust_success": {"2": {"open_loop": 0.0}, "2/custom": {"open_loop": 0.5}},
+    }
+    planar = _summary(4, 4, 0.5, {"open_loop": 1.0, "replanned": None})
+    assert score([custom, planar], ["2/custom", "2"]) == Score(7, 8, 0.75, 0.5)
+    with pytest.raises(ValueError, match="2 summaries but 1 design texts"):
+        score([custom, planar], ["2/custom"])
 
 
 # ------------------------------------------------------------------ flags
@@ -138,7 +154,6 @@ def small_study(small_tree_file, tmp_path_factory) -> Path:
         ),
         (["--bounds", "radius=0.3:0.5"], "bounds radius, but --vary does not name it"),
         (["--min-section", "1.5"], "2 sections of at least 1.5 cm do not fit"),
-        (["--vary", "bending_directions"], "varying bending directions is not implemented yet"),
         (["--population", "1"], "--population 1: must be at least 2"),
     ],
 )
@@ -205,8 +220,11 @@ def test_a_study_without_vessels_exits_2(tmp_path, capsys) -> None:
 # ------------------------------------------------------------------ runs
 
 
-def _select_branches(scenario: str | Path, sections: list[float]) -> int:
-    """Branches tracked with 2 actuators and these sections, through select itself."""
+def _select_branches(
+    scenario: str | Path, sections: list[float], directions: list[float] | None = None
+) -> int:
+    """Branches tracked with 2 actuators, these sections (and bending directions),
+    through select itself."""
     from catsim.planning.selection import select
     from catsim.scenario import load_scenario, scenario_from_dict
 
@@ -219,6 +237,8 @@ def _select_branches(scenario: str | Path, sections: list[float]) -> int:
     data["catheter"].pop("actuator_count_max", None)
     data["catheter"]["actuator_counts"] = [2]
     data["catheter"]["section_lengths_cm"] = {"2": sections}
+    if directions is not None:
+        data["catheter"]["bending_directions_deg"] = {"2": directions}
     result = select(scenario_from_dict(data, name=name, base_dir=loaded.source.parent), workers=1)
     (row,) = result.summary()
     return row.branches_passed
@@ -263,6 +283,104 @@ def test_a_small_run_reports_a_best_design_select_confirms_and_resumes(
     # catsim report on the folder prints the result again.
     assert main(["report", str(out)]) == 0
     assert f"best design {best['design']}" in capsys.readouterr().out
+
+
+def _twisted(text: str) -> str:
+    """The test tree twisted out of its plane, the base free to roll (3D tracking)."""
+    return text.replace("root_length_cm = 1.0", "root_length_cm = 1.0\ntwist_deg = 90.0").replace(
+        "[tracking]", "[tracking]\nroll = true"
+    )
+
+
+def test_varied_bending_directions_are_tracked_as_select_tracks_them(
+    small_tree_file, tmp_path, capsys
+) -> None:
+    """--vary bending_directions on a 3D tree: the candidates are "2/custom" designs,
+    and the best one re-run through select with its directions tracks what is reported."""
+    tree = small_tree_file("twisted", edit=_twisted)
+    study = tmp_path / "study.toml"
+    study.write_text(f'[vessels]\nscenarios = ["{tree}"]\n', encoding="utf-8")
+    out = tmp_path / "run"
+    argv = ["design", str(study), "--count", "2", "--vary", "bending_directions"]
+    argv += ["--population", "3", "--generations", "1", "--workers", "1", "--out", str(out)]
+    assert main(argv) == 0
+    assert "bending directions [" in capsys.readouterr().out
+    report = json.loads((out / "design.json").read_text(encoding="utf-8"))
+    candidates = [h for h in report["history"] if h["design"].startswith("g")]
+    assert len(candidates) == 3
+    best = report["best"]
+    (row,) = best["vessels"]
+    directions = best["values"].get("bending_directions_deg", {}).get("2")
+    if best["design"] == "equal":  # the planar baseline won: no directions of its own
+        assert directions is None and row["design"] == "2"
+    else:
+        assert row["design"] == "2/custom" and len(directions) == 2
+    assert best["values"]["section_lengths_cm"] == {"2": [1.0, 1.0]}
+    assert _select_branches(tree, [1.0, 1.0], directions) == row["passed"]
+    # And a candidate that bends out of the plane, re-run through select, too.
+    from catsim.io.store import RunStore
+
+    with RunStore.open(out) as store:
+        stored = store.units("candidate")
+    bent = next(v for v in stored.values() if any(v["values"]["bending_directions_deg"]["2"]))
+    entry = next(h for h in report["history"] if stored.get(h["design"]) is bent)
+    assert (
+        _select_branches(tree, [1.0, 1.0], bent["values"]["bending_directions_deg"]["2"])
+        == (entry["tracked"])
+    )
+
+
+def test_a_base_with_several_bending_patterns_is_refused(small_tree_file, tmp_path, capsys) -> None:
+    tree = small_tree_file(
+        "patterns",
+        edit=lambda t: t.replace(
+            "actuator_count_max = 2",
+            'actuator_count_max = 2\nbending_patterns = ["planar", "helical"]',
+        ),
+    )
+    study = tmp_path / "study.toml"
+    study.write_text(f'[vessels]\nscenarios = ["{tree}"]\n', encoding="utf-8")
+    out = tmp_path / "o"
+    assert main(["design", str(study), "--count", "2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert 'catheter.bending_patterns = ["planar", "helical"]: the base design has 2 designs' in err
+    assert "Traceback" not in err and not out.exists()
+
+
+def test_the_robust_success_reported_is_that_of_a_plain_sweep_of_the_best_design(
+    small_tree_file, tmp_path, capsys
+) -> None:
+    """With an [uncertainty] table the design run reads the robust success of each
+    candidate; a catsim sweep of a study whose one design is the best's values reports
+    the same number."""
+    from catsim.io.store import RunStore
+
+    tree = small_tree_file("tree")
+    table = "[uncertainty]\nmodulus_rel_sd = 0.3\nsamples = 3\nseed = 2\nreplanned = false\n"
+    study = tmp_path / "study.toml"
+    study.write_text(f'[vessels]\nscenarios = ["{tree}"]\n{table}', encoding="utf-8")
+    out = tmp_path / "run"
+    argv = ["design", str(study), "--count", "2", "--population", "2", "--generations", "1"]
+    assert main([*argv, "--workers", "1", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "robust success" in printed
+    best = json.loads((out / "design.json").read_text(encoding="utf-8"))["best"]
+    reported = best["score"]["robust_success"]
+    assert reported is not None and best["vessels"][0]["robust_success"] == reported
+    sections = best["values"]["section_lengths_cm"]["2"]
+    plain = tmp_path / "plain.toml"
+    plain.write_text(
+        f'[vessels]\nscenarios = ["{tree}"]\n[[designs.list]]\nname = "best"\n'
+        f"actuator_counts = [2]\nsection_lengths_cm = {{2 = [{sections[0]!r}, {sections[1]!r}]}}\n"
+        + table,
+        encoding="utf-8",
+    )
+    swept = tmp_path / "swept"
+    assert main(["sweep", str(plain), "--workers", "1", "--out", str(swept), "--quiet"]) == 0
+    with RunStore.open(swept) as store:
+        (summary,) = store.units("case").values()
+    assert summary["robust_success"]["2"] == {"open_loop": reported, "replanned": None}
+    assert summary["by_count"]["2"]["passed"] == best["score"]["tracked"]
 
 
 @pytest.mark.slow

@@ -22,9 +22,6 @@ RESULT_FILE = "design.json"
 DEFAULT_GENERATIONS = 4
 MAX_POPULATION = 10_000
 MAX_GENERATIONS = 10_000
-#: Bending directions need sweep cases that track them: run.py tracks every case
-#: planar today (stop 16, "design debt"); refuse rather than report planar numbers.
-SWEEP_TRACKS_DIRECTIONS = False
 
 EPILOG = """\
 The study file gives the cohort (its vessels: built-in scenarios, scenario files,
@@ -32,8 +29,8 @@ network files), the base design (its first design; default each vessel's cathete
 the step optimiser and seeds. CMA-ES varies, for --count N actuators:
   section_lengths     N lengths that keep the catheter length, each >= --min-section
                       (softmax weights: every vector is a valid design)
-  bending_directions  N directions in degrees (periodic); refused until sweep
-                      cases track bending directions (they are planar today)
+  bending_directions  N directions in degrees (periodic; start: the base's pattern),
+                      tracked with the 3D model as select tracks a custom design
   radius, modulus     within --bounds (default the base value +/- 25 %)
 and ranks designs by: branches tracked over the whole cohort, then the robust success
 probability (with an [uncertainty] table), then the smallest largest strain. The
@@ -179,20 +176,12 @@ def with_stored(args: argparse.Namespace, stored: dict[str, Any]) -> argparse.Na
 
 def settings_from(args: argparse.Namespace, study: Any) -> Any:
     """The :class:`~catsim.sweep.design.DesignSettings` of the command line."""
-    from catsim.sweep.design import DesignSettings, base_cases
+    from catsim.sweep.design import DesignSettings, base_cases, check_cohort
     from catsim.sweep.design_space import DesignError, DesignSpace, parse_bounds, parse_vary
 
     if args.count is None:
         raise UsageError("--count is required (the actuator count to design for)")
     vary = parse_vary(args.vary if args.vary is not None else "section_lengths")
-    if "bending_directions" in vary and not SWEEP_TRACKS_DIRECTIONS:
-        raise DesignError(
-            "varying bending directions is not implemented yet: sweep cases are tracked "
-            "with planar catheters (sweep/run.py does not go through the bending patterns "
-            "of select), so varying directions would report planar numbers",
-            field="--vary",
-            value=args.vary,
-        )
     bounds = parse_bounds(args.bounds) if args.bounds is not None else None
     cohort = base_cases(study)
     lengths = {c.vessel.id: c.scenario.catheter.length_cm for c in cohort}
@@ -216,6 +205,7 @@ def settings_from(args: argparse.Namespace, study: Any) -> Any:
         bounds,
         args.min_section,
     )
+    check_cohort(study, space)
     population = args.population or 4 + int(3 * math.log(space.dimension))
     if population < 2:
         raise UsageError(
@@ -337,8 +327,10 @@ def print_report(report: dict[str, Any]) -> None:
     count = report["settings"]["count"]
     best, equal = report["best"], report["equal_sections"]
     print(f"best design {best['design']}: {_values_text(best['values'], count)}")
+    pairs = (("best", best), ("equal sections", equal))
+    robust = any(v.get("robust_success") is not None for _, e in pairs for v in e["vessels"])
     rows = []
-    for label, entry in (("best", best), ("equal sections", equal)):
+    for label, entry in pairs:
         for v in entry["vessels"]:
             rows.append(
                 [
@@ -348,24 +340,26 @@ def print_report(report: dict[str, Any]) -> None:
                     "none" if v["selected"] is None else str(v["selected"]),
                     _percent(v["max_strain"]),
                 ]
+                + ([_percent(v.get("robust_success"))] if robust else [])
             )
     render.print_table(
-        ["design", "vessel", "branches tracked", "selected", "largest strain"],
+        ["design", "vessel", "branches tracked", "selected", "largest strain"]
+        + (["robust success"] if robust else []),
         rows,
         title=f"{count} actuators: best design and equal sections",
         left=(0, 1),
     )
     gain = report["improvement_over_equal_sections"]
     b, e = best["score"], equal["score"]
-    robust = (
+    robust_text = (
         ""
         if gain["robust_success"] is None
         else f", robust success {_percent(e['robust_success'])} -> {_percent(b['robust_success'])}"
     )
     print(
         f"improvement over equal sections: {gain['branches']:+d} branches "
-        f"({e['tracked']}/{e['total']} -> {b['tracked']}/{b['total']}){robust}, largest strain "
-        f"{_percent(e['max_strain'])} -> {_percent(b['max_strain'])} "
+        f"({e['tracked']}/{e['total']} -> {b['tracked']}/{b['total']}){robust_text}, "
+        f"largest strain {_percent(e['max_strain'])} -> {_percent(b['max_strain'])} "
         f"({report['evaluations']} designs evaluated)"
     )
 

@@ -9,14 +9,17 @@ this process or on a Dask cluster) into the run's store; the equal-sections desi
 and the base design are evaluated with the first generation.
 
 **Objective**, lexicographic (method.md sections 8-9): most branches tracked over the
-whole cohort at the count N; then the highest robust success probability when the
-study has an ``[uncertainty]`` table (the case summaries' ``robust_success``: the
-re-planned reading when there is one, else the open loop; the mean over the cases);
-then the smallest largest strain. CMA-ES uses only the *order* of the candidates of a
-generation (its recombination weights go by rank, its step size by the path of the
-mean), so it is given each candidate's rank in that lexicographic order: the order
-is kept exactly, with no weights between criteria to tune. (Its f-value stopping
-rules are not used: the run has a fixed number of generations.)
+whole cohort by the candidate's one design (read from the case summaries under its
+design text, :func:`design_text`: ``"N"`` planar, ``"N/custom"`` with explicit bending
+directions, ``"N/helical"`` for a base with that one pattern); then the highest robust
+success probability when the study has an ``[uncertainty]`` table (the case summaries'
+``robust_success`` of that design: the re-planned reading when there is one, else the
+open loop; the mean over the cases); then the smallest largest strain. CMA-ES uses only
+the *order* of the candidates of a generation (its recombination weights go by rank, its
+step size by the path of the mean), so it is given each candidate's rank in that
+lexicographic order: the order is kept exactly, with no weights between criteria to
+tune. (Its f-value stopping rules are not used: the run has a fixed number of
+generations.)
 
 **Determinism and resume**: CMA-ES draws from NumPy's global generator; it is given a
 stream of its own (seeded from ``--seed``, swapped in around every ``ask`` and
@@ -41,7 +44,16 @@ if TYPE_CHECKING:
     from catsim.io.store import RunStore
     from catsim.sweep.study import Case, Study
 
-__all__ = ["DesignOutcome", "DesignSettings", "Score", "base_cases", "rank", "run_design"]
+__all__ = [
+    "DesignOutcome",
+    "DesignSettings",
+    "Score",
+    "base_cases",
+    "check_cohort",
+    "design_text",
+    "rank",
+    "run_design",
+]
 
 #: Step size of the first generation, in the space's coordinates (see its docstring).
 SIGMA0 = 0.5
@@ -95,24 +107,54 @@ class Score:
         }
 
 
-def _robust(summary: Mapping[str, Any], count: int) -> float | None:
-    entry = (summary.get("robust_success") or {}).get(str(count))
+def _robust(summary: Mapping[str, Any], design: str) -> float | None:
+    entry = (summary.get("robust_success") or {}).get(design)
     if not entry:
         return None
     p = entry.get("replanned")
     return float(p if p is not None else entry["open_loop"])
 
 
-def score(summaries: Sequence[Mapping[str, Any]], count: int) -> Score:
-    """The objective of one design from its case summaries (one per vessel and seed)."""
-    rows = [s["by_count"][str(count)] for s in summaries]
-    robust = [_robust(s, count) for s in summaries]
+def score(summaries: Sequence[Mapping[str, Any]], designs: str | Sequence[str]) -> Score:
+    """The objective of one design from its case summaries (one per vessel and seed),
+    each read under its case's design text (``designs``: one per summary, or one for all)."""
+    keys = [designs] * len(summaries) if isinstance(designs, str) else list(designs)
+    if len(keys) != len(summaries):
+        raise ValueError(f"{len(summaries)} summaries but {len(keys)} design texts")
+    rows = [s["by_count"][k] for s, k in zip(summaries, keys, strict=True)]
+    robust = [_robust(s, k) for s, k in zip(summaries, keys, strict=True)]
     return Score(
         tracked=sum(int(r["passed"]) for r in rows),
         total=sum(int(r["total"]) for r in rows),
         robust=None if any(p is None for p in robust) else float(np.mean(robust)),
         max_strain=max(float(r["max_strain"]) for r in rows),
     )
+
+
+def design_text(case: Case) -> str:
+    """The key of a case's one design in its summary: ``"N"`` planar, ``"N/custom"``
+    with explicit bending directions for N, ``"N/<pattern>"`` for one named pattern.
+
+    Raises
+    ------
+    DesignError
+        The case has several designs (a base with several bending patterns and no
+        explicit directions): a design run optimises one catheter.
+    """
+    from catsim.planning.designs import Design
+
+    designs = case.scenario.catheter.designs()
+    if len(designs) != 1:
+        patterns = [p for _, p in designs]
+        raise DesignError(
+            f"the base design has {len(designs)} designs for one count (bending patterns "
+            f"{patterns}); a design run optimises one catheter: give one bending pattern "
+            "in the study's design, or vary bending_directions",
+            field="catheter.bending_patterns",
+            value=patterns,
+        )
+    n, pattern = designs[0]
+    return str(Design(n, pattern))
 
 
 def rank(scores: Sequence[Score]) -> list[int]:
@@ -221,7 +263,7 @@ class _Evaluator:
         self.resolved: dict[str, Any] = {}
         self.computed_units = 0
 
-    def run(self, designs: Sequence[tuple[str, dict[str, Any]]], count: int) -> list[Evaluated]:
+    def run(self, designs: Sequence[tuple[str, dict[str, Any]]]) -> list[Evaluated]:
         from catsim.sweep.run import run_sweep
         from catsim.sweep.study import Study, derived_case
 
@@ -232,6 +274,8 @@ class _Evaluator:
                 for c in self.cohort
             ]
         every = [c for cs in cases.values() for c in cs]
+        for c in every:  # one design per case, checked before anything runs
+            design_text(c)
         sub = Study(
             self.study.name,
             self.study.description,
@@ -240,6 +284,7 @@ class _Evaluator:
             self.study.vessels,
             self.study.seeds,
             tuple(every),
+            uncertainty=self.study.uncertainty,
         )
         outcome = run_sweep(sub, self.store, client=self.client, on_case=self.on_case)
         self.computed_units += outcome.computed_units
@@ -247,19 +292,22 @@ class _Evaluator:
             raise _Stopped(outcome.stopped_by or "stopped")
         out = []
         for did, values in designs:
+            keys = [design_text(c) for c in cases[did]]
             summaries = [outcome.summaries[c.key] for c in cases[did]]
             rows = [
                 {
                     "vessel": c.vessel.id,
                     "seed": c.seed,
-                    "passed": s["by_count"][str(count)]["passed"],
-                    "total": s["by_count"][str(count)]["total"],
+                    "design": k,
+                    "passed": s["by_count"][k]["passed"],
+                    "total": s["by_count"][k]["total"],
                     "selected": s["selected"],
-                    "max_strain": s["by_count"][str(count)]["max_strain"],
+                    "max_strain": s["by_count"][k]["max_strain"],
+                    "robust_success": _robust(s, k),
                 }
-                for c, s in zip(cases[did], summaries, strict=True)
+                for c, k, s in zip(cases[did], keys, summaries, strict=True)
             ]
-            out.append(Evaluated(did, -1, values, None, score(summaries, count), rows))
+            out.append(Evaluated(did, -1, values, None, score(summaries, keys), rows))
         return out
 
 
@@ -281,6 +329,22 @@ def fixed_values(space: DesignSpace, case: Case, equal: bool) -> dict[str, Any]:
             )
         out["bending_directions_deg"] = {str(n): list(given)}
     return out
+
+
+def check_cohort(study: Study, space: DesignSpace) -> None:
+    """Check, before anything runs, that every vessel's base design for ``space.count``
+    is one design (:func:`design_text`) and that the base gives what the run needs.
+
+    Raises
+    ------
+    DesignError
+        As :func:`fixed_values` and :func:`design_text`.
+    """
+    from catsim.sweep.study import derived_case
+
+    for case in base_cases(study):
+        values = fixed_values(space, case, equal=False)
+        design_text(derived_case(study.file, case, "check", values, "catsim design"))
 
 
 def run_design(
@@ -312,7 +376,7 @@ def run_design(
     outcome = DesignOutcome()
     base_values = fixed_values(space, evaluator.cohort[0], equal=False)
     equal_values = fixed_values(space, evaluator.cohort[0], equal=True)
-    start = {**base_values, **_current(evaluator.cohort[0])}
+    start = {**_current(evaluator.cohort[0], space.count), **base_values}
     stored = store.units("candidate")
     baselines = [("equal", equal_values)]
     if base_values != equal_values:
@@ -345,7 +409,7 @@ def run_design(
                     )
                 store.put("candidate", did, record)
                 designs.append((did, values))
-            results = evaluator.run((baselines if g == 0 else []) + designs, space.count)
+            results = evaluator.run((baselines if g == 0 else []) + designs)
             if g == 0:
                 outcome.equal = results[0]
                 outcome.base = results[1] if len(baselines) > 1 else None
@@ -370,7 +434,16 @@ def run_design(
     return outcome
 
 
-def _current(case: Case) -> dict[str, Any]:
-    """The base design's radius and modulus (the start of their coordinates)."""
+def _current(case: Case, count: int) -> dict[str, Any]:
+    """The base design's radius, modulus and bending directions for ``count`` (those of
+    its one pattern when it gives none): the start of their coordinates."""
     spec = case.scenario.catheter
-    return {"radius_cm": spec.radius_cm, "youngs_modulus_pa": spec.youngs_modulus_pa}
+    patterns = spec.bending_patterns
+    pattern = patterns[0] if len(patterns) == 1 else "planar"  # several: refused later
+    if spec.bending_directions_deg and count in spec.bending_directions_deg:
+        pattern = "custom"
+    return {
+        "radius_cm": spec.radius_cm,
+        "youngs_modulus_pa": spec.youngs_modulus_pa,
+        "bending_directions_deg": {str(count): list(spec.directions_for(count, pattern))},
+    }
