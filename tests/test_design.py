@@ -310,24 +310,15 @@ def test_varied_bending_directions_are_tracked_as_select_tracks_them(
     assert len(candidates) == 3
     best = report["best"]
     (row,) = best["vessels"]
-    directions = best["values"].get("bending_directions_deg", {}).get("2")
-    if best["design"] == "equal":  # the planar baseline won: no directions of its own
-        assert directions is None and row["design"] == "2"
-    else:
-        assert row["design"] == "2/custom" and len(directions) == 2
+    directions = best["values"]["bending_directions_deg"]["2"]
+    # The planar baseline tracks fewer branches of the twisted tree (through select):
+    # a bent candidate wins, and its number is not a planar stand-in's.
+    planar = _select_branches(tree, [1.0, 1.0])
+    (equal_row,) = report["equal_sections"]["vessels"]
+    assert (equal_row["design"], equal_row["passed"]) == ("2", planar)
+    assert best["design"] != "equal" and row["design"] == "2/custom" and len(directions) == 2
     assert best["values"]["section_lengths_cm"] == {"2": [1.0, 1.0]}
-    assert _select_branches(tree, [1.0, 1.0], directions) == row["passed"]
-    # And a candidate that bends out of the plane, re-run through select, too.
-    from catsim.io.store import RunStore
-
-    with RunStore.open(out) as store:
-        stored = store.units("candidate")
-    bent = next(v for v in stored.values() if any(v["values"]["bending_directions_deg"]["2"]))
-    entry = next(h for h in report["history"] if stored.get(h["design"]) is bent)
-    assert (
-        _select_branches(tree, [1.0, 1.0], bent["values"]["bending_directions_deg"]["2"])
-        == (entry["tracked"])
-    )
+    assert _select_branches(tree, [1.0, 1.0], directions) == row["passed"] > planar
 
 
 def test_a_base_with_several_bending_patterns_is_refused(small_tree_file, tmp_path, capsys) -> None:
@@ -356,7 +347,7 @@ def test_the_robust_success_reported_is_that_of_a_plain_sweep_of_the_best_design
     from catsim.io.store import RunStore
 
     tree = small_tree_file("tree")
-    table = "[uncertainty]\nmodulus_rel_sd = 0.3\nsamples = 3\nseed = 2\nreplanned = false\n"
+    table = "[uncertainty]\nmodulus_rel_sd = 0.01\nsamples = 3\nseed = 2\nreplanned = false\n"
     study = tmp_path / "study.toml"
     study.write_text(f'[vessels]\nscenarios = ["{tree}"]\n{table}', encoding="utf-8")
     out = tmp_path / "run"
@@ -367,6 +358,7 @@ def test_the_robust_success_reported_is_that_of_a_plain_sweep_of_the_best_design
     best = json.loads((out / "design.json").read_text(encoding="utf-8"))["best"]
     reported = best["score"]["robust_success"]
     assert reported is not None and best["vessels"][0]["robust_success"] == reported
+    assert 0.0 < reported < 1.0  # some perturbed plans fail, some do not: a real reading
     sections = best["values"]["section_lengths_cm"]["2"]
     plain = tmp_path / "plain.toml"
     plain.write_text(
