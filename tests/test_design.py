@@ -283,6 +283,11 @@ def test_a_small_run_reports_a_best_design_select_confirms_and_resumes(
     # catsim report on the folder prints the result again.
     assert main(["report", str(out)]) == 0
     assert f"best design {best['design']}" in capsys.readouterr().out
+    # catsim sweep --resume on it names the command that continues it.
+    assert main(["sweep", str(small_study), "--resume", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"holds a design run, not a sweep; continue it with 'catsim design {small_study} " in err
+    assert f"--resume {out}'" in err
 
 
 def _twisted(text: str) -> str:

@@ -91,9 +91,14 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if args.resume is not None:  # before a cluster is started for nothing
         stored = RunFolder.stored_header(out, field="--resume")
         if stored.get("kind") != "sweep":
+            kind = stored.get("kind", "catsim")
+            how = (
+                f"'catsim design {args.study} --resume {args.resume}'"
+                if kind == "design"
+                else "'catsim select --resume' or 'catsim track --resume'"
+            )
             raise UsageError(
-                f"--resume {args.resume!r} holds a {stored.get('kind', 'catsim')} run, not a "
-                "sweep; continue it with 'catsim select --resume' or 'catsim track --resume'"
+                f"--resume {args.resume!r} holds a {kind} run, not a sweep; continue it with {how}"
             )
     with (
         sigterm_as_interrupt(),

@@ -8,7 +8,9 @@ table; :mod:`.folder` reads a sweep folder back and writes its views (table and
 :mod:`.figures`). Robustness under uncertainty: :mod:`.uncertainty` (the
 ``[uncertainty]`` table, the sampling rule, a sample's perturbed catheter and vessel,
 the Wilson interval) and :mod:`.uncertainty_reading` (the open-loop and re-planned
-readings). Design optimisation is not implemented yet (``catsim design`` says so).
+readings). Design optimisation (``catsim design``): :mod:`.design_space` (what varies
+and how a CMA-ES vector maps to a design) and :mod:`.design` (the CMA-ES run whose
+evaluations are sweep cases, ranked by branches tracked, robust success, strain).
 """
 
 from __future__ import annotations
