@@ -91,6 +91,7 @@ def main() -> int:
                     study.vessels,
                     study.seeds,
                     tuple(cases),
+                    uncertainty=study.uncertainty,
                 )
                 (root / f"sweep{rep}").mkdir()
                 with RunStore.create(root / f"sweep{rep}", {"kind": "bench"}) as store:

@@ -396,6 +396,8 @@ def test_tree_a_two_actuators_tracks_at_least_as_many_branches_as_equal_sections
     assert best["score"]["tracked"] >= equal["score"]["tracked"]
     sections = best["values"]["section_lengths_cm"]["2"]
     assert _select_branches("tree_a", sections) == best["score"]["tracked"]
+    equal_sections = equal["values"]["section_lengths_cm"]["2"]
+    assert _select_branches("tree_a", equal_sections) == equal["score"]["tracked"]
 
 
 def _cases(folder: Path) -> dict:
