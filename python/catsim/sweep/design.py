@@ -26,6 +26,9 @@ stream of its own (seeded from ``--seed``, swapped in around every ``ask`` and
 ``tell``), so its candidates do not depend on anything else in the process. A resumed
 run asks again from the seed: the same candidates, whose cases are in the store (a
 replayed candidate is checked against the stored one).
+
+(A little over 400 lines: the objective, the evaluator that turns candidates into
+sweep cases, and the CMA-ES loop with its resume check are one run and belong together.)
 """
 
 from __future__ import annotations
