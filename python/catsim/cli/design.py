@@ -33,7 +33,9 @@ the step optimiser and seeds. CMA-ES varies, for --count N actuators:
                       tracked with the 3D model as select tracks a custom design
   radius, modulus     within --bounds (default the base value +/- 25 %)
 and ranks designs by: branches tracked over the whole cohort, then the robust success
-probability (with an [uncertainty] table), then the smallest largest strain. The
+probability (with an [uncertainty] table: the re-planned reading, else the open
+loop), then the smallest largest strain. A design is one catheter: a base with
+several bending_patterns is refused (set one in the study's design). The
 equal-sections design and the base design are evaluated too. Each generation's
 designs x vessels are sweep cases on a Dask LocalCluster (one worker per core), an
 existing cluster (--scheduler) or this process (--workers 1), stored in
@@ -43,6 +45,7 @@ examples:
   catsim design study.toml --count 2 --out results/d2
   catsim design study.toml --count 3 --vary section_lengths,radius --bounds radius=0.3:0.5
   catsim design study.toml --count 2 --budget 24 --population 6 --seed 1
+  catsim design study3d.toml --count 2 --vary section_lengths,bending_directions
   catsim design study.toml --resume results/d2    continue a killed run (its settings)
 
 exit status: 0 done, 2 bad input, 130 interrupted, 143 terminated (SIGTERM),

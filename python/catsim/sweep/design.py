@@ -152,7 +152,7 @@ def design_text(case: Case) -> str:
         raise DesignError(
             f"the base design has {len(designs)} designs for one count (bending patterns "
             f"{patterns}); a design run optimises one catheter: give one bending pattern "
-            "in the study's design, or vary bending_directions",
+            'in the study\'s design (bending_patterns = ["helical"], say)',
             field="catheter.bending_patterns",
             value=patterns,
         )
