@@ -3,6 +3,8 @@ Dask cluster (:func:`run_dask`, :mod:`catsim.planning.dask_runner`). All three r
 same task, :func:`~catsim.planning.walk.run_group`.
 
 Workers die with their parent (:func:`~catsim.planning.process_guard.die_with_parent`).
+One pool serves a whole run: the assembler opens the tasks of a design as soon as
+its source is final, and each task carries its branches' hints.
 A worker that dies while it runs a task (killed, out of memory) breaks the pool:
 the finished tasks are kept, the lost ones are retried once in a new pool, and a
 task lost twice ends the run with :class:`WorkerLostError`.
@@ -16,6 +18,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import TYPE_CHECKING, Any
 
+from catsim.planning.designs import Design
 from catsim.planning.process_guard import die_with_parent
 from catsim.planning.records import TrackState
 from catsim.planning.walk import GroupOutcome, Task, WalkContext, run_group
@@ -41,11 +44,37 @@ def _init_worker(ctx: WalkContext, parent_pid: int) -> None:
     _WORKER_CONTEXT = ctx
 
 
+Hints = dict[int, Any]  # per branch index of a task's group: its hint actions
+
+
+def _task_hints(ctx: WalkContext, n: int, group: tuple[int, ...]) -> Hints:
+    """The hints of a task's branches (its subgroups are subsets of its group): sent
+    with the task, since a design's hints exist only once its source is final,
+    after the pool (and its copy of ``ctx``) started."""
+    d = Design(n)
+    return {b: ctx.hints[(d, b)] for b in group if (d, b) in ctx.hints}
+
+
 def _worker_task(
-    n: int, group: tuple[int, ...], state: TrackState | None, depth_first: bool
+    n: int, group: tuple[int, ...], state: TrackState | None, depth_first: bool, hints: Hints
 ) -> GroupOutcome:
-    assert _WORKER_CONTEXT is not None
-    return run_group(_WORKER_CONTEXT, n, group, state, depth_first)
+    ctx = _WORKER_CONTEXT
+    assert ctx is not None
+    d = Design(n)
+    for b, h in hints.items():
+        ctx.hints[(d, b)] = h
+        if (d, b) in ctx.trackers:
+            ctx.trackers[(d, b)].hint_actions = h
+    return run_group(ctx, n, group, state, depth_first)
+
+
+def _submit(
+    pool: ProcessPoolExecutor, ctx: WalkContext, task: Task, small: int
+) -> Future[GroupOutcome]:
+    n, group, state = task
+    return pool.submit(
+        _worker_task, n, group, state, len(group) <= small, _task_hints(ctx, n, group)
+    )
 
 
 def run_serial(ctx: WalkContext, roots: list[Task], assembler: Assembler) -> None:
@@ -77,6 +106,13 @@ def _new_pool(ctx: WalkContext, n_workers: int) -> ProcessPoolExecutor:
     )
 
 
+def _first(ready: list[Task], assembler: Assembler) -> int:
+    """Index of the task to start next: the highest :attr:`Assembler.priority` of its
+    design, the earliest on a tie (order never changes a number, only the wall time)."""
+    rank = [assembler.priority.get(Design(t[0]), 0) for t in ready]
+    return rank.index(max(rank))
+
+
 def _run_batch(
     ctx: WalkContext, ready: list[Task], small: int, n_workers: int, assembler: Assembler
 ) -> list[Task]:
@@ -87,13 +123,17 @@ def _run_batch(
     pending: dict[Future[GroupOutcome], Task] = {}
     try:
         while ready or pending:
-            while ready:
-                n, group, state = task = ready.pop(0)
-                out = assembler.replay(n, group)
+            # At most one task per worker in flight, the next one chosen when a worker
+            # is free: the design with the longest chain of designs waiting on it first.
+            while ready and len(pending) < n_workers:
+                task = ready.pop(_first(ready, assembler))
+                out = assembler.replay(task[0], task[1])
                 if out is not None:
                     ready.extend(assembler.accept(out, computed=False))
                 else:
-                    pending[pool.submit(_worker_task, n, group, state, len(group) <= small)] = task
+                    pending[_submit(pool, ctx, task, small)] = task
+            if not pending:
+                continue
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
                 if fut.exception() is not None and isinstance(fut.exception(), BrokenProcessPool):
@@ -121,8 +161,7 @@ def _run_alone(ctx: WalkContext, task: Task, small: int) -> GroupOutcome | None:
     worker again (so it, not a task beside it, is what kills workers)."""
     pool = _new_pool(ctx, 1)
     try:
-        n, group, state = task
-        return pool.submit(_worker_task, n, group, state, len(group) <= small).result()
+        return _submit(pool, ctx, task, small).result()
     except BrokenProcessPool:
         return None
     finally:

@@ -14,10 +14,12 @@ sections of another of the run (halving its sections, directions repeated
 pairwise) runs after it: the smaller design's final plans, mapped, are its per-step
 hints, and each branch keeps the better of its own search and the mapped plan
 (success first, then discrepancy), so it tracks every branch the smaller one does.
-Designs run in stages of this order; every number of a stage depends only on the
-stages before, so shared prefixes, workers and resumed runs give the same results.
-With ``plan="beam:K"`` each branch a design fails is planned again with look-ahead
-(:mod:`catsim.planning.beam`) before the next stage.
+A design starts as soon as its source is final (:meth:`SelectionRun.chained_roots`,
+one pool for the whole run), or, driven stage by stage (a sweep), after the stage of
+its source; either way every number of a design depends only on its source's final
+plans, so shared prefixes, workers, completion order and resumed runs give the same
+results. With ``plan="beam:K"`` each branch a design fails is planned again with
+look-ahead (:mod:`catsim.planning.beam`) before it is final.
 
 Durability. Each finished unit of work (a :class:`~catsim.planning.walk.GroupOutcome`)
 is handed to ``on_unit`` before anything is reported, so that a caller can store
@@ -109,6 +111,12 @@ class Assembler:
         self.on_unit = on_unit
         self.finished = finished
         self.prefix: dict[tuple[int, tuple[int, ...]], tuple[list[StepRecord], list[float]]] = {}
+        #: Called with a design once every branch of it is tracked; returns the root
+        #: tasks that this opens (the designs that embed it), run with the same runner.
+        self.on_design_done: Callable[[Design], list[Task]] | None = None
+        #: Per design, how many designs wait on it in a chain (a pool starts the
+        #: highest first: the critical path); 0 if absent.
+        self.priority: dict[Design, int] = {}
 
     def replay(self, n: int, group: tuple[int, ...]) -> GroupOutcome | None:
         """The outcome of an earlier run for this unit, if it finished there."""
@@ -120,7 +128,14 @@ class Assembler:
         if computed and self.on_unit is not None:
             self.on_unit(out)
         self.add(out, self.prefix.pop((out.n, out.group), ([], [])))
-        return [(out.n, child, out.state) for child in out.children]
+        opened = [(out.n, child, out.state) for child in out.children]
+        if self.on_design_done is not None and self.design_done(out.n):
+            opened.extend(self.on_design_done(Design(out.n)))
+        return opened
+
+    def design_done(self, n: int) -> bool:
+        """Whether every branch of design ``n`` has its track."""
+        return len(self.result.tracks.get(n, {})) == len(self.n_targets)
 
     def add(self, out: GroupOutcome, inherited: tuple[list[StepRecord], list[float]]) -> None:
         records = inherited[0] + out.records
@@ -339,10 +354,50 @@ class SelectionRun:
 
     def finish_stage(self, k: int) -> None:
         """After stage ``k`` ran: the better of search and mapped plan, then look-ahead."""
-        stage = self.stages[k]
-        _keep_better(self.ctx, self.result, stage, self.sources)
+        for d in self.stages[k]:
+            self._finish_design(d)
+
+    def _finish_design(self, d: Design) -> None:
+        """Design ``d`` is tracked: make it final (better of search and mapped plan,
+        then look-ahead), so that the designs embedding it can take its plans."""
+        _keep_better(self.ctx, self.result, [d], self.sources)
         if self.beam is not None:
-            _look_ahead(self.ctx, self.result, stage, self.beam, self.passable)
+            _look_ahead(self.ctx, self.result, [d], self.beam, self.passable)
+
+    def _design_roots(self, d: Design) -> list[Task]:
+        """The root tasks of design ``d`` (its hints handed over first); if it has
+        none to run (every branch impassable), it is final now: then the roots of
+        the designs it opens."""
+        _hand_hints(self.ctx, self.result, [d], self.sources)
+        if self.passable:
+            if self.shared_prefixes:
+                return [(d, self.passable, None)]
+            return [(d, (b,), None) for b in self.passable]
+        return self._design_final(d)
+
+    def _design_final(self, d: Design) -> list[Task]:
+        """Design ``d`` is tracked: finish it and open the designs that embed it."""
+        self._finish_design(d)
+        out: list[Task] = []
+        for e in self.designs:
+            if self.sources.get(e) == d:
+                out.extend(self._design_roots(e))
+        return out
+
+    def chained_roots(self) -> list[Task]:
+        """The roots of a run without stage barriers: the designs that embed none, and
+        the assembler set to open each embedding design as soon as its source is
+        final (run them all with one runner, then :meth:`finish`). Every number is
+        the one the stage-by-stage run gives: a design still starts from its
+        source's final plans, only no longer waits for the rest of the stage."""
+        if self._started is None:
+            self._started = time.perf_counter()
+        self.assembler.on_design_done = self._design_final
+        self.assembler.priority = _chain_heights(self.designs, self.sources)
+        roots: list[Task] = []
+        for d in self.stages[0] if self.stages else []:
+            roots.extend(self._design_roots(d))
+        return roots
 
     def finish(self) -> SelectionResult:
         """The result: its wall time set, ``complete`` False if a branch is missing."""
@@ -354,12 +409,19 @@ class SelectionRun:
             result.complete = False
         return result
 
-    def run(self, runner: StageRunner) -> SelectionResult:
-        """Every stage with ``runner``; an interrupt or a lost worker keeps what finished."""
+    def run(self, runner: StageRunner, chained: bool = False) -> SelectionResult:
+        """Every stage with ``runner``; an interrupt or a lost worker keeps what finished.
+
+        ``chained``: one call of ``runner`` for the whole run (:meth:`chained_roots`),
+        for a runner that runs every task the assembler opens; else stage by stage.
+        """
         try:
-            for k in range(len(self.stages)):
-                runner(self.ctx, self.roots(k), self.small, self.assembler)
-                self.finish_stage(k)
+            if chained:
+                runner(self.ctx, self.chained_roots(), self.small, self.assembler)
+            else:
+                for k in range(len(self.stages)):
+                    runner(self.ctx, self.roots(k), self.small, self.assembler)
+                    self.finish_stage(k)
         except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: keep what is finished
             self.result.complete = False
             self.result.stopped_by = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
@@ -464,7 +526,24 @@ def select(
         else:
             run_pool(ctx, roots, small, n_workers, assembler)
 
-    return run.run(runner)
+    # A local runner runs every task the assembler opens: one pool (or this process)
+    # for the whole run, each design started as soon as its source is final. A Dask
+    # cluster gets the run stage by stage (its contexts are sent per call).
+    return run.run(runner, chained=scheduler is None)
+
+
+def _chain_heights(
+    designs: Sequence[Design], sources: Mapping[Design, Design]
+) -> dict[Design, int]:
+    """Per design, the length of the longest chain of designs that embed it in turn
+    (4 embeds 2 embeds 1: 1 -> 2, 2 -> 1, 4 -> 0)."""
+    height = dict.fromkeys(designs, 0)
+    for d in designs:
+        k, src = 1, sources.get(d)
+        while src is not None:
+            height[src] = max(height[src], k)
+            k, src = k + 1, sources.get(src)
+    return height
 
 
 def _hand_hints(
