@@ -65,7 +65,9 @@ __all__ = [
     "constraint_distances",
     "constraint_names",
     "moment_limit",
+    "step_bounds",
     "step_problem",
+    "step_samples",
     "step_seed",
     "thresholds",
 ]
@@ -167,6 +169,57 @@ def constraint_distances(
     return np.column_stack([measured["d_tip"], measured[body_key]])
 
 
+def step_bounds(
+    model: Motion,
+    settings: TrackingSettings,
+    state: TrackState,
+    tip_to_target: float,
+    strain_per_moment: float = math.nan,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The box (lower, upper) of the actions of the step after ``state``: the core's
+    action bounds, the moments cut to what the step can usefully do
+    (:func:`scale_free_bounds`); arguments as for :func:`step_problem`."""
+    n = model.n_actuators
+    limit = moment_limit(settings, strain_per_moment)
+    if model.roll_step_max is None:
+        lower, upper = _core.action_bounds(
+            state.moments, tip_to_target, float(settings.moment_step_max_Nm), limit
+        )
+    else:
+        lower, upper = _core.action_bounds(
+            state.moments,
+            tip_to_target,
+            float(settings.moment_step_max_Nm),
+            limit,
+            roll_step_max=float(model.roll_step_max),
+        )
+    catheter = getattr(model, "catheter", None)
+    if catheter is not None:
+        useful = useful_moment_steps(
+            catheter.section_lengths, catheter.bending_stiffness, tip_to_target
+        )
+        scale_free_bounds(lower, upper, np.asarray(state.moments), useful)
+    upper[n] = max(upper[n], lower[n] + 1e-12)  # degenerate only if the tip already sits on q_t
+    return lower, upper
+
+
+def step_samples(
+    settings: TrackingSettings, seed: int, n_actuators: int, step: int, catheter_length: float
+) -> NDArray[np.float64]:
+    """The body samples sigma_j (cm) of one step, drawn as :func:`step_problem` draws
+    them (a function of the run seed, n and the step index only), read-only: a
+    tracker keeps them for its searched and its replayed steps alike."""
+    sample_seed = step_seed(seed, n_actuators, step).spawn(2)[1]
+    sigma = body_samples(
+        settings.sample_scheme,
+        int(settings.body_samples),
+        catheter_length,
+        np.random.default_rng(sample_seed),
+    )
+    sigma.setflags(write=False)
+    return sigma
+
+
 def step_problem(
     model: Motion,
     settings: TrackingSettings,
@@ -179,6 +232,7 @@ def step_problem(
     max_evaluations: int,
     strain_per_moment: float = math.nan,
     extra_hints: NDArray[np.float64] | None = None,
+    samples: NDArray[np.float64] | None = None,
 ) -> tuple[StepProblem, Measure]:
     """The problem of the step after ``state``, and a function measuring candidates in full.
 
@@ -206,36 +260,22 @@ def step_problem(
         (h, k) further candidate actions handed to the optimiser as hints (clipped to
         the bounds), e.g. the mapped plan of a smaller design
         (:mod:`catsim.planning.monotone`).
+    samples : numpy.ndarray, optional
+        The step's body samples if already drawn (:func:`step_samples`, the same
+        numbers); default: drawn here.
     """
     t = state.steps_done
     n = model.n_actuators
-    limit = moment_limit(settings, strain_per_moment)
-    if model.roll_step_max is None:
-        lower, upper = _core.action_bounds(
-            state.moments, tip_to_target, float(settings.moment_step_max_Nm), limit
-        )
-    else:
-        lower, upper = _core.action_bounds(
-            state.moments,
-            tip_to_target,
-            float(settings.moment_step_max_Nm),
-            limit,
-            roll_step_max=float(model.roll_step_max),
-        )
-    catheter = getattr(model, "catheter", None)
-    if catheter is not None:
-        useful = useful_moment_steps(
-            catheter.section_lengths, catheter.bending_stiffness, tip_to_target
-        )
-        scale_free_bounds(lower, upper, np.asarray(state.moments), useful)
-    upper[n] = max(upper[n], lower[n] + 1e-12)  # degenerate only if the tip already sits on q_t
+    lower, upper = step_bounds(model, settings, state, tip_to_target, strain_per_moment)
     optimizer_seed, sample_seed = step_seed(seed, n, t).spawn(2)
-    sigma = body_samples(
-        settings.sample_scheme,
-        int(settings.body_samples),
-        catheter_length,
-        np.random.default_rng(sample_seed),
-    )
+    if samples is None:
+        samples = body_samples(
+            settings.sample_scheme,
+            int(settings.body_samples),
+            catheter_length,
+            np.random.default_rng(sample_seed),
+        )
+    sigma = samples
     lumen = bool(getattr(model, "lumen", False))
     limits = thresholds(settings, lumen)
 

@@ -50,7 +50,9 @@ from catsim.planning.step_problem import (
     body_samples,
     constraint_distances,
     constraint_names,
+    step_bounds,
     step_problem,
+    step_samples,
     step_seed,
     thresholds,
 )
@@ -143,6 +145,8 @@ class Tracker:
         #: Per-step hint actions (steps, k), e.g. the mapped plan of a smaller design
         #: (:mod:`catsim.planning.monotone`): row t is a hint of step t + 1.
         self.hint_actions: NDArray[np.float64] | None = None
+        self._reach: tuple[TrackState, float] | None = None  # the last d_TN asked
+        self._samples: dict[tuple[Any, ...], NDArray[np.float64]] = {}  # per step, drawn once
 
     @classmethod
     def from_scenario(
@@ -227,9 +231,29 @@ class Tracker:
         return self.motion.tip(state)
 
     def tip_to_target(self, state: TrackState) -> float:
-        """Distance d_TN (cm) from the tip in ``state`` to the next step's target."""
+        """Distance d_TN (cm) from the tip in ``state`` to the next step's target.
+
+        Kept for the last state asked (states are frozen): a group walk asks for
+        it before the step (:meth:`step_stays_before`) and the step again."""
+        last = self._reach
+        if last is not None and last[0] is state:
+            return last[1]
         tip, _ = self.tip(state)
-        return float(np.linalg.norm(self.target_points[state.steps_done] - tip))
+        reach = float(np.linalg.norm(self.target_points[state.steps_done] - tip))
+        self._reach = (state, reach)
+        return reach
+
+    def step_samples(self, step: int, seed: int | None = None) -> NDArray[np.float64]:
+        """The body samples of step ``step`` (0-based) with the run seed or ``seed``:
+        drawn once (they depend on the seed, the design and the step only)."""
+        seed = self.seed if seed is None else int(seed)
+        s = self.settings
+        key = (seed, step, s.sample_scheme, int(s.body_samples), self.catheter.length)
+        if key not in self._samples:
+            self._samples[key] = step_samples(
+                s, seed, self.motion.n_actuators, step, self.catheter.length
+            )
+        return self._samples[key]
 
     def step_stays_before(self, state: TrackState, arc_m: float) -> bool:
         """Whether the step after ``state`` works on the path before ``arc_m`` only.
@@ -277,6 +301,7 @@ class Tracker:
                 self.catheter.radius, self.catheter.bending_stiffness
             ),
             extra_hints=self.step_hint(state.steps_done),
+            samples=self.step_samples(state.steps_done, seed),
         )
 
     def step(
@@ -309,15 +334,25 @@ class Tracker:
         if t >= self.n_targets:
             raise ValueError("the trajectory is already complete")
         started = time.perf_counter()
-        problem, measure = self.problem(state)
+        # The bounds and samples of the step problem, without the problem (no search).
+        lower, upper = step_bounds(
+            self.motion,
+            self.settings,
+            state,
+            self.tip_to_target(state),
+            strain_per_moment(self.catheter.radius, self.catheter.bending_stiffness),
+        )
+        target_arc, sigma = self.path_arc(t), self.step_samples(t)
+
+        def measure(actions: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+            return self.motion.evaluate(state, target_arc, sigma, actions)
+
         x = np.asarray(action, dtype=np.float64).reshape(-1)
-        if x.shape != problem.lower.shape:
-            raise ValueError(
-                f"an action of step {t + 1} has {problem.lower.size} values, got {x.size}"
-            )
-        slack = rtol * np.maximum(problem.upper - problem.lower, 1.0)
-        outside = (x < problem.lower - slack) | (x > problem.upper + slack)
-        x = np.clip(x, problem.lower, problem.upper)
+        if x.shape != lower.shape:
+            raise ValueError(f"an action of step {t + 1} has {lower.size} values, got {x.size}")
+        slack = rtol * np.maximum(upper - lower, 1.0)
+        outside = (x < lower - slack) | (x > upper + slack)
+        x = np.clip(x, lower, upper)
         return self._outcome(state, measure, x, 1, started, bounds_broken=bool(outside.any()))
 
     def _outcome(
