@@ -4,6 +4,11 @@ Usage::
 
     python benchmarks/bench_select.py                 # tree_a all modes, tree_b shared
     python benchmarks/bench_select.py --tree-b-independent   # also tree_b alone-mode (long)
+    python benchmarks/bench_select.py --old ../old-checkout --reps 3   # CLI, old vs this tree
+
+With ``--old DIR`` it runs ``catsim select --tree T --quiet`` (2 workers, the default)
+from DIR's sources and from this tree's, alternating, ``--reps`` times per tree: wall
+time, CPU seconds of the command and its workers, and the load average at its start.
 
 Prints one row per run: wall time, distinct steps solved, selected design. The
 steps an independent run would solve are also derived exactly from a shared run
@@ -16,7 +21,11 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 from catsim.planning.selection import SelectionResult, select
 from catsim.scenario import load_scenario
@@ -55,6 +64,34 @@ def run(tree: str, shared: bool, workers: int, counts: tuple[int, ...]) -> Selec
     return result
 
 
+def cli_run(source: Path, tree: str) -> tuple[float, float, float]:
+    """Wall s, CPU s (the command and its workers) and load of ``catsim select`` from
+    ``source`` (a checkout; its ``python/`` on PYTHONPATH), in a fresh folder."""
+    env = {**os.environ, "PYTHONPATH": str(source / "python")}
+    with tempfile.TemporaryDirectory(prefix="bench-select-") as tmp:
+        load = os.getloadavg()[0]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        started = time.perf_counter()
+        cmd = [sys.executable, "-m", "catsim", "select", "--tree", tree, "--quiet"]
+        subprocess.run([*cmd, "--out", str(Path(tmp) / "out")], env=env, cwd=source, check=True)
+        wall = time.perf_counter() - started
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    return wall, cpu, load
+
+
+def compare(old: Path, trees: list[str], reps: int) -> None:
+    """Old against this tree, alternating, on the same machine (module docstring)."""
+    new = Path(__file__).resolve().parent.parent
+    print("| tree | code | rep | wall (s) | CPU (s) | load |")
+    print("|---|---|---:|---:|---:|---:|")
+    for tree in trees:
+        for rep in range(1, reps + 1):
+            for label, source in (("old", old.resolve()), ("new", new)):
+                wall, cpu, load = cli_run(source, tree)
+                print(f"| {tree} | {label} | {rep} | {wall:.2f} | {cpu:.2f} | {load:.1f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
@@ -65,7 +102,12 @@ def main() -> None:
     )
     parser.add_argument("--skip-tree-b", action="store_true")
     parser.add_argument("--skip-independent", action="store_true", help="no tree_a alone-mode")
+    parser.add_argument("--old", type=Path, help="a checkout to compare with (CLI runs)")
+    parser.add_argument("--reps", type=int, default=3, help="with --old: runs per tree")
     args = parser.parse_args()
+    if args.old is not None:
+        compare(args.old, ["tree_a"] if args.skip_tree_b else ["tree_a", "tree_b"], args.reps)
+        return
     lo, _, hi = args.actuators.partition("-")
     counts = tuple(range(int(lo), int(hi or lo) + 1))
     print(f"cores: {os.cpu_count()}, actuators {counts}, default optimiser of each scenario")
