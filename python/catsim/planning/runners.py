@@ -123,9 +123,10 @@ def _run_batch(
     pending: dict[Future[GroupOutcome], Task] = {}
     try:
         while ready or pending:
-            # At most one task per worker in flight, the next one chosen when a worker
-            # is free: the design with the longest chain of designs waiting on it first.
-            while ready and len(pending) < n_workers:
+            # At most two tasks per worker in flight (one running, one queued, so that
+            # no worker waits while this process stores a result), the next one chosen
+            # when a slot is free: the design with the longest chain waiting on it first.
+            while ready and len(pending) < 2 * n_workers:
                 task = ready.pop(_first(ready, assembler))
                 out = assembler.replay(task[0], task[1])
                 if out is not None:
