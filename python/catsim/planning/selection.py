@@ -264,9 +264,11 @@ class SelectionRun:
 
     :meth:`roots` hands stage k its hints (the mapped plans of stage k - 1);
     :meth:`finish_stage` keeps the better of each branch's search and mapped plan
-    and plans failed branches with look-ahead. :meth:`run` does exactly this with
-    one runner (what :func:`select` calls); a sweep drives many runs' stage k on
-    one cluster at once, then stage k + 1.
+    and plans failed branches with look-ahead. A sweep drives many runs' stage k on
+    one cluster at once, then stage k + 1. :func:`select` instead runs without
+    barriers (``run(runner, chained=True)``, :meth:`chained_roots`): one runner
+    call, each design opened by the assembler as soon as its source is final; the
+    numbers are the same.
     """
 
     def __init__(
