@@ -79,7 +79,9 @@ def run_cli(*args: str) -> tuple[int, str]:
     return proc.returncode, proc.stderr
 
 
-SELECT_A = ["select", "--tree", "tree_a", "--actuators", "1-2", "--quiet"]
+# ga, not the default slsqp: the kill, SIGTERM and worker-loss tests need a run of
+# several seconds to interrupt (slsqp selects these two counts in about one).
+SELECT_A = ["select", "--tree", "tree_a", "--actuators", "1-2", "--quiet", "--optimizer", "ga"]
 
 
 @pytest.fixture(scope="module")
