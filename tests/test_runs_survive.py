@@ -271,22 +271,25 @@ def test_a_worker_killed_mid_run_is_retried_and_nothing_is_lost(tmp_path, uninte
         text=True,
     )
     victim = None
-    deadline = time.monotonic() + 30
-    while victim is None and time.monotonic() < deadline and proc.poll() is None:
-        kids = children(proc.pid)
-        if not kids:
-            time.sleep(0.2)
-            continue
-        time.sleep(0.5)  # let it start a task
-        try:
-            os.kill(kids[0], signal.SIGKILL)  # as the out-of-memory killer does
-            victim = kids[0]
-        except ProcessLookupError:
-            # That pool has ended: designs run in stages (2 after 1), each with a pool
-            # of its own. Take a worker of the next one.
-            continue
-    assert victim is not None, "no worker seen alive"
-    _, err = proc.communicate(timeout=300)
+    err = ""
+    try:
+        deadline = time.monotonic() + 30
+        while victim is None and time.monotonic() < deadline and proc.poll() is None:
+            kids = children(proc.pid)
+            if not kids:
+                time.sleep(0.2)
+                continue
+            time.sleep(0.5)  # let it start a task
+            try:
+                os.kill(kids[0], signal.SIGKILL)  # as the out-of-memory killer does
+                victim = kids[0]
+            except ProcessLookupError:
+                continue  # that worker has just ended: take another
+        assert victim is not None, "no worker seen alive"
+    finally:  # a failed check above must not leave the run going (nor its pipe open)
+        if victim is None and proc.poll() is None:
+            proc.kill()
+        _, err = proc.communicate(timeout=300)
     assert proc.returncode == 3, err
     assert same_but_times(uninterrupted_a, results(out)) == []
 
