@@ -224,7 +224,7 @@ def settings_from(args: argparse.Namespace, study: Any) -> Any:
 
 def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """Run the optimisation; print and save the best design; exit 0 when it finished."""
-    from catsim.cli.sweep import _cluster, _folder
+    from catsim.cli.sweep import StudyCluster, check_study_flags, study_folder
     from catsim.io.atomic import atomic_open
     from catsim.io.encoding import strict_json
     from catsim.io.run_folder import RunFolder
@@ -232,12 +232,9 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from catsim.sweep import load_study
     from catsim.sweep.design import run_design
 
-    if args.scheduler is not None and args.workers is not None:
-        raise UsageError("--scheduler and --workers exclude each other")
-    if args.resume is not None and args.overwrite:
-        raise UsageError("--resume and --overwrite exclude each other")
+    check_study_flags(args)
     study = load_study(args.study)
-    out = _folder(args, f"{study.name}-design")
+    out = study_folder(args, f"{study.name}-design")
     if args.resume is not None:  # the flags not given are the stored run's
         stored = RunFolder.stored_header(out, field="--resume")
         if stored.get("kind") != "design":
@@ -254,7 +251,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     header["settings"] = strict_json(settings.to_dict())
     with (
         sigterm_as_interrupt(),
-        _cluster(args) as client,
+        StudyCluster(args) as client,
         RunFolder.open(
             out,
             header,

@@ -80,14 +80,11 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from catsim.sweep.folder import read_sweep, write_views
     from catsim.sweep.run import run_sweep
 
-    if args.scheduler is not None and args.workers is not None:
-        raise UsageError("--scheduler and --workers exclude each other")
-    if args.resume is not None and args.overwrite:
-        raise UsageError("--resume and --overwrite exclude each other")
+    check_study_flags(args)
     study = _load(args.study)
     if args.dry_run:
         return _dry_run(study)
-    out = _folder(args, study.name)
+    out = study_folder(args, study.name)
     if args.resume is not None:  # before a cluster is started for nothing
         stored = RunFolder.stored_header(out, field="--resume")
         if stored.get("kind") != "sweep":
@@ -102,7 +99,7 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             )
     with (
         sigterm_as_interrupt(),
-        _cluster(args) as client,
+        StudyCluster(args) as client,
         RunFolder.open(
             out,
             study.header(),
@@ -156,7 +153,16 @@ def _robust_note(study: Any) -> str:
     return f"; {spec.samples} uncertainty samples per case ({readings})"
 
 
-def _folder(args: argparse.Namespace, name: str) -> Path:
+def check_study_flags(args: argparse.Namespace) -> None:
+    """The flags of a run over a study (``sweep``, ``design``) that exclude each other."""
+    if args.scheduler is not None and args.workers is not None:
+        raise UsageError("--scheduler and --workers exclude each other")
+    if args.resume is not None and args.overwrite:
+        raise UsageError("--resume and --overwrite exclude each other")
+
+
+def study_folder(args: argparse.Namespace, name: str) -> Path:
+    """The results folder of a run over a study: --resume, --out, or a new default."""
     from catsim.io import default_out_dir
 
     if args.resume is not None:
@@ -168,7 +174,7 @@ def _folder(args: argparse.Namespace, name: str) -> Path:
     return Path(args.out) if args.out else default_out_dir(name)
 
 
-class _cluster:
+class StudyCluster:
     """The Dask client of the run (None with --workers 1), its dashboard noted."""
 
     def __init__(self, args: argparse.Namespace) -> None:
