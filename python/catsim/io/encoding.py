@@ -15,18 +15,25 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 import math
+import operator
 import types
 import typing
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+import orjson
+
 from catsim.io.tables import plan_csv_path
 from catsim.planning.records import TrackResult
 
 __all__ = [
     "RecordFieldError",
+    "json_bytes",
+    "raw_record",
+    "raw_track",
     "read_float",
     "read_int",
     "record_from_dict",
@@ -173,16 +180,11 @@ def _readers(cls: type) -> tuple[tuple[str, Callable[[Any], Any], bool], ...]:
     )
 
 
-def _only_3d(cls: type) -> tuple[str, ...]:
-    return tuple(f.name for f in dataclasses.fields(cls) if f.metadata.get("only_3d"))
-
-
 def _json_fields(value: Any) -> Any:
     """:func:`strict_json` of a value that may hold dataclasses, in one pass.
 
     The same result as ``strict_json(dataclasses.asdict(value))`` without the deep
-    copy that ``asdict`` makes first (a results file converts every step of every
-    plan: the copy was most of the time of saving a selection).
+    copy that ``asdict`` makes first.
     """
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: _json_fields(getattr(value, f.name)) for f in dataclasses.fields(value)}
@@ -193,6 +195,51 @@ def _json_fields(value: Any) -> Any:
     return strict_json(value)
 
 
+def _strict(value: Any) -> Any:
+    """:func:`_json_fields` with the types of record fields first (exact type checks:
+    a store converts every field of every step it keeps)."""
+    kind = type(value)
+    if kind is float:
+        return value if _isfinite(value) else None
+    if kind is int or kind is str or kind is bool or value is None:
+        return value
+    if kind is tuple or kind is list:
+        return [_strict(v) for v in value]
+    return _json_fields(value)
+
+
+_isfinite = math.isfinite
+
+
+@functools.cache
+def _layout(
+    cls: type, keep_3d: bool
+) -> tuple[Callable[[Any], tuple[Any, ...]], tuple[str, ...], tuple[str, ...]]:
+    """How to read a record of ``cls`` into a dict, computed once per record type:
+    (getter of the kept fields, their names, the ``only_lumen`` names among them)."""
+    names = tuple(
+        f.name for f in dataclasses.fields(cls) if keep_3d or not f.metadata.get("only_3d")
+    )
+    lumen = tuple(
+        f.name for f in dataclasses.fields(cls) if f.metadata.get("only_lumen") and f.name in names
+    )
+    get = operator.attrgetter(*names)
+    if len(names) == 1:  # attrgetter of one name returns the value itself
+        return (lambda r, get=get: (get(r),)), names, lumen
+    return get, names, lumen
+
+
+def raw_record(record: Any) -> dict[str, Any]:
+    """The fields :func:`record_to_dict` writes, values as they are (tuples, NaN,
+    nested dataclasses): what :func:`json_bytes` turns into the same JSON."""
+    get, names, lumen = _layout(type(record), bool(getattr(record, "is_3d", True)))
+    out = dict(zip(names, get(record), strict=True))
+    for name in lumen:  # lumen-clearance fields of other runs
+        if out[name] is None:
+            del out[name]
+    return out
+
+
 def record_to_dict(record: Any) -> dict[str, Any]:
     """A record dataclass as a JSON-ready dict with its field names.
 
@@ -200,14 +247,42 @@ def record_to_dict(record: Any) -> dict[str, Any]:
     ``is_3d`` that is False), and fields marked ``only_lumen`` when they are None
     (a run without the lumen clearance).
     """
-    out = _json_fields(record)
-    if not getattr(record, "is_3d", True):
-        for name in _only_3d(type(record)):
-            out.pop(name, None)
-    for f in dataclasses.fields(record):  # lumen-clearance fields of other runs
-        if f.metadata.get("only_lumen") and out.get(f.name, 0) is None:
-            del out[f.name]
-    return out
+    return {k: _strict(v) for k, v in raw_record(record).items()}
+
+
+def _default(value: Any) -> Any:
+    """What :func:`json_bytes` writes for a type orjson has no rule for (the rules of
+    :func:`strict_json`)."""
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, tuple):  # a named tuple
+        return list(value)
+    if isinstance(value, Mapping):
+        return {str(k): v for k, v in value.items()}
+    if isinstance(value, float):
+        return float(value)
+    if hasattr(value, "tolist"):  # numpy scalar or array
+        return value.tolist()
+    raise TypeError(f"cannot write {type(value).__name__} to results.json: {value!r}")
+
+
+def json_bytes(value: Any) -> bytes:
+    """Strict JSON of ``value`` as UTF-8 bytes, without indentation: what
+    ``json.dumps(strict_json(value))`` writes (non-finite numbers as null), read back
+    equal, but written by orjson (a selection's results are tens of megabytes).
+
+    ``value`` may hold tuples, NaN, numpy values, dataclasses and paths. A value
+    orjson refuses (an integer beyond 64 bits, a key that is not a string) is
+    written by the standard library instead: the same JSON, only slower.
+    """
+    try:
+        return orjson.dumps(value, default=_default, option=orjson.OPT_SERIALIZE_NUMPY)
+    except TypeError:
+        pass
+    text = json.dumps(
+        _json_fields(value), allow_nan=False, ensure_ascii=False, separators=(",", ":")
+    )
+    return text.encode("utf-8")
 
 
 def record_from_dict(cls: type[R], data: Mapping[str, Any]) -> R:
@@ -247,34 +322,67 @@ def track_to_dict(
     strain_per_moment : float, optional
         r / (E I) in 1/(N·m), for the largest strain of the plan (method.md section 9).
     """
-    derived = {
-        "success": track.success,
-        "steps_completed": track.steps_completed,
-        "total_time_s": track.total_time_s,
-        "time_share_s": track.total_time_s if time_share_s is None else time_share_s,
-        "evaluations": track.evaluations,
-        "discrepancy_cm": track.discrepancy,
-        "plan_csv": plan_csv_path(track.design, track.branch).as_posix(),
-        "max_moment_Nm": track.max_moment_Nm,
-        "max_strain": track.max_moment_Nm * strain_per_moment,
-    }
-    fields = {
-        f.name: (
-            [record_to_dict(s) for s in track.steps]
-            if f.name == "steps"
-            else _json_fields(getattr(track, f.name))
-        )
-        for f in dataclasses.fields(track)
-    }
+    return orjson.loads(json_bytes(raw_track(track, time_share_s, strain_per_moment)))
+
+
+@functools.cache
+def _track_fields() -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(TrackResult))
+
+
+def raw_track(
+    track: TrackResult,
+    time_share_s: float | None = None,
+    strain_per_moment: float = math.nan,
+    steps: dict[int, dict[str, Any]] | None = None,
+) -> dict[str, Any]:
+    """:func:`track_to_dict` with values as they are, for :func:`json_bytes`.
+
+    ``steps`` memoises the dicts of step records by ``id``: branches that share a
+    prefix share its record objects (a selection's tracks hold each shared step
+    once per branch), so each is converted once. It must not outlive the records.
+    """
+    memo: dict[int, dict[str, Any]] = {} if steps is None else steps
+    plan = []
+    for s in track.steps:
+        d = memo.get(id(s))
+        if d is None:
+            d = memo[id(s)] = raw_record(s)
+        plan.append(d)
+    fields: dict[str, Any] = {}
+    for name in _track_fields():
+        if name == "steps":
+            fields[name] = plan
+        elif name == "failure":
+            failure = track.failure
+            fields[name] = None if failure is None else _raw_failure(failure)
+        else:
+            fields[name] = getattr(track, name)
     if track.pattern == "planar" and not any(track.bending_directions_deg):
         del fields["pattern"], fields["bending_directions_deg"]
     if track.clearance == "fixed":  # files of runs without the lumen clearance stay as they were
         del fields["clearance"]
-    if fields["failure"] is not None:
-        for key in ("wall_excess", "impassable"):
-            if fields["failure"][key] is None:
-                del fields["failure"][key]
-    return {**fields, **strict_json(derived)}
+    fields["success"] = track.success
+    fields["steps_completed"] = track.steps_completed
+    fields["total_time_s"] = track.total_time_s
+    fields["time_share_s"] = track.total_time_s if time_share_s is None else time_share_s
+    fields["evaluations"] = track.evaluations
+    fields["discrepancy_cm"] = track.discrepancy
+    fields["plan_csv"] = plan_csv_path(track.design, track.branch).as_posix()
+    fields["max_moment_Nm"] = track.max_moment_Nm
+    fields["max_strain"] = track.max_moment_Nm * strain_per_moment
+    return fields
+
+
+def _raw_failure(failure: Any) -> dict[str, Any]:
+    """Every field of a :class:`StepFailure` (``wall_excess`` and ``impassable`` only
+    when set: the files of other runs stay as they were)."""
+    get, names, _ = _layout(type(failure), True)
+    out = dict(zip(names, get(failure), strict=True))
+    for key in ("wall_excess", "impassable"):
+        if key in out and out[key] is None:
+            del out[key]
+    return out
 
 
 def track_from_dict(data: Mapping[str, Any]) -> TrackResult:

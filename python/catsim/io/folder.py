@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from catsim.io.atomic import atomic_open
+from catsim.io.atomic import atomic_write
 from catsim.io.results import RESULTS_FILE, ResultsError, RunResults
 from catsim.io.store import STORE_FILE
 from catsim.io.tables import write_tables
@@ -66,9 +66,8 @@ def save_results(results: RunResults, out_dir: str | Path) -> Path:
         results.time_share_s,
         results.strain_per_moment,
     )
-    text = json.dumps(results.to_dict(), indent=1, allow_nan=False, ensure_ascii=False)
-    with atomic_open(out / RESULTS_FILE) as fh:  # a reader sees old or new, never half
-        fh.write(text + "\n")
+    # A reader sees the old file or the new one, never half of one.
+    atomic_write(out / RESULTS_FILE, results.to_json() + b"\n")
     return out
 
 

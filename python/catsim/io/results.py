@@ -30,15 +30,17 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import orjson
+
 from catsim.errors import CatsimError
 from catsim.io.encoding import (
     RecordFieldError,
+    json_bytes,
+    raw_track,
     read_float,
     read_int,
     record_from_dict,
-    strict_json,
     track_from_dict,
-    track_to_dict,
 )
 from catsim.io.provenance import now, optimizer_record, versions
 from catsim.io.tables import SUMMARY_KEYS_REQUIRED, summary_keys
@@ -377,6 +379,16 @@ class RunResults:
 
     def to_dict(self) -> dict[str, Any]:
         """The ``results.json`` content (strict JSON, keys in the file's order)."""
+        return orjson.loads(self.to_json())
+
+    def to_json(self) -> bytes:
+        """``results.json`` as UTF-8 bytes: strict JSON, without indentation (a
+        selection's file is tens of megabytes; every JSON tool reads it, ``python -m
+        json.tool`` or ``jq`` indent it)."""
+        return json_bytes(self._raw_dict())
+
+    def _raw_dict(self) -> dict[str, Any]:
+        """:meth:`to_dict` with values as they are (tuples, NaN), for :func:`json_bytes`."""
         keys = summary_keys(self.patterned)
         per_moment = self.strain_per_moment
         patterns: dict[str, Any] = {}
@@ -386,39 +398,38 @@ class RunResults:
             patterns["designs"] = [str(d) for d in self.designs]
             sel = self.selected_actuators
             selected["selected_pattern"] = None if sel is None else Design(sel).pattern
-        return strict_json(
-            {
-                "format": FORMAT,
-                "format_version": FORMAT_VERSION,
-                "kind": self.kind,
-                "complete": self.complete,
-                "created": self.created,
-                "command": self.command,
-                "versions": self.versions,
-                "units": self.units,
-                "scenario": self.scenario,
-                "optimizer": self.optimizer,
-                "seed": self.seed,
-                "actuator_counts": list(self.actuator_counts),
-                **patterns,
-                "shared_prefixes": self.shared_prefixes,
-                "workers": self.workers,
-                "wall_time_s": self.wall_time_s,
-                "branch_ids": list(self.branch_ids),
-                "by_actuators": [{k: getattr(r, k) for k in keys} for r in self.by_actuators],
-                "selected_actuators": self.selected_actuators,
-                **selected,
-                **self._monotone_keys(),
-                "tracks": {
-                    str(n): {
-                        b: track_to_dict(t, self.time_share_s.get(n, {}).get(b), per_moment)
-                        for b, t in by_branch.items()
-                    }
-                    for n, by_branch in self.tracks.items()
-                },
-                "steps_solved": {str(n): v for n, v in self.steps_solved.items()},
-            }
-        )
+        steps: dict[int, dict[str, Any]] = {}  # each shared step record converted once
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "kind": self.kind,
+            "complete": self.complete,
+            "created": self.created,
+            "command": self.command,
+            "versions": self.versions,
+            "units": self.units,
+            "scenario": self.scenario,
+            "optimizer": self.optimizer,
+            "seed": self.seed,
+            "actuator_counts": list(self.actuator_counts),
+            **patterns,
+            "shared_prefixes": self.shared_prefixes,
+            "workers": self.workers,
+            "wall_time_s": self.wall_time_s,
+            "branch_ids": list(self.branch_ids),
+            "by_actuators": [{k: getattr(r, k) for k in keys} for r in self.by_actuators],
+            "selected_actuators": self.selected_actuators,
+            **selected,
+            **self._monotone_keys(),
+            "tracks": {
+                str(n): {
+                    b: raw_track(t, self.time_share_s.get(n, {}).get(b), per_moment, steps)
+                    for b, t in by_branch.items()
+                }
+                for n, by_branch in self.tracks.items()
+            },
+            "steps_solved": {str(n): v for n, v in self.steps_solved.items()},
+        }
 
     def _monotone_keys(self) -> dict[str, Any]:
         """``embedded_designs`` (larger -> smaller design, monotone by construction)

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
+import io
 import math
 import operator
 import re
@@ -26,7 +28,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from catsim.io.atomic import atomic_open
+from catsim.io.atomic import atomic_open, atomic_write
 from catsim.planning.records import StepFailure, StepRecord, TrackResult
 
 if TYPE_CHECKING:
@@ -42,6 +44,7 @@ __all__ = [
     "plan_csv_path",
     "plan_header",
     "plan_rows",
+    "plan_text",
     "summary_keys",
     "write_csv",
     "write_tables",
@@ -131,6 +134,83 @@ def plan_rows(track: TrackResult) -> list[list[Any]]:
     """Rows of the plan CSV of ``track``, one per :class:`StepRecord`, in header order."""
     columns = _plan_columns(track.n_actuators, _dim(track), track.clearance == "lumen")
     return [[value(s) for _, value in columns] for s in track.steps]
+
+
+#: Field types whose cells are numbers (or empty): written without the csv module.
+_NUMERIC = {int, float, float | None, tuple[float, ...], tuple[float, ...] | None}
+
+
+@functools.cache
+def _plan_layout(
+    n_actuators: int, dim: int, lumen: bool
+) -> tuple[str, Callable[[StepRecord], tuple[Any, ...]], tuple[int | None, ...]] | None:
+    """A plan's header line, the getter of its fields and, per field, the number of
+    values it has in a row (None: one value); None when a field is not numeric (its
+    cells may need the quoting of the csv module)."""
+    hints = typing.get_type_hints(StepRecord)
+    names, widths = [], []
+    for f in dataclasses.fields(StepRecord):
+        if (f.metadata.get("only_3d") and dim != 3) or (f.metadata.get("only_lumen") and not lumen):
+            continue
+        if hints[f.name] not in _NUMERIC:
+            return None
+        names.append(f.name)
+        if f.name in _PER_ACTUATOR:
+            widths.append(n_actuators)
+        elif f.name == "base_frame":
+            widths.append(len(_FRAME_COLUMNS))
+        elif typing.get_origin(hints[f.name]) is tuple:
+            widths.append(dim)
+        else:
+            widths.append(None)
+    header = ",".join(plan_header(n_actuators, dim, lumen))
+    return header, operator.attrgetter(*names), tuple(widths)
+
+
+def _plan_line(values: tuple[Any, ...], widths: tuple[int | None, ...]) -> str:
+    """One plan row as csv.writer writes it (the cells of :func:`_cell`)."""
+    cells: list[Any] = []
+    for v, k in zip(values, widths, strict=True):
+        if k is None:
+            cells.append(v)
+        elif len(v) == k:
+            cells.extend(v)
+        else:  # the columns of the header, as plan_rows would index them
+            raise IndexError(f"expected {k} values, got {v!r}")
+    line = ",".join(map(str, cells))
+    # Only nan, inf and None hold an "n" among str() of numbers: those cells are empty.
+    if "n" in line:
+        line = ",".join(str(_cell(c)) for c in cells)
+    return line
+
+
+def plan_text(track: TrackResult, lines: dict[int, str] | None = None) -> str:
+    """The plan CSV of ``track`` as text: what :func:`write_csv` writes for
+    :func:`plan_header` and :func:`plan_rows`, a row at a time.
+
+    ``lines`` memoises rows by the ``id`` of their step record (branches that share a
+    prefix share its records); only for tracks of one design, and it must not outlive
+    the records.
+    """
+    dim, lumen = _dim(track), track.clearance == "lumen"
+    layout = _plan_layout(track.n_actuators, dim, lumen)
+    if layout is None:
+        out = io.StringIO(newline="")
+        writer = csv.writer(out)
+        writer.writerow(plan_header(track.n_actuators, dim, lumen))
+        for row in plan_rows(track):
+            writer.writerow([_cell(v) for v in row])
+        return out.getvalue()
+    header, get, widths = layout
+    memo: dict[int, str] = {} if lines is None else lines
+    rows = [header]
+    for s in track.steps:
+        line = memo.get(id(s))
+        if line is None:
+            line = memo[id(s)] = _plan_line(get(s), widths)
+        rows.append(line)
+    rows.append("")  # the last row ends with a line break too
+    return "\r\n".join(rows)
 
 
 def _failure_value(key: str) -> Callable[[TrackResult, float], Any]:
@@ -233,12 +313,16 @@ def write_tables(
     columns = branch_columns(patterned, strain_per_moment)
     branch_rows = []
     for n, by_branch in tracks.items():
+        lines: dict[tuple[int, int, bool], dict[int, str]] = {}  # rows by layout and record
+        made: set[Path] = set()
         for b, track in by_branch.items():
             share = time_share_s.get(n, {}).get(b, math.nan)
             branch_rows.append([value(track, share) for _, value in columns])
-            write_csv(
-                out / plan_csv_path(n, b),
-                plan_header(track.n_actuators, _dim(track), track.clearance == "lumen"),
-                plan_rows(track),
-            )
+            path = out / plan_csv_path(n, b)
+            if path.parent not in made:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                made.add(path.parent)
+            key = (track.n_actuators, _dim(track), track.clearance == "lumen")
+            text = plan_text(track, lines.setdefault(key, {}))
+            atomic_write(path, text.encode("utf-8"))
     write_csv(out / BRANCHES_FILE, [name for name, _ in columns], branch_rows)
