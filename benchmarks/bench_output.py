@@ -12,9 +12,11 @@ times
 - ``put``: every unit of the run encoded and put into a fresh store, one
   :meth:`RunStore.put` each, as a run does (per unit, in ms).
 
-Afterwards the folders written by the two sides are compared: ``results.json`` parsed
-equal apart from ``created`` and ``wall_time_s`` (the replay's own), every CSV file
-byte for byte.
+Afterwards the folders written by the two sides are compared, every key of
+``results.json`` parsed and every CSV file byte for byte (or cell for cell where bytes
+differ): the stored run's own ``results.json`` read back and saved again by each side
+(the same :class:`RunResults`: must be identical), and the two replays (identical
+apart from times, dates and paths: each replay measures its own time shares).
 
 Usage::
 
@@ -26,6 +28,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import shutil
@@ -44,7 +47,7 @@ DIFFERING = ("created", "wall_time_s")
 
 def child(tree: str, store: Path, out: Path, saves: int) -> dict[str, Any]:
     """Replay the stored run, time its saves and puts (runs in the side's process)."""
-    from catsim.io.folder import save_selection
+    from catsim.io.folder import load_results, save_results, save_selection
     from catsim.io.run_units import decode_outcome, encode_outcome
     from catsim.io.store import RunStore
     from catsim.planning.selection import select
@@ -62,6 +65,8 @@ def child(tree: str, store: Path, out: Path, saves: int) -> dict[str, Any]:
         times.append(time.perf_counter() - started)
         if i:
             shutil.rmtree(folder)
+    # The same RunResults saved by both sides: the run's own results.json read back.
+    save_results(load_results(store), out.with_name(out.name + "-check"))
     units = list(finished.values())
     with tempfile.TemporaryDirectory(prefix="output-bench-store-", dir=out.parent) as tmp:
         db = RunStore.create(tmp, header)
@@ -80,29 +85,49 @@ def run_child(side: Path, tree: str, store: Path, out: Path, saves: int) -> dict
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def same_content(old: Path, new: Path) -> str:
-    """'identical' or what differs between two results folders."""
-    a = json.loads((old / "results.json").read_text(encoding="utf-8"))
-    b = json.loads((new / "results.json").read_text(encoding="utf-8"))
-    for key in DIFFERING:
-        a.pop(key, None)
-        b.pop(key, None)
+def _without(value: Any, ignored: Any) -> Any:
+    """``value`` with the keys for which ``ignored(key)`` holds removed, at any depth."""
+    if isinstance(value, dict):
+        return {k: _without(v, ignored) for k, v in value.items() if not ignored(k)}
+    if isinstance(value, list):
+        return [_without(v, ignored) for v in value]
+    return value
+
+
+def _csv_cells(path: Path, ignored: Any) -> list[list[str]]:
+    with path.open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    keep = [i for i, name in enumerate(rows[0]) if not ignored(name)] if rows else []
+    return [[row[i] for i in keep] for row in rows]
+
+
+def same_content(old: Path, new: Path, ignored: Any = lambda key: False) -> str:
+    """'identical' or what differs between two results folders; keys and CSV columns
+    for which ``ignored(name)`` holds are left out (every CSV file is otherwise
+    compared byte for byte)."""
+    read = (old / "results.json").read_text, (new / "results.json").read_text
+    a, b = (_without(json.loads(r(encoding="utf-8")), ignored) for r in read)
     problems = [f"results.json key {k!r}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
     files_a = sorted(p.relative_to(old) for p in old.rglob("*.csv"))
     files_b = sorted(p.relative_to(new) for p in new.rglob("*.csv"))
     if files_a != files_b:
         problems.append(f"CSV files: {len(files_a)} old, {len(files_b)} new")
     differing = [
-        p for p in files_a if p in files_b and (old / p).read_bytes() != (new / p).read_bytes()
+        p
+        for p in files_a
+        if p in files_b
+        and (old / p).read_bytes() != (new / p).read_bytes()
+        and _csv_cells(old / p, ignored) != _csv_cells(new / p, ignored)
     ]
     if differing:
         problems.append(f"{len(differing)} CSV files differ, e.g. {differing[0]}")
-    csvs = f"{len(files_a)} CSV files"
-    return (
-        f"identical (results.json apart from {', '.join(DIFFERING)}; {csvs} byte for byte)"
-        if not problems
-        else "; ".join(problems)
-    )
+    return "; ".join(problems) or f"identical ({len(files_a)} CSV files)"
+
+
+def _replay_key(key: str) -> bool:
+    """Keys two replays of one stored run differ in: when and where they ran, how long
+    they took (a replay measures its own time shares)."""
+    return key in ("created", "source") or "time" in key
 
 
 def main() -> int:
@@ -124,7 +149,7 @@ def main() -> int:
         old = work / "old"
         old.mkdir()
         archive = subprocess.run(
-            ["git", "-C", str(HERE), "archive", args.old_rev, "python"],
+            ["git", "-C", str(HERE), "archive", args.old_rev, "python", "scenarios"],
             check=True,
             capture_output=True,
         ).stdout
@@ -168,7 +193,13 @@ def main() -> int:
             f"{o['save'] / n['save']:.1f}x | {o['put_ms']:.2f} | {n['put_ms']:.2f} | "
             f"{o['put_ms'] / n['put_ms']:.1f}x |"
         )
-        print(f"  {tree}: {same_content(work / f'{tree}-old-0', work / f'{tree}-new-0')}")
+        old_0, new_0 = work / f"{tree}-old-0", work / f"{tree}-new-0"
+        check = same_content(
+            old_0.with_name(old_0.name + "-check"), new_0.with_name(new_0.name + "-check")
+        )
+        print(f"  {tree}, the stored results.json saved again by each side: {check}")
+        replay = same_content(old_0, new_0, _replay_key)
+        print(f"  {tree}, the replayed runs (times, dates, paths aside): {replay}")
     print(f"load {os.getloadavg()[0]:.2f}; folders in {work}")
     return 0
 
