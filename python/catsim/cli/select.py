@@ -230,7 +230,7 @@ def _run_one(
     unit, resumable), saved when it ends."""
     from catsim.io import save_selection
     from catsim.io.run_folder import RunFolder, run_header
-    from catsim.io.run_units import decode_outcome, encode_outcome
+    from catsim.io.run_units import decode_outcome, encode_outcome_text
     from catsim.planning import selection
     from catsim.planning.designs import run_designs
     from catsim.planning.process_guard import sigterm_as_interrupt
@@ -272,7 +272,7 @@ def _run_one(
 
         def store(unit: selection.GroupOutcome) -> None:
             # Durable before it is reported: one transaction per finished unit.
-            rf.store.put("group", unit.key, encode_outcome(unit))
+            rf.store.put_text("group", unit.key, encode_outcome_text(unit))
 
         if scheduler is not None:  # units sized for the cluster, not for this machine
             from catsim.planning.dask_runner import cluster_size

@@ -12,12 +12,13 @@ units of 2D planar runs are stored as before, and old stores read as planar and 
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from catsim.io.encoding import record_from_dict, record_to_dict
+from catsim.io.encoding import json_bytes, raw_record, record_from_dict, record_to_dict
 from catsim.planning.designs import PLANAR, Design
 from catsim.planning.records import StepFailure, StepRecord, TrackState
 from catsim.planning.walk import GroupOutcome
@@ -27,6 +28,7 @@ __all__ = [
     "decode_state",
     "decode_step",
     "encode_outcome",
+    "encode_outcome_text",
     "encode_state",
     "encode_step",
     "step_key",
@@ -76,6 +78,28 @@ def encode_outcome(out: GroupOutcome) -> dict[str, Any]:
         "children": [list(c) for c in out.children],
         "solved": [encode_outcome(s) for s in out.solved],
     }
+
+
+def encode_outcome_text(out: GroupOutcome) -> str:
+    """``json.dumps`` of :func:`encode_outcome` as the store writes it (compact), the
+    same JSON value, faster: the step records, which :func:`encode_outcome` writes as
+    strict JSON anyway, by orjson; the state (NaN kept, as the store keeps it) and the
+    rest by the standard library. For :meth:`RunStore.put_text`."""
+    design = Design(out.n)
+    pattern = "" if design.is_planar else f',"pattern":{_json(design.pattern)}'
+    records = json_bytes([raw_record(r) for r in out.records]).decode("utf-8")
+    failure = "null" if out.failure is None else json_bytes(raw_record(out.failure)).decode()
+    solved = ",".join(encode_outcome_text(s) for s in out.solved)
+    return (
+        f'{{"n":{int(design)}{pattern},"group":{_json(list(out.group))},"records":{records},'
+        f'"failure":{failure},"state":{_json(encode_state(out.state))},'
+        f'"children":{_json([list(c) for c in out.children])},"solved":[{solved}]}}'
+    )
+
+
+def _json(value: Any) -> str:
+    # As the store writes its values (io.store._dumps): compact, NaN and inf kept.
+    return json.dumps(value, separators=(",", ":"), ensure_ascii=False)
 
 
 def decode_outcome(data: Mapping[str, Any]) -> GroupOutcome:

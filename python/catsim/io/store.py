@@ -43,6 +43,8 @@ __all__ = [
 STORE_FILE = "results.sqlite"
 LOCK_FILE = ".catsim.lock"
 _SCHEMA_VERSION = 1
+#: One prepared statement for every put (sqlite3 caches it by its text).
+_PUT = "INSERT OR REPLACE INTO units VALUES (?, ?, ?)"
 
 
 class StoreError(CatsimError):
@@ -221,10 +223,17 @@ class RunStore:
 
     def put(self, kind: str, key: str, value: Mapping[str, Any]) -> None:
         """Store one finished unit durably (its own transaction); replaces an equal key."""
-        with _transaction(self._db):
-            self._db.execute(
-                "INSERT OR REPLACE INTO units VALUES (?, ?, ?)", (kind, key, _dumps(value))
-            )
+        self.put_text(kind, key, _dumps(value))
+
+    def put_text(self, kind: str, key: str, text: str) -> None:
+        """:meth:`put` of a unit already written as JSON text (read back by ``json.loads``,
+        so NaN and infinity may be written as Python's json writes them).
+
+        One statement outside BEGIN ... COMMIT is a transaction of its own in SQLite:
+        when it returns, the unit is committed and, with ``synchronous=FULL``, on disk
+        (the write-ahead log synced), so a unit is durable before it is reported.
+        """
+        self._db.execute(_PUT, (kind, key, text))
 
     def units(self, kind: str) -> dict[str, dict[str, Any]]:
         """Every stored unit of one kind, by key, in the order they were stored."""
