@@ -26,7 +26,7 @@ from typing import Any, TypeVar
 
 import orjson
 
-from catsim.io.tables import plan_csv_path
+from catsim.io.memo import SaveMemo
 from catsim.planning.records import TrackResult
 
 __all__ = [
@@ -334,21 +334,23 @@ def raw_track(
     track: TrackResult,
     time_share_s: float | None = None,
     strain_per_moment: float = math.nan,
-    steps: dict[int, dict[str, Any]] | None = None,
+    memo: SaveMemo | None = None,
 ) -> dict[str, Any]:
     """:func:`track_to_dict` with values as they are, for :func:`json_bytes`.
 
-    ``steps`` memoises the dicts of step records by ``id``: branches that share a
-    prefix share its record objects (a selection's tracks hold each shared step
-    once per branch), so each is converted once. It must not outlive the records.
+    ``memo`` (the :class:`~catsim.io.memo.SaveMemo` of a save) holds the track's
+    derived numbers, which the CSV files write too, and the dicts of step records:
+    branches that share a prefix share its record objects (a selection's tracks hold
+    each shared step once per branch), so each is converted once.
     """
-    memo: dict[int, dict[str, Any]] = {} if steps is None else steps
+    memo = SaveMemo() if memo is None else memo
+    facts, steps = memo.facts(track), memo.steps
     plan = []
     for s in track.steps:
-        d = memo.get(id(s))
-        if d is None:
-            d = memo[id(s)] = raw_record(s)
-        plan.append(d)
+        entry = steps.get(id(s))
+        if entry is None or entry[0] is not s:
+            entry = steps[id(s)] = (s, raw_record(s))
+        plan.append(entry[1])
     fields: dict[str, Any] = {}
     for name in _track_fields():
         if name == "steps":
@@ -362,15 +364,15 @@ def raw_track(
         del fields["pattern"], fields["bending_directions_deg"]
     if track.clearance == "fixed":  # files of runs without the lumen clearance stay as they were
         del fields["clearance"]
-    fields["success"] = track.success
-    fields["steps_completed"] = track.steps_completed
-    fields["total_time_s"] = track.total_time_s
-    fields["time_share_s"] = track.total_time_s if time_share_s is None else time_share_s
-    fields["evaluations"] = track.evaluations
-    fields["discrepancy_cm"] = track.discrepancy
-    fields["plan_csv"] = plan_csv_path(track.design, track.branch).as_posix()
-    fields["max_moment_Nm"] = track.max_moment_Nm
-    fields["max_strain"] = track.max_moment_Nm * strain_per_moment
+    fields["success"] = facts.success
+    fields["steps_completed"] = facts.steps_completed
+    fields["total_time_s"] = facts.total_time_s
+    fields["time_share_s"] = facts.total_time_s if time_share_s is None else time_share_s
+    fields["evaluations"] = facts.evaluations
+    fields["discrepancy_cm"] = facts.discrepancy
+    fields["plan_csv"] = facts.plan_csv.as_posix()
+    fields["max_moment_Nm"] = facts.max_moment_Nm
+    fields["max_strain"] = facts.max_moment_Nm * strain_per_moment
     return fields
 
 

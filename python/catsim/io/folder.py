@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from catsim.io.atomic import atomic_write
+from catsim.io.memo import SaveMemo
 from catsim.io.results import RESULTS_FILE, ResultsError, RunResults
 from catsim.io.store import STORE_FILE
 from catsim.io.tables import write_tables
@@ -59,15 +60,17 @@ def save_results(results: RunResults, out_dir: str | Path) -> Path:
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    memo = SaveMemo()  # what the CSV files and the JSON both write, computed once
     write_tables(
         out,
         results.by_actuators,
         results.tracks,
         results.time_share_s,
         results.strain_per_moment,
+        memo,
     )
     # A reader sees the old file or the new one, never half of one.
-    atomic_write(out / RESULTS_FILE, results.to_json() + b"\n")
+    atomic_write(out / RESULTS_FILE, results.to_json(memo) + b"\n")
     return out
 
 

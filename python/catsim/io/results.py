@@ -42,6 +42,7 @@ from catsim.io.encoding import (
     record_from_dict,
     track_from_dict,
 )
+from catsim.io.memo import SaveMemo
 from catsim.io.provenance import now, optimizer_record, versions
 from catsim.io.tables import SUMMARY_KEYS_REQUIRED, summary_keys
 from catsim.planning.designs import PLANAR, Design, check_patterns, simplest_design
@@ -381,13 +382,14 @@ class RunResults:
         """The ``results.json`` content (strict JSON, keys in the file's order)."""
         return orjson.loads(self.to_json())
 
-    def to_json(self) -> bytes:
+    def to_json(self, memo: SaveMemo | None = None) -> bytes:
         """``results.json`` as UTF-8 bytes: strict JSON, without indentation (a
         selection's file is tens of megabytes; every JSON tool reads it, ``python -m
-        json.tool`` or ``jq`` indent it)."""
-        return json_bytes(self._raw_dict())
+        json.tool`` or ``jq`` indent it). ``memo``: the save's
+        :class:`~catsim.io.memo.SaveMemo`, shared with the CSV files."""
+        return json_bytes(self._raw_dict(SaveMemo() if memo is None else memo))
 
-    def _raw_dict(self) -> dict[str, Any]:
+    def _raw_dict(self, memo: SaveMemo) -> dict[str, Any]:
         """:meth:`to_dict` with values as they are (tuples, NaN), for :func:`json_bytes`."""
         keys = summary_keys(self.patterned)
         per_moment = self.strain_per_moment
@@ -398,7 +400,6 @@ class RunResults:
             patterns["designs"] = [str(d) for d in self.designs]
             sel = self.selected_actuators
             selected["selected_pattern"] = None if sel is None else Design(sel).pattern
-        steps: dict[int, dict[str, Any]] = {}  # each shared step record converted once
         return {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
@@ -423,7 +424,7 @@ class RunResults:
             **self._monotone_keys(),
             "tracks": {
                 str(n): {
-                    b: raw_track(t, self.time_share_s.get(n, {}).get(b), per_moment, steps)
+                    b: raw_track(t, self.time_share_s.get(n, {}).get(b), per_moment, memo)
                     for b, t in by_branch.items()
                 }
                 for n, by_branch in self.tracks.items()

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from catsim.io.atomic import atomic_open, atomic_write
+from catsim.io.memo import SaveMemo
 from catsim.planning.records import StepFailure, StepRecord, TrackResult
 
 if TYPE_CHECKING:
@@ -184,15 +185,20 @@ def _plan_line(values: tuple[Any, ...], widths: tuple[int | None, ...]) -> str:
     return line
 
 
-def plan_text(track: TrackResult, lines: dict[int, str] | None = None) -> str:
+def plan_text(
+    track: TrackResult,
+    lines: dict[int, tuple[StepRecord, str]] | None = None,
+    dim: int | None = None,
+) -> str:
     """The plan CSV of ``track`` as text: what :func:`write_csv` writes for
     :func:`plan_header` and :func:`plan_rows`, a row at a time.
 
     ``lines`` memoises rows by the ``id`` of their step record (branches that share a
-    prefix share its records); only for tracks of one design, and it must not outlive
-    the records.
+    prefix share its records; each entry keeps its record, so an id is never reused
+    while the memo lives); only for tracks of one plan layout (count, ``dim``,
+    clearance). ``dim`` is the track's dimension when the caller knows it.
     """
-    dim, lumen = _dim(track), track.clearance == "lumen"
+    dim, lumen = _dim(track) if dim is None else dim, track.clearance == "lumen"
     layout = _plan_layout(track.n_actuators, dim, lumen)
     if layout is None:
         out = io.StringIO(newline="")
@@ -202,13 +208,13 @@ def plan_text(track: TrackResult, lines: dict[int, str] | None = None) -> str:
             writer.writerow([_cell(v) for v in row])
         return out.getvalue()
     header, get, widths = layout
-    memo: dict[int, str] = {} if lines is None else lines
+    memo: dict[int, tuple[StepRecord, str]] = {} if lines is None else lines
     rows = [header]
     for s in track.steps:
-        line = memo.get(id(s))
-        if line is None:
-            line = memo[id(s)] = _plan_line(get(s), widths)
-        rows.append(line)
+        entry = memo.get(id(s))
+        if entry is None or entry[0] is not s:
+            entry = memo[id(s)] = (s, _plan_line(get(s), widths))
+        rows.append(entry[1])
     rows.append("")  # the last row ends with a line break too
     return "\r\n".join(rows)
 
@@ -292,11 +298,13 @@ def write_tables(
     tracks: dict[int, dict[str, TrackResult]],
     time_share_s: dict[int, dict[str, float]],
     strain_per_moment: float = math.nan,
+    memo: SaveMemo | None = None,
 ) -> None:
     """Write ``summary.csv``, ``branches.csv`` and every plan CSV into ``out``.
 
     ``strain_per_moment`` is r / (E I) in 1/(N·m) for the strain column of
-    ``branches.csv``.
+    ``branches.csv``. ``memo`` is the :class:`SaveMemo` of the save (one is made when
+    not given).
 
     Reusing a results folder: the plans of an earlier run, which may hold actuator
     counts or branches this run does not have, are removed first -- only plan CSVs
@@ -311,18 +319,20 @@ def write_tables(
     keys = summary_keys(patterned)
     write_csv(out / SUMMARY_FILE, keys, [[getattr(row, k) for k in keys] for row in summary])
     columns = branch_columns(patterned, strain_per_moment)
+    memo = SaveMemo() if memo is None else memo
     branch_rows = []
+    made: set[Path] = set()
     for n, by_branch in tracks.items():
-        lines: dict[tuple[int, int, bool], dict[int, str]] = {}  # rows by layout and record
-        made: set[Path] = set()
         for b, track in by_branch.items():
             share = time_share_s.get(n, {}).get(b, math.nan)
-            branch_rows.append([value(track, share) for _, value in columns])
-            path = out / plan_csv_path(n, b)
+            facts = memo.facts(track)
+            branch_rows.append([value(facts, share) for _, value in columns])
+            same = track.design == n and track.branch == b  # the facts' path is the track's
+            path = out / (facts.plan_csv if same else plan_csv_path(n, b))
             if path.parent not in made:
                 path.parent.mkdir(parents=True, exist_ok=True)
                 made.add(path.parent)
-            key = (track.n_actuators, _dim(track), track.clearance == "lumen")
-            text = plan_text(track, lines.setdefault(key, {}))
+            key = (track.n_actuators, facts.dim, track.clearance == "lumen")
+            text = plan_text(track, memo.lines.setdefault(key, {}), facts.dim)
             atomic_write(path, text.encode("utf-8"))
     write_csv(out / BRANCHES_FILE, [name for name, _ in columns], branch_rows)
