@@ -9,8 +9,9 @@ times
 
 - ``save``: :func:`catsim.io.folder.save_selection` into a fresh folder (the JSON,
   ``summary.csv``, ``branches.csv`` and every plan CSV), best of ``--saves``;
-- ``put``: every unit of the run encoded and put into a fresh store, one
-  :meth:`RunStore.put` each, as a run does (per unit, in ms).
+- ``put``: every unit of the run encoded and put into a fresh store, one put each, as
+  ``catsim select`` does (per unit, in ms: encoding and the SQLite commit, whose
+  ``synchronous=FULL`` syncs the write-ahead log), and the encoding alone.
 
 Afterwards the folders written by the two sides are compared, every key of
 ``results.json`` parsed and every CSV file byte for byte (or cell for cell where bytes
@@ -47,6 +48,7 @@ DIFFERING = ("created", "wall_time_s")
 
 def child(tree: str, store: Path, out: Path, saves: int) -> dict[str, Any]:
     """Replay the stored run, time its saves and puts (runs in the side's process)."""
+    from catsim.io import run_units
     from catsim.io.folder import load_results, save_results, save_selection
     from catsim.io.run_units import decode_outcome, encode_outcome
     from catsim.io.store import RunStore
@@ -68,14 +70,35 @@ def child(tree: str, store: Path, out: Path, saves: int) -> dict[str, Any]:
     # The same RunResults saved by both sides: the run's own results.json read back.
     save_results(load_results(store), out.with_name(out.name + "-check"))
     units = list(finished.values())
+    # As `catsim select` stores a unit: encode_outcome_text + put_text where they exist.
+    text = getattr(run_units, "encode_outcome_text", None)
+    if text is None:
+        from catsim.io.store import _dumps
+
+        def encode(unit: Any) -> str:
+            return _dumps(encode_outcome(unit))
+    else:
+        encode = text
+    started = time.perf_counter()
+    for unit in units:
+        encode(unit)
+    encoding = time.perf_counter() - started
     with tempfile.TemporaryDirectory(prefix="output-bench-store-", dir=out.parent) as tmp:
         db = RunStore.create(tmp, header)
         started = time.perf_counter()
         for unit in units:
-            db.put("group", unit.key, encode_outcome(unit))
+            if text is None:
+                db.put("group", unit.key, encode_outcome(unit))
+            else:
+                db.put_text("group", unit.key, text(unit))
         put = time.perf_counter() - started
         db.close()
-    return {"save": min(times), "put_ms": 1e3 * put / len(units), "units": len(units)}
+    return {
+        "save": min(times),
+        "put_ms": 1e3 * put / len(units),
+        "encode_ms": 1e3 * encoding / len(units),
+        "units": len(units),
+    }
 
 
 def run_child(side: Path, tree: str, store: Path, out: Path, saves: int) -> dict[str, Any]:
@@ -157,8 +180,11 @@ def main() -> int:
         for so in (HERE / "python" / "catsim").glob("_core*.so"):
             shutil.copy(so, old / "python" / "catsim")
     print(f"old: {args.old_rev or old}, new: {HERE}; load {os.getloadavg()[0]:.2f}")
-    print("| tree | units | save old (s) | new (s) | ratio | put old (ms) | new (ms) | ratio |")
-    print("|---|---|---|---|---|---|---|---|")
+    print(
+        "| tree | units | save old (s) | new (s) | ratio "
+        "| put old (ms/unit) | new | ratio | of which encoding old | new |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for tree in args.trees:
         store = work / f"{tree}-run"
         env = {**os.environ, "PYTHONPATH": str(HERE / "python")}
@@ -184,14 +210,16 @@ def main() -> int:
                 out = work / f"{tree}-{label}-{rep}"
                 got[label].append(run_child(side, tree, store, out, args.saves))
         med = {
-            label: {k: statistics.median(r[k] for r in rows) for k in ("save", "put_ms")}
+            label: {
+                k: statistics.median(r[k] for r in rows) for k in ("save", "put_ms", "encode_ms")
+            }
             for label, rows in got.items()
         }
         o, n = med["old"], med["new"]
         print(
             f"| {tree} | {got['new'][0]['units']} | {o['save']:.3f} | {n['save']:.3f} | "
             f"{o['save'] / n['save']:.1f}x | {o['put_ms']:.2f} | {n['put_ms']:.2f} | "
-            f"{o['put_ms'] / n['put_ms']:.1f}x |"
+            f"{o['put_ms'] / n['put_ms']:.1f}x | {o['encode_ms']:.2f} | {n['encode_ms']:.2f} |"
         )
         old_0, new_0 = work / f"{tree}-old-0", work / f"{tree}-new-0"
         check = same_content(
