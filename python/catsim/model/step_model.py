@@ -4,10 +4,17 @@
 One catheter on one extended path: the batch objective and distances of
 candidate actions from a state, and the base pose after an applied action.
 Lengths are in cm in and out (moments in N·m, headings in rad); the conversion
-to the core's metres happens here and nowhere else in the step loop.
+to the core's metres happens here and nowhere else in the step loop:
+:class:`BoundStep` holds one step's state already in metres, so that a tracking
+step converts it once, not once per call.
+
+(Over 400 lines for a reason: the 2D and the 3D model and their bound step share
+the unit conversions, which must live in one place.)
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -45,6 +52,63 @@ def _box_in_si(
     lo[n] *= 1.0 / CM_PER_METRE
     sp[n] *= 1.0 / CM_PER_METRE
     return lo, sp
+
+
+class BoundStep:
+    """One step of a :class:`StepModel` or :class:`StepModel3` (a state and its target
+    and body samples) with the state already in the core's metres.
+
+    A tracking step evaluates many batches, a local problem and a re-measurement
+    from the same state: converting the state once per step, not once per call, is
+    the point. Built by ``StepModel.bind`` / ``StepModel3.bind``; the numbers are
+    those of the unbound methods, bit for bit.
+    """
+
+    __slots__ = ("_args", "_evaluator", "_k", "_n")
+
+    def __init__(self, evaluator: object, args: tuple, n_actuators: int, n_variables: int) -> None:
+        self._evaluator: Any = evaluator
+        self._args = args  # the state arguments of the core's calls, SI
+        self._n = n_actuators
+        self._k = n_variables
+
+    def evaluate(self, actions: ArrayLike) -> dict[str, NDArray[np.float64]]:
+        """As ``StepModel.evaluate`` for this step: (K, k) actions, values in cm."""
+        u = np.array(actions, dtype=np.float64, order="C", copy=True)
+        if u.ndim != 2 or u.shape[1] != self._k:
+            raise ValueError(f"actions must have shape (K, {self._k}), got {u.shape}")
+        u[:, self._n] *= 1.0 / CM_PER_METRE
+        r = self._evaluator.evaluate(*self._args, u)
+        return {k: v * CM_PER_METRE for k, v in r.items()}
+
+    def evaluate_jacobian(self, action: ArrayLike) -> dict:
+        """As ``StepModel.evaluate_jacobian`` for this step: one (k,) action."""
+        u = np.array(action, dtype=np.float64, copy=True)
+        if u.shape != (self._k,):
+            raise ValueError(f"action must have shape ({self._k},), got {u.shape}")
+        u[self._n] *= 1.0 / CM_PER_METRE
+        return _jacobian_in_cm(self._evaluator.evaluate_jacobian(*self._args, u), self._n)
+
+    def local_problem(
+        self,
+        lower: ArrayLike,
+        span: ArrayLike,
+        limits: tuple[float, float],
+        margin: float,
+        body_max: bool,
+    ) -> _core.StepLocalProblem:
+        """As ``StepModel.local_problem`` for this step."""
+        lo, sp = _box_in_si(lower, span, self._n)
+        return self._evaluator.local_problem(
+            *self._args,
+            lo,
+            sp,
+            CM_PER_METRE,
+            float(limits[0]),
+            float(limits[1]),
+            float(margin),
+            bool(body_max),
+        )
 
 
 class StepModel:
@@ -117,21 +181,29 @@ class StepModel:
             ``objective``, ``d_tip``, ``d_body_mean``, ``d_body_max`` and, with a
             wall offset, ``wall_excess`` = max_j (b_j + r + m - rho(s*_j)), in cm.
         """
-        n = self.n_actuators
-        u = np.array(actions, dtype=np.float64, order="C", copy=True)
-        if u.ndim != 2 or u.shape[1] != n + 1:
-            raise ValueError(f"actions must have shape (K, {n + 1}), got {u.shape}")
-        u[:, n] *= 1.0 / CM_PER_METRE
-        r = self._evaluator.evaluate(
+        return self.bind(moments, depth, base, heading, target_arc, samples).evaluate(actions)
+
+    def bind(
+        self,
+        moments: NDArray[np.float64],
+        depth: float,
+        base: ArrayLike,
+        heading: float,
+        target_arc: float,
+        samples: NDArray[np.float64],
+    ) -> BoundStep:
+        """The step from this state (arguments as for :meth:`evaluate`), converted to
+        the core's metres once: its ``evaluate``, ``evaluate_jacobian`` and
+        ``local_problem`` take only the actions (and the box)."""
+        args = (
             moments,
             float(cm_to_m(depth)),
             np.asarray(cm_to_m(base)),
             heading,
             float(cm_to_m(target_arc)),
             np.asarray(cm_to_m(samples)),
-            u,
         )
-        return {k: v * CM_PER_METRE for k, v in r.items()}
+        return BoundStep(self._evaluator, args, self.n_actuators, self.n_actuators + 1)
 
     def evaluate_jacobian(
         self,
@@ -150,21 +222,8 @@ class StepModel:
         ``d_body_max_grad`` (n + 1,) and ``body_jac`` (S, n + 1): cm per N·m and
         cm per cm of push (``_core.StepEvaluator.evaluate_jacobian``).
         """
-        n = self.n_actuators
-        u = np.array(action, dtype=np.float64, copy=True)
-        if u.shape != (n + 1,):
-            raise ValueError(f"action must have shape ({n + 1},), got {u.shape}")
-        u[n] *= 1.0 / CM_PER_METRE
-        r = self._evaluator.evaluate_jacobian(
-            moments,
-            float(cm_to_m(depth)),
-            np.asarray(cm_to_m(base)),
-            heading,
-            float(cm_to_m(target_arc)),
-            np.asarray(cm_to_m(samples)),
-            u,
-        )
-        return _jacobian_in_cm(r, n)
+        step = self.bind(moments, depth, base, heading, target_arc, samples)
+        return step.evaluate_jacobian(action)
 
     def local_problem(
         self,
@@ -184,22 +243,8 @@ class StepModel:
         (``_core.StepEvaluator.local_problem``). ``lower``, ``span``: the action box
         (N·m, cm); ``limits``: the tip and body thresholds (cm); ``margin`` (cm) is
         added to every constraint piece."""
-        lo, sp = _box_in_si(lower, span, self.n_actuators)
-        return self._evaluator.local_problem(
-            moments,
-            float(cm_to_m(depth)),
-            np.asarray(cm_to_m(base)),
-            heading,
-            float(cm_to_m(target_arc)),
-            np.asarray(cm_to_m(samples)),
-            lo,
-            sp,
-            CM_PER_METRE,
-            float(limits[0]),
-            float(limits[1]),
-            float(margin),
-            bool(body_max),
-        )
+        step = self.bind(moments, depth, base, heading, target_arc, samples)
+        return step.local_problem(lower, span, limits, margin, body_max)
 
     def base_after(
         self,
@@ -316,11 +361,21 @@ class StepModel3:
         actions : array_like, shape (K, n_variables)
             dM_1..dM_n (N·m), dd (cm)[, droll (rad)].
         """
-        u = np.array(actions, dtype=np.float64, order="C", copy=True)
-        if u.ndim != 2 or u.shape[1] != self.n_variables:
-            raise ValueError(f"actions must have shape (K, {self.n_variables}), got {u.shape}")
-        u[:, self.n_actuators] *= 1.0 / CM_PER_METRE
-        r = self._evaluator.evaluate(
+        step = self.bind(moments, depth, roll_angle, base_point, base_frame, target_arc, samples)
+        return step.evaluate(actions)
+
+    def bind(
+        self,
+        moments: NDArray[np.float64],
+        depth: float,
+        roll_angle: float,
+        base_point: ArrayLike,
+        base_frame: ArrayLike,
+        target_arc: float,
+        samples: NDArray[np.float64],
+    ) -> BoundStep:
+        """As :meth:`StepModel.bind`, for the 3D step (arguments as for :meth:`evaluate`)."""
+        args = (
             moments,
             float(cm_to_m(depth)),
             float(roll_angle),
@@ -328,9 +383,8 @@ class StepModel3:
             np.ascontiguousarray(base_frame, dtype=np.float64),
             float(cm_to_m(target_arc)),
             np.asarray(cm_to_m(samples)),
-            u,
         )
-        return {k: v * CM_PER_METRE for k, v in r.items()}
+        return BoundStep(self._evaluator, args, self.n_actuators, self.n_variables)
 
     def evaluate_jacobian(
         self,
@@ -346,21 +400,8 @@ class StepModel3:
         """Values and exact gradients of one action (n_variables,): dM (N·m), dd (cm)
         [, droll (rad)]; as :meth:`StepModel.evaluate_jacobian`, gradients per N·m,
         per cm of push and per rad of roll."""
-        u = np.array(action, dtype=np.float64, copy=True)
-        if u.shape != (self.n_variables,):
-            raise ValueError(f"action must have shape ({self.n_variables},), got {u.shape}")
-        u[self.n_actuators] *= 1.0 / CM_PER_METRE
-        r = self._evaluator.evaluate_jacobian(
-            moments,
-            float(cm_to_m(depth)),
-            float(roll_angle),
-            np.asarray(cm_to_m(np.asarray(base_point, dtype=np.float64))),
-            np.ascontiguousarray(base_frame, dtype=np.float64),
-            float(cm_to_m(target_arc)),
-            np.asarray(cm_to_m(samples)),
-            u,
-        )
-        return _jacobian_in_cm(r, self.n_actuators)
+        step = self.bind(moments, depth, roll_angle, base_point, base_frame, target_arc, samples)
+        return step.evaluate_jacobian(action)
 
     def local_problem(
         self,
@@ -378,23 +419,8 @@ class StepModel3:
         body_max: bool,
     ) -> _core.StepLocalProblem:
         """As :meth:`StepModel.local_problem`, for the 3D step (droll in rad)."""
-        lo, sp = _box_in_si(lower, span, self.n_actuators)
-        return self._evaluator.local_problem(
-            moments,
-            float(cm_to_m(depth)),
-            float(roll_angle),
-            np.asarray(cm_to_m(np.asarray(base_point, dtype=np.float64))),
-            np.ascontiguousarray(base_frame, dtype=np.float64),
-            float(cm_to_m(target_arc)),
-            np.asarray(cm_to_m(samples)),
-            lo,
-            sp,
-            CM_PER_METRE,
-            float(limits[0]),
-            float(limits[1]),
-            float(margin),
-            bool(body_max),
-        )
+        step = self.bind(moments, depth, roll_angle, base_point, base_frame, target_arc, samples)
+        return step.local_problem(lower, span, limits, margin, body_max)
 
     def base_after(
         self,

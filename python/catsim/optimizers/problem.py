@@ -1,5 +1,8 @@
 """The optimiser plugin interface: what a plugin author reads.
 
+(Over 400 lines for a reason: the plugin guide below and the checked problem with
+its prevalidated twin for the tracker belong together.)
+
 Every tracking step of catsim (method.md, section 3) asks an optimiser to
 
     minimise    J(u)
@@ -307,6 +310,51 @@ class StepProblem:
             ("_span", span),
         ):
             object.__setattr__(self, attr, value)
+
+    @classmethod
+    def prevalidated(
+        cls,
+        *,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        warm_start: np.ndarray,
+        evaluate: Callable[[np.ndarray], BatchEvaluation],
+        rng: np.random.Generator,
+        max_evaluations: int,
+        hints: np.ndarray,
+        constraint_names: tuple[str, ...],
+        gradient: Callable[[np.ndarray], StepGradient] | None = None,
+        local: Callable[[float], Any] | None = None,
+    ) -> StepProblem:
+        """A problem whose fields are already what :meth:`__post_init__` would make of
+        them, built without its checks (catsim's tracker, once per step).
+
+        The caller guarantees: ``lower``, ``upper``, ``warm_start`` finite float64
+        ``(nvars,)`` arrays with ``lower < upper`` and the warm start inside; ``hints``
+        a C-contiguous float64 ``(h, nvars)`` array inside the bounds; an ``int``
+        budget >= 1; a Generator; a tuple of names. The arrays are taken (not
+        copied) and made read-only. Anything built from user input goes through
+        the checked constructor instead.
+        """
+        self = object.__new__(cls)
+        span = upper - lower
+        for arr in (lower, upper, warm_start, hints, span):
+            arr.setflags(write=False)
+        for attr, value in (
+            ("lower", lower),
+            ("upper", upper),
+            ("warm_start", warm_start),
+            ("evaluate", evaluate),
+            ("rng", rng),
+            ("max_evaluations", max_evaluations),
+            ("hints", hints),
+            ("constraint_names", constraint_names),
+            ("gradient", gradient),
+            ("local", local),
+            ("_span", span),
+        ):
+            object.__setattr__(self, attr, value)
+        return self
 
     @property
     def nvars(self) -> int:

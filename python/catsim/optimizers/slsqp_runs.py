@@ -6,7 +6,7 @@ plugin's incumbent and report the points they evaluated through it.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -137,6 +137,7 @@ class CoreLocalSolver:
         self.gradient_calls = 0
         self.failures = 0
         self._recorded = 0  # the local problem's evaluations already counted in best
+        self._solver: Any = None  # the NLopt object, built on the first run
 
     def _sync(self) -> None:
         """Hand the local problem's new evaluations and best point to the incumbent."""
@@ -157,9 +158,9 @@ class CoreLocalSolver:
         if opt.active_band >= 1.0:
             return  # b_j - thr >= -thr: every sample
         body = self.lp.last_body  # b_j - thr
-        near = np.flatnonzero(body > -opt.active_band * self.lp.body_limit)
-        top = np.argsort(body)[-opt.active_min :]
-        self.lp.set_active(sorted(set(near.tolist()) | set(top.tolist())))
+        mask = body > -opt.active_band * self.lp.body_limit
+        mask[np.argsort(body)[-opt.active_min :]] = True
+        self.lp.set_active(np.flatnonzero(mask).tolist())  # sorted, unique
 
     def run(self, z0: np.ndarray) -> None:
         """One SLSQP run from z0 (unit box), repeated with the samples it violated."""
@@ -173,17 +174,21 @@ class CoreLocalSolver:
         if cap <= 0 or not lp.at(z):
             return
         self._choose_active()
+        solver = self._solver
+        if solver is None:
+            # One NLopt object for every run of the step: each optimize() starts afresh.
+            solver = self._solver = nlopt.opt(nlopt.LD_SLSQP, n)
+            solver.set_lower_bounds(np.zeros(n))
+            solver.set_upper_bounds(np.ones(n))
+            solver.set_min_objective(lp.objective)
+            solver.set_xtol_abs(opt.x_tolerance)
+            solver.set_ftol_rel(opt.function_tolerance)
         for _ in range(_ACTIVE_ROUNDS):
             left = cap - (lp.evaluations - used)
             if left <= 0:
                 break
-            solver = nlopt.opt(nlopt.LD_SLSQP, n)
-            solver.set_lower_bounds(np.zeros(n))
-            solver.set_upper_bounds(np.ones(n))
-            solver.set_min_objective(lp.objective)
+            solver.remove_inequality_constraints()
             solver.add_inequality_mconstraint(lp.constraints, np.zeros(lp.n_pieces))
-            solver.set_xtol_abs(opt.x_tolerance)
-            solver.set_ftol_rel(opt.function_tolerance)
             # The start is cached in lp: NLopt's first call costs nothing.
             solver.set_maxeval(max(1, left + (lp.evaluations > used)))
             end = z
@@ -200,9 +205,10 @@ class CoreLocalSolver:
             if not lp.at(np.clip(np.asarray(end, dtype=np.float64), 0.0, 1.0)):
                 break
             self._sync()
-            body = lp.last_body
-            hidden = np.setdiff1d(np.flatnonzero(body + opt.constraint_margin > 0.0), lp.active)
-            if hidden.size == 0:
+            violated = lp.last_body + opt.constraint_margin > 0.0
+            active = lp.active
+            if not np.delete(violated, active).any():
                 break
-            lp.set_active(sorted(set(lp.active) | set(hidden.tolist())))
+            violated[active] = True
+            lp.set_active(np.flatnonzero(violated).tolist())
             z = np.clip(np.asarray(end, dtype=np.float64), 0.0, 1.0)

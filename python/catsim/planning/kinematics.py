@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from catsim.model.centerline import Centerline
-from catsim.model.step_model import StepModel, StepModel3, needs_3d
+from catsim.model.step_model import BoundStep, StepModel, StepModel3, needs_3d
 from catsim.planning.records import TrackState
 
 if TYPE_CHECKING:
@@ -96,6 +96,13 @@ class PlanarMotion:
     ) -> dict[str, NDArray[np.float64]]:
         return self.model.evaluate(
             state.moments, state.depth, state.base, state.heading, target_arc, samples, actions
+        )
+
+    def bind(self, state: TrackState, target_arc: float, samples: NDArray[np.float64]) -> BoundStep:
+        """The step after ``state`` in the core's units, converted once
+        (:class:`~catsim.model.step_model.BoundStep`)."""
+        return self.model.bind(
+            state.moments, state.depth, state.base, state.heading, target_arc, samples
         )
 
     def apply(self, state: TrackState, x: NDArray[np.float64], target_arc: float) -> TrackState:
@@ -182,6 +189,12 @@ class SpatialMotion:
             target_arc,
             samples,
             actions,
+        )
+
+    def bind(self, state: TrackState, target_arc: float, samples: NDArray[np.float64]) -> BoundStep:
+        """As :meth:`PlanarMotion.bind`, in 3D."""
+        return self.model.bind(
+            state.moments, state.depth, state.roll, state.base, state.frame, target_arc, samples
         )
 
     def apply(self, state: TrackState, x: NDArray[np.float64], target_arc: float) -> TrackState:

@@ -39,6 +39,7 @@ optimisers then difference the values themselves.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING
@@ -113,11 +114,19 @@ def useful_moment_steps(
 ) -> NDArray[np.float64]:
     """u_i = E I d_TN / (l_i (l - c_i)) in N·m: the moment change of section i that
     moves a straight catheter's tip by ``tip_to_target`` (lengths in cm, EI in N·m²)."""
-    lengths = np.asarray(section_lengths, dtype=np.float64)
-    middle = np.cumsum(lengths) - 0.5 * lengths
-    lever = lengths * (lengths.sum() - middle)  # cm²
-    reach = max(float(tip_to_target), 1e-6 * float(lengths.sum()))  # a tip on q_t still moves
+    lever, total = _levers(tuple(np.asarray(section_lengths, dtype=np.float64).tolist()))
+    reach = max(float(tip_to_target), 1e-6 * total)  # a tip on q_t still moves
     return float(bending_stiffness) * reach * float(m_to_cm(1.0)) / lever
+
+
+@functools.lru_cache(maxsize=256)
+def _levers(lengths: tuple[float, ...]) -> tuple[NDArray[np.float64], float]:
+    """l_i (l - c_i) in cm² (read-only) and l, per catheter: the same every step."""
+    arr = np.array(lengths, dtype=np.float64)
+    middle = np.cumsum(arr) - 0.5 * arr
+    lever = arr * (arr.sum() - middle)  # cm²
+    lever.setflags(write=False)
+    return lever, float(arr.sum())
 
 
 def scale_free_bounds(
@@ -209,15 +218,30 @@ def step_samples(
     """The body samples sigma_j (cm) of one step, drawn as :func:`step_problem` draws
     them (a function of the run seed, n and the step index only), read-only: a
     tracker keeps them for its searched and its replayed steps alike."""
-    sample_seed = step_seed(seed, n_actuators, step).spawn(2)[1]
-    sigma = body_samples(
-        settings.sample_scheme,
-        int(settings.body_samples),
-        catheter_length,
-        np.random.default_rng(sample_seed),
+    scheme, count = settings.sample_scheme, int(settings.body_samples)
+    if scheme == "grid":  # no draw: the same midpoints at every step
+        return _grid_samples(count, float(catheter_length))
+    # The second child of step_seed(seed, n, step), built directly (same numbers).
+    sample_seed = np.random.SeedSequence(
+        entropy=int(seed), spawn_key=(int(n_actuators), int(step), 1)
     )
+    sigma = body_samples(scheme, count, catheter_length, np.random.default_rng(sample_seed))
     sigma.setflags(write=False)
     return sigma
+
+
+@functools.lru_cache(maxsize=64)
+def _grid_samples(count: int, length: float) -> NDArray[np.float64]:
+    """The grid samples (read-only, shared by every step of a design)."""
+    sigma = body_samples("grid", count, length, np.random.default_rng(0))
+    sigma.setflags(write=False)
+    return sigma
+
+
+def optimizer_seed(seed: int, n_actuators: int, step: int) -> np.random.SeedSequence:
+    """The seed of the optimiser's generator of one step: the first child of
+    :func:`step_seed` (built directly, the same numbers as ``spawn(2)[0]``)."""
+    return np.random.SeedSequence(entropy=int(seed), spawn_key=(int(n_actuators), int(step), 0))
 
 
 def step_problem(
@@ -267,113 +291,81 @@ def step_problem(
     t = state.steps_done
     n = model.n_actuators
     lower, upper = step_bounds(model, settings, state, tip_to_target, strain_per_moment)
-    optimizer_seed, sample_seed = step_seed(seed, n, t).spawn(2)
     if samples is None:
-        samples = body_samples(
-            settings.sample_scheme,
-            int(settings.body_samples),
-            catheter_length,
-            np.random.default_rng(sample_seed),
-        )
-    sigma = samples
+        samples = step_samples(settings, seed, n, t, catheter_length)
     lumen = bool(getattr(model, "lumen", False))
     limits = thresholds(settings, lumen)
-
-    def measure(actions: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
-        return model.evaluate(state, target_arc, sigma, actions)
+    tip_limit, body_limit = float(limits[0]), float(limits[1])
+    body_max = settings.body_metric == "max"
+    body_key = "d_body_max" if body_max else "d_body_mean"
+    # The state in the core's units, converted once for every call of this step.
+    bound = model.bind(state, target_arc, samples)
+    measure: Measure = bound.evaluate
 
     def evaluate(actions: NDArray[np.float64]) -> BatchEvaluation:
-        r = measure(actions)
-        return BatchEvaluation(
-            objective=r["objective"],
-            constraints=constraint_distances(r, settings, lumen) - limits,
-        )
+        r = bound.evaluate(actions)
+        body = r["wall_excess"] if lumen else r[body_key]
+        cons = np.empty((body.size, 2))
+        cons[:, 0] = r["d_tip"] - tip_limit
+        cons[:, 1] = body - body_limit
+        return BatchEvaluation(objective=r["objective"], constraints=cons)
 
-    body_limit = float(limits[1])
-    body_grad = "d_body_max_grad" if settings.body_metric == "max" else "d_body_mean_grad"
-    jacobian = getattr(getattr(model, "model", None), "evaluate_jacobian", None)
+    body_grad = "d_body_max_grad" if body_max else "d_body_mean_grad"
 
     def gradient(x: NDArray[np.float64]) -> StepGradient:
-        assert jacobian is not None
-        if model.dim == 2:
-            r = jacobian(
-                state.moments, state.depth, state.base, state.heading, target_arc, sigma, x
-            )
-        else:
-            r = jacobian(
-                state.moments,
-                state.depth,
-                state.roll,
-                state.base,
-                state.frame,
-                target_arc,
-                sigma,
-                x,
-            )
-        body = r["d_body_max"] if settings.body_metric == "max" else r["d_body_mean"]
-        if settings.body_metric == "max":
-            pieces = np.concatenate([[r["d_tip"] - limits[0]], r["body"] - body_limit])
+        r = bound.evaluate_jacobian(x)
+        body = r["d_body_max"] if body_max else r["d_body_mean"]
+        if body_max:
+            pieces = np.concatenate([[r["d_tip"] - tip_limit], r["body"] - body_limit])
             piece_jac = np.vstack([r["d_tip_grad"][None, :], r["body_jac"]])
         else:
-            pieces = np.array([r["d_tip"] - limits[0], body - body_limit])
+            pieces = np.array([r["d_tip"] - tip_limit, body - body_limit])
             piece_jac = np.vstack([r["d_tip_grad"], r["d_body_mean_grad"]])
         owner = np.ones(pieces.size, dtype=np.int64)
         owner[0] = 0
         return StepGradient(
             objective=float(r["objective"]),
             objective_grad=np.asarray(r["objective_grad"]),
-            constraints=np.array([r["d_tip"] - limits[0], body - body_limit]),
+            constraints=np.array([r["d_tip"] - tip_limit, body - body_limit]),
             constraint_jac=np.vstack([r["d_tip_grad"], r[body_grad]]),
             pieces=pieces,
             piece_jac=piece_jac,
             piece_constraint=owner,
         )
 
-    local_problem = getattr(getattr(model, "model", None), "local_problem", None)
-    body_max = settings.body_metric == "max"
-
     def local(margin: float) -> _core.StepLocalProblem:
-        assert local_problem is not None
-        box = (problem.lower, problem.span, (float(limits[0]), body_limit), margin, body_max)
-        if model.dim == 2:
-            return local_problem(
-                state.moments, state.depth, state.base, state.heading, target_arc, sigma, *box
-            )
-        return local_problem(
-            state.moments,
-            state.depth,
-            state.roll,
-            state.base,
-            state.frame,
-            target_arc,
-            sigma,
-            *box,
+        return bound.local_problem(
+            problem.lower, problem.span, (tip_limit, body_limit), margin, body_max
         )
 
     k = model.n_variables
-    extra = np.zeros(k - n - 1)  # droll = 0 (no roll) in the warm start
-    warm = np.concatenate([np.zeros(n), [tip_to_target], extra])
-    warm = np.clip(warm, lower, upper)
+    warm = np.zeros(k)  # keep the moments (and the roll), push by d_TN
+    warm[n] = tip_to_target
+    np.clip(warm, lower, upper, out=warm)
     hints = []
-    if state.last_action is not None and state.last_action.size == k:
-        hints.append(np.clip(state.last_action, lower, upper))
-        last = state.last_action
-        hints.append(
-            np.clip(np.concatenate([last[:n], [tip_to_target], last[n + 1 :]]), lower, upper)
-        )
+    last = state.last_action
+    if last is not None and last.size == k:
+        hints.append(last)
+        pushed = last.copy()
+        pushed[n] = tip_to_target
+        hints.append(pushed)
     if extra_hints is not None:
-        hints.extend(np.clip(h, lower, upper) for h in np.asarray(extra_hints).reshape(-1, k))
-    problem = StepProblem(
+        hints.extend(np.asarray(extra_hints, dtype=np.float64).reshape(-1, k))
+    hint_rows = np.array(hints, dtype=np.float64).reshape(-1, k)
+    np.clip(hint_rows, lower, upper, out=hint_rows)
+    # Built here from checked settings and states, so the problem skips the
+    # user-facing checks of StepProblem (StepProblem.prevalidated).
+    problem = StepProblem.prevalidated(
         lower=lower,
         upper=upper,
         warm_start=warm,
         evaluate=evaluate,
-        rng=np.random.default_rng(optimizer_seed),
-        max_evaluations=max_evaluations,
-        hints=np.array(hints, dtype=np.float64).reshape(-1, k),
+        rng=np.random.default_rng(optimizer_seed(seed, n, t)),
+        max_evaluations=int(max_evaluations),
+        hints=hint_rows,
         constraint_names=constraint_names(lumen),
         # The Jacobian covers d_tip and the body distances, not the wall excess.
-        gradient=gradient if jacobian is not None and not lumen else None,
-        local=local if local_problem is not None and not lumen else None,
+        gradient=None if lumen else gradient,
+        local=None if lumen else local,
     )
     return problem, measure

@@ -146,6 +146,9 @@ class Tracker:
         #: (:mod:`catsim.planning.monotone`): row t is a hint of step t + 1.
         self.hint_actions: NDArray[np.float64] | None = None
         self._reach: tuple[TrackState, float] | None = None  # the last d_TN asked
+        # The tip of the last state a step reached (its record computed it).
+        self._tip: tuple[TrackState, NDArray[np.float64], float] | None = None
+        self._strain_per_moment = strain_per_moment(catheter.radius, catheter.bending_stiffness)
         self._samples: dict[tuple[Any, ...], NDArray[np.float64]] = {}  # per step, drawn once
 
     @classmethod
@@ -228,6 +231,9 @@ class Tracker:
     def tip(self, state: TrackState) -> tuple[NDArray[np.float64], float]:
         """Tip point (cm, 2 or 3 coordinates) and heading (rad; in 3D the azimuth of
         the tip tangent) of the catheter in ``state``."""
+        last = self._tip
+        if last is not None and last[0] is state:
+            return last[1].copy(), last[2]
         return self.motion.tip(state)
 
     def tip_to_target(self, state: TrackState) -> float:
@@ -238,7 +244,8 @@ class Tracker:
         last = self._reach
         if last is not None and last[0] is state:
             return last[1]
-        tip, _ = self.tip(state)
+        last_tip = self._tip
+        tip = last_tip[1] if last_tip is not None and last_tip[0] is state else self.tip(state)[0]
         reach = float(np.linalg.norm(self.target_points[state.steps_done] - tip))
         self._reach = (state, reach)
         return reach
@@ -297,9 +304,7 @@ class Tracker:
             catheter_length=self.catheter.length,
             seed=self.seed if seed is None else int(seed),
             max_evaluations=self.max_evaluations,
-            strain_per_moment=strain_per_moment(
-                self.catheter.radius, self.catheter.bending_stiffness
-            ),
+            strain_per_moment=self._strain_per_moment,
             extra_hints=self.step_hint(state.steps_done),
             samples=self.step_samples(state.steps_done, seed),
         )
@@ -340,13 +345,11 @@ class Tracker:
             self.settings,
             state,
             self.tip_to_target(state),
-            strain_per_moment(self.catheter.radius, self.catheter.bending_stiffness),
+            self._strain_per_moment,
         )
         target_arc, sigma = self.path_arc(t), self.step_samples(t)
 
-        def measure(actions: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
-            return self.motion.evaluate(state, target_arc, sigma, actions)
-
+        measure: Measure = self.motion.bind(state, target_arc, sigma).evaluate
         x = np.asarray(action, dtype=np.float64).reshape(-1)
         if x.shape != lower.shape:
             raise ValueError(f"an action of step {t + 1} has {lower.size} values, got {x.size}")
@@ -414,6 +417,8 @@ class Tracker:
             wall_excess=wall,
             **self.motion.pose(new_state, x),
         )
+        # The next step's d_TN needs this tip: the record's numbers are the tip's.
+        self._tip = (new_state, np.array(record.tip), record.tip_heading)
         return record, new_state
 
     def iter_steps(
