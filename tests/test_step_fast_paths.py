@@ -115,3 +115,23 @@ def test_bound_step_and_tip_cache_match_the_unbound_calls(n: int) -> None:
     grad = np.asarray(raw_jac["objective_grad"]) * 100.0
     grad[n] = np.asarray(raw_jac["objective_grad"])[n]  # per cm of push: d(m)/d(m)
     assert np.asarray(jac["objective_grad"]).tobytes() == grad.tobytes()
+
+
+def test_state_tip_equals_the_checked_tip() -> None:
+    scenario = load_scenario("tree_a")
+    for n in (1, 3):
+        tracker = Tracker.from_scenario(scenario, n, "01101", None)
+        catheter = tracker.catheter
+        rng = np.random.default_rng(n)
+        moments, base, heading = rng.normal(size=n), rng.normal(size=2), 0.7
+        a, ha = catheter.tip(moments, base, heading)
+        b, hb = catheter.state_tip(moments, base, heading)
+        assert a.tobytes() == b.tobytes() and ha == hb
+        frame = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        frame[:, 2] *= np.sign(np.linalg.det(frame))  # right-handed
+        base3 = rng.normal(size=3)
+        a3, fa = catheter.tip(moments, base=base3, frame=frame)
+        b3, fb = catheter.state_tip(moments, base3, 0.0, frame)
+        assert a3.tobytes() == b3.tobytes() and fa.tobytes() == fb.tobytes()
+    with pytest.raises(ValueError, match="too large"):
+        catheter.state_tip(np.full(3, 1e308), np.zeros(2), 0.0)

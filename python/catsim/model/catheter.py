@@ -5,6 +5,9 @@ N·m, bending directions in degrees. The model itself runs in the C++ core in SI
 units. A catheter whose bending directions are all 0 is planar: its shape in the
 plane is today's 2D model; any other catheter bends out of the plane and is drawn
 from a 3D base pose (point and frame).
+
+(Over 400 lines for a reason: the checked shape queries and their unchecked twin
+for the tracker's own states, :meth:`Catheter.state_tip`, share one class.)
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 from catsim import _core
 from catsim._checks import finite_array, finite_scalar, integer, positive
 from catsim.bending import pattern_directions
+from catsim.units import CM_PER_METRE as _CM_PER_M
+from catsim.units import METRES_PER_CM as _M_PER_CM
 from catsim.units import bending_stiffness, cm_to_m, m_to_cm
 
 if TYPE_CHECKING:
@@ -313,6 +318,33 @@ class Catheter:
         out = np.asarray(m_to_cm(point))
         self._check_finite(out, m, float(tip_heading))
         return out, float(tip_heading)
+
+    def state_tip(
+        self,
+        moments: NDArray[np.float64],
+        base: NDArray[np.float64],
+        heading: float,
+        frame: NDArray[np.float64] | None = None,
+    ) -> tuple[NDArray[np.float64], Any]:
+        """:meth:`tip` for a tracker's own state, without the argument checks.
+
+        For the float64 arrays catsim's tracker builds itself (moments (n,), a (2,)
+        base with ``heading``, or a (3,) base with its rotation ``frame``), once or
+        twice per step; the same numbers as :meth:`tip`. A shape that is not finite
+        still raises (the output check is kept). User input goes through :meth:`tip`.
+        """
+        moments = np.asarray(moments, dtype=np.float64)  # no copy for the tracker's own
+        base = np.asarray(base, dtype=np.float64)
+        if frame is None:
+            point, tip_heading = self._chain.tip(moments, base * _M_PER_CM, float(heading))
+            out = np.asarray(point) * _CM_PER_M
+            self._check_finite(out, moments, float(tip_heading))
+            return out, float(tip_heading)
+        rot = np.ascontiguousarray(frame, dtype=np.float64)
+        point, tip_frame = self._chain.tip3(moments, base * _M_PER_CM, rot)
+        out = np.asarray(point) * _CM_PER_M
+        self._check_finite(out, moments, *np.asarray(tip_frame).ravel())
+        return out, np.asarray(tip_frame)
 
     def _pose(
         self, base: ArrayLike, heading: float, frame: ArrayLike | None

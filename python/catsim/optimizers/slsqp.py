@@ -122,6 +122,10 @@ class SlsqpOptions(OptimizerOptions):
         SLSQP runs from the best ``random_runs`` of them, before the fallback.
     random_runs : int
         See ``random_starts``.
+    random_evaluations_per_start : int or None
+        Evaluation cap of one SLSQP run from a random start (None: as
+        ``max_evaluations_per_start``). A run that rescues a step converges in a
+        few tens of points; the runs of a step that fails run to the cap.
     fallback_share : float
         The fallback may spend at most this share of the step's budget (0, 1].
     """
@@ -138,11 +142,18 @@ class SlsqpOptions(OptimizerOptions):
     active_min: int = 8
     random_starts: int = 256
     random_runs: int = 16
+    random_evaluations_per_start: int | None = None
     fallback_share: float = 0.25
 
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
-        check_positive(self, "x_tolerance", "max_evaluations", "max_evaluations_per_start")
+        check_positive(
+            self,
+            "x_tolerance",
+            "max_evaluations",
+            "max_evaluations_per_start",
+            "random_evaluations_per_start",
+        )
         check_at_least(self, 1, "max_local_starts")
         check_at_least(self, 0, "function_tolerance", "constraint_margin", "active_band")
         check_at_least(self, 1, "active_min", "random_runs")
@@ -212,7 +223,7 @@ class Slsqp:
             for i in np.lexsort((f, v))[: opt.random_runs]:
                 if best.remaining <= reserve or best.feasible:
                     break
-                local.run(Z[i])
+                local.run(Z[i], opt.random_evaluations_per_start)
                 runs += 1
         self.last_used_fallback = False
         if not best.feasible and best.remaining > 0 and self._fallback is not None:

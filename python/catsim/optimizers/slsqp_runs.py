@@ -81,8 +81,9 @@ class LocalSolver:
         )
         self._key = key
 
-    def run(self, z0: np.ndarray) -> None:
-        """One SLSQP run from z0 (unit box)."""
+    def run(self, z0: np.ndarray, cap: int | None = None) -> None:
+        """One SLSQP run from z0 (unit box), at most ``cap`` evaluations (default the
+        options' ``max_evaluations_per_start``)."""
         import nlopt  # deferred so that listing plugins stays cheap
 
         n = self.problem.nvars
@@ -112,7 +113,8 @@ class LocalSolver:
         solver.add_inequality_mconstraint(constraints, np.zeros(self._pieces))
         solver.set_xtol_abs(self.opt.x_tolerance)
         solver.set_ftol_rel(self.opt.function_tolerance)
-        solver.set_maxeval(max(1, min(self.best.remaining, self.opt.max_evaluations_per_start)))
+        per_start = self.opt.max_evaluations_per_start if cap is None else cap
+        solver.set_maxeval(max(1, min(self.best.remaining, per_start)))
         try:
             solver.optimize(z0)
         except (nlopt.RoundoffLimited, nlopt.ForcedStop):
@@ -162,14 +164,15 @@ class CoreLocalSolver:
         mask[np.argsort(body)[-opt.active_min :]] = True
         self.lp.set_active(np.flatnonzero(mask).tolist())  # sorted, unique
 
-    def run(self, z0: np.ndarray) -> None:
-        """One SLSQP run from z0 (unit box), repeated with the samples it violated."""
+    def run(self, z0: np.ndarray, cap: int | None = None) -> None:
+        """One SLSQP run from z0 (unit box), repeated with the samples it violated; at
+        most ``cap`` evaluations in all (default ``max_evaluations_per_start``)."""
         import nlopt  # deferred so that listing plugins stays cheap
 
         lp, best, opt = self.lp, self.best, self.opt
         n = self.problem.nvars
         z = np.clip(np.asarray(z0, dtype=np.float64), 0.0, 1.0)
-        cap = min(best.remaining, opt.max_evaluations_per_start)
+        cap = min(best.remaining, opt.max_evaluations_per_start if cap is None else cap)
         used = lp.evaluations
         if cap <= 0 or not lp.at(z):
             return

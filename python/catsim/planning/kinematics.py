@@ -85,7 +85,7 @@ class PlanarMotion:
 
     def tip(self, state: TrackState) -> tuple[NDArray[np.float64], float]:
         """The tip point (cm) and heading (rad) of the catheter in ``state``."""
-        return self.catheter.tip(state.moments, state.base, state.heading)
+        return self.catheter.state_tip(state.moments, state.base, state.heading)
 
     def evaluate(
         self,
@@ -117,11 +117,11 @@ class PlanarMotion:
 
     def pose(self, state: TrackState, x: NDArray[np.float64]) -> dict[str, Any]:
         """The pose fields of the record of the step that ended in ``state``."""
-        tip, tip_heading = self.catheter.tip(state.moments, state.base, state.heading)
+        tip, tip_heading = self.catheter.state_tip(state.moments, state.base, state.heading)
         return {
-            "base": tuple(float(v) for v in state.base),
+            "base": tuple(state.base.tolist()),
             "base_heading": float(state.heading),
-            "tip": tuple(float(v) for v in tip),
+            "tip": tuple(tip.tolist()),
             "tip_heading": float(tip_heading),
         }
 
@@ -165,7 +165,8 @@ class SpatialMotion:
         )
 
     def _tip(self, state: TrackState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        point, frame = self.catheter.tip(state.moments, base=state.base, frame=state.frame)
+        assert state.frame is not None
+        point, frame = self.catheter.state_tip(state.moments, state.base, 0.0, state.frame)
         return np.asarray(point, dtype=np.float64), np.asarray(frame, dtype=np.float64)
 
     def tip(self, state: TrackState) -> tuple[NDArray[np.float64], float]:

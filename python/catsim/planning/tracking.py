@@ -48,7 +48,6 @@ from catsim.planning.step_problem import (
     CONSTRAINTS,
     Measure,
     body_samples,
-    constraint_distances,
     constraint_names,
     step_bounds,
     step_problem,
@@ -149,6 +148,16 @@ class Tracker:
         # The tip of the last state a step reached (its record computed it).
         self._tip: tuple[TrackState, NDArray[np.float64], float] | None = None
         self._strain_per_moment = strain_per_moment(catheter.radius, catheter.bending_stiffness)
+        lumen = self.motion.lumen
+        self._body_max = settings.body_metric == "max"
+        #: (name, limit) of each constraint column, as _outcome checks them.
+        self._limits = tuple(
+            zip(
+                constraint_names(lumen),
+                (float(v) for v in thresholds(settings, lumen)),
+                strict=True,
+            )
+        )
         self._samples: dict[tuple[Any, ...], NDArray[np.float64]] = {}  # per step, drawn once
 
     @classmethod
@@ -377,14 +386,15 @@ class Tracker:
         d_mean = float(full["d_body_mean"][0])
         d_max = float(full["d_body_max"][0])
         lumen = self.motion.lumen
-        distances = constraint_distances(full, self.settings, lumen)[0]
-        limits = thresholds(self.settings, lumen)
         wall = float(full["wall_excess"][0]) if lumen else None
-        broken = tuple(
-            name
-            for name, value, limit in zip(constraint_names(lumen), distances, limits, strict=True)
-            if value > limit
-        ) + (("bounds",) if bounds_broken else ())
+        # The values constraint_distances gives, checked against thresholds().
+        (tip_name, tip_limit), (body_name, body_limit) = self._limits
+        body = wall if lumen else (d_max if self._body_max else d_mean)
+        broken = (
+            ((tip_name,) if d_tip > tip_limit else ())
+            + ((body_name,) if body > body_limit else ())
+            + (("bounds",) if bounds_broken else ())
+        )
         if broken:
             failure = StepFailure(
                 step=t + 1,
@@ -393,7 +403,7 @@ class Tracker:
                 d_body_mean=d_mean,
                 d_body_max=d_max,
                 broken=broken,
-                action=tuple(float(v) for v in x),
+                action=tuple(x.tolist()),
                 evaluations=evaluations,
                 time_s=elapsed,
                 wall_excess=wall,
@@ -403,9 +413,9 @@ class Tracker:
         record = StepRecord(
             step=t + 1,
             target_arc=float(self.targets[t]),
-            target=tuple(float(v) for v in self.target_points[t]),
-            moments=tuple(float(v) for v in new_state.moments),
-            moment_change=tuple(float(v) for v in x[:n]),
+            target=tuple(self.target_points[t].tolist()),
+            moments=tuple(new_state.moments.tolist()),
+            moment_change=tuple(x[:n].tolist()),
             insertion_step=float(x[n]),
             depth=new_state.depth,
             d_tip=d_tip,
