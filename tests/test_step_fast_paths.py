@@ -135,3 +135,43 @@ def test_state_tip_equals_the_checked_tip() -> None:
         assert a3.tobytes() == b3.tobytes() and fa.tobytes() == fb.tobytes()
     with pytest.raises(ValueError, match="too large"):
         catheter.state_tip(np.full(3, 1e308), np.zeros(2), 0.0)
+
+
+def test_deferred_generator_draws_as_an_eager_one() -> None:
+    lower, upper = np.zeros(2), np.ones(2)
+    fields = dict(
+        lower=lower,
+        upper=upper,
+        warm_start=np.full(2, 0.5),
+        evaluate=_evaluate,
+        max_evaluations=3,
+        hints=np.empty((0, 2)),
+        constraint_names=("d_tip", "d_body"),
+    )
+    made = []
+
+    def make() -> np.random.Generator:
+        made.append(1)
+        return np.random.default_rng(optimizer_seed(4, 2, 9))
+
+    lazy = StepProblem.prevalidated(
+        rng=make, **{k: np.copy(v) if isinstance(v, np.ndarray) else v for k, v in fields.items()}
+    )
+    assert isinstance(lazy, StepProblem) and not made  # nothing built yet
+    eager = np.random.default_rng(step_seed(4, 2, 9).spawn(2)[0])
+    assert lazy.rng.random(4).tobytes() == eager.random(4).tobytes()
+    assert lazy.rng.random(3).tobytes() == eager.random(3).tobytes()  # the same generator
+    assert len(made) == 1 and isinstance(lazy.rng, np.random.Generator)
+    # The checked constructor accepts it, as the slsqp fallback builds one.
+    copy = StepProblem(**{**fields, "rng": lazy.rng})
+    assert copy.rng is lazy.rng
+
+
+def test_a_tracker_problem_survives_dataclasses_replace() -> None:
+    tracker = Tracker.from_scenario(load_scenario("tree_a"), 2, "01101", create_optimizer("slsqp"))
+    problem, _ = tracker.problem(tracker.initial_state())
+    first = problem.rng.random(3)
+    again, _ = tracker.problem(tracker.initial_state())
+    copy = dataclasses.replace(again, max_evaluations=5)  # checked again on the way
+    assert copy.max_evaluations == 5 and isinstance(copy.rng, np.random.Generator)
+    assert copy.rng.random(3).tobytes() == first.tobytes()

@@ -319,7 +319,7 @@ class StepProblem:
         upper: np.ndarray,
         warm_start: np.ndarray,
         evaluate: Callable[[np.ndarray], BatchEvaluation],
-        rng: np.random.Generator,
+        rng: np.random.Generator | Callable[[], np.random.Generator],
         max_evaluations: int,
         hints: np.ndarray,
         constraint_names: tuple[str, ...],
@@ -334,9 +334,12 @@ class StepProblem:
         a C-contiguous float64 ``(h, nvars)`` array inside the bounds; an ``int``
         budget >= 1; a Generator; a tuple of names. The arrays are taken (not
         copied) and made read-only. Anything built from user input goes through
-        the checked constructor instead.
+        the checked constructor instead. Given a function for ``rng``, the generator
+        is built by it on first use (most steps never draw from theirs, and seeding
+        one costs about as much as the rest of such a problem).
         """
-        self = object.__new__(cls)
+        lazy = not isinstance(rng, np.random.Generator)
+        self = object.__new__(_DeferredRngProblem if lazy else cls)
         span = upper - lower
         for arr in (lower, upper, warm_start, hints, span):
             arr.setflags(write=False)
@@ -345,7 +348,7 @@ class StepProblem:
             ("upper", upper),
             ("warm_start", warm_start),
             ("evaluate", evaluate),
-            ("rng", rng),
+            ("_make_rng" if lazy else "rng", rng),
             ("max_evaluations", max_evaluations),
             ("hints", hints),
             ("constraint_names", constraint_names),
@@ -384,6 +387,25 @@ class StepProblem:
         # The clip also removes rounding excursions of lower + 1.0 * span past upper.
         np.clip(x, self.lower, self.upper, out=x)
         return x
+
+
+class _DeferredRngProblem(StepProblem):
+    """A prevalidated StepProblem whose generator is built on first use: the same
+    draws as a generator built up front (``StepProblem.prevalidated``)."""
+
+    @property  # type: ignore[override]
+    def rng(self) -> np.random.Generator:
+        """The step's generator (built on first use)."""
+        g = self.__dict__.get("_rng")
+        if g is None:
+            g = self.__dict__["_make_rng"]()
+            object.__setattr__(self, "_rng", g)
+        return g
+
+    @rng.setter
+    def rng(self, value: np.random.Generator) -> None:
+        # Only the dataclass __init__ sets it (dataclasses.replace of such a problem).
+        self.__dict__["_rng"] = value
 
 
 @dataclass(frozen=True, eq=False)  # arrays: compare fields explicitly

@@ -238,6 +238,11 @@ def _grid_samples(count: int, length: float) -> NDArray[np.float64]:
     return sigma
 
 
+def optimizer_rng(seed: int, n_actuators: int, step: int) -> np.random.Generator:
+    """The optimiser's generator of one step (from :func:`optimizer_seed`)."""
+    return np.random.default_rng(optimizer_seed(seed, n_actuators, step))
+
+
 def optimizer_seed(seed: int, n_actuators: int, step: int) -> np.random.SeedSequence:
     """The seed of the optimiser's generator of one step: the first child of
     :func:`step_seed` (built directly, the same numbers as ``spawn(2)[0]``)."""
@@ -360,7 +365,8 @@ def step_problem(
         upper=upper,
         warm_start=warm,
         evaluate=evaluate,
-        rng=np.random.default_rng(optimizer_seed(seed, n, t)),
+        # Built on first use: most steps never draw.
+        rng=functools.partial(optimizer_rng, seed, n, t),
         max_evaluations=int(max_evaluations),
         hints=hint_rows,
         constraint_names=constraint_names(lumen),
