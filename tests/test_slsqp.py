@@ -125,6 +125,19 @@ def test_fallback_runs_only_when_the_local_solve_finds_nothing_feasible() -> Non
     assert not quick.last_used_fallback
 
 
+def test_random_runs_keep_their_own_cap() -> None:
+    # No feasible point anywhere (plateau), no gradient: each SLSQP point costs
+    # 1 + 2 evaluations (forward differences). Warm start 1, its run at most
+    # 3 x 100, the random batch 256, then 16 runs of at most 3 x 5.
+    capped = Slsqp(fallback="none", random_evaluations_per_start=5).minimize(
+        problem(plateau, budget=5000)
+    )
+    assert not capped.feasible
+    assert 256 < capped.evaluations <= 1 + 3 * 100 + 256 + 16 * 3 * 5
+    full = Slsqp(fallback="none").minimize(problem(plateau, budget=5000))
+    assert full.evaluations > capped.evaluations
+
+
 @pytest.mark.parametrize("budget", [1, 2, 5])
 def test_tiny_budgets_are_respected(budget: int) -> None:
     p = problem(quadratic, quadratic_gradient, budget=budget)
@@ -155,6 +168,8 @@ def test_options_are_checked() -> None:
         Slsqp(fallback="slsqp")
     with pytest.raises(ValueError, match="max_local_starts"):
         Slsqp(max_local_starts=0)
+    with pytest.raises(ValueError, match="random_evaluations_per_start"):
+        Slsqp(random_evaluations_per_start=0)
     with pytest.raises(ValueError, match="unknown optimizer"):
         Slsqp(fallback="nosuchoptimiser")
 
