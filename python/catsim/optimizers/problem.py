@@ -1,5 +1,8 @@
 """The optimiser plugin interface: what a plugin author reads.
 
+(Over 400 lines for a reason: the plugin guide below and the checked problem with
+its prevalidated twin for the tracker belong together.)
+
 Every tracking step of catsim (method.md, section 3) asks an optimiser to
 
     minimise    J(u)
@@ -308,6 +311,54 @@ class StepProblem:
         ):
             object.__setattr__(self, attr, value)
 
+    @classmethod
+    def prevalidated(
+        cls,
+        *,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        warm_start: np.ndarray,
+        evaluate: Callable[[np.ndarray], BatchEvaluation],
+        rng: np.random.Generator | Callable[[], np.random.Generator],
+        max_evaluations: int,
+        hints: np.ndarray,
+        constraint_names: tuple[str, ...],
+        gradient: Callable[[np.ndarray], StepGradient] | None = None,
+        local: Callable[[float], Any] | None = None,
+    ) -> StepProblem:
+        """A problem whose fields are already what :meth:`__post_init__` would make of
+        them, built without its checks (catsim's tracker, once per step).
+
+        The caller guarantees: ``lower``, ``upper``, ``warm_start`` finite float64
+        ``(nvars,)`` arrays with ``lower < upper`` and the warm start inside; ``hints``
+        a C-contiguous float64 ``(h, nvars)`` array inside the bounds; an ``int``
+        budget >= 1; a Generator; a tuple of names. The arrays are taken (not
+        copied) and made read-only. Anything built from user input goes through
+        the checked constructor instead. Given a function for ``rng``, the generator
+        is built by it on first use (most steps never draw from theirs, and seeding
+        one costs about as much as the rest of such a problem).
+        """
+        lazy = not isinstance(rng, np.random.Generator)
+        self = object.__new__(_DeferredRngProblem if lazy else cls)
+        span = upper - lower
+        for arr in (lower, upper, warm_start, hints, span):
+            arr.setflags(write=False)
+        for attr, value in (
+            ("lower", lower),
+            ("upper", upper),
+            ("warm_start", warm_start),
+            ("evaluate", evaluate),
+            ("_make_rng" if lazy else "rng", rng),
+            ("max_evaluations", max_evaluations),
+            ("hints", hints),
+            ("constraint_names", constraint_names),
+            ("gradient", gradient),
+            ("local", local),
+            ("_span", span),
+        ):
+            object.__setattr__(self, attr, value)
+        return self
+
     @property
     def nvars(self) -> int:
         """Number of decision variables."""
@@ -336,6 +387,25 @@ class StepProblem:
         # The clip also removes rounding excursions of lower + 1.0 * span past upper.
         np.clip(x, self.lower, self.upper, out=x)
         return x
+
+
+class _DeferredRngProblem(StepProblem):
+    """A prevalidated StepProblem whose generator is built on first use: the same
+    draws as a generator built up front (``StepProblem.prevalidated``)."""
+
+    @property  # type: ignore[override]
+    def rng(self) -> np.random.Generator:
+        """The step's generator (built on first use)."""
+        g = self.__dict__.get("_rng")
+        if g is None:
+            g = self.__dict__["_make_rng"]()
+            object.__setattr__(self, "_rng", g)
+        return g
+
+    @rng.setter
+    def rng(self, value: np.random.Generator) -> None:
+        # Only the dataclass __init__ sets it (dataclasses.replace of such a problem).
+        self.__dict__["_rng"] = value
 
 
 @dataclass(frozen=True, eq=False)  # arrays: compare fields explicitly

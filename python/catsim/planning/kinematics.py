@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from catsim.model.centerline import Centerline
-from catsim.model.step_model import StepModel, StepModel3, needs_3d
+from catsim.model.step_model import BoundStep, StepModel, StepModel3, needs_3d
 from catsim.planning.records import TrackState
 
 if TYPE_CHECKING:
@@ -85,7 +85,7 @@ class PlanarMotion:
 
     def tip(self, state: TrackState) -> tuple[NDArray[np.float64], float]:
         """The tip point (cm) and heading (rad) of the catheter in ``state``."""
-        return self.catheter.tip(state.moments, state.base, state.heading)
+        return self.catheter.state_tip(state.moments, state.base, state.heading)
 
     def evaluate(
         self,
@@ -96,6 +96,13 @@ class PlanarMotion:
     ) -> dict[str, NDArray[np.float64]]:
         return self.model.evaluate(
             state.moments, state.depth, state.base, state.heading, target_arc, samples, actions
+        )
+
+    def bind(self, state: TrackState, target_arc: float, samples: NDArray[np.float64]) -> BoundStep:
+        """The step after ``state`` in the core's units, converted once
+        (:class:`~catsim.model.step_model.BoundStep`)."""
+        return self.model.bind(
+            state.moments, state.depth, state.base, state.heading, target_arc, samples
         )
 
     def apply(self, state: TrackState, x: NDArray[np.float64], target_arc: float) -> TrackState:
@@ -110,11 +117,11 @@ class PlanarMotion:
 
     def pose(self, state: TrackState, x: NDArray[np.float64]) -> dict[str, Any]:
         """The pose fields of the record of the step that ended in ``state``."""
-        tip, tip_heading = self.catheter.tip(state.moments, state.base, state.heading)
+        tip, tip_heading = self.catheter.state_tip(state.moments, state.base, state.heading)
         return {
-            "base": tuple(float(v) for v in state.base),
+            "base": tuple(state.base.tolist()),
             "base_heading": float(state.heading),
-            "tip": tuple(float(v) for v in tip),
+            "tip": tuple(tip.tolist()),
             "tip_heading": float(tip_heading),
         }
 
@@ -158,7 +165,8 @@ class SpatialMotion:
         )
 
     def _tip(self, state: TrackState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        point, frame = self.catheter.tip(state.moments, base=state.base, frame=state.frame)
+        assert state.frame is not None
+        point, frame = self.catheter.state_tip(state.moments, state.base, 0.0, state.frame)
         return np.asarray(point, dtype=np.float64), np.asarray(frame, dtype=np.float64)
 
     def tip(self, state: TrackState) -> tuple[NDArray[np.float64], float]:
@@ -182,6 +190,12 @@ class SpatialMotion:
             target_arc,
             samples,
             actions,
+        )
+
+    def bind(self, state: TrackState, target_arc: float, samples: NDArray[np.float64]) -> BoundStep:
+        """As :meth:`PlanarMotion.bind`, in 3D."""
+        return self.model.bind(
+            state.moments, state.depth, state.roll, state.base, state.frame, target_arc, samples
         )
 
     def apply(self, state: TrackState, x: NDArray[np.float64], target_arc: float) -> TrackState:
