@@ -7,7 +7,10 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
 ------------------------------------------------------------------------------
 * The warm start and the hints are evaluated first, in one batch; the best of them
   (by Deb's rules) is the first mean, with step size ``sigma0`` (in units of the
-  range).
+  range) but at most ``useful_steps`` useful steps per variable
+  (``StepProblem.useful_step``; issue 14 item 3): a box widened by a huge raw
+  bound does not make the first samples coarser (per-variable steps through
+  ``cma``'s ``CMA_stds``). IPOP restarts use the same steps.
 * Bounds: CMA-ES samples without bounds and each sample is mirrored into the box
   (:func:`~catsim.optimizers.reflect_into_unit_box`) before evaluation. This
   is vectorised and much cheaper than ``cma``'s per-solution boundary handlers.
@@ -25,9 +28,11 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
   and ``max_evaluations``) is spent.
 * Restarts (IPOP): while nothing feasible has been found, a run that converges or
   whose least violation improves by less than ``restart_tolerance`` (relative) over
-  ``stall_iterations`` iterations is restarted from a uniform random mean with the
-  population multiplied by ``population_growth``, up to ``max_restarts`` times or
-  until the budget is spent.
+  ``stall_iterations`` iterations is restarted from a random mean (three times in
+  four in the useful region, between holding and releasing the moments, else in
+  the whole box: ``StepProblem.random_unit_points``) with the population multiplied
+  by ``population_growth``, up to ``max_restarts`` times or until the budget is
+  spent.
 
 Reproducibility: ``cma`` is given its own normal generator, seeded from
 ``problem.rng`` (``randn`` option, ``seed`` disabled), so it never touches NumPy's
@@ -74,6 +79,10 @@ class CMAESOptions(OptimizerOptions):
         (larger than ``cma``'s default because each iteration has a fixed cost).
     sigma0 : float
         Initial step size in units of the range.
+    useful_steps : float
+        The scale of the search in useful steps of each variable
+        (``StepProblem.useful_step``): the cap of the initial step size, and the
+        widening of the useful region of the restarts' means.
     max_evaluations : int or None
         Budget cap below the problem's own; None = the problem's budget.
     stall_iterations : int
@@ -93,6 +102,7 @@ class CMAESOptions(OptimizerOptions):
 
     population_size: int | None = None
     sigma0: float = 0.25
+    useful_steps: float = 2.0
     max_evaluations: int | None = None
     stall_iterations: int = 10
     function_tolerance: float = 1e-4
@@ -103,7 +113,9 @@ class CMAESOptions(OptimizerOptions):
 
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
-        check_positive(self, "sigma0", "max_evaluations", "stall_iterations", "x_tolerance")
+        check_positive(
+            self, "sigma0", "useful_steps", "max_evaluations", "stall_iterations", "x_tolerance"
+        )
         check_at_least(self, _MIN_POPSIZE, "population_size")
         if self.function_tolerance < 0 or self.restart_tolerance < 0:
             raise ValueError("options 'function_tolerance' and 'restart_tolerance' must be >= 0")
@@ -154,6 +166,12 @@ class CMAES:
         def randn(*shape: int) -> np.ndarray:
             return normal.standard_normal(shape)
 
+        # Per-variable first steps: sigma0 of the range, at most useful_steps useful
+        # steps. The scaled box is 2 F = 64 useful steps wide: a quarter of it would
+        # start the search 16 useful steps (tip moves of ~16 d_TN) out.
+        steps = problem.initial_steps(opt.sigma0, opt.useful_steps)
+        sigma = float(steps.max())
+        stds = (steps / sigma).tolist()
         popsize = opt.population_size or max(16, 4 + int(3 * math.log(n)))
         iterations = 0
         for restart in range(opt.max_restarts + 1):
@@ -161,15 +179,18 @@ class CMAES:
             if best.remaining < _MIN_POPSIZE or (restart > 0 and best.feasible):
                 break
             if restart > 0:
-                mean = rng.random(n)
+                # Three restarts in four in the useful region, the fourth in the
+                # whole box (StepProblem.random_unit_points).
+                mean = problem.random_unit_points(4, opt.useful_steps)[(restart - 1) % 4]
                 popsize = math.ceil(popsize * opt.population_growth)
             lam = min(popsize, best.remaining)
             es = _quiet(
                 cma.CMAEvolutionStrategy,
                 mean,
-                opt.sigma0,
+                sigma,
                 {
                     "popsize": lam,
+                    "CMA_stds": stds,
                     "randn": randn,
                     "seed": np.nan,  # with our randn, cma must not seed np.random
                     "verbose": -9,

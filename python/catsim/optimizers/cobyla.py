@@ -6,14 +6,20 @@ constraints rather than through a ranking or a penalty.
 
 Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation)
 ------------------------------------------------------------------------------
-* Starts: the warm start, the hints and ``random_starts`` uniform points drawn from
-  ``problem.rng`` are evaluated together in one batch, then sorted by Deb's
-  feasible-first rules (a stable sort, so the warm start goes first among equals).
+* Starts: the warm start, the hints and ``random_starts`` random points drawn from
+  ``problem.rng`` (three in four in the useful region, between holding and
+  releasing the moments widened by ``useful_steps`` useful steps, the rest in the
+  whole box: ``StepProblem.random_unit_points``) are evaluated
+  together in one batch, then sorted by Deb's feasible-first rules (a stable
+  sort, so the warm start goes first among equals).
 * From each start in that order, one COBYLA run with the bounds as box constraints,
   the constraints as ``c_j(u) + constraint_margin <= 0`` (the margin keeps COBYLA's
   converged points on the feasible side of an active constraint), initial trust
-  radius ``initial_step`` and stopping tolerances ``x_tolerance`` (absolute, unit
-  box) and ``function_tolerance`` (relative). NLopt evaluates one point at a time;
+  radius ``initial_step`` of the range but at most ``useful_steps`` useful
+  steps per variable (``StepProblem.useful_step``; issue 14 item 3: a box widened
+  by a huge raw bound does not make the first simplex coarser), and stopping
+  tolerances ``x_tolerance`` (absolute, unit box) and ``function_tolerance``
+  (relative). NLopt evaluates one point at a time;
   the objective and the constraints of a point share one evaluation (the last
   point is cached).
 * The result is the best evaluated point by Deb's rules over all runs, not NLopt's
@@ -22,7 +28,7 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
   run has produced a feasible point; otherwise every start is run. If no start has
   produced a feasible point, the search restarts until one does or the budget is
   spent (``restart_while_infeasible``): each restart evaluates ``restart_samples``
-  uniform points drawn from ``problem.rng`` in one batch and runs COBYLA from the
+  random points drawn the same way in one batch and runs COBYLA from the
   best of them. The total budget (the smaller of the problem's
   and ``max_evaluations``) and ``max_evaluations_per_start`` cap the work.
 * Non-finite objective or constraint values are passed to COBYLA as 1e300 (its
@@ -65,6 +71,10 @@ class CobylaOptions(OptimizerOptions):
         Uniform random start points in addition to the warm start and the hints.
     initial_step : float
         Initial trust-region radius in units of the range.
+    useful_steps : float
+        The scale of the search in useful steps of each variable
+        (``StepProblem.useful_step``): the cap of the initial radius, and the
+        widening of the useful region that holds three in four random starts.
     x_tolerance : float
         Absolute step tolerance in units of the range.
     function_tolerance : float
@@ -86,6 +96,7 @@ class CobylaOptions(OptimizerOptions):
 
     random_starts: int = 8
     initial_step: float = 0.2
+    useful_steps: float = 2.0
     x_tolerance: float = 1e-5
     function_tolerance: float = 1e-8
     max_evaluations: int | None = None
@@ -98,7 +109,12 @@ class CobylaOptions(OptimizerOptions):
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
         check_positive(
-            self, "initial_step", "x_tolerance", "max_evaluations", "max_evaluations_per_start"
+            self,
+            "initial_step",
+            "useful_steps",
+            "x_tolerance",
+            "max_evaluations",
+            "max_evaluations_per_start",
         )
         check_at_least(self, 1, "restart_samples")
         check_at_least(self, 0, "random_starts")
@@ -131,13 +147,16 @@ class Cobyla:
         opt = self.options
         n = problem.nvars
         best = Incumbent(problem, opt.max_evaluations)
-        seeded = problem.from_unit(problem.rng.random((opt.random_starts, n)))
+        seeded = problem.from_unit(problem.random_unit_points(opt.random_starts, opt.useful_steps))
         starts = np.vstack((problem.warm_start[None, :], problem.hints, seeded))
         starts = starts[: best.remaining]
         f, _, v = best.evaluate(starts)
         order = np.lexsort((f, v))
 
         lower, span, upper = problem.lower, problem.span, problem.upper
+        # The first simplex: initial_step of the range, at most useful_steps
+        # useful steps per variable (the scaled box is 64 useful steps wide).
+        first_step = problem.initial_steps(opt.initial_step, opt.useful_steps)
         margin = opt.constraint_margin
         # Cache of the last evaluated point: NLopt asks for the objective and then
         # the constraints of the same point.
@@ -174,7 +193,7 @@ class Cobyla:
             local.add_inequality_mconstraint(constraints, np.zeros(last_c.size))
             local.set_xtol_abs(opt.x_tolerance)
             local.set_ftol_rel(opt.function_tolerance)
-            local.set_initial_step(opt.initial_step)
+            local.set_initial_step(first_step)
             cap = best.remaining
             if opt.max_evaluations_per_start is not None:
                 cap = min(cap, opt.max_evaluations_per_start)
@@ -191,12 +210,12 @@ class Cobyla:
             local_run(problem.to_unit(starts[k]))
             runs += 1
         # Nothing feasible yet: keep restarting until the budget is spent. Each restart
-        # screens a batch of seeded uniform points (cheap: one batch call) and starts
+        # screens a batch of seeded random points (cheap: one batch call) and starts
         # from the best of them, which finds small feasible regions far more often
         # than a single random start.
         while opt.restart_while_infeasible and not best.feasible and best.remaining > 0:
             k = min(opt.restart_samples, best.remaining)
-            z = problem.rng.random((k, n))
+            z = problem.random_unit_points(k, opt.useful_steps)
             f, _, v = best.evaluate(problem.from_unit(z))
             if best.feasible or best.remaining <= 0:
                 break

@@ -219,6 +219,16 @@ class StepProblem:
         bounds, or None (the default: no derivatives offered).
     local : callable or None
         ``local(margin) -> StepLocalProblem`` (module docstring), or None.
+    useful_step : numpy.ndarray or None
+        ``(nvars,)`` positive: the change of each variable that a step can usefully
+        make (for a moment, the change that moves the tip by d_TN; issue 14 item 3),
+        or None (unknown: the box width). Sampling optimisers size their first
+        search by it (:meth:`initial_steps`), not by the box, so a wider box does
+        not make their first steps coarser.
+    release : numpy.ndarray or None
+        ``(nvars,)``: the action that releases the moments (``dM = -M``, clipped to
+        the box; the warm start's other values), or None. With ``useful_step`` it
+        spans the region of :meth:`random_unit_points`.
     """
 
     lower: np.ndarray
@@ -231,6 +241,8 @@ class StepProblem:
     constraint_names: tuple[str, ...] = CONSTRAINT_NAMES
     gradient: Callable[[np.ndarray], StepGradient] | None = None
     local: Callable[[float], Any] | None = None
+    useful_step: np.ndarray | None = None
+    release: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         lower = _float_vector(self.lower, "lower")
@@ -296,8 +308,28 @@ class StepProblem:
             raise ValueError(
                 f"StepProblem.constraint_names must be a non-empty tuple of str, got {names!r}"
             )
+        useful = None
+        if self.useful_step is not None:
+            useful = _float_vector(self.useful_step, "useful_step")
+            if useful.shape != lower.shape or not np.all(useful > 0):
+                raise ValueError(
+                    f"StepProblem.useful_step must be {lower.size} positive numbers, "
+                    f"got {useful.tolist()}"
+                )
+            useful.setflags(write=False)
+        release = None
+        if self.release is not None:
+            release = _float_vector(self.release, "release")
+            if release.shape != lower.shape:
+                raise ValueError(
+                    f"StepProblem.release must have shape {lower.shape}, got {release.shape}"
+                )
+            release = np.clip(release, lower, upper)
+            release.setflags(write=False)
         span.setflags(write=False)
         for attr, value in (
+            ("useful_step", useful),
+            ("release", release),
             ("lower", lower),
             ("upper", upper),
             ("warm_start", warm),
@@ -317,6 +349,37 @@ class StepProblem:
     def span(self) -> np.ndarray:
         """``upper - lower``, the scale used by :meth:`to_unit` and :meth:`from_unit`."""
         return self._span  # type: ignore[attr-defined]
+
+    def initial_steps(self, fraction: float, useful_multiple: float) -> np.ndarray:
+        """First search steps in the unit box: ``fraction`` of the range, at most
+        ``useful_multiple`` useful steps (:attr:`useful_step`) per variable."""
+        steps = np.full(self.nvars, float(fraction))
+        if self.useful_step is not None:
+            np.minimum(steps, useful_multiple * self.useful_step / self.span, out=steps)
+        return steps
+
+    def random_unit_points(self, count: int, useful_multiple: float) -> np.ndarray:
+        """``(count, nvars)`` points in the unit box drawn from :attr:`rng`: rows
+        0, 1, 2 of every four uniform in the useful region, row 3 in the whole box.
+
+        The useful region spans the warm start (hold the moments) and
+        :attr:`release` (release them), widened by ``useful_multiple`` useful
+        steps (:attr:`useful_step`) either way and cut to the box. Without
+        ``useful_step``, every row is uniform in the box. Two scales, because a box
+        widened by a huge raw bound spreads uniform points so thin that the region
+        a step can usefully reach gets almost none, while the whole box still holds
+        the large changes a step may need.
+        """
+        z = self.rng.random((count, self.nvars))
+        if self.useful_step is not None:
+            half = useful_multiple * self.useful_step / self.span
+            warm = self.to_unit(self.warm_start)
+            other = warm if self.release is None else self.to_unit(self.release)
+            lo = np.clip(np.minimum(warm, other) - half, 0.0, 1.0)
+            hi = np.clip(np.maximum(warm, other) + half, 0.0, 1.0)
+            local = np.arange(count) % 4 != 3
+            z[local] = lo + z[local] * (hi - lo)
+        return z
 
     def clip(self, x: np.ndarray) -> np.ndarray:
         """Clip ``x`` (shape ``(nvars,)`` or ``(K, nvars)``) into the bounds (a new array)."""

@@ -244,5 +244,7 @@ class Slsqp:
             hints=np.vstack((problem.hints, best.x[None, :])),
             constraint_names=problem.constraint_names,
             gradient=problem.gradient,
+            useful_step=problem.useful_step,
+            release=problem.release,
         )
         return self._fallback.create().minimize(sub).iterations

@@ -70,6 +70,7 @@ __all__ = [
     "step_samples",
     "step_seed",
     "thresholds",
+    "useful_action_steps",
 ]
 
 # The constraint names, in the order of StepProblem's constraint columns: one
@@ -131,6 +132,26 @@ def scale_free_bounds(
     radius = np.maximum(USEFUL_FACTOR * useful, np.abs(moments))
     lower[:n] = np.maximum(lower[:n], -radius)
     upper[:n] = np.minimum(upper[:n], radius)
+
+
+def useful_action_steps(
+    model: Motion,
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    tip_to_target: float,
+) -> NDArray[np.float64] | None:
+    """The useful change of every action variable (``StepProblem.useful_step``):
+    u_i for the moments, the box width for the push and the roll (their boxes are
+    already what a step can do); None for a motion without a catheter model."""
+    catheter = getattr(model, "catheter", None)
+    if catheter is None:
+        return None
+    n = model.n_actuators
+    out = np.array(upper - lower, dtype=np.float64)
+    out[:n] = useful_moment_steps(
+        catheter.section_lengths, catheter.bending_stiffness, tip_to_target
+    )
+    return out
 
 
 def body_samples(
@@ -364,6 +385,9 @@ def step_problem(
     if extra_hints is not None:
         hints.extend(np.clip(h, lower, upper) for h in np.asarray(extra_hints).reshape(-1, k))
     problem = StepProblem(
+        useful_step=useful_action_steps(model, lower, upper, tip_to_target),
+        # Releasing the moments (dM = -M) is the other end of what a step can do.
+        release=np.concatenate([-np.asarray(state.moments), warm[n:]]),
         lower=lower,
         upper=upper,
         warm_start=warm,
