@@ -29,8 +29,9 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
 * Restarts (IPOP): while nothing feasible has been found, a run that converges or
   whose least violation improves by less than ``restart_tolerance`` (relative) over
   ``stall_iterations`` iterations is restarted from a random mean (three times in
-  four in the useful region, between holding and releasing the moments, else in
-  the whole box: ``StepProblem.random_unit_points``) with the population multiplied
+  four in the useful region, between holding and releasing the moments widened by
+  ``region_steps`` useful steps, else in the whole box:
+  ``StepProblem.random_unit_points``) with the population multiplied
   by ``population_growth``, up to ``max_restarts`` times or until the budget is
   spent.
 
@@ -80,9 +81,12 @@ class CMAESOptions(OptimizerOptions):
     sigma0 : float
         Initial step size in units of the range.
     useful_steps : float
-        The scale of the search in useful steps of each variable
-        (``StepProblem.useful_step``): the cap of the initial step size, and the
-        widening of the useful region of the restarts' means.
+        Cap of the initial step size in useful steps of each variable
+        (``StepProblem.useful_step``). A population spreads about two of its step
+        sizes either way, so this is looser than ``cobyla``'s cap on its simplex.
+    region_steps : float
+        The useful region of the restarts' means (holding to releasing the moments)
+        is widened by this many useful steps either way.
     max_evaluations : int or None
         Budget cap below the problem's own; None = the problem's budget.
     stall_iterations : int
@@ -102,7 +106,8 @@ class CMAESOptions(OptimizerOptions):
 
     population_size: int | None = None
     sigma0: float = 0.25
-    useful_steps: float = 2.0
+    useful_steps: float = 8.0
+    region_steps: float = 2.0
     max_evaluations: int | None = None
     stall_iterations: int = 10
     function_tolerance: float = 1e-4
@@ -114,7 +119,13 @@ class CMAESOptions(OptimizerOptions):
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
         check_positive(
-            self, "sigma0", "useful_steps", "max_evaluations", "stall_iterations", "x_tolerance"
+            self,
+            "sigma0",
+            "useful_steps",
+            "region_steps",
+            "max_evaluations",
+            "stall_iterations",
+            "x_tolerance",
         )
         check_at_least(self, _MIN_POPSIZE, "population_size")
         if self.function_tolerance < 0 or self.restart_tolerance < 0:
@@ -181,7 +192,7 @@ class CMAES:
             if restart > 0:
                 # Three restarts in four in the useful region, the fourth in the
                 # whole box (StepProblem.random_unit_points).
-                mean = problem.random_unit_points(4, opt.useful_steps)[(restart - 1) % 4]
+                mean = problem.random_unit_points(4, opt.region_steps)[(restart - 1) % 4]
                 popsize = math.ceil(popsize * opt.population_growth)
             lam = min(popsize, best.remaining)
             es = _quiet(

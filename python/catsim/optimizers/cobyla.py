@@ -8,7 +8,7 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
 ------------------------------------------------------------------------------
 * Starts: the warm start, the hints and ``random_starts`` random points drawn from
   ``problem.rng`` (three in four in the useful region, between holding and
-  releasing the moments widened by ``useful_steps`` useful steps, the rest in the
+  releasing the moments widened by ``region_steps`` useful steps, the rest in the
   whole box: ``StepProblem.random_unit_points``) are evaluated
   together in one batch, then sorted by Deb's feasible-first rules (a stable
   sort, so the warm start goes first among equals).
@@ -72,9 +72,12 @@ class CobylaOptions(OptimizerOptions):
     initial_step : float
         Initial trust-region radius in units of the range.
     useful_steps : float
-        The scale of the search in useful steps of each variable
-        (``StepProblem.useful_step``): the cap of the initial radius, and the
-        widening of the useful region that holds three in four random starts.
+        Cap of the initial radius in useful steps of each variable
+        (``StepProblem.useful_step``): the first simplex moves the tip by about
+        this many d_TN, where its linear models still describe the step.
+    region_steps : float
+        The useful region that holds three in four random starts (holding to
+        releasing the moments) is widened by this many useful steps either way.
     x_tolerance : float
         Absolute step tolerance in units of the range.
     function_tolerance : float
@@ -97,6 +100,7 @@ class CobylaOptions(OptimizerOptions):
     random_starts: int = 8
     initial_step: float = 0.2
     useful_steps: float = 2.0
+    region_steps: float = 2.0
     x_tolerance: float = 1e-5
     function_tolerance: float = 1e-8
     max_evaluations: int | None = None
@@ -112,6 +116,7 @@ class CobylaOptions(OptimizerOptions):
             self,
             "initial_step",
             "useful_steps",
+            "region_steps",
             "x_tolerance",
             "max_evaluations",
             "max_evaluations_per_start",
@@ -147,7 +152,7 @@ class Cobyla:
         opt = self.options
         n = problem.nvars
         best = Incumbent(problem, opt.max_evaluations)
-        seeded = problem.from_unit(problem.random_unit_points(opt.random_starts, opt.useful_steps))
+        seeded = problem.from_unit(problem.random_unit_points(opt.random_starts, opt.region_steps))
         starts = np.vstack((problem.warm_start[None, :], problem.hints, seeded))
         starts = starts[: best.remaining]
         f, _, v = best.evaluate(starts)
@@ -215,7 +220,7 @@ class Cobyla:
         # than a single random start.
         while opt.restart_while_infeasible and not best.feasible and best.remaining > 0:
             k = min(opt.restart_samples, best.remaining)
-            z = problem.random_unit_points(k, opt.useful_steps)
+            z = problem.random_unit_points(k, opt.region_steps)
             f, _, v = best.evaluate(problem.from_unit(z))
             if best.feasible or best.remaining <= 0:
                 break
