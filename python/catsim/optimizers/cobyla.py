@@ -77,7 +77,8 @@ class CobylaOptions(OptimizerOptions):
         this many d_TN, where its linear models still describe the step.
     region_steps : float
         The useful region that holds three in four random starts (holding to
-        releasing the moments) is widened by this many useful steps either way.
+        releasing the moments) is widened by this many useful steps either way
+        (feasible steps on tree_a release a moment and overshoot by up to ~2).
     x_tolerance : float
         Absolute step tolerance in units of the range.
     function_tolerance : float
@@ -100,7 +101,7 @@ class CobylaOptions(OptimizerOptions):
     random_starts: int = 8
     initial_step: float = 0.2
     useful_steps: float = 2.0
-    region_steps: float = 2.0
+    region_steps: float = 4.0
     x_tolerance: float = 1e-5
     function_tolerance: float = 1e-8
     max_evaluations: int | None = None
