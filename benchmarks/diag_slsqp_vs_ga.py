@@ -1,0 +1,91 @@
+"""Why slsqp fails a branch that ga tracks (issue 14; benchmarks/README.md, "parity").
+
+For each branch: slsqp's failing step; whether full-budget searches (ga, cmaes,
+slsqp with ``fallback_share`` = 1) find a feasible action at slsqp's failing state;
+whether re-solving the last 1-8 steps with ga rescues it; and from which step of
+ga's plan slsqp, going on alone, tracks the branch.
+
+    PYTHONPATH=python python benchmarks/diag_slsqp_vs_ga.py tree_b 2 00010110 11100011
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from catsim.optimizers import create_optimizer
+from catsim.optimizers.slsqp import Slsqp
+from catsim.planning.records import StepFailure, TrackState
+from catsim.planning.tracking import Tracker
+from catsim.scenario import load_scenario
+
+
+def walk(tracker: Tracker) -> tuple[list[TrackState], StepFailure | None]:
+    """The states before every step (the initial one first) and the failure, if any."""
+    states = [tracker.initial_state()]
+    for outcome, state in tracker.iter_steps():
+        if isinstance(outcome, StepFailure):
+            return states, outcome
+        states.append(state)
+    return states, None
+
+
+def feasible(tracker: Tracker, state: TrackState, optimizer: object) -> bool:
+    """Does ``optimizer`` find a feasible action for the step after ``state``?"""
+    problem, measure = tracker.problem(state)
+    result = optimizer.minimize(problem)  # type: ignore[attr-defined]
+    m = measure(np.clip(result.x, problem.lower, problem.upper)[None, :])
+    s = tracker.settings
+    return bool(m["d_tip"][0] <= s.tip_threshold_cm and m["d_body_max"][0] <= s.body_threshold_cm)
+
+
+def finishes(tracker: Tracker, state: TrackState) -> bool:
+    """Does ``tracker`` go from ``state`` to the end without a failing step?"""
+    result = tracker.track(state)
+    return result.failure is None and not result.interrupted
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("tree")
+    parser.add_argument("n", type=int)
+    parser.add_argument("branches", nargs="+")
+    args = parser.parse_args()
+    scenario = load_scenario(args.tree)
+    for branch in args.branches:
+        slsqp = Tracker.from_scenario(scenario, args.n, branch, Slsqp())
+        states, failure = walk(slsqp)
+        if failure is None:
+            print(f"{branch}: slsqp tracks it")
+            continue
+        print(f"{branch}: slsqp fails step {failure.step} (d_tip {failure.d_tip:.4f} cm)")
+        last = states[-1]
+        for name, opt in (
+            ("ga", create_optimizer("ga")),
+            ("cmaes", create_optimizer("cmaes")),
+            ("slsqp fallback_share=1", Slsqp(fallback_share=1.0)),
+        ):
+            print(f"  full budget at the failing state, {name}: {feasible(slsqp, last, opt)}")
+        for back in (1, 2, 4, 8):
+            ga = Tracker.from_scenario(scenario, args.n, branch, create_optimizer("ga"))
+            state, ok = states[-1 - back], True
+            for _ in range(back + 1):
+                outcome, state = ga.step(state)
+                if isinstance(outcome, StepFailure):
+                    ok = False
+                    break
+            ok = ok and finishes(slsqp, state)
+            print(f"  last {back} steps and the failing one by ga, then slsqp: {ok}")
+        ga = Tracker.from_scenario(scenario, args.n, branch, create_optimizer("ga"))
+        ga_states, ga_failure = walk(ga)
+        steps = len(ga_states) - 1 if ga_failure is None else None
+        if steps is None:
+            print("  ga fails it too")
+            continue
+        from_k = [k for k in range(steps) if finishes(slsqp, ga_states[k])]
+        print(f"  slsqp after k steps of ga's plan tracks it for k in {from_k} (of {steps})")
+
+
+if __name__ == "__main__":
+    main()
