@@ -59,12 +59,22 @@ def _same_plan(a: TrackResult, b: TrackResult, rtol: float) -> bool:
 # 1e-9. COBYLA's stopping test branches on them (a different evaluation count from the
 # first step), so its plans agree only to its stopping tolerance, x_tolerance = 1e-5
 # of the unit box, accumulated over the steps: 1e-2 N·m on moments bounded by 5 N·m.
+# That holds with COBYLA's first search sized by the box (the options below); with its
+# default sizing by the useful step (smaller first simplex, starts mostly near the
+# warm start) the two runs end in different local optima at step 12 of this path
+# (0.17 N·m apart, both tracking): the geometry is what this test checks.
+_BOX_SIZED = {"useful_steps": "1e9", "region_steps": "1e9"}
+
+
 @pytest.mark.parametrize(("optimizer", "rtol"), [("cmaes", 1e-9), ("ga", 1e-9), ("cobyla", 1e-2)])
 def test_a_2d_centerline_given_as_3d_gives_the_2d_plan(optimizer: str, rtol: float) -> None:
     points = np.array([[0.0, 0.0], [0.0, 1.0], [0.8, 1.6], [0.9, 2.6]])
     cat = Catheter(2.0, 0.4, 1e8, n_actuators=2)
-    flat = track(Centerline(points), cat, settings(), create_optimizer(optimizer), seed=5)
-    space = Tracker(Centerline(points).as_3d(), cat, settings(), create_optimizer(optimizer), 5)
+    options = _BOX_SIZED if optimizer == "cobyla" else None
+    flat = track(Centerline(points), cat, settings(), create_optimizer(optimizer, options), seed=5)
+    space = Tracker(
+        Centerline(points).as_3d(), cat, settings(), create_optimizer(optimizer, options), 5
+    )
     assert space.is_3d
     deep = space.track()
     assert flat.success and _same_plan(flat, deep, rtol=rtol)
