@@ -6,11 +6,16 @@ whether re-solving the last 1-8 steps with ga rescues it; and from which step of
 ga's plan slsqp, going on alone, tracks the branch.
 
     PYTHONPATH=python python benchmarks/diag_slsqp_vs_ga.py tree_b 2 00010110 11100011
+    PYTHONPATH=python python benchmarks/diag_slsqp_vs_ga.py tree_b 2 --rescue-all
+
+``--rescue-all``: for every branch slsqp fails, whether ga re-solving the failing
+step and the 1, 2, 4 or 8 steps before it (then slsqp) tracks it, and the CPU cost.
 """
 
 from __future__ import annotations
 
 import argparse
+import time
 
 import numpy as np
 
@@ -46,13 +51,49 @@ def finishes(tracker: Tracker, state: TrackState) -> bool:
     return result.failure is None and not result.interrupted
 
 
+def rescue_all(scenario: object, n: int, backs: tuple[int, ...]) -> None:
+    """Every branch slsqp fails: does re-solving the failing step and b steps before
+    it with ga, then slsqp, track it (first b that does), and at what CPU cost?"""
+    rescued, failing, cpu_walk, cpu_rescue = [], 0, 0.0, 0.0
+    for branch in scenario.vessel.branch_ids:  # type: ignore[attr-defined]
+        t0 = time.process_time()
+        slsqp = Tracker.from_scenario(scenario, n, branch, Slsqp())  # type: ignore[arg-type]
+        states, failure = walk(slsqp)
+        cpu_walk += time.process_time() - t0
+        if failure is None:
+            continue
+        failing += 1
+        t0 = time.process_time()
+        for back in backs:
+            if back >= len(states):
+                break
+            ga = Tracker.from_scenario(scenario, n, branch, create_optimizer("ga"))  # type: ignore[arg-type]
+            state, ok = states[-1 - back], True
+            for _ in range(back + 1):
+                outcome, state = ga.step(state)
+                if isinstance(outcome, StepFailure):
+                    ok = False
+                    break
+            if ok and finishes(slsqp, state):
+                rescued.append((branch, back))
+                break
+        cpu_rescue += time.process_time() - t0
+    print(f"slsqp fails {failing} branches; ga re-solves of b in {backs} steps rescue")
+    print(f"{len(rescued)}: {rescued}")
+    print(f"CPU: slsqp walks {cpu_walk:.1f} s (one tracker per branch), rescues {cpu_rescue:.1f} s")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("tree")
     parser.add_argument("n", type=int)
-    parser.add_argument("branches", nargs="+")
+    parser.add_argument("branches", nargs="*", help="default: --rescue-all")
+    parser.add_argument("--rescue-all", action="store_true", help="every branch, rescues only")
     args = parser.parse_args()
     scenario = load_scenario(args.tree)
+    if args.rescue_all or not args.branches:
+        rescue_all(scenario, args.n, (1, 2, 4, 8))
+        return
     for branch in args.branches:
         slsqp = Tracker.from_scenario(scenario, args.n, branch, Slsqp())
         states, failure = walk(slsqp)
