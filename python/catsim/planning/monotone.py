@@ -21,7 +21,8 @@ list repeats the n list pairwise.
 :func:`embeddings` finds, for each design of a run, the design it embeds (its
 *source*); :func:`stages` orders the designs so that a source is finished before
 the designs that embed it; :func:`mapped_plan` replays a source's plan on the
-larger design; :func:`better` keeps the better of the design's own search and the
+larger design (:func:`mapped_plans` the plans of many branches, their shared steps
+once); :func:`better` keeps the better of the design's own search and the
 mapped plan (success first, then more steps, then the lower discrepancy).
 :func:`non_monotone` lists the pairs of counts where a branch tracked with fewer
 actuators is lost with more.
@@ -41,6 +42,7 @@ from catsim.planning.records import StepFailure, TrackResult
 
 if TYPE_CHECKING:
     from catsim.planning.tracking import Tracker
+    from catsim.planning.walk import WalkContext
     from catsim.scenario import CatheterSpec
 
 __all__ = [
@@ -50,6 +52,7 @@ __all__ = [
     "map_action",
     "mapped_hints",
     "mapped_plan",
+    "mapped_plans",
     "non_monotone",
     "plan_actions",
     "source_label",
@@ -164,6 +167,38 @@ def mapped_plan(tracker: Tracker, source: TrackResult, label: str) -> TrackResul
         if isinstance(outcome, StepFailure):
             break
     return result
+
+
+def mapped_plans(
+    ctx: WalkContext, design: Design, branches: Sequence[int], label: str
+) -> tuple[dict[int, TrackResult], dict[int, float]]:
+    """:func:`mapped_plan` for several branches of ``design`` at once, each replaying
+    the hints its tracker holds (``ctx.tracker(design, b).hint_actions``, the mapped
+    plan of the source): the steps that branches share are replayed once
+    (:func:`~catsim.planning.walk.replay_group`), every outcome the one a branch
+    replayed alone gets. Returns the plans by branch index and each branch's share
+    of the replay's time (a shared step's time split among the branches sharing it).
+    """
+    from catsim.planning.walk import replay_group
+
+    group = tuple(sorted(int(b) for b in branches))
+    if not group:
+        return {}, {}
+    steps = replay_group(ctx, design, group)
+    sharing: dict[int, int] = {}
+    for outcomes in steps.values():
+        for o in outcomes:
+            sharing[id(o)] = sharing.get(id(o), 0) + 1
+    plans: dict[int, TrackResult] = {}
+    shares: dict[int, float] = {}
+    for b in group:
+        result = ctx.tracker(design, b).new_result()
+        result.plan_source = label
+        for o in steps[b]:
+            result.add(o)
+        plans[b] = result
+        shares[b] = float(sum(o.time_s / sharing[id(o)] for o in steps[b]))
+    return plans, shares
 
 
 def _rank(track: TrackResult) -> tuple[bool, int, float]:

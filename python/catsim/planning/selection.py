@@ -56,7 +56,7 @@ from catsim.planning.monotone import (
     better,
     embeddings,
     mapped_hints,
-    mapped_plan,
+    mapped_plans,
     source_label,
     stages,
 )
@@ -576,7 +576,8 @@ def _keep_better(
 ) -> None:
     """For each branch of an embedding design, keep the better of its own search and
     the smaller design's successful plan replayed on it (success first, then
-    discrepancy): then it tracks every branch the smaller design tracks."""
+    discrepancy): then it tracks every branch the smaller design tracks. The
+    replays share the steps of common prefixes (:func:`mapped_plans`)."""
     ids = result.branch_ids
     for d in stage:
         if d not in sources:
@@ -584,12 +585,16 @@ def _keep_better(
         done = result.tracks.get(sources[d], {})
         mine = result.tracks.get(d, {})
         shares = result.time_share_s.setdefault(d, {})
-        for b, branch in enumerate(ids):
-            if branch not in mine or branch not in done or not done[branch].success:
-                continue
-            mapped = mapped_plan(ctx.tracker(d, b), done[branch], source_label(sources[d]))
-            shares[branch] = shares.get(branch, 0.0) + mapped.total_time_s
-            mine[branch] = better(mine[branch], mapped)
+        replayed = [
+            b
+            for b, branch in enumerate(ids)
+            if branch in mine and branch in done and done[branch].success
+        ]
+        plans, times = mapped_plans(ctx, d, replayed, source_label(sources[d]))
+        for b in replayed:
+            branch = ids[b]
+            shares[branch] = shares.get(branch, 0.0) + times[b]
+            mine[branch] = better(mine[branch], plans[b])
 
 
 def _look_ahead(

@@ -18,6 +18,7 @@ bending pattern); ``n`` below is a design, which for a planar design is the coun
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -34,7 +35,7 @@ from catsim.planning.tracking import Tracker
 if TYPE_CHECKING:
     from catsim.scenario import Scenario
 
-__all__ = ["GroupOutcome", "Task", "WalkContext", "run_group", "unit_key"]
+__all__ = ["GroupOutcome", "Task", "WalkContext", "replay_group", "run_group", "unit_key"]
 
 Task = tuple[int, tuple[int, ...], "TrackState | None"]  # (design, group, state to start from)
 
@@ -176,3 +177,50 @@ def run_group(
         result.solved = [run_group(ctx, n, child, state, True) for child in children]
         result.children = []
     return result
+
+
+def replay_group(
+    ctx: WalkContext, n: int, group: tuple[int, ...], state: TrackState | None = None
+) -> dict[int, list[StepRecord | StepFailure]]:
+    """Apply each branch's hint actions (no search) as its steps, from ``state``
+    (default the initial one) until its hints end or a step fails: per branch index,
+    the outcomes of its steps (a :class:`StepFailure` last if one failed).
+
+    The walk of :func:`run_group`, with :meth:`~Tracker.apply_action` for the step:
+    a step is shared by a group while its target, its hint and everything the step
+    reads agree (the same rule), so every outcome is the one the branch replayed
+    alone gets, and the shared prefixes are replayed once (the mapped plans of a
+    smaller design, :func:`catsim.planning.monotone.mapped_plans`).
+    """
+    rep = ctx.tracker(n, group[0])
+    state = rep.initial_state() if state is None else state
+    outcomes: list[StepRecord | StepFailure] = []
+    others = [ctx.tracker(n, b) for b in group[1:]]
+    fork_m = math.inf
+    if others:
+        points = [_vertex_keys(b) for b in ctx.scenario.vessel.branches]
+        common = _common_vertices([points[b] for b in group])
+        fork_m = float(rep.path.arc_lengths_m[common]) if common >= 1 else 0.0
+    ended = False  # every branch of the group ends here (hints run out, or a failure)
+    while state.steps_done < rep.n_targets:
+        t = state.steps_done
+        if not all(rep.same_target(o, t) and rep.same_hint(o, t) for o in others):
+            break
+        hint = rep.step_hint(t)
+        if hint is None:
+            ended = True
+            break
+        if others and not rep.step_stays_before(state, fork_m):
+            break
+        outcome, state = rep.apply_action(state, hint)
+        outcomes.append(outcome)
+        if isinstance(outcome, StepFailure):
+            ended = True
+            break
+    if ended or not others:
+        return {b: outcomes for b in group}
+    out: dict[int, list[StepRecord | StepFailure]] = {}
+    for child in _split(points, group, common):
+        for b, rest in replay_group(ctx, n, child, state).items():
+            out[b] = outcomes + rest
+    return out
