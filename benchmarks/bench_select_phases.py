@@ -29,6 +29,10 @@ Phases (seconds of wall time of the command):
 - ``after_run``: the last task's end to the end of ``main()`` (save included);
   ``exit``: from there to the process's exit.
 
+Columns ending in ``_cpu`` are CPU seconds of the same phase (``busy_cpu``: of the
+workers' tasks; ``cpu``: the whole command and its workers): on a loaded machine
+they are the figures to compare.
+
 A function that a checkout does not have is reported as 0.
 """
 
@@ -36,8 +40,10 @@ from __future__ import annotations
 
 import argparse
 import glob
+import itertools
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -65,11 +71,13 @@ def _child(tree: str, out: str, workers: int | None, timeline: str, t_launch: fl
 
         @functools.wraps(fn)
         def wrapper(*a: Any, **k: Any) -> Any:
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             try:
                 return fn(*a, **k)
             finally:
                 spent[label] = spent.get(label, 0.0) + time.perf_counter() - t
+                cpu = label + "_cpu"
+                spent[cpu] = spent.get(cpu, 0.0) + time.process_time() - c
 
         setattr(owner, name, wrapper)
 
@@ -128,12 +136,13 @@ def _child(tree: str, out: str, workers: int | None, timeline: str, t_launch: fl
         def make(fn: Any) -> Any:
             @functools.wraps(fn)
             def wrapper(*a: Any, **k: Any) -> Any:
-                t0 = time.time()
+                t0, c0 = time.time(), time.process_time()
                 try:
                     return fn(*a, **k)
                 finally:
+                    cpu = time.process_time() - c0
                     with open(f"{timeline}.{os.getpid()}", "a", encoding="utf-8") as f:
-                        f.write(f"{t0} {time.time()} {a[0]} {len(a[1])}\n")
+                        f.write(f"{t0} {time.time()} {a[0]} {len(a[1])} {cpu}\n")
 
             return wrapper
 
@@ -146,12 +155,13 @@ def _child(tree: str, out: str, workers: int | None, timeline: str, t_launch: fl
     def serial_group(*a: Any, **k: Any) -> Any:
         if os.getpid() != parent:  # a worker's task, timed by _worker_task
             return run_group(*a, **k)
-        t0 = time.time()
+        t0, c0 = time.time(), time.process_time()
         try:
             return run_group(*a, **k)
         finally:
+            cpu = time.process_time() - c0
             with open(f"{timeline}.serial", "a", encoding="utf-8") as f:
-                f.write(f"{t0} {time.time()} {a[1]} {len(a[2])}\n")
+                f.write(f"{t0} {time.time()} {a[1]} {len(a[2])} {cpu}\n")
 
     runners.run_group = serial_group  # only run_serial calls it in this process
     argv = ["select", "--tree", tree, "--quiet", "--out", out]
@@ -164,6 +174,10 @@ def _child(tree: str, out: str, workers: int | None, timeline: str, t_launch: fl
     with contextlib.redirect_stdout(io.StringIO()):
         status = cli.main(argv)
     t_end = time.time()
+    import resource as res
+
+    own = res.getrusage(res.RUSAGE_SELF)
+    kids = res.getrusage(res.RUSAGE_CHILDREN)  # the pool's workers, joined by now
     print(
         json.dumps(
             {
@@ -175,40 +189,62 @@ def _child(tree: str, out: str, workers: int | None, timeline: str, t_launch: fl
                 "end": t_end,
                 "spent": spent,
                 "marks": marks,
+                "parent_cpu": own.ru_utime + own.ru_stime,
+                "workers_cpu": kids.ru_utime + kids.ru_stime,
             }
         )
     )
 
 
-def _timeline(prefix: str) -> dict[str, list[tuple[float, float, int, int]]]:
-    out: dict[str, list[tuple[float, float, int, int]]] = {}
+def _timeline(prefix: str) -> dict[str, list[tuple[float, float, int, int, float]]]:
+    out: dict[str, list[tuple[float, float, int, int, float]]] = {}
     for path in glob.glob(prefix + ".*"):
         rows = []
         for line in Path(path).read_text(encoding="utf-8").splitlines():
-            a, b, n, g = line.split()
-            rows.append((float(a), float(b), int(n), int(g)))
+            a, b, n, g, c = line.split()
+            rows.append((float(a), float(b), int(n), int(g), float(c)))
         out[path.rsplit(".", 1)[1]] = sorted(rows)
     return out
 
 
-def one_run(source: Path, tree: str, workers: int | None) -> dict[str, float]:
+def show_gaps(lines: dict[str, list[tuple[float, float, int, int, float]]], t0: float) -> None:
+    """Print, per worker, each gap of 20 ms or more between its tasks (seconds from
+    the first task's start) and the design of the task after it."""
+    end = max(r[1] for rows in lines.values() for r in rows)
+    for w, rows in sorted(lines.items()):
+        gaps = [(0.0, rows[0][0] - t0, rows[0][2])]
+        gaps += [(a[1] - t0, b[0] - a[1], b[2]) for a, b in itertools.pairwise(rows)]
+        gaps.append((rows[-1][1] - t0, end - rows[-1][1], 0))
+        text = ", ".join(f"{at:.2f}+{gap:.2f} (->{n})" for at, gap, n in gaps if gap >= 0.02)
+        print(f"  worker {w}: {len(rows)} tasks; gaps >= 20 ms: {text or 'none'}")
+        tail = ", ".join(
+            f"{r[0] - t0:.2f}+{r[1] - r[0]:.2f} (n={r[2]}, {r[3]} br)" for r in rows[-3:]
+        )
+        print(f"    last tasks: {tail}")
+
+
+def one_run(source: Path, tree: str, workers: int | None, gaps: bool = False) -> dict[str, float]:
     """One CLI run from ``source``'s sources; its phases in seconds."""
     env = {**os.environ, "PYTHONPATH": str(source / "python")}
     with tempfile.TemporaryDirectory(prefix="pool-phases-") as tmp:
         timeline = str(Path(tmp) / "timeline")
         load = os.getloadavg()[0]
         t_launch = time.time()
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         cmd = [sys.executable, str(Path(__file__).resolve()), "--child", tree]
         cmd += [str(Path(tmp) / "out"), str(workers or 0), timeline, repr(t_launch)]
         proc = subprocess.run(cmd, env=env, cwd=source, check=True, capture_output=True, text=True)
         t_exit = time.time()
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
         info = json.loads(proc.stdout.strip().splitlines()[-1])
         lines = _timeline(timeline)
     spent = info["spent"]
     tasks = [r for rows in lines.values() for r in rows]
     first = min(r[0] for r in tasks)
     last = max(r[1] for r in tasks)
-    busy = {w: sum(b - a for a, b, _, _ in rows) for w, rows in lines.items()}
+    if gaps:
+        show_gaps(lines, first)
+    busy = {w: sum(r[1] - r[0] for r in rows) for w, rows in lines.items()}
     run = last - first
     store = spent.get("store", 0.0)
     # The assembler opens the designs that embed a finished one: hints and replay
@@ -217,6 +253,16 @@ def one_run(source: Path, tree: str, workers: int | None) -> dict[str, float]:
     accept -= spent.get("hints", 0.0)
     row = {
         "wall": t_exit - t_launch,
+        "cpu": after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime,
+        "busy_cpu": sum(r[4] for r in tasks),
+        "parent_cpu": info["parent_cpu"],
+        # Worker CPU outside the tasks: start-up, (un)pickling tasks and outcomes.
+        "worker_extra_cpu": info["workers_cpu"] - sum(r[4] for r in tasks)
+        if len(lines) > 1 or "serial" not in lines
+        else 0.0,
+        "replay_cpu": spent.get("replay_cpu", 0.0),
+        "hints_cpu": spent.get("hints_cpu", 0.0),
+        "save_cpu": spent.get("save_cpu", 0.0),
         "load": load,
         "start": info["imported"] - t_launch,
         "setup": first - info["main"],
@@ -240,18 +286,25 @@ def one_run(source: Path, tree: str, workers: int | None) -> dict[str, float]:
 
 COLUMNS = [
     "wall",
+    "cpu",
     "start",
     "setup",
     "selection_init",
     "pool",
     "run",
     "busy",
+    "busy_cpu",
+    "worker_extra_cpu",
+    "parent_cpu",
     "idle",
     "hints",
+    "hints_cpu",
     "replay",
+    "replay_cpu",
     "accept",
     "store",
     "save",
+    "save_cpu",
     "after_run",
     "exit",
 ]
@@ -269,6 +322,7 @@ def main() -> None:
     parser.add_argument("--old", type=Path, help="a checkout to compare with")
     parser.add_argument("--reps", type=int, default=3)
     parser.add_argument("--workers", type=int, help="--workers of the command (default: its)")
+    parser.add_argument("--gaps", action="store_true", help="print each worker's idle gaps")
     args = parser.parse_args()
     sources = [("new", HERE)] if args.old is None else [("old", args.old), ("new", HERE)]
     print(f"cores: {os.cpu_count()}; seconds of wall time; idle = workers x run - busy")
@@ -277,7 +331,7 @@ def main() -> None:
     for tree in args.tree:
         for rep in range(1, args.reps + 1):
             for label, source in sources:
-                row = one_run(source, tree, args.workers)
+                row = one_run(source, tree, args.workers, args.gaps)
                 cells = " | ".join(f"{row[c]:.2f}" for c in COLUMNS)
                 print(f"| {tree} | {label} | {rep} | {row['load']:.1f} | {cells} |", flush=True)
 

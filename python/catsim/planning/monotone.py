@@ -132,15 +132,19 @@ def plan_actions(track: TrackResult) -> NDArray[np.float64]:
     return np.array(rows, dtype=np.float64).reshape(len(rows), int(track.n_actuators) + 2)
 
 
-def mapped_hints(source: TrackResult, tracker: Tracker) -> NDArray[np.float64]:
+def mapped_hints(
+    source: TrackResult, tracker: Tracker | None = None, width: int | None = None
+) -> NDArray[np.float64]:
     """The source plan mapped to ``tracker``'s design, one row per step, as wide as
-    its actions (``tracker.motion.n_variables``)."""
+    its actions (``tracker.motion.n_variables``, or ``width`` without a tracker:
+    the same for every branch of a design)."""
     acts = plan_actions(source)
     n = int(source.n_actuators)
-    k = int(tracker.motion.n_variables)
+    k = int(tracker.motion.n_variables) if width is None else int(width)
     if acts.shape[0] == 0:
         return np.empty((0, k))
-    mapped = np.vstack([map_action(a, n) for a in acts])
+    # map_action on every row at once: each dM_i on both halves, the rest unchanged.
+    mapped = np.concatenate([np.repeat(acts[:, :n], 2, axis=1), acts[:, n:]], axis=1)
     if mapped.shape[1] > k:
         mapped = mapped[:, :k]
     elif mapped.shape[1] < k:

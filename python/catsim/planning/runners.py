@@ -4,7 +4,9 @@ same task, :func:`~catsim.planning.walk.run_group`.
 
 Workers die with their parent (:func:`~catsim.planning.process_guard.die_with_parent`).
 One pool serves a whole run: the assembler opens the tasks of a design as soon as
-its source is final, and each task carries its branches' hints.
+its source is final, and each task carries its branches' hints; while the workers
+run, this process does the assembler's background work (the replay of a design's
+mapped plans, :attr:`~catsim.planning.selection.Assembler.background`).
 A worker that dies while it runs a task (killed, out of memory) breaks the pool:
 the finished tasks are kept, the lost ones are retried once in a new pool, and a
 task lost twice ends the run with :class:`WorkerLostError`.
@@ -135,7 +137,13 @@ def _run_batch(
                     pending[_submit(pool, ctx, task, small)] = task
             if not pending:
                 continue
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            if assembler.background:
+                # This process's own work, while the workers run theirs; then take
+                # whatever finished meanwhile without waiting.
+                assembler.background.pop(0)()
+                done, _ = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
+            else:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
                 if fut.exception() is not None and isinstance(fut.exception(), BrokenProcessPool):
                     raise BrokenProcessPool()

@@ -117,6 +117,10 @@ class Assembler:
         #: Per design, how many designs wait on it in a chain (a pool starts the
         #: highest first: the critical path); 0 if absent.
         self.priority: dict[Design, int] = {}
+        #: Work of this process that may run while the workers are busy (a pool
+        #: runner calls them while it waits; whatever is left runs when needed).
+        #: None of it changes a number, only when it is computed.
+        self.background: list[Callable[[], Any]] = []
 
     def replay(self, n: int, group: tuple[int, ...]) -> GroupOutcome | None:
         """The outcome of an earlier run for this unit, if it finished there."""
@@ -341,6 +345,9 @@ class SelectionRun:
         #: Groups at most this large are solved depth-first in one task.
         self.small = max(1, len(branches) // (4 * self.n_workers))
         self._started: float | None = None
+        #: Per embedding design, its source's plans replayed on it (and their times),
+        #: once the source is final: computed while the design's search runs.
+        self._replays: dict[Design, tuple[dict[int, TrackResult], dict[int, float]]] = {}
 
     def roots(self, k: int) -> list[Task]:
         """The root tasks of stage ``k``, its hints handed over first (in ``ctx``)."""
@@ -362,7 +369,8 @@ class SelectionRun:
     def _finish_design(self, d: Design) -> None:
         """Design ``d`` is tracked: make it final (better of search and mapped plan,
         then look-ahead), so that the designs embedding it can take its plans."""
-        _keep_better(self.ctx, self.result, [d], self.sources)
+        _keep_better(self.ctx, self.result, [d], self.sources, self._replays)
+        self._replays.pop(d, None)
         if self.beam is not None:
             _look_ahead(self.ctx, self.result, [d], self.beam, self.passable)
 
@@ -371,11 +379,18 @@ class SelectionRun:
         none to run (every branch impassable), it is final now: then the roots of
         the designs it opens."""
         _hand_hints(self.ctx, self.result, [d], self.sources)
+        if d in self.sources:  # the replay of its source's plans: while its search runs
+            self.assembler.background.append(lambda: self._replay(d))
         if self.passable:
             if self.shared_prefixes:
                 return [(d, self.passable, None)]
             return [(d, (b,), None) for b in self.passable]
         return self._design_final(d)
+
+    def _replay(self, d: Design) -> None:
+        """Replay the final plans of ``d``'s source on ``d`` (:func:`_replay_source`)."""
+        if d not in self._replays:
+            self._replays[d] = _replay_source(self.ctx, self.result, d, self.sources)
 
     def _design_final(self, d: Design) -> list[Task]:
         """Design ``d`` is tracked: finish it and open the designs that embed it."""
@@ -561,11 +576,27 @@ def _hand_hints(
         if d not in sources:
             continue
         done = result.tracks.get(sources[d], {})
+        # Every branch of a design has actions of one width (n + 1, + 1 with roll):
+        # one tracker tells it, the others are built only where they are used.
+        width = int(ctx.tracker(d, 0).motion.n_variables)
         for b, branch in enumerate(ids):
             if branch in done:
                 key = (Design(d), b)
-                ctx.hints[key] = mapped_hints(done[branch], ctx.tracker(d, b))
-                ctx.tracker(d, b).hint_actions = ctx.hints[key]
+                ctx.hints[key] = mapped_hints(done[branch], width=width)
+                if key in ctx.trackers:
+                    ctx.trackers[key].hint_actions = ctx.hints[key]
+
+
+def _replay_source(
+    ctx: WalkContext, result: SelectionResult, d: Design, sources: Mapping[Design, Design]
+) -> tuple[dict[int, TrackResult], dict[int, float]]:
+    """The successful final plans of ``d``'s source replayed on ``d`` (its hints, handed
+    over by :func:`_hand_hints`), shared prefixes once (:func:`mapped_plans`): the
+    plans and time shares by branch index. Depends only on the source's final plans."""
+    ids = result.branch_ids
+    done = result.tracks.get(sources[d], {})
+    replayed = [b for b, branch in enumerate(ids) if branch in done and done[branch].success]
+    return mapped_plans(ctx, d, replayed, source_label(sources[d]))
 
 
 def _keep_better(
@@ -573,28 +604,26 @@ def _keep_better(
     result: SelectionResult,
     stage: Sequence[Design],
     sources: Mapping[Design, Design],
+    replays: Mapping[Design, tuple[dict[int, TrackResult], dict[int, float]]] | None = None,
 ) -> None:
     """For each branch of an embedding design, keep the better of its own search and
     the smaller design's successful plan replayed on it (success first, then
-    discrepancy): then it tracks every branch the smaller design tracks. The
-    replays share the steps of common prefixes (:func:`mapped_plans`)."""
+    discrepancy): then it tracks every branch the smaller design tracks. ``replays``:
+    the replays already computed (:func:`_replay_source`), by design."""
     ids = result.branch_ids
     for d in stage:
         if d not in sources:
             continue
-        done = result.tracks.get(sources[d], {})
         mine = result.tracks.get(d, {})
         shares = result.time_share_s.setdefault(d, {})
-        replayed = [
-            b
-            for b, branch in enumerate(ids)
-            if branch in mine and branch in done and done[branch].success
-        ]
-        plans, times = mapped_plans(ctx, d, replayed, source_label(sources[d]))
-        for b in replayed:
+        found = (replays or {}).get(d)
+        plans, times = _replay_source(ctx, result, d, sources) if found is None else found
+        for b, plan in plans.items():
             branch = ids[b]
+            if branch not in mine:  # not tracked (a run stopped early)
+                continue
             shares[branch] = shares.get(branch, 0.0) + times[b]
-            mine[branch] = better(mine[branch], plans[b])
+            mine[branch] = better(mine[branch], plan)
 
 
 def _look_ahead(
