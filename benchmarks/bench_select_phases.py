@@ -86,7 +86,9 @@ def _child(tree: str, out: str, workers: int | None, timeline: str, t_launch: fl
     import catsim.planning.selection as selection
 
     timed(selection, "_hand_hints", "hints")
-    timed(selection, "_keep_better", "replay")
+    # The replay of mapped plans: per branch (before) or as a group walk (after).
+    timed(selection, "mapped_plan", "replay")
+    timed(selection, "mapped_plans", "replay")
     timed(selection.Assembler, "accept", "accept_incl_store")
     assembler_init = selection.Assembler.__init__
 
