@@ -18,8 +18,12 @@ A design starts as soon as its source is final (:meth:`SelectionRun.chained_root
 one pool for the whole run), or, driven stage by stage (a sweep), after the stage of
 its source; either way every number of a design depends only on its source's final
 plans, so shared prefixes, workers, completion order and resumed runs give the same
-results. With ``plan="beam:K"`` each branch a design fails is planned again with
-look-ahead (:mod:`catsim.planning.beam`) before it is final.
+results. On a pool, the replay of a source's plans runs in this process while the
+design's search runs (:attr:`Assembler.background`), and a design's root task may
+start before its source is final, its outcome used only where its hints prove to
+be the real ones (:meth:`SelectionRun.speculate`). With ``plan="beam:K"`` each
+branch a design fails is planned again with look-ahead (:mod:`catsim.planning.beam`)
+before it is final.
 
 Durability. Each finished unit of work (a :class:`~catsim.planning.walk.GroupOutcome`)
 is handed to ``on_unit`` before anything is reported, so that a caller can store
@@ -425,10 +429,10 @@ class SelectionRun:
         """Root tasks of the designs embedding ``out``'s design that may start before
         that design is final, when ``out`` is its root unit: each with the hints it
         would have if every branch's final plan began with the root's steps (true of
-        every branch whose plan is its own search). A pool runs such a task only on
-        an idle worker, and uses its outcome only if the real hints agree with these
-        on every step it ran (:func:`~catsim.planning.runners.run_pool`): then it
-        is the outcome the real task gets, so no number depends on it."""
+        every branch whose plan is its own search). A pool starts such a task early
+        and uses its outcome only if the real hints agree with these on every step
+        it ran (:func:`~catsim.planning.runners.run_pool`): then it is the outcome
+        the real task gets, so no number depends on it."""
         d = Design(out.n)
         group = self.passable
         if (
