@@ -108,11 +108,19 @@ def _new_pool(ctx: WalkContext, n_workers: int) -> ProcessPoolExecutor:
     )
 
 
-def _first(ready: list[Task], assembler: Assembler) -> int:
+def _first(ready: list[Task], assembler: Assembler, small: int = 0) -> int:
     """Index of the task to start next: the highest :attr:`Assembler.priority` of its
-    design, the earliest on a tie (order never changes a number, only the wall time)."""
-    rank = [assembler.priority.get(Design(t[0]), 0) for t in ready]
-    return rank.index(max(rank))
+    design; on a tie a task that splits (more than ``small`` branches: it runs their
+    shared steps, then opens its subgroups) before one solved whole, and among
+    those the largest, so that the last tasks are the short ones; the earliest on a
+    full tie (order never changes a number, only the wall time)."""
+
+    def rank(t: Task) -> tuple[int, bool, int]:
+        size = len(t[1])
+        return (assembler.priority.get(Design(t[0]), 0), size > small, size)
+
+    ranks = [rank(t) for t in ready]
+    return ranks.index(max(ranks))
 
 
 #: Speculative tasks by (design, group): their future once submitted, hints, rank.
@@ -192,7 +200,7 @@ def _run_batch(
             # no worker waits while this process stores a result), the next one chosen
             # when a slot is free: the design with the longest chain waiting on it first.
             while in_flight() < 2 * n_workers:
-                best = _first(ready, assembler) if ready else None
+                best = _first(ready, assembler, small) if ready else None
                 rank = -1 if best is None else assembler.priority.get(Design(ready[best][0]), 0)
                 key = early(rank)
                 if key is not None:
