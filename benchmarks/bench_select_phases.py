@@ -22,8 +22,9 @@ Phases (seconds of wall time of the command):
 - ``run``: the first task's start to the last task's end; of it, per worker, ``busy``
   (inside a task) and ``idle`` (not: workers x run - busy). The parent's work
   overlaps it: ``hints`` (mapped hints handed to the designs that embed another),
-  ``replay`` (mapped plans replayed to keep the better of search and mapped plan),
-  ``accept`` (the assembler; store, hints and replay excluded) and ``store``
+  ``replay`` (mapped plans replayed to keep the better of search and mapped plan:
+  inside the assembler before, beside the search after), ``accept`` (the assembler;
+  store, hints and keeping the better plan excluded) and ``store``
   (encoding and storing each unit: helper "output"'s);
 - ``save``: ``save_selection`` (the results folder: helper "output"'s);
 - ``after_run``: the last task's end to the end of ``main()`` (save included);
@@ -89,6 +90,7 @@ def _child(tree: str, out: str, workers: int | None, timeline: str, t_launch: fl
     # The replay of mapped plans: per branch (before) or as a group walk (after).
     timed(selection, "mapped_plan", "replay")
     timed(selection, "mapped_plans", "replay")
+    timed(selection, "_keep_better", "keep_better")
     timed(selection.Assembler, "accept", "accept_incl_store")
     assembler_init = selection.Assembler.__init__
 
@@ -249,9 +251,10 @@ def one_run(source: Path, tree: str, workers: int | None, gaps: bool = False) ->
     busy = {w: sum(r[1] - r[0] for r in rows) for w, rows in lines.items()}
     run = last - first
     store = spent.get("store", 0.0)
-    # The assembler opens the designs that embed a finished one: hints and replay
-    # run inside its accept (in a chained run), so they are taken out of it.
-    accept = spent.get("accept_incl_store", 0.0) - spent.get("replay", 0.0)
+    # The assembler finishes a design and opens the designs that embed it inside
+    # its accept (a chained run): keeping the better plan (with the replay where it
+    # runs there) and the hints are taken out of it.
+    accept = spent.get("accept_incl_store", 0.0) - spent.get("keep_better", 0.0)
     accept -= spent.get("hints", 0.0)
     row = {
         "wall": t_exit - t_launch,
