@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import catsim.planning.runners as runners
+import catsim.planning.selection as selection
 from catsim.planning.designs import Design
 from catsim.planning.monotone import (
     map_action,
@@ -121,10 +122,20 @@ def test_speculative_root_is_used_when_its_hints_are_the_real_ones(
     small_tree, serial_digest, monkeypatch
 ) -> None:
     verdicts = _spy(monkeypatch)
+    replays: list[Design] = []
+    replay_source = selection._replay_source
+
+    def counted(ctx, result, d, sources):
+        replays.append(d)
+        return replay_source(ctx, result, d, sources)
+
+    monkeypatch.setattr(selection, "_replay_source", counted)
     got = select(small_tree, actuator_counts=COUNTS, workers=2)
     assert got.complete
     # The root of 2 was started from the root of 1 and its outcome was used.
     assert verdicts == [True]
+    # 1's plans were replayed on 2 once (beside 2's search, or when 2 was final).
+    assert replays == [Design(2)]
     assert plan_digest(got) == serial_digest
 
 

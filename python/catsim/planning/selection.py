@@ -356,6 +356,7 @@ class SelectionRun:
         #: Per embedding design, its source's plans replayed on it (and their times),
         #: once the source is final: computed while the design's search runs.
         self._replays: dict[Design, tuple[dict[int, TrackResult], dict[int, float]]] = {}
+        self._final: set[Design] = set()  # designs finished (their replay is used up)
 
     def roots(self, k: int) -> list[Task]:
         """The root tasks of stage ``k``, its hints handed over first (in ``ctx``)."""
@@ -379,6 +380,7 @@ class SelectionRun:
         then look-ahead), so that the designs embedding it can take its plans."""
         _keep_better(self.ctx, self.result, [d], self.sources, self._replays)
         self._replays.pop(d, None)
+        self._final.add(d)
         if self.beam is not None:
             _look_ahead(self.ctx, self.result, [d], self.beam, self.passable)
 
@@ -397,7 +399,7 @@ class SelectionRun:
 
     def _replay(self, d: Design) -> None:
         """Replay the final plans of ``d``'s source on ``d`` (:func:`_replay_source`)."""
-        if d not in self._replays:
+        if d not in self._replays and d not in self._final:  # else done, or no longer needed
             self._replays[d] = _replay_source(self.ctx, self.result, d, self.sources)
 
     def _design_final(self, d: Design) -> list[Task]:
