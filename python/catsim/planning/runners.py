@@ -219,12 +219,14 @@ def _run_batch(
                     pending[adopt(task) or _submit(pool, ctx, task, small)] = task
             if not pending:
                 continue
-            if assembler.background:
-                # This process's own work, while the workers run theirs; then take
+            done, _ = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
+            if not done and assembler.background:
+                # This process's own work, while the workers run theirs (never while
+                # a finished task waits: the tasks it opens come first); then take
                 # whatever finished meanwhile without waiting.
                 assembler.background.pop(0)()
                 done, _ = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
-            else:
+            elif not done:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
                 if fut.exception() is not None and isinstance(fut.exception(), BrokenProcessPool):
