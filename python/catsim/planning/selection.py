@@ -18,8 +18,12 @@ A design starts as soon as its source is final (:meth:`SelectionRun.chained_root
 one pool for the whole run), or, driven stage by stage (a sweep), after the stage of
 its source; either way every number of a design depends only on its source's final
 plans, so shared prefixes, workers, completion order and resumed runs give the same
-results. With ``plan="beam:K"`` each branch a design fails is planned again with
-look-ahead (:mod:`catsim.planning.beam`) before it is final.
+results. On a pool, the replay of a source's plans runs in this process while the
+design's search runs (:attr:`Assembler.background`), and a design's root task may
+start before its source is final, its outcome used only where its hints prove to
+be the real ones (:meth:`SelectionRun.speculate`). With ``plan="beam:K"`` each
+branch a design fails is planned again with look-ahead (:mod:`catsim.planning.beam`)
+before it is final.
 
 Durability. Each finished unit of work (a :class:`~catsim.planning.walk.GroupOutcome`)
 is handed to ``on_unit`` before anything is reported, so that a caller can store
@@ -56,7 +60,7 @@ from catsim.planning.monotone import (
     better,
     embeddings,
     mapped_hints,
-    mapped_plan,
+    mapped_plans,
     source_label,
     stages,
 )
@@ -117,6 +121,14 @@ class Assembler:
         #: Per design, how many designs wait on it in a chain (a pool starts the
         #: highest first: the critical path); 0 if absent.
         self.priority: dict[Design, int] = {}
+        #: Work of this process that may run while the workers are busy (a pool
+        #: runner calls them while it waits; whatever is left runs when needed).
+        #: None of it changes a number, only when it is computed.
+        self.background: list[Callable[[], Any]] = []
+        #: Called with each accepted unit; returns root tasks worth starting early,
+        #: each with the hints it is started with (see
+        #: :meth:`SelectionRun.speculate`); None: no such tasks.
+        self.speculate: Callable[[GroupOutcome], list[tuple[Task, dict[int, Any]]]] | None = None
 
     def replay(self, n: int, group: tuple[int, ...]) -> GroupOutcome | None:
         """The outcome of an earlier run for this unit, if it finished there."""
@@ -341,6 +353,10 @@ class SelectionRun:
         #: Groups at most this large are solved depth-first in one task.
         self.small = max(1, len(branches) // (4 * self.n_workers))
         self._started: float | None = None
+        #: Per embedding design, its source's plans replayed on it (and their times),
+        #: once the source is final: computed while the design's search runs.
+        self._replays: dict[Design, tuple[dict[int, TrackResult], dict[int, float]]] = {}
+        self._final: set[Design] = set()  # designs finished (their replay is used up)
 
     def roots(self, k: int) -> list[Task]:
         """The root tasks of stage ``k``, its hints handed over first (in ``ctx``)."""
@@ -362,7 +378,9 @@ class SelectionRun:
     def _finish_design(self, d: Design) -> None:
         """Design ``d`` is tracked: make it final (better of search and mapped plan,
         then look-ahead), so that the designs embedding it can take its plans."""
-        _keep_better(self.ctx, self.result, [d], self.sources)
+        _keep_better(self.ctx, self.result, [d], self.sources, self._replays)
+        self._replays.pop(d, None)
+        self._final.add(d)
         if self.beam is not None:
             _look_ahead(self.ctx, self.result, [d], self.beam, self.passable)
 
@@ -371,11 +389,18 @@ class SelectionRun:
         none to run (every branch impassable), it is final now: then the roots of
         the designs it opens."""
         _hand_hints(self.ctx, self.result, [d], self.sources)
+        if d in self.sources:  # the replay of its source's plans: while its search runs
+            self.assembler.background.append(lambda: self._replay(d))
         if self.passable:
             if self.shared_prefixes:
                 return [(d, self.passable, None)]
             return [(d, (b,), None) for b in self.passable]
         return self._design_final(d)
+
+    def _replay(self, d: Design) -> None:
+        """Replay the final plans of ``d``'s source on ``d`` (:func:`_replay_source`)."""
+        if d not in self._replays and d not in self._final:  # else done, or no longer needed
+            self._replays[d] = _replay_source(self.ctx, self.result, d, self.sources)
 
     def _design_final(self, d: Design) -> list[Task]:
         """Design ``d`` is tracked: finish it and open the designs that embed it."""
@@ -396,10 +421,40 @@ class SelectionRun:
             self._started = time.perf_counter()
         self.assembler.on_design_done = self._design_final
         self.assembler.priority = _chain_heights(self.designs, self.sources)
+        self.assembler.speculate = self.speculate
         roots: list[Task] = []
         for d in self.stages[0] if self.stages else []:
             roots.extend(self._design_roots(d))
         return roots
+
+    def speculate(self, out: GroupOutcome) -> list[tuple[Task, dict[int, Any]]]:
+        """Root tasks of the designs embedding ``out``'s design that may start before
+        that design is final, when ``out`` is its root unit: each with the hints it
+        would have if every branch's final plan began with the root's steps (true of
+        every branch whose plan is its own search). A pool starts such a task early
+        and uses its outcome only if the real hints agree with these on every step
+        it ran (:func:`~catsim.planning.runners.run_pool`): then it is the outcome
+        the real task gets, so no number depends on it."""
+        d = Design(out.n)
+        group = self.passable
+        if (
+            not self.shared_prefixes
+            or out.group != group
+            or not out.records
+            or out.records[0].step != 1
+            or len(group) <= self.small  # a depth-first root: its subgroups read more hints
+        ):
+            return []
+        plan = self.ctx.tracker(d, group[0]).new_result()
+        for record in out.records:
+            plan.add(record)
+        tasks: list[tuple[Task, dict[int, Any]]] = []
+        for e in self.designs:
+            if self.sources.get(e) != d or self.assembler.replay(e, group) is not None:
+                continue
+            rows = mapped_hints(plan, width=int(self.ctx.tracker(e, 0).motion.n_variables))
+            tasks.append(((e, group, None), dict.fromkeys(group, rows)))
+        return tasks
 
     def finish(self) -> SelectionResult:
         """The result: its wall time set, ``complete`` False if a branch is missing."""
@@ -561,11 +616,27 @@ def _hand_hints(
         if d not in sources:
             continue
         done = result.tracks.get(sources[d], {})
+        # Every branch of a design has actions of one width (n + 1, + 1 with roll):
+        # one tracker tells it, the others are built only where they are used.
+        width = int(ctx.tracker(d, 0).motion.n_variables)
         for b, branch in enumerate(ids):
             if branch in done:
                 key = (Design(d), b)
-                ctx.hints[key] = mapped_hints(done[branch], ctx.tracker(d, b))
-                ctx.tracker(d, b).hint_actions = ctx.hints[key]
+                ctx.hints[key] = mapped_hints(done[branch], width=width)
+                if key in ctx.trackers:
+                    ctx.trackers[key].hint_actions = ctx.hints[key]
+
+
+def _replay_source(
+    ctx: WalkContext, result: SelectionResult, d: Design, sources: Mapping[Design, Design]
+) -> tuple[dict[int, TrackResult], dict[int, float]]:
+    """The successful final plans of ``d``'s source replayed on ``d`` (its hints, handed
+    over by :func:`_hand_hints`), shared prefixes once (:func:`mapped_plans`): the
+    plans and time shares by branch index. Depends only on the source's final plans."""
+    ids = result.branch_ids
+    done = result.tracks.get(sources[d], {})
+    replayed = [b for b, branch in enumerate(ids) if branch in done and done[branch].success]
+    return mapped_plans(ctx, d, replayed, source_label(sources[d]))
 
 
 def _keep_better(
@@ -573,23 +644,26 @@ def _keep_better(
     result: SelectionResult,
     stage: Sequence[Design],
     sources: Mapping[Design, Design],
+    replays: Mapping[Design, tuple[dict[int, TrackResult], dict[int, float]]] | None = None,
 ) -> None:
     """For each branch of an embedding design, keep the better of its own search and
     the smaller design's successful plan replayed on it (success first, then
-    discrepancy): then it tracks every branch the smaller design tracks."""
+    discrepancy): then it tracks every branch the smaller design tracks. ``replays``:
+    the replays already computed (:func:`_replay_source`), by design."""
     ids = result.branch_ids
     for d in stage:
         if d not in sources:
             continue
-        done = result.tracks.get(sources[d], {})
         mine = result.tracks.get(d, {})
         shares = result.time_share_s.setdefault(d, {})
-        for b, branch in enumerate(ids):
-            if branch not in mine or branch not in done or not done[branch].success:
+        found = (replays or {}).get(d)
+        plans, times = _replay_source(ctx, result, d, sources) if found is None else found
+        for b, plan in plans.items():
+            branch = ids[b]
+            if branch not in mine:  # not tracked (a run stopped early)
                 continue
-            mapped = mapped_plan(ctx.tracker(d, b), done[branch], source_label(sources[d]))
-            shares[branch] = shares.get(branch, 0.0) + mapped.total_time_s
-            mine[branch] = better(mine[branch], mapped)
+            shares[branch] = shares.get(branch, 0.0) + times[b]
+            mine[branch] = better(mine[branch], plan)
 
 
 def _look_ahead(
