@@ -264,11 +264,11 @@ def test_real_ctrl_c_exits_130_with_partial_results(tmp_path: Path) -> None:
             "--tree",
             "tree_a",
             "--actuators",
-            "1",
+            "2",
+            # ga: about 3 s on 2 idle cores, long enough to be interrupted after 1 s
+            # (cobyla, sized by the useful step, now ends in about 0.4 s).
             "--optimizer",
-            "cobyla",
-            "--opt",
-            "random_starts=2",
+            "ga",
             "--workers",
             "2",
             "--out",
@@ -297,7 +297,7 @@ def test_real_ctrl_c_exits_130_with_partial_results(tmp_path: Path) -> None:
     assert "Traceback" not in stderr
     data = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert data["complete"] is False
-    assert len(data["tracks"]["1"]) < 32
+    assert len(data["tracks"]["2"]) < 32
 
 
 @pytest.mark.parametrize(
