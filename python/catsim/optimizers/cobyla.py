@@ -29,7 +29,16 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
   produced a feasible point, the search restarts until one does or the budget is
   spent (``restart_while_infeasible``): each restart evaluates ``restart_samples``
   random points drawn the same way in one batch and runs COBYLA from the
-  best of them. The total budget (the smaller of the problem's
+  best of them.
+* Escalating radius: COBYLA's trust radius only shrinks, so a run never moves much
+  farther than its first radius; some steps need a bend of 4-11 useful steps
+  (tree_b, n = 4). Restarts that begin before ``escalate_after`` of the budget is
+  spent use the useful radius above (so every step that finds a feasible point
+  there behaves exactly as without escalation); later ones grow the first radius
+  of every variable geometrically, ``escalate_factor`` per restart (4, 8, 16, ...
+  useful steps of a moment for the defaults), each capped at the whole box, and
+  start over once every variable's radius is the box.
+  The total budget (the smaller of the problem's
   and ``max_evaluations``) and ``max_evaluations_per_start`` cap the work.
 * Non-finite objective or constraint values are passed to COBYLA as 1e300 (its
   linear models need finite numbers); the incumbent ranks them last.
@@ -96,6 +105,12 @@ class CobylaOptions(OptimizerOptions):
         or the budget is spent.
     restart_samples : int
         Uniform points screened (in one batch) to pick each restart's start point.
+    escalate_after : float
+        Share of the budget (in [0, 1]) after which a restart that begins with
+        nothing feasible grows its first radius; 1 = never escalate.
+    escalate_factor : float
+        Growth (> 1) of the first radius from one escalated restart to the next,
+        starting at the useful radius x ``escalate_factor``.
     """
 
     random_starts: int = 8
@@ -110,6 +125,8 @@ class CobylaOptions(OptimizerOptions):
     constraint_margin: float = 1e-9
     restart_while_infeasible: bool = True
     restart_samples: int = 200
+    escalate_after: float = 0.5
+    escalate_factor: float = 2.0
 
     def validate(self) -> None:
         """Check ranges (see :class:`OptimizerOptions`)."""
@@ -126,7 +143,11 @@ class CobylaOptions(OptimizerOptions):
         check_at_least(self, 0, "random_starts")
         if self.initial_step > 1:
             raise ValueError(f"option 'initial_step' must be <= 1, got {self.initial_step}")
-        check_at_least(self, 0, "function_tolerance", "constraint_margin")
+        check_at_least(self, 0, "function_tolerance", "constraint_margin", "escalate_after")
+        if self.escalate_after > 1:
+            raise ValueError(f"option 'escalate_after' must be <= 1, got {self.escalate_after}")
+        if not self.escalate_factor > 1:
+            raise ValueError(f"option 'escalate_factor' must be > 1, got {self.escalate_factor}")
 
 
 class Cobyla:
@@ -168,10 +189,19 @@ class Cobyla:
         # the constraints of the same point.
         last_c = np.zeros(len(problem.constraint_names))
         last_key = [b""]
+        # The useful-radius runs (the starts and the first restarts) get the first
+        # escalate_after of the budget while nothing is feasible: a COBYLA run that
+        # never converges would otherwise spend the whole budget (tree_b, n = 4,
+        # branch 00000110, step 62: one run, 25,000 evaluations). A run that has
+        # found a feasible point goes on as before.
+        escalate_at = opt.escalate_after * best.budget if opt.restart_while_infeasible else None
+        stop_at = [escalate_at]
 
         def evaluate(z: np.ndarray) -> float:
             if best.remaining <= 0:
                 raise nlopt.ForcedStop  # NLopt's counter and ours disagree: stop cleanly
+            if stop_at[0] is not None and best.evaluations >= stop_at[0] and not best.feasible:
+                raise nlopt.ForcedStop  # the useful-radius share is spent: escalate
             x = lower + z * span
             np.clip(x, lower, upper, out=x)
             obj, cons, _ = best.evaluate(x.reshape(1, n))
@@ -191,7 +221,7 @@ class Cobyla:
                 evaluate(z)
             result[:] = last_c + margin
 
-        def local_run(z0: np.ndarray) -> None:
+        def local_run(z0: np.ndarray, step: np.ndarray) -> None:
             local = nlopt.opt(nlopt.LN_COBYLA, n)
             local.set_lower_bounds(np.zeros(n))
             local.set_upper_bounds(np.ones(n))
@@ -199,7 +229,7 @@ class Cobyla:
             local.add_inequality_mconstraint(constraints, np.zeros(last_c.size))
             local.set_xtol_abs(opt.x_tolerance)
             local.set_ftol_rel(opt.function_tolerance)
-            local.set_initial_step(first_step)
+            local.set_initial_step(step)
             cap = best.remaining
             if opt.max_evaluations_per_start is not None:
                 cap = min(cap, opt.max_evaluations_per_start)
@@ -213,18 +243,30 @@ class Cobyla:
         for k in order:
             if best.remaining <= 0 or (runs and opt.stop_when_feasible and best.feasible):
                 break
-            local_run(problem.to_unit(starts[k]))
+            if stop_at[0] is not None and best.evaluations >= stop_at[0] and not best.feasible:
+                break  # the useful-radius share is spent: on to the escalated restarts
+            local_run(problem.to_unit(starts[k]), first_step)
             runs += 1
         # Nothing feasible yet: keep restarting until the budget is spent. Each restart
         # screens a batch of seeded random points (cheap: one batch call) and starts
         # from the best of them, which finds small feasible regions far more often
-        # than a single random start.
+        # than a single random start. Past escalate_after of the budget the first
+        # radius grows (see the module docstring): the runs at the useful radius
+        # found nothing, and a far feasible region is out of their reach.
+        growth = 1.0
         while opt.restart_while_infeasible and not best.feasible and best.remaining > 0:
+            step = first_step
+            if escalate_at is not None and best.evaluations >= escalate_at:
+                stop_at[0] = None
+                growth *= opt.escalate_factor
+                step = np.minimum(first_step * growth, 1.0)
+                if np.all(step >= 1.0):
+                    growth = 1.0  # the whole box reached: start over
             k = min(opt.restart_samples, best.remaining)
             z = problem.random_unit_points(k, opt.region_steps)
             f, _, v = best.evaluate(problem.from_unit(z))
             if best.feasible or best.remaining <= 0:
                 break
-            local_run(z[np.lexsort((f, v))[0]])
+            local_run(z[np.lexsort((f, v))[0]], step)
             runs += 1
         return best.result(iterations=runs)
