@@ -30,16 +30,19 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
   spent (``restart_while_infeasible``): each restart evaluates ``restart_samples``
   random points drawn the same way in one batch and runs COBYLA from the
   best of them.
-* Escalating radius: COBYLA's trust radius only shrinks, so a run never moves much
-  farther than its first radius; some steps need a bend of 4-11 useful steps
-  (tree_b, n = 4). Restarts that begin before ``escalate_after`` of the budget is
-  spent use the useful radius above (so every step that finds a feasible point
-  there behaves exactly as without escalation); later ones grow the first radius
-  of every variable geometrically, ``escalate_factor`` per restart (4, 8, 16, ...
-  useful steps of a moment for the defaults), each capped at the whole box, and
-  start over once every variable's radius is the box.
-  The total budget (the smaller of the problem's
-  and ``max_evaluations``) and ``max_evaluations_per_start`` cap the work.
+* Escalating radius (with ``restart_while_infeasible``): COBYLA's trust radius only
+  shrinks, so a run never moves much farther than its first radius, and some steps
+  need a bend of 4-11 useful steps (tree_b, n = 4). While nothing is feasible, the
+  runs at the useful radius above (the starts and the first restarts) get the
+  first ``escalate_after`` of the budget: a run still infeasible when that share
+  is spent is stopped (one run that never converged used to spend it all), a run
+  that has found a feasible point goes on. A step that finds a feasible point
+  within that share is solved exactly as without escalation. Later restarts grow
+  the first radius of every variable geometrically, ``escalate_factor`` per
+  restart (4, 8, 16, ... useful steps of a moment for the defaults), each capped
+  at the whole box, and start over once every variable's radius is the box.
+* Budget: the smaller of the problem's and ``max_evaluations``;
+  ``max_evaluations_per_start`` caps each run.
 * Non-finite objective or constraint values are passed to COBYLA as 1e300 (its
   linear models need finite numbers); the incumbent ranks them last.
 
