@@ -186,10 +186,12 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     seed = settings.seed()
     out = settings.folder(scenario.name)
     result = _run_one(args, argv, scenario, counts, patterns, extra, shared, choice, seed, out)
+    from catsim.planning.designs import simplest_design
+
     rows = result.summary()
     render.print_summary(
         rows,
-        result.selected_actuators,
+        simplest_design(rows) if result.complete else None,  # result.selected_actuators
         result.complete,
         title=f"{scenario.name}: actuator selection",
         done={d: len(result.tracks.get(d, {})) for d in result.designs},

@@ -186,6 +186,7 @@ class RunResults:
     ) -> RunResults:
         """The results of an actuator selection run (complete or partial)."""
         order = {b: i for i, b in enumerate(result.branch_ids)}
+        rows = result.summary()  # once: each call walks every step of every track
         return cls(
             kind="selection",
             complete=bool(result.complete),
@@ -194,8 +195,9 @@ class RunResults:
             seed=result.seed,
             actuator_counts=tuple(result.actuator_counts),
             branch_ids=tuple(result.branch_ids),
-            by_actuators=result.summary(),
-            selected_actuators=result.selected_design,
+            by_actuators=rows,
+            # SelectionResult.selected_design, from the rows at hand
+            selected_actuators=simplest_design(rows) if result.complete else None,
             tracks={
                 d: dict(sorted(result.tracks.get(d, {}).items(), key=lambda kv: order[kv[0]]))
                 for d in result.designs

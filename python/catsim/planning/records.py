@@ -197,7 +197,7 @@ class TrackResult:
     @property
     def max_moment_Nm(self) -> float:
         """Largest |M_i| over the completed steps (N·m); 0 when no step completed."""
-        return max((abs(m) for s in self.steps for m in s.moments), default=0.0)
+        return max((max(map(abs, s.moments), default=0.0) for s in self.steps), default=0.0)
 
     def add(self, outcome: StepRecord | StepFailure) -> None:
         """Append one step's outcome: a record extends the plan, a failure ends it."""
