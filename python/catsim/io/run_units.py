@@ -12,13 +12,13 @@ units of 2D planar runs are stored as before, and old stores read as planar and 
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from catsim.io.encoding import json_bytes, raw_record, record_from_dict, record_to_dict
+from catsim.io.store import unit_json
 from catsim.planning.designs import PLANAR, Design
 from catsim.planning.records import StepFailure, StepRecord, TrackState
 from catsim.planning.walk import GroupOutcome
@@ -86,20 +86,15 @@ def encode_outcome_text(out: GroupOutcome) -> str:
     strict JSON anyway, by orjson; the state (NaN kept, as the store keeps it) and the
     rest by the standard library. For :meth:`RunStore.put_text`."""
     design = Design(out.n)
-    pattern = "" if design.is_planar else f',"pattern":{_json(design.pattern)}'
+    pattern = "" if design.is_planar else f',"pattern":{unit_json(design.pattern)}'
     records = json_bytes([raw_record(r) for r in out.records]).decode("utf-8")
     failure = "null" if out.failure is None else json_bytes(raw_record(out.failure)).decode()
     solved = ",".join(encode_outcome_text(s) for s in out.solved)
     return (
-        f'{{"n":{int(design)}{pattern},"group":{_json(list(out.group))},"records":{records},'
-        f'"failure":{failure},"state":{_json(encode_state(out.state))},'
-        f'"children":{_json([list(c) for c in out.children])},"solved":[{solved}]}}'
+        f'{{"n":{int(design)}{pattern},"group":{unit_json(list(out.group))},"records":{records},'
+        f'"failure":{failure},"state":{unit_json(encode_state(out.state))},'
+        f'"children":{unit_json([list(c) for c in out.children])},"solved":[{solved}]}}'
     )
-
-
-def _json(value: Any) -> str:
-    # As the store writes its values (io.store._dumps): compact, NaN and inf kept.
-    return json.dumps(value, separators=(",", ":"), ensure_ascii=False)
 
 
 def decode_outcome(data: Mapping[str, Any]) -> GroupOutcome:

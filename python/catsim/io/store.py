@@ -38,6 +38,7 @@ __all__ = [
     "RunStore",
     "StoreError",
     "header_differences",
+    "unit_json",
 ]
 
 STORE_FILE = "results.sqlite"
@@ -162,7 +163,7 @@ class RunStore:
                 "INSERT INTO meta VALUES (?, ?)",
                 [
                     ("schema_version", json.dumps(_SCHEMA_VERSION)),
-                    ("header", _dumps(header)),
+                    ("header", unit_json(header)),
                     ("complete", "false"),
                 ],
             )
@@ -223,7 +224,7 @@ class RunStore:
 
     def put(self, kind: str, key: str, value: Mapping[str, Any]) -> None:
         """Store one finished unit durably (its own transaction); replaces an equal key."""
-        self.put_text(kind, key, _dumps(value))
+        self.put_text(kind, key, unit_json(value))
 
     def put_text(self, kind: str, key: str, text: str) -> None:
         """:meth:`put` of a unit already written as JSON text (read back by ``json.loads``,
@@ -269,7 +270,8 @@ class _transaction:
         self.db.execute("ROLLBACK" if exc_type is not None else "COMMIT")
 
 
-def _dumps(value: Any) -> str:
-    # NaN and inf are kept (Python's json writes and reads them): the store is read
-    # back only by catsim, and a resumed run must see exactly what was computed.
+def unit_json(value: Any) -> str:
+    """A stored value as the store writes it: compact JSON with NaN and inf kept
+    (Python's json writes and reads them): the store is read back only by catsim,
+    and a resumed run must see exactly what was computed."""
     return json.dumps(value, separators=(",", ":"), ensure_ascii=False)
