@@ -26,7 +26,7 @@ from typing import Any, TypeVar
 
 import orjson
 
-from catsim.io.memo import SaveMemo
+from catsim.io.memo import SaveMemo, once
 from catsim.planning.records import TrackResult
 
 __all__ = [
@@ -345,12 +345,7 @@ def raw_track(
     """
     memo = SaveMemo() if memo is None else memo
     facts, steps = memo.facts(track), memo.steps
-    plan = []
-    for s in track.steps:
-        entry = steps.get(id(s))
-        if entry is None or entry[0] is not s:
-            entry = steps[id(s)] = (s, raw_record(s))
-        plan.append(entry[1])
+    plan = [once(steps, s, raw_record) for s in track.steps]
     fields: dict[str, Any] = {}
     for name in _track_fields():
         if name == "steps":

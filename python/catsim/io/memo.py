@@ -6,12 +6,25 @@ branches of a shared prefix share its record objects).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TypeVar
 
 if TYPE_CHECKING:
     from catsim.planning.records import StepRecord, TrackResult
 
-__all__ = ["SaveMemo", "TrackFacts"]
+__all__ = ["SaveMemo", "TrackFacts", "once"]
+
+V = TypeVar("V")
+
+
+def once(table: dict[int, tuple[Any, V]], obj: Any, make: Callable[[Any], V]) -> V:
+    """``make(obj)``, computed once per object: ``table`` maps ``id(obj)`` to
+    ``(obj, value)`` and keeps ``obj``, so that its id is not reused while the table
+    lives."""
+    entry = table.get(id(obj))
+    if entry is None or entry[0] is not obj:
+        entry = table[id(obj)] = (obj, make(obj))
+    return entry[1]
 
 
 class TrackFacts:
@@ -20,7 +33,7 @@ class TrackFacts:
 
     Has the attributes of :class:`~catsim.planning.records.TrackResult` that the
     columns of ``branches.csv`` read, so :func:`branch_columns` takes it in place of
-    the track. ``track`` keeps the trajectory itself.
+    the track.
     """
 
     __slots__ = (
@@ -38,13 +51,11 @@ class TrackFacts:
         "steps_completed",
         "success",
         "total_time_s",
-        "track",
     )
 
     def __init__(self, track: TrackResult) -> None:
         from catsim.io.tables import plan_csv_path  # tables imports this module
 
-        self.track = track
         self.branch = track.branch
         self.n_actuators = track.n_actuators
         self.n_targets = track.n_targets
@@ -68,7 +79,7 @@ class SaveMemo:
     reused while the memo lives. Make one per save."""
 
     def __init__(self) -> None:
-        self._facts: dict[int, TrackFacts] = {}
+        self._facts: dict[int, tuple[TrackResult, TrackFacts]] = {}
         #: id(record) -> (record, its dict in results.json).
         self.steps: dict[int, tuple[Any, dict[str, Any]]] = {}
         #: plan layout (count, dim, lumen) -> id(record) -> (record, its plan row).
@@ -76,7 +87,4 @@ class SaveMemo:
 
     def facts(self, track: TrackResult) -> TrackFacts:
         """The facts of ``track``, computed on the first call."""
-        got = self._facts.get(id(track))
-        if got is None or got.track is not track:
-            got = self._facts[id(track)] = TrackFacts(track)
-        return got
+        return once(self._facts, track, TrackFacts)

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from catsim.io.atomic import atomic_open, atomic_write
-from catsim.io.memo import SaveMemo
+from catsim.io.memo import SaveMemo, once
 from catsim.planning.records import StepFailure, StepRecord, TrackResult
 
 if TYPE_CHECKING:
@@ -209,12 +209,11 @@ def plan_text(
         return out.getvalue()
     header, get, widths = layout
     memo: dict[int, tuple[StepRecord, str]] = {} if lines is None else lines
-    rows = [header]
-    for s in track.steps:
-        entry = memo.get(id(s))
-        if entry is None or entry[0] is not s:
-            entry = memo[id(s)] = (s, _plan_line(get(s), widths))
-        rows.append(entry[1])
+
+    def line(s: StepRecord) -> str:
+        return _plan_line(get(s), widths)
+
+    rows = [header, *(once(memo, s, line) for s in track.steps)]
     rows.append("")  # the last row ends with a line break too
     return "\r\n".join(rows)
 
