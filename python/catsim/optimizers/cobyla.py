@@ -198,12 +198,16 @@ class Cobyla:
         # branch 00000110, step 62: one run, 25,000 evaluations). A run that has
         # found a feasible point goes on as before.
         escalate_at = opt.escalate_after * best.budget if opt.restart_while_infeasible else None
-        stop_at = [escalate_at]
+        stop_at = [escalate_at]  # None once the escalated restarts have begun
+
+        def useful_share_spent() -> bool:
+            """The useful-radius runs have had their share and found nothing feasible."""
+            return stop_at[0] is not None and best.evaluations >= stop_at[0] and not best.feasible
 
         def evaluate(z: np.ndarray) -> float:
             if best.remaining <= 0:
                 raise nlopt.ForcedStop  # NLopt's counter and ours disagree: stop cleanly
-            if stop_at[0] is not None and best.evaluations >= stop_at[0] and not best.feasible:
+            if useful_share_spent():
                 raise nlopt.ForcedStop  # the useful-radius share is spent: escalate
             x = lower + z * span
             np.clip(x, lower, upper, out=x)
@@ -246,8 +250,8 @@ class Cobyla:
         for k in order:
             if best.remaining <= 0 or (runs and opt.stop_when_feasible and best.feasible):
                 break
-            if stop_at[0] is not None and best.evaluations >= stop_at[0] and not best.feasible:
-                break  # the useful-radius share is spent: on to the escalated restarts
+            if useful_share_spent():
+                break  # on to the escalated restarts
             local_run(problem.to_unit(starts[k]), first_step)
             runs += 1
         # Nothing feasible yet: keep restarting until the budget is spent. Each restart

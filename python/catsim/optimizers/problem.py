@@ -367,11 +367,11 @@ class StepProblem:
         ``(nvars,)`` arrays with ``lower < upper`` and the warm start inside; ``hints``
         a C-contiguous float64 ``(h, nvars)`` array inside the bounds; an ``int``
         budget >= 1; a Generator; a tuple of names; ``useful_step`` positive and
-        ``release`` inside the bounds, float64 ``(nvars,)``, when given. The arrays are taken (not
-        copied) and made read-only. Anything built from user input goes through
-        the checked constructor instead. Given a function for ``rng``, the generator
-        is built by it on first use (most steps never draw from theirs, and seeding
-        one costs about as much as the rest of such a problem).
+        ``release`` inside the bounds, float64 ``(nvars,)``, when given. The arrays
+        are taken (not copied) and made read-only. Anything built from user input
+        goes through the checked constructor instead. Given a function for ``rng``,
+        the generator is built by it on first use (most steps never draw from
+        theirs, and seeding one costs about as much as the rest of such a problem).
         """
         lazy = not isinstance(rng, np.random.Generator)
         self = object.__new__(_DeferredRngProblem if lazy else cls)

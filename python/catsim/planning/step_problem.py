@@ -242,10 +242,7 @@ def step_samples(
     scheme, count = settings.sample_scheme, int(settings.body_samples)
     if scheme == "grid":  # no draw: the same midpoints at every step
         return _grid_samples(count, float(catheter_length))
-    # The second child of step_seed(seed, n, step), built directly (same numbers).
-    sample_seed = np.random.SeedSequence(
-        entropy=int(seed), spawn_key=(int(n_actuators), int(step), 1)
-    )
+    sample_seed = _step_child(seed, n_actuators, step, 1)
     sigma = body_samples(scheme, count, catheter_length, np.random.default_rng(sample_seed))
     sigma.setflags(write=False)
     return sigma
@@ -266,8 +263,15 @@ def optimizer_rng(seed: int, n_actuators: int, step: int) -> np.random.Generator
 
 def optimizer_seed(seed: int, n_actuators: int, step: int) -> np.random.SeedSequence:
     """The seed of the optimiser's generator of one step: the first child of
-    :func:`step_seed` (built directly, the same numbers as ``spawn(2)[0]``)."""
-    return np.random.SeedSequence(entropy=int(seed), spawn_key=(int(n_actuators), int(step), 0))
+    :func:`step_seed` (the body samples draw from the second)."""
+    return _step_child(seed, n_actuators, step, 0)
+
+
+def _step_child(seed: int, n_actuators: int, step: int, child: int) -> np.random.SeedSequence:
+    """Child ``child`` of :func:`step_seed`, built directly: the same numbers as
+    ``step_seed(seed, n, step).spawn(2)[child]`` without spawning both."""
+    key = (int(n_actuators), int(step), int(child))
+    return np.random.SeedSequence(entropy=int(seed), spawn_key=key)
 
 
 def step_problem(
@@ -323,17 +327,14 @@ def step_problem(
     limits = thresholds(settings, lumen)
     tip_limit, body_limit = float(limits[0]), float(limits[1])
     body_max = settings.body_metric == "max"
-    body_key = "d_body_max" if body_max else "d_body_mean"
     # The state in the core's units, converted once for every call of this step.
     bound = model.bind(state, target_arc, samples)
     measure: Measure = bound.evaluate
 
     def evaluate(actions: NDArray[np.float64]) -> BatchEvaluation:
         r = bound.evaluate(actions)
-        body = r["wall_excess"] if lumen else r[body_key]
-        cons = np.empty((body.size, 2))
-        cons[:, 0] = r["d_tip"] - tip_limit
-        cons[:, 1] = body - body_limit
+        cons = constraint_distances(r, settings, lumen)
+        cons -= limits
         return BatchEvaluation(objective=r["objective"], constraints=cons)
 
     body_grad = "d_body_max_grad" if body_max else "d_body_mean_grad"

@@ -48,6 +48,7 @@ from catsim.planning.step_problem import (
     CONSTRAINTS,
     Measure,
     body_samples,
+    constraint_distances,
     constraint_names,
     step_bounds,
     step_problem,
@@ -149,7 +150,6 @@ class Tracker:
         self._tip: tuple[TrackState, NDArray[np.float64], float] | None = None
         self._strain_per_moment = strain_per_moment(catheter.radius, catheter.bending_stiffness)
         lumen = self.motion.lumen
-        self._body_max = settings.body_metric == "max"
         #: (name, limit) of each constraint column, as _outcome checks them.
         self._limits = tuple(
             zip(
@@ -253,8 +253,7 @@ class Tracker:
         last = self._reach
         if last is not None and last[0] is state:
             return last[1]
-        last_tip = self._tip
-        tip = last_tip[1] if last_tip is not None and last_tip[0] is state else self.tip(state)[0]
+        tip, _ = self.tip(state)
         reach = float(np.linalg.norm(self.target_points[state.steps_done] - tip))
         self._reach = (state, reach)
         return reach
@@ -387,14 +386,12 @@ class Tracker:
         d_max = float(full["d_body_max"][0])
         lumen = self.motion.lumen
         wall = float(full["wall_excess"][0]) if lumen else None
-        # The values constraint_distances gives, checked against thresholds().
-        (tip_name, tip_limit), (body_name, body_limit) = self._limits
-        body = wall if lumen else (d_max if self._body_max else d_mean)
-        broken = (
-            ((tip_name,) if d_tip > tip_limit else ())
-            + ((body_name,) if body > body_limit else ())
-            + (("bounds",) if bounds_broken else ())
-        )
+        distances = constraint_distances(full, self.settings, lumen)[0]
+        broken = tuple(
+            name
+            for (name, limit), value in zip(self._limits, distances.tolist(), strict=True)
+            if value > limit
+        ) + (("bounds",) if bounds_broken else ())
         if broken:
             failure = StepFailure(
                 step=t + 1,

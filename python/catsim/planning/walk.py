@@ -142,6 +142,27 @@ def _split(
     return [tuple(v) for v in buckets.values()]
 
 
+def _fork(
+    ctx: WalkContext, rep: Tracker, group: tuple[int, ...]
+) -> tuple[list[np.ndarray], int, float]:
+    """Where a group of several branches forks: every branch's vertex keys, the
+    number of vertices the group shares, and the fork's arc length (m) on ``rep``'s
+    extended path."""
+    points = [_vertex_keys(b) for b in ctx.scenario.vessel.branches]
+    common = _common_vertices([points[b] for b in group])
+    # Extended path vertex `common` is centerline vertex `common - 1`, the fork.
+    # Compared in the core's own numbers (the path's arc lengths in metres and
+    # the trackers' target values), so that "on the prefix" means what the core
+    # will compute.
+    fork_m = float(rep.path.arc_lengths_m[common]) if common >= 1 else 0.0
+    return points, common, fork_m
+
+
+def _same_step(rep: Tracker, others: Sequence[Tracker], t: int) -> bool:
+    """Whether step ``t`` has the same target and hint for every branch of a group."""
+    return all(rep.same_target(o, t) and rep.same_hint(o, t) for o in others)
+
+
 def run_group(
     ctx: WalkContext, n: int, group: tuple[int, ...], state: TrackState | None, depth_first: bool
 ) -> GroupOutcome:
@@ -149,20 +170,14 @@ def run_group(
     state = rep.initial_state() if state is None else state
     records: list[StepRecord] = []
     failure: StepFailure | None = None
-    points = [_vertex_keys(b) for b in ctx.scenario.vessel.branches]
     if len(group) == 1:
         alone, state = rep.run(state)
         return GroupOutcome(n, group, alone.steps, alone.failure, state, [])
-    common = _common_vertices([points[b] for b in group])
-    # Extended path vertex `common` is centerline vertex `common - 1`, the fork.
-    # Compared in the core's own numbers (the path's arc lengths in metres and
-    # the trackers' target values), so that "on the prefix" means what the core
-    # will compute.
-    fork_m = float(rep.path.arc_lengths_m[common]) if common >= 1 else 0.0
+    points, common, fork_m = _fork(ctx, rep, group)
     others = [ctx.tracker(n, b) for b in group[1:]]
     while state.steps_done < rep.n_targets:
         t = state.steps_done
-        if not all(rep.same_target(o, t) and rep.same_hint(o, t) for o in others):
+        if not _same_step(rep, others, t):
             break
         if not rep.step_stays_before(state, fork_m):
             break
@@ -198,13 +213,11 @@ def replay_group(
     others = [ctx.tracker(n, b) for b in group[1:]]
     fork_m = math.inf
     if others:
-        points = [_vertex_keys(b) for b in ctx.scenario.vessel.branches]
-        common = _common_vertices([points[b] for b in group])
-        fork_m = float(rep.path.arc_lengths_m[common]) if common >= 1 else 0.0
+        points, common, fork_m = _fork(ctx, rep, group)
     ended = False  # every branch of the group ends here (hints run out, or a failure)
     while state.steps_done < rep.n_targets:
         t = state.steps_done
-        if not all(rep.same_target(o, t) and rep.same_hint(o, t) for o in others):
+        if not _same_step(rep, others, t):
             break
         hint = rep.step_hint(t)
         if hint is None:

@@ -59,10 +59,9 @@ def execute_open_loop(
     from catsim.planning.monotone import plan_actions
     from catsim.planning.records import strain_per_moment
     from catsim.planning.step_problem import (
-        body_samples,
         constraint_distances,
         moment_limit,
-        step_seed,
+        step_samples,
         thresholds,
     )
 
@@ -88,17 +87,13 @@ def execute_open_loop(
     limits = thresholds(settings, lumen)
     cat = tracker.catheter
     limit = moment_limit(settings, strain_per_moment(cat.radius, cat.bending_stiffness))
-    scheme, count = settings.sample_scheme, int(settings.body_samples)
-    grid = scheme == "grid"
-    sigma = body_samples(scheme, count, cat.length, np.random.default_rng(0)) if grid else None
     state = tracker.initial_state()
     for t in range(len(steps)):
         x = actions[t]
         if np.any(np.abs(state.moments + x[:n]) > limit * (1.0 + MOMENT_RTOL)):
             return False
-        if not grid:  # the step's own draw (catsim.planning.step_problem.step_problem)
-            rng = np.random.default_rng(step_seed(tracker.seed, n, t).spawn(2)[1])
-            sigma = body_samples(scheme, count, cat.length, rng)
+        # The step's own samples, as its search drew them.
+        sigma = step_samples(settings, tracker.seed, n, t, cat.length)
         target_arc = tracker.path_arc(t)
         full = tracker.motion.evaluate(state, target_arc, sigma, x[None, :])
         if np.any(constraint_distances(full, settings, lumen)[0] > limits):
