@@ -4,10 +4,8 @@
 - mapped plans replayed as one group walk (shared prefixes once) equal the replay
   of each branch alone, record for record;
 - the mapped hints of all rows at once equal :func:`map_action` row by row;
-- a speculative root task (a design's root started before its source is final)
-  is used only when its hints turn out to be the real ones on every step it ran:
-  with wrong or too few hints the real task runs, and the plans are those of a
-  run in one process.
+- on a pool, with the replay done beside the search, the plans are those of a run
+  in one process, and each source's plans are replayed once.
 """
 
 from __future__ import annotations
@@ -18,7 +16,6 @@ import math
 import numpy as np
 import pytest
 
-import catsim.planning.runners as runners
 import catsim.planning.selection as selection
 from catsim.planning.designs import Design
 from catsim.planning.monotone import (
@@ -105,23 +102,9 @@ def test_mapped_hints_of_all_rows_equal_map_action_row_by_row(two_four) -> None:
         assert mapped_hints(track, two_four.ctx.tracker(Design(4), 0)).shape[1] == 5
 
 
-def _spy(monkeypatch) -> list[bool]:
-    """Record every verdict on a speculative outcome."""
-    verdicts: list[bool] = []
-    holds = runners._holds
-
-    def spy(out, spec):
-        verdicts.append(holds(out, spec))
-        return verdicts[-1]
-
-    monkeypatch.setattr(runners, "_holds", spy)
-    return verdicts
-
-
-def test_speculative_root_is_used_when_its_hints_are_the_real_ones(
+def test_pool_run_replays_once_and_equals_one_process(
     small_tree, serial_digest, monkeypatch
 ) -> None:
-    verdicts = _spy(monkeypatch)
     replays: list[Design] = []
     replay_source = selection._replay_source
 
@@ -132,32 +115,6 @@ def test_speculative_root_is_used_when_its_hints_are_the_real_ones(
     monkeypatch.setattr(selection, "_replay_source", counted)
     got = select(small_tree, actuator_counts=COUNTS, workers=2)
     assert got.complete
-    # The root of 2 was started from the root of 1 and its outcome was used.
-    assert verdicts == [True]
     # 1's plans were replayed on 2 once (beside 2's search, or when 2 was final).
     assert replays == [Design(2)]
-    assert plan_digest(got) == serial_digest
-
-
-@pytest.mark.parametrize("wrong", ["shifted", "too_few"])
-def test_speculative_root_with_other_hints_is_not_used(
-    small_tree, serial_digest, monkeypatch, wrong
-) -> None:
-    speculate = SelectionRun.speculate
-
-    def bad(self, out):
-        tasks = []
-        for task, hints in speculate(self, out):
-            rows = next(iter(hints.values()))
-            # shifted: every hint moved (the real rows differ: never adopted);
-            # too_few: the real first 2 rows only (adopted, but it runs past them).
-            rows = rows + 1e-3 if wrong == "shifted" else rows[:2].copy()
-            tasks.append((task, dict.fromkeys(hints, rows)))
-        return tasks
-
-    monkeypatch.setattr(SelectionRun, "speculate", bad)
-    verdicts = _spy(monkeypatch)
-    got = select(small_tree, actuator_counts=COUNTS, workers=2)
-    assert got.complete
-    assert verdicts == ([] if wrong == "shifted" else [False])
     assert plan_digest(got) == serial_digest

@@ -123,100 +123,26 @@ def _first(ready: list[Task], assembler: Assembler, small: int = 0) -> int:
     return ranks.index(max(ranks))
 
 
-#: Speculative tasks by (design, group): their future once submitted, hints, rank.
-Spec = dict[tuple[int, tuple[int, ...]], tuple["Future[GroupOutcome] | None", Hints, int]]
-
-
-def _same_rows(real: Hints, spec: Hints) -> bool:
-    """Whether every branch's real hints begin with its speculative ones, bitwise."""
-    for b, rows in spec.items():
-        mine = real.get(b)
-        k = rows.shape[0]
-        if mine is None or mine.shape[0] < k or mine.shape[1:] != rows.shape[1:]:
-            return False
-        if mine[:k].tobytes() != rows.tobytes():
-            return False
-    return True
-
-
-def _holds(out: GroupOutcome, spec: Hints) -> bool:
-    """Whether a speculative outcome is the real one (its real hints agree on the
-    speculative rows, checked when it was adopted): it ran no step past those rows
-    and no subgroup (which would read hints of their own)."""
-    k = min(rows.shape[0] for rows in spec.values())
-    return not out.solved and len(out.records) + (out.failure is not None) <= k
-
-
 def _run_batch(
     ctx: WalkContext, ready: list[Task], small: int, n_workers: int, assembler: Assembler
 ) -> list[Task]:
     """Run ``ready`` and every task it opens on one pool; return the tasks lost if a
     worker dies (the pool is then broken), else []. Tasks not yet submitted stay
-    in ``ready``.
-
-    Speculation (:attr:`~catsim.planning.selection.Assembler.speculate`): the root
-    task of a design that opens later (4 once 2 is final) starts early, with the
-    hints it may turn out to have, ranked as its source (before the tasks of a
-    design nothing waits on: those fill the workers later, while it runs). A root
-    runs alone until its group splits, so started when it opens it would leave a
-    worker idle. When it opens, its real hints are compared with those: if they
-    agree on every row the speculative task had, and it ran no step past them, its
-    outcome is the real task's (the same computation on the same inputs); else the
-    real task runs as usual.
-    """
+    in ``ready``."""
     pool = _new_pool(ctx, n_workers)
     pending: dict[Future[GroupOutcome], Task] = {}
-    spec: Spec = {}
-    adopted: dict[Future[GroupOutcome], Hints] = {}  # pending futures that are speculative
-
-    def opened(out: GroupOutcome, computed: bool) -> list[Task]:
-        tasks = assembler.accept(out, computed=computed)
-        if assembler.speculate is not None:
-            rank = assembler.priority.get(Design(out.n), 0)
-            for (n, group, _), hints in assembler.speculate(out):
-                spec.setdefault((n, group), (None, hints, rank))
-        return tasks
-
-    def adopt(task: Task) -> Future[GroupOutcome] | None:
-        fut, hints, _ = spec.pop((task[0], task[1]), (None, {}, 0))
-        if fut is None or fut.cancelled():
-            return None
-        if not _same_rows(_task_hints(ctx, task[0], task[1]), hints):
-            fut.cancel()  # runs on if it started; its outcome is never used
-            return None
-        adopted[fut] = hints
-        return fut
-
-    def in_flight() -> int:
-        return len(pending) + sum(1 for f, _, _ in spec.values() if f is not None and not f.done())
-
-    def early(rank: int) -> tuple[int, tuple[int, ...]] | None:
-        """A speculative task not yet submitted that ranks above ``rank``."""
-        return next((k for k, (f, _, r) in spec.items() if f is None and r > rank), None)
-
     try:
         while ready or pending:
             # At most two tasks per worker in flight (one running, one queued, so that
             # no worker waits while this process stores a result), the next one chosen
             # when a slot is free: the design with the longest chain waiting on it first.
-            while in_flight() < 2 * n_workers:
-                best = _first(ready, assembler, small) if ready else None
-                rank = -1 if best is None else assembler.priority.get(Design(ready[best][0]), 0)
-                key = early(rank)
-                if key is not None:
-                    _, hints, r = spec[key]
-                    depth_first = len(key[1]) <= small
-                    f = pool.submit(_worker_task, key[0], key[1], None, depth_first, hints)
-                    spec[key] = (f, hints, r)
-                    continue
-                if best is None:
-                    break
-                task = ready.pop(best)
+            while ready and len(pending) < 2 * n_workers:
+                task = ready.pop(_first(ready, assembler, small))
                 out = assembler.replay(task[0], task[1])
                 if out is not None:
-                    ready.extend(opened(out, False))
+                    ready.extend(assembler.accept(out, computed=False))
                 else:
-                    pending[adopt(task) or _submit(pool, ctx, task, small)] = task
+                    pending[_submit(pool, ctx, task, small)] = task
             if not pending:
                 continue
             done, _ = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
@@ -232,29 +158,19 @@ def _run_batch(
                 if fut.exception() is not None and isinstance(fut.exception(), BrokenProcessPool):
                     raise BrokenProcessPool()
                 task = pending.pop(fut)
-                hints = adopted.pop(fut, None)
-                if hints is not None and not _holds(fut.result(), hints):
-                    pending[_submit(pool, ctx, task, small)] = task  # the real one, now
-                    continue
-                ready.extend(opened(fut.result(), True))
+                ready.extend(assembler.accept(fut.result(), computed=True))
     except BrokenProcessPool:
         _stop_workers(pool)
         lost = []
         for fut, task in pending.items():  # keep what finished before the break
             if fut.done() and not fut.cancelled() and fut.exception() is None:
-                if fut in adopted and not _holds(fut.result(), adopted[fut]):
-                    lost.append(task)
-                    continue
-                ready.extend(opened(fut.result(), True))
+                ready.extend(assembler.accept(fut.result(), computed=True))
             else:
                 lost.append(task)
         return lost
     except BaseException:  # Ctrl-C, SIGTERM or a failing task: stop the workers now
         _stop_workers(pool)
         raise
-    for fut, _, _ in spec.values():  # never opened (e.g. every branch tracked already)
-        if fut is not None:
-            fut.cancel()
     pool.shutdown(wait=True)
     return []
 

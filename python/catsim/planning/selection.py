@@ -19,9 +19,7 @@ one pool for the whole run), or, driven stage by stage (a sweep), after the stag
 its source; either way every number of a design depends only on its source's final
 plans, so shared prefixes, workers, completion order and resumed runs give the same
 results. On a pool, the replay of a source's plans runs in this process while the
-design's search runs (:attr:`Assembler.background`), and a design's root task may
-start before its source is final, its outcome used only where its hints prove to
-be the real ones (:meth:`SelectionRun.speculate`). With ``plan="beam:K"`` each
+design's search runs (:attr:`Assembler.background`). With ``plan="beam:K"`` each
 branch a design fails is planned again with look-ahead (:mod:`catsim.planning.beam`)
 before it is final.
 
@@ -125,10 +123,6 @@ class Assembler:
         #: runner calls them while it waits; whatever is left runs when needed).
         #: None of it changes a number, only when it is computed.
         self.background: list[Callable[[], Any]] = []
-        #: Called with each accepted unit; returns root tasks worth starting early,
-        #: each with the hints it is started with (see
-        #: :meth:`SelectionRun.speculate`); None: no such tasks.
-        self.speculate: Callable[[GroupOutcome], list[tuple[Task, dict[int, Any]]]] | None = None
 
     def replay(self, n: int, group: tuple[int, ...]) -> GroupOutcome | None:
         """The outcome of an earlier run for this unit, if it finished there."""
@@ -421,40 +415,10 @@ class SelectionRun:
             self._started = time.perf_counter()
         self.assembler.on_design_done = self._design_final
         self.assembler.priority = _chain_heights(self.designs, self.sources)
-        self.assembler.speculate = self.speculate
         roots: list[Task] = []
         for d in self.stages[0] if self.stages else []:
             roots.extend(self._design_roots(d))
         return roots
-
-    def speculate(self, out: GroupOutcome) -> list[tuple[Task, dict[int, Any]]]:
-        """Root tasks of the designs embedding ``out``'s design that may start before
-        that design is final, when ``out`` is its root unit: each with the hints it
-        would have if every branch's final plan began with the root's steps (true of
-        every branch whose plan is its own search). A pool starts such a task early
-        and uses its outcome only if the real hints agree with these on every step
-        it ran (:func:`~catsim.planning.runners.run_pool`): then it is the outcome
-        the real task gets, so no number depends on it."""
-        d = Design(out.n)
-        group = self.passable
-        if (
-            not self.shared_prefixes
-            or out.group != group
-            or not out.records
-            or out.records[0].step != 1
-            or len(group) <= self.small  # a depth-first root: its subgroups read more hints
-        ):
-            return []
-        plan = self.ctx.tracker(d, group[0]).new_result()
-        for record in out.records:
-            plan.add(record)
-        tasks: list[tuple[Task, dict[int, Any]]] = []
-        for e in self.designs:
-            if self.sources.get(e) != d or self.assembler.replay(e, group) is not None:
-                continue
-            rows = mapped_hints(plan, width=int(self.ctx.tracker(e, 0).motion.n_variables))
-            tasks.append(((e, group, None), dict.fromkeys(group, rows)))
-        return tasks
 
     def finish(self) -> SelectionResult:
         """The result: its wall time set, ``complete`` False if a branch is missing."""
