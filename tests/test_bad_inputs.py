@@ -312,6 +312,22 @@ def test_inline_points_beyond_the_coordinate_limit(tmp_path: Path) -> None:
             "optimizer.options.population_size",
             "option 'population_size' must be >= 2, got -5",
         ),
+        # The options this session added (issue 14): sized search and escalation.
+        (
+            {"name": "cmaes", "options": {"useful_steps": 0}},
+            "optimizer.options.useful_steps",
+            "option 'useful_steps' must be > 0, got 0.0",
+        ),
+        (
+            {"name": "cobyla", "options": {"escalate_factor": 1}},
+            "optimizer.options.escalate_factor",
+            "option 'escalate_factor' must be > 1, got 1.0",
+        ),
+        (
+            {"name": "slsqp", "options": {"random_evaluations_per_start": 0}},
+            "optimizer.options.random_evaluations_per_start",
+            "option 'random_evaluations_per_start' must be > 0, got 0",
+        ),
     ],
 )
 def test_validate_resolves_the_optimizer(
