@@ -53,11 +53,14 @@ add_library(catsim_core STATIC
   cpp/src/step_evaluator.cpp
   cpp/src/centerline3.cpp
   cpp/src/step_evaluator3.cpp
-  cpp/src/step_jacobian.cpp)
+  cpp/src/step_jacobian.cpp
+  cpp/src/nlopt_slsqp.cpp)
 target_include_directories(catsim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
 target_link_libraries(catsim_core PUBLIC Eigen3::Eigen)
 find_package(Threads REQUIRED)
 target_link_libraries(catsim_core PUBLIC Threads::Threads)
+# dlopen/dlsym: NLopt's C API is loaded at run time (catsim/nlopt_slsqp.hpp says why).
+target_link_libraries(catsim_core PUBLIC ${CMAKE_DL_LIBS})
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(catsim_core PRIVATE -Wall -Wextra -Wpedantic)
 endif()
@@ -70,7 +73,8 @@ if(CATSIM_BUILD_PYTHON)
     cpp/bindings/bind_arc_chain.cpp
     cpp/bindings/bind_centerline.cpp
     cpp/bindings/bind_step_evaluator.cpp
-    cpp/bindings/bind_step_jacobian.cpp)
+    cpp/bindings/bind_step_jacobian.cpp
+    cpp/bindings/bind_nlopt_slsqp.cpp)
   target_link_libraries(_core PRIVATE catsim_core)
   install(TARGETS _core DESTINATION catsim)
   # Built-in scenario files ship inside the package.

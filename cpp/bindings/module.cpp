@@ -10,6 +10,7 @@ void bind_arc_chain(py::module_& m);
 void bind_centerline(py::module_& m);
 void bind_step_evaluator(py::module_& m);
 void bind_step_jacobian(py::module_& m);  // adds methods to bind_step_evaluator's classes
+void bind_nlopt_slsqp(py::module_& m);    // adds StepLocalProblem.slsqp (after bind_step_jacobian)
 }  // namespace catsim::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -18,4 +19,5 @@ PYBIND11_MODULE(_core, m) {
     catsim::bindings::bind_centerline(m);
     catsim::bindings::bind_step_evaluator(m);
     catsim::bindings::bind_step_jacobian(m);
+    catsim::bindings::bind_nlopt_slsqp(m);
 }

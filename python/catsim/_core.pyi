@@ -520,6 +520,30 @@ class StepLocalProblem:
         gradients into ``grad``."""
     def best(self) -> tuple[_F64, float, float, _F64] | None:
         """(z, objective, violation, constraints (2,)) of the best point, or None."""
+    def slsqp(
+        self,
+        nlopt: NloptLibrary,
+        z0: _F64,
+        max_evaluations: int,
+        x_tolerance: float,
+        function_tolerance: float,
+    ) -> tuple[int, _F64]:
+        """One NLopt LD_SLSQP run from ``z0`` (unit box) on this problem's objective
+        and current pieces, inside the core (the GIL released): (NLopt's result code,
+        the point it returned). The same run as NLopt's Python wrapper with
+        ``set_xtol_abs``, ``set_ftol_rel`` and ``set_maxeval`` of these values."""
+
+class NloptLibrary:
+    """NLopt's C API loaded from a shared object that exports it (the ``nlopt``
+    wheel's extension module; cpp/include/catsim/nlopt_slsqp.hpp says why).
+    ValueError naming the file and the missing symbol when it is not one."""
+
+    def __init__(self, path: str) -> None: ...
+    @property
+    def path(self) -> str: ...
+    @property
+    def version(self) -> str:
+        """NLopt's version, major.minor.bugfix."""
 
 def set_distance_mode(mode: Literal["certified", "hierarchy"]) -> None:
     """Diagnostic: how dense distance queries are answered, process-wide.

@@ -6,6 +6,8 @@ plugin's incumbent and report the points they evaluated through it.
 
 from __future__ import annotations
 
+import functools
+import logging
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -17,6 +19,7 @@ if TYPE_CHECKING:
 
 __all__ = ["CoreLocalSolver", "LocalSolver"]
 
+_log = logging.getLogger(__name__)
 _HUGE = 1e300  # stands in for non-finite values, which SLSQP cannot model
 _FD_STEP = 1e-7  # forward-difference step in the unit box (no problem.gradient)
 
@@ -126,11 +129,33 @@ class LocalSolver:
 
 
 _ACTIVE_ROUNDS = 3  # SLSQP runs per start while inactive samples end up violated
+_NLOPT_FAILURE = -1  # NLopt's generic failure code (nlopt.h)
+
+
+@functools.cache
+def compiled_nlopt() -> Any:
+    """NLopt's C library for SLSQP runs inside the core (``catsim._core.NloptLibrary``),
+    or None: then the runs go through NLopt's Python wrapper, with the same points.
+
+    The ``nlopt`` wheel exports NLopt's C API from its extension module, so the core
+    loads that very build (cpp/include/catsim/nlopt_slsqp.hpp says why); a run then
+    costs no Python per point, about half of a step's CPU before.
+    """
+    try:
+        from nlopt import _nlopt
+
+        from catsim import _core
+
+        return _core.NloptLibrary(_nlopt.__file__)
+    except (ImportError, AttributeError, ValueError) as exc:
+        _log.debug("SLSQP runs through NLopt's Python wrapper: %s", exc)
+        return None
 
 
 class CoreLocalSolver:
-    """SLSQP runs on the core's local problem (``StepProblem.local``): NLopt calls the
-    compiled callbacks directly, one core call per point, no Python in between."""
+    """SLSQP runs on the core's local problem (``StepProblem.local``): one core call
+    per point, and the whole run in the core when :func:`compiled_nlopt` has NLopt's
+    C library (else NLopt's Python wrapper calls the compiled callbacks)."""
 
     def __init__(self, problem: StepProblem, best: Incumbent, opt: SlsqpOptions) -> None:
         assert problem.local is not None
@@ -167,40 +192,24 @@ class CoreLocalSolver:
     def run(self, z0: np.ndarray, cap: int | None = None) -> None:
         """One SLSQP run from z0 (unit box), repeated with the samples it violated; at
         most ``cap`` evaluations in all (default ``max_evaluations_per_start``)."""
-        import nlopt  # deferred so that listing plugins stays cheap
-
         lp, best, opt = self.lp, self.best, self.opt
-        n = self.problem.nvars
         z = np.clip(np.asarray(z0, dtype=np.float64), 0.0, 1.0)
         cap = min(best.remaining, opt.max_evaluations_per_start if cap is None else cap)
         used = lp.evaluations
         if cap <= 0 or not lp.at(z):
             return
         self._choose_active()
-        solver = self._solver
-        if solver is None:
-            # One NLopt object for every run of the step: each optimize() starts afresh.
-            solver = self._solver = nlopt.opt(nlopt.LD_SLSQP, n)
-            solver.set_lower_bounds(np.zeros(n))
-            solver.set_upper_bounds(np.ones(n))
-            solver.set_min_objective(lp.objective)
-            solver.set_xtol_abs(opt.x_tolerance)
-            solver.set_ftol_rel(opt.function_tolerance)
+        compiled = compiled_nlopt()
         for _ in range(_ACTIVE_ROUNDS):
             left = cap - (lp.evaluations - used)
             if left <= 0:
                 break
-            solver.remove_inequality_constraints()
-            solver.add_inequality_mconstraint(lp.constraints, np.zeros(lp.n_pieces))
             # The start is cached in lp: NLopt's first call costs nothing.
-            solver.set_maxeval(max(1, left + (lp.evaluations > used)))
-            end = z
-            try:
-                end = solver.optimize(z)
-            except (nlopt.RoundoffLimited, nlopt.ForcedStop):
-                pass
-            except nlopt.runtime_error:
-                self.failures += 1  # NLopt's generic failure; the best point is kept
+            maxeval = max(1, left + (lp.evaluations > used))
+            if compiled is not None:
+                end = self._run_compiled(compiled, z, maxeval)
+            else:
+                end = self._run_wrapped(z, maxeval)
             self._sync()
             if opt.active_band >= 1.0 or best.feasible:
                 break
@@ -215,3 +224,42 @@ class CoreLocalSolver:
             violated[active] = True
             lp.set_active(np.flatnonzero(violated).tolist())
             z = np.clip(np.asarray(end, dtype=np.float64), 0.0, 1.0)
+
+    def _run_compiled(self, library: Any, z: np.ndarray, maxeval: int) -> np.ndarray:
+        """One SLSQP run in the core (``StepLocalProblem.slsqp``); where it ended."""
+        code, end = self.lp.slsqp(
+            library, z, maxeval, self.opt.x_tolerance, self.opt.function_tolerance
+        )
+        if code < 0:
+            # As NLopt's wrapper raises for a negative code (the point stays z):
+            # the generic failure (-1) counts; round-off (-4) does not.
+            self.failures += code == _NLOPT_FAILURE
+            return z
+        return end
+
+    def _run_wrapped(self, z: np.ndarray, maxeval: int) -> np.ndarray:
+        """One SLSQP run through NLopt's Python wrapper; where it ended."""
+        import nlopt  # deferred so that listing plugins stays cheap
+
+        lp, opt = self.lp, self.opt
+        solver = self._solver
+        if solver is None:
+            # One NLopt object for every run of the step: each optimize() starts afresh.
+            n = self.problem.nvars
+            solver = self._solver = nlopt.opt(nlopt.LD_SLSQP, n)
+            solver.set_lower_bounds(np.zeros(n))
+            solver.set_upper_bounds(np.ones(n))
+            solver.set_min_objective(lp.objective)
+            solver.set_xtol_abs(opt.x_tolerance)
+            solver.set_ftol_rel(opt.function_tolerance)
+        solver.remove_inequality_constraints()
+        solver.add_inequality_mconstraint(lp.constraints, np.zeros(lp.n_pieces))
+        solver.set_maxeval(maxeval)
+        end = z
+        try:
+            end = solver.optimize(z)
+        except (nlopt.RoundoffLimited, nlopt.ForcedStop):
+            pass
+        except nlopt.runtime_error:
+            self.failures += 1  # NLopt's generic failure; the best point is kept
+        return end
