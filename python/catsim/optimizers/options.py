@@ -11,6 +11,7 @@ or its own).
 
 from __future__ import annotations
 
+import functools
 import math
 import types
 import typing
@@ -125,6 +126,14 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     return coerce(value, where)
 
 
+@functools.cache
+def _type_hints(cls: type) -> dict[str, Any]:
+    """The resolved field types of an options class, once per class: resolving the
+    string annotations costs about 1 ms, and every tracker and every fallback builds
+    its optimiser's options."""
+    return typing.get_type_hints(cls)
+
+
 @dataclass(frozen=True)
 class OptimizerOptions:
     """Base class for an optimiser's options: a frozen dataclass with typed defaults.
@@ -167,7 +176,7 @@ class OptimizerOptions:
             suggestion), a value that cannot be coerced, or a failed :meth:`validate`.
         """
         names = cls.field_names()
-        hints = typing.get_type_hints(cls)
+        hints = _type_hints(cls)
         if options is None:
             options = {}
         if not isinstance(options, Mapping):
