@@ -39,7 +39,10 @@ void bind_nlopt_slsqp(py::module_& m) {
             SlsqpRun run;
             {
                 // Safe: NLopt and the core touch only C++ objects (the problem, the
-                // library, the copy of z0); both are held by this call's arguments.
+                // library, the copy of z0), which this call's arguments keep alive, and
+                // no Python object. A local problem belongs to one step of one
+                // optimiser call (catsim never shares one between threads); like any
+                // mutable core object it must not be used from two threads at once.
                 py::gil_scoped_release release;
                 run = run_slsqp(nlopt, lp, as_vector(z), static_cast<int>(cap), xtol, ftol);
             }
