@@ -191,8 +191,8 @@ void bind_step_jacobian(py::module_& m) {
             const Eigen::VectorXd sigma = as_vector(samples);
             const StepEvaluator* ev = &e;
             return StepLocalProblem(
-                [ev, st, target_arc, sigma](const Eigen::VectorXd& a) {
-                    return step_jacobian(*ev, st, target_arc, sigma, a);
+                [ev, st, target_arc, sigma](const Eigen::VectorXd& a, StepJacobian& out) {
+                    step_jacobian(*ev, st, target_arc, sigma, a, out);
                 },
                 std::move(box.first), std::move(box.second),
                 local_options(length_scale, tip_limit, body_limit, margin, body_max), sigma.size());
@@ -219,8 +219,8 @@ void bind_step_jacobian(py::module_& m) {
             const Eigen::VectorXd sigma = as_vector(samples);
             const StepEvaluator3* ev = &e;
             return StepLocalProblem(
-                [ev, st, target_arc, sigma](const Eigen::VectorXd& a) {
-                    return step_jacobian(*ev, st, target_arc, sigma, a);
+                [ev, st, target_arc, sigma](const Eigen::VectorXd& a, StepJacobian& out) {
+                    step_jacobian(*ev, st, target_arc, sigma, a, out);
                 },
                 std::move(box.first), std::move(box.second),
                 local_options(length_scale, tip_limit, body_limit, margin, body_max), sigma.size());

@@ -228,6 +228,26 @@ Eigen::Index Polyline::segment_of(double s) const {
     return std::min(k, n_segments() - 1);
 }
 
+namespace {
+
+// segment_of(s) searched from `near`: the largest k with arc_lengths[k] < s (else
+// 0), capped at last, which is what the binary search finds.
+Eigen::Index step_to_segment(const Eigen::VectorXd& arc_lengths, Eigen::Index last, double s, Eigen::Index k) {
+    k = std::clamp<Eigen::Index>(k, 0, last);
+    while (k < last && arc_lengths[k + 1] < s) ++k;
+    while (k > 0 && arc_lengths[k] >= s) --k;
+    return k;
+}
+
+}  // namespace
+
+Vec2 Polyline::point(double s, Eigen::Index near) const {
+    if (!std::isfinite(s)) return point(s);
+    const Eigen::Index k = step_to_segment(arc_lengths_, n_segments() - 1, s, near);
+    const double along = s - arc_lengths_[k];
+    return vertices_.row(k).transpose() + along * directions_.row(k).transpose();
+}
+
 Vec2 Polyline::point(double s) const {
     const Eigen::Index k = segment_of(s);
     const double along = s - arc_lengths_[k];
@@ -266,7 +286,10 @@ double Polyline::segment_distance2(const Vec2& p, Eigen::Index i, double usable,
 }
 
 NearestPoint Polyline::nearest(const Vec2& p, double s_max, Eigen::Index hint) const {
-    const Prefix pre = prefix(s_max);
+    return nearest(p, prefix(s_max), hint);
+}
+
+NearestPoint Polyline::nearest(const Vec2& p, const Prefix& pre, Eigen::Index hint) const {
     const Eigen::Index last = pre.last_segment;
     auto usable = [&](Eigen::Index i) { return i == last ? pre.last_length : segment_lengths_[i]; };
 

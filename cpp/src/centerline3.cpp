@@ -361,6 +361,16 @@ Eigen::Index Polyline3::segment_of(double s) const {
     return std::min(k, n_segments() - 1);
 }
 
+Vec3 Polyline3::point(double s, Eigen::Index near) const {
+    if (!std::isfinite(s)) return point(s);
+    // As segment_of(s): the largest k with arc_lengths_[k] < s (else 0), capped.
+    const Eigen::Index last = n_segments() - 1;
+    Eigen::Index k = std::clamp<Eigen::Index>(near, 0, last);
+    while (k < last && arc_lengths_[k + 1] < s) ++k;
+    while (k > 0 && arc_lengths_[k] >= s) --k;
+    return vertices_.row(k).transpose() + (s - arc_lengths_[k]) * directions_.row(k).transpose();
+}
+
 Vec3 Polyline3::point(double s) const {
     const Eigen::Index k = segment_of(s);
     return vertices_.row(k).transpose() + (s - arc_lengths_[k]) * directions_.row(k).transpose();
@@ -387,7 +397,10 @@ Polyline3::Prefix Polyline3::prepare(double s_max) const {
 }
 
 NearestPoint Polyline3::nearest(const Vec3& p, double s_max, Eigen::Index hint) const {
-    const Prefix pre = prepare(s_max);
+    return nearest(p, prepare(s_max), hint);
+}
+
+NearestPoint Polyline3::nearest(const Vec3& p, const Prefix& pre, Eigen::Index hint) const {
     const auto np = hierarchy_->nearest(p, pre.last_segment, pre.last_length, hint);
     return {std::sqrt(np.d2), np.d2, arc_lengths_[np.segment] + np.t, np.segment};
 }

@@ -61,13 +61,31 @@ struct BaseDerivative {
     bool roll = false;
 };
 
+// Per-section buffers of a BodyJacobian. One per thread, reused: a local solver
+// evaluates tens of thousands of points per selection, and allocating these
+// afresh each time cost about a tenth of an evaluation.
+struct BodyBuffers {
+    std::vector<Vec3> points, b, a, end;
+    std::vector<Mat3> frames;
+    std::vector<double> kappa, zero_psi;
+    Eigen::VectorXd moments;
+    Mat3X jac;
+};
+
+BodyBuffers& body_buffers() {
+    thread_local BodyBuffers buffers;
+    return buffers;
+}
+
 // The body after the action: points at the samples and at the tip, and their
-// 3 x n_variables Jacobians.
+// 3 x n_variables Jacobians. Uses the thread's BodyBuffers: one at a time per thread.
 class BodyJacobian {
 public:
     BodyJacobian(const ArcChain& chain, const std::vector<double>& psi, const Eigen::VectorXd& moments,
-                 const BaseDerivative& base)
-        : chain_(chain), base_(base), n_(chain.n_sections()), nv_(n_ + (base.roll ? 2 : 1)) {
+                 const BaseDerivative& base, BodyBuffers& buffers)
+        : chain_(chain), base_(base), n_(chain.n_sections()), nv_(n_ + (base.roll ? 2 : 1)),
+          points_(buffers.points), b_(buffers.b), a_(buffers.a), end_(buffers.end), frames_(buffers.frames),
+          kappa_(buffers.kappa) {
         inv_ei_ = 1.0 / chain.bending_stiffness();
         const auto un = static_cast<std::size_t>(n_);
         points_.resize(un + 1);
@@ -127,22 +145,22 @@ private:
     BaseDerivative base_;
     int n_, nv_;
     double inv_ei_ = 0.0;
-    std::vector<Vec3> points_, b_, a_, end_;
-    std::vector<Mat3> frames_;
-    std::vector<double> kappa_;
+    std::vector<Vec3>&points_, &b_, &a_, &end_;
+    std::vector<Mat3>& frames_;
+    std::vector<double>& kappa_;
 };
 
 // The distances and their gradients, given the body and a nearest-point query
 // nearest(p) -> (distance, nearest point of the prefix).
+// Written into `out`, whose buffers are reused when their sizes fit.
 template <class Nearest>
-StepJacobian assemble(const BodyJacobian& body, const Vec3& target, double gamma,
-                      const Eigen::Ref<const Eigen::VectorXd>& samples, Nearest&& nearest) {
+void assemble(const BodyJacobian& body, const Vec3& target, double gamma,
+              const Eigen::Ref<const Eigen::VectorXd>& samples, Mat3X& jac, StepJacobian& out, Nearest&& nearest) {
     const Eigen::Index S = samples.size();
     const int nv = body.n_variables();
-    StepJacobian out;
     out.body.resize(S);
     out.body_jac.setZero(S, nv);
-    Mat3X jac(3, nv);
+    jac.resize(3, nv);
     double sum = 0.0;
     out.body_max = -1.0;
     const double on_path = 1e-9 * body.length();
@@ -158,20 +176,19 @@ StepJacobian assemble(const BodyJacobian& body, const Vec3& target, double gamma
         }
         // On the path (to rounding: b_j <= 1e-9 catheter lengths) p - c is
         // noise: the subgradient 0 is used.
-        if (d > on_path) out.body_jac.row(j) = ((p - c) / d).transpose() * jac;
+        if (d > on_path) out.body_jac.row(j).noalias() = ((p - c) / d).transpose() * jac;
     }
     const Vec3 tip = body.tip(jac);
     const Vec3 gap = tip - target;
     out.tip_distance = gap.norm();
-    out.tip_grad = Eigen::VectorXd::Zero(nv);
-    if (out.tip_distance > on_path) out.tip_grad = (gap / out.tip_distance).transpose() * jac;
+    out.tip_grad.setZero(nv);
+    if (out.tip_distance > on_path) out.tip_grad.transpose().noalias() = (gap / out.tip_distance).transpose() * jac;
     const double inv_s = 1.0 / static_cast<double>(S);
     out.body_mean = sum * inv_s;
     out.body_mean_grad = out.body_jac.colwise().sum().transpose() * inv_s;
     out.body_max_grad = out.body_jac.row(out.body_max_sample).transpose();
     out.objective = out.tip_distance + gamma * out.body_mean;
     out.objective_grad = out.tip_grad + gamma * out.body_mean_grad;
-    return out;
 }
 
 void check_sizes(int n, int nv, Eigen::Index moments, Eigen::Index samples, Eigen::Index action) {
@@ -185,11 +202,29 @@ void check_sizes(int n, int nv, Eigen::Index moments, Eigen::Index samples, Eige
 StepJacobian step_jacobian(const StepEvaluator& evaluator, const StepState& state, double target_arc,
                            const Eigen::Ref<const Eigen::VectorXd>& body_samples,
                            const Eigen::Ref<const Eigen::VectorXd>& action) {
+    StepJacobian out;
+    step_jacobian(evaluator, state, target_arc, body_samples, action, out);
+    return out;
+}
+
+StepJacobian step_jacobian(const StepEvaluator3& evaluator, const StepState3& state, double target_arc,
+                           const Eigen::Ref<const Eigen::VectorXd>& body_samples,
+                           const Eigen::Ref<const Eigen::VectorXd>& action) {
+    StepJacobian out;
+    step_jacobian(evaluator, state, target_arc, body_samples, action, out);
+    return out;
+}
+
+void step_jacobian(const StepEvaluator& evaluator, const StepState& state, double target_arc,
+                   const Eigen::Ref<const Eigen::VectorXd>& body_samples,
+                   const Eigen::Ref<const Eigen::VectorXd>& action, StepJacobian& out) {
     const ArcChain& chain = evaluator.chain();
     const Polyline& path = evaluator.path();
     const int n = chain.n_sections();
     check_sizes(n, n + 1, state.moments.size(), body_samples.size(), action.size());
-    const Eigen::VectorXd moments = state.moments + action.head(n);
+    BodyBuffers& buffers = body_buffers();
+    Eigen::VectorXd& moments = buffers.moments;
+    moments = state.moments + action.head(n);
     const double dd = action[n];
     const Pose base = advance_base(path, state, dd, target_arc, evaluator.base_motion());
     const Vec2 along = evaluator.base_motion() == BaseMotion::Rail
@@ -199,27 +234,30 @@ StepJacobian step_jacobian(const StepEvaluator& evaluator, const StepState& stat
     bd.base = {Vec3(base.point.x(), base.point.y(), 0.0), planar_frame(base.heading)};
     bd.along = Vec3(along.x(), along.y(), 0.0);
     // The planar evaluator's chain is planar whatever its directions say.
-    const BodyJacobian body(chain, std::vector<double>(static_cast<std::size_t>(n), 0.0), moments, bd);
+    buffers.zero_psi.assign(static_cast<std::size_t>(n), 0.0);
+    const BodyJacobian body(chain, buffers.zero_psi, moments, bd, buffers);
     const Vec2 q = path.point(target_arc);
-    return assemble(body, Vec3(q.x(), q.y(), 0.0), evaluator.gamma(), body_samples,
-                    [&, hint = Eigen::Index{-1}](const Vec3& p, Vec3& c) mutable {
+    assemble(body, Vec3(q.x(), q.y(), 0.0), evaluator.gamma(), body_samples, buffers.jac, out,
+                    [&, hint = Eigen::Index{-1}, pre = path.prefix_of(target_arc)](const Vec3& p, Vec3& c) mutable {
                         // The previous sample's segment: coherent queries (exact either way).
-                        const NearestPoint np = path.nearest(Vec2(p.x(), p.y()), target_arc, hint);
+                        const NearestPoint np = path.nearest(Vec2(p.x(), p.y()), pre, hint);
                         hint = np.segment;
-                        const Vec2 foot = path.point(np.arc_length);
+                        const Vec2 foot = path.point(np.arc_length, np.segment);
                         c = Vec3(foot.x(), foot.y(), 0.0);
                         return np.distance;
                     });
 }
 
-StepJacobian step_jacobian(const StepEvaluator3& evaluator, const StepState3& state, double target_arc,
-                           const Eigen::Ref<const Eigen::VectorXd>& body_samples,
-                           const Eigen::Ref<const Eigen::VectorXd>& action) {
+void step_jacobian(const StepEvaluator3& evaluator, const StepState3& state, double target_arc,
+                   const Eigen::Ref<const Eigen::VectorXd>& body_samples,
+                   const Eigen::Ref<const Eigen::VectorXd>& action, StepJacobian& out) {
     const ArcChain& chain = evaluator.chain();
     const Polyline3& path = evaluator.path();
     const int n = chain.n_sections();
     check_sizes(n, evaluator.n_variables(), state.moments.size(), body_samples.size(), action.size());
-    const Eigen::VectorXd moments = state.moments + action.head(n);
+    BodyBuffers& buffers = body_buffers();
+    Eigen::VectorXd& moments = buffers.moments;
+    moments = state.moments + action.head(n);
     const double dd = action[n];
     const double droll = evaluator.roll() ? action[n + 1] : 0.0;
     BaseDerivative bd;
@@ -227,12 +265,12 @@ StepJacobian step_jacobian(const StepEvaluator3& evaluator, const StepState3& st
     bd.along = evaluator.base_motion() == BaseMotion::Rail ? path.tangent(state.depth + dd)
                                                            : Vec3(state.base.frame.col(2));
     bd.roll = evaluator.roll();
-    const BodyJacobian body(chain, chain.bending_directions(), moments, bd);
-    return assemble(body, path.point(target_arc), evaluator.gamma(), body_samples,
-                    [&, hint = Eigen::Index{-1}](const Vec3& p, Vec3& c) mutable {
-        const NearestPoint np = path.nearest(p, target_arc, hint);  // as the planar step
+    const BodyJacobian body(chain, chain.bending_directions(), moments, bd, buffers);
+    assemble(body, path.point(target_arc), evaluator.gamma(), body_samples, buffers.jac, out,
+                    [&, hint = Eigen::Index{-1}, pre = path.prepare(target_arc)](const Vec3& p, Vec3& c) mutable {
+        const NearestPoint np = path.nearest(p, pre, hint);  // as the planar step
         hint = np.segment;
-        c = path.point(np.arc_length);
+        c = path.point(np.arc_length, np.segment);
         return np.distance;
     });
 }
@@ -256,6 +294,8 @@ StepLocalProblem::StepLocalProblem(Evaluate evaluate, Eigen::VectorXd lower, Eig
     z_.resize(lower_.size());
     x_.resize(lower_.size());
     best_z_.setZero(lower_.size());
+    // d(value * s)/dz_i = s * dvalue/dx_i * span_i.
+    unit_ = (opt_.length_scale * span_).transpose();
 }
 
 void StepLocalProblem::set_active(std::vector<Eigen::Index> samples) {
@@ -276,12 +316,12 @@ bool StepLocalProblem::at(const double* z) {
         z_[i] = z[i];
         x_[i] = std::clamp(lower_[i] + z[i] * span_[i], lower_[i], lower_[i] + span_[i]);
     }
-    StepJacobian r = evaluate_(x_);
+    StepJacobian& r = values_;
+    evaluate_(x_, r);
     ++evaluations_;
     has_point_ = true;
     const double s = opt_.length_scale;
-    // d(value * s)/dz_i = s * dvalue/dx_i * span_i.
-    const Eigen::RowVectorXd unit = (s * span_).transpose();
+    const Eigen::RowVectorXd& unit = unit_;
     f_ = finite_or_huge(r.objective * s);
     tip_ = r.tip_distance * s - opt_.tip_limit;
     body_metric_ = (opt_.body_max ? r.body_max : r.body_mean) * s - opt_.body_limit;

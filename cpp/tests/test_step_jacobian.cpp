@@ -123,7 +123,8 @@ TEST(local_problem_is_the_jacobian_in_the_unit_box) {
     o.tip_limit = 0.1;
     o.body_limit = 0.2;
     o.margin = 1e-6;
-    StepLocalProblem lp([&](const Eigen::VectorXd& a) { return step_jacobian(e, st, 0.03, s, a); }, lower, span,
+    StepLocalProblem lp([&](const Eigen::VectorXd& a, StepJacobian& out) { step_jacobian(e, st, 0.03, s, a, out); },
+                        lower, span,
                         o, s.size());
     const double z[3] = {0.6, 0.4, 0.3};
     Eigen::VectorXd x(3);

@@ -88,6 +88,9 @@ public:
     // Point and unit tangent at arc length s. Outside [0, length] the end
     // segments are extended as straight lines.
     Vec2 point(double s) const;
+    // As point(s), the segment searched from `near` (a segment at or next to the
+    // answer, e.g. the nearest point's): the same point, bit for bit, for any near.
+    Vec2 point(double s, Eigen::Index near) const;
     Vec2 tangent(double s) const;
     double heading(double s) const;
     Pose pose(double s) const;  // point(s) and heading(s), with one segment lookup
@@ -108,6 +111,10 @@ public:
         double end_clearance = 0.0;  // 0: points past the end take the hierarchy
     };
     Prefix prepare(double s_max) const;
+    // As nearest(p, s_max, hint) with prefix = prefix_of(s_max), computed once for
+    // many queries on the same prefix.
+    NearestPoint nearest(const Vec2& p, const Prefix& prefix, Eigen::Index hint) const;
+    Prefix prefix_of(double s_max) const { return prefix(s_max); }  // without the end clearance
     // For the lumen clearance of runs of points: the nearest point of p on the
     // prefix when a segment among hint - 1, hint, hint + 1 (the first in that
     // order) is at exactly `distance` from p, as distances() computed it, so is

@@ -92,6 +92,8 @@ public:
     // As Polyline: arc_lengths[k] < s <= arc_lengths[k+1], clamped to the end segments.
     Eigen::Index segment_of(double s) const;
     Vec3 point(double s) const;
+    // As point(s), the segment searched from `near` (as Polyline::point(s, near)).
+    Vec3 point(double s, Eigen::Index near) const;
     Vec3 tangent(double s) const;
     // Parallel-transport frame at s (the segment's; at a vertex the incoming one's).
     const Mat3& frame(double s) const { return frames_[static_cast<std::size_t>(segment_of(s))]; }
@@ -107,6 +109,9 @@ public:
         Polyline::Prefix planar;  // the planar polyline's prefix (planar paths only)
     };
     Prefix prepare(double s_max) const;
+    // As nearest(p, s_max, hint) with prefix = prepare(s_max), computed once for
+    // many queries on the same prefix.
+    NearestPoint nearest(const Vec3& p, const Prefix& prefix, Eigen::Index hint) const;
     bool nearest_in_window(const Prefix& prefix, const Vec3& p, double distance, Eigen::Index hint,
                            NearestPoint* out) const;
 

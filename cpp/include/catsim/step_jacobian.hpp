@@ -59,6 +59,15 @@ StepJacobian step_jacobian(const StepEvaluator3& evaluator, const StepState3& st
                            const Eigen::Ref<const Eigen::VectorXd>& body_samples,
                            const Eigen::Ref<const Eigen::VectorXd>& action);
 
+// The same, written into `out` (its buffers reused when their sizes fit: the
+// local solver's evaluations allocate nothing).
+void step_jacobian(const StepEvaluator& evaluator, const StepState& state, double target_arc,
+                   const Eigen::Ref<const Eigen::VectorXd>& body_samples,
+                   const Eigen::Ref<const Eigen::VectorXd>& action, StepJacobian& out);
+void step_jacobian(const StepEvaluator3& evaluator, const StepState3& state, double target_arc,
+                   const Eigen::Ref<const Eigen::VectorXd>& body_samples,
+                   const Eigen::Ref<const Eigen::VectorXd>& action, StepJacobian& out);
+
 // One step as a local solver sees it (issue 14): values and unit-box gradients of
 // the objective and of the constraint pieces at z in [0, 1]^nv, in one call.
 //
@@ -85,7 +94,8 @@ constexpr double kLocalHuge = 1e300;
 
 class StepLocalProblem {
 public:
-    using Evaluate = std::function<StepJacobian(const Eigen::VectorXd& action)>;
+    // Writes the values and gradients of `action` into its second argument.
+    using Evaluate = std::function<void(const Eigen::VectorXd& action, StepJacobian& out)>;
 
     StepLocalProblem(Evaluate evaluate, Eigen::VectorXd lower, Eigen::VectorXd span, LocalOptions options,
                      Eigen::Index n_samples);
@@ -121,6 +131,8 @@ private:
     Eigen::Index n_samples_ = 0;
     std::vector<Eigen::Index> active_;
     Eigen::VectorXd z_, x_;
+    Eigen::RowVectorXd unit_;  // length_scale * span: d/dx to d/dz
+    StepJacobian values_;      // the last point's, its buffers reused
     bool has_point_ = false;
     long evaluations_ = 0;
     double f_ = 0.0, tip_ = 0.0, body_metric_ = 0.0;
