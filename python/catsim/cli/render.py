@@ -30,6 +30,7 @@ __all__ = [
     "print_table",
     "print_track",
     "progress",
+    "rescue_lines",
     "seed_lines",
     "selection_line",
     "strain_notes",
@@ -276,6 +277,23 @@ def seed_lines(result: Any) -> list[str]:
             f"{d}: tracked by every seed {every}, by some seeds only {len(mixed)}, by none {none}"
             + (f"; share of seeds: {text}{more}" if mixed else "")
         )
+    return lines
+
+
+def rescue_lines(result: Any) -> list[str]:
+    """Per design with rescued branches (``plan_source`` "rescue: ...",
+    :mod:`catsim.planning.rescue`): how many, and which."""
+    lines = []
+    for d in result.designs:
+        got = sorted(
+            b for b, t in result.tracks.get(d, {}).items() if t.plan_source.startswith("rescue")
+        )
+        if got:
+            shown = ", ".join(got[:8]) + (f", ... ({len(got)} in all)" if len(got) > 8 else "")
+            lines.append(
+                f"rescue: {d.label}: {len(got)} branch{'es' if len(got) != 1 else ''} the greedy "
+                f"walk failed near the end, tracked by re-planning its last steps ({shown})"
+            )
     return lines
 
 

@@ -117,6 +117,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "per branch (default 25 K); reports the branches it tracks",
     )
     p.add_argument(
+        "--rescue",
+        choices=("auto", "on", "off"),
+        help="re-plan the last steps of every branch a design fails near its end "
+        "(auto, the default: on with slsqp, off with the other optimisers); rescued "
+        "plans say so in branches.csv's plan_source",
+    )
+    p.add_argument(
         "--independent",
         action="store_true",
         help="track each branch alone instead of sharing the steps of common "
@@ -180,6 +187,9 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     plan = _check_plan(settings.setting(args.plan, "plan", GREEDY))
     if plan != GREEDY:  # a greedy run's header is the one it had before --plan existed
         extra = {**extra, "plan": plan}
+    rescue = settings.setting(args.rescue, "rescue", "auto")
+    if rescue != "auto":  # likewise for the rescue's default
+        extra = {**extra, "rescue": rescue}
     choice = settings.optimizer(parse_options(args.opt))
     if args.seeds is not None:
         return _run_seeds(args, argv, settings, counts, patterns, extra, shared, choice)
@@ -198,6 +208,8 @@ def run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         non_monotone=result.non_monotone(),
     )
     for line in render.impassable_notes(result.tracks):
+        print(line)
+    for line in render.rescue_lines(result):
         print(line)
     for line in render.look_ahead_lines(result):
         print(line)
@@ -295,6 +307,7 @@ def _run_one(
                 patterns=patterns,
                 scheduler=scheduler,
                 plan=extra.get("plan"),
+                rescue={"on": True, "off": False}.get(extra.get("rescue", "auto")),
             )
         save_selection(result, out, command=["catsim", *argv])
         rf.store.mark_complete(result.complete)

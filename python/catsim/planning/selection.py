@@ -71,6 +71,7 @@ from catsim.planning.records import (
     StepRecord,
     TrackResult,
 )
+from catsim.planning.rescue import RescuePlan, rescue_design, rescue_plan
 from catsim.planning.runners import WorkerLostError, run_dask, run_pool, run_serial
 from catsim.planning.walk import GroupOutcome, Task, WalkContext, unit_key
 
@@ -292,6 +293,7 @@ class SelectionRun:
         finished: Mapping[str, GroupOutcome] | None = None,
         patterns: Sequence[str] | None = None,
         plan: str | BeamPlan | None = None,
+        rescue: bool | RescuePlan | None = None,
     ) -> None:
         counts = _check_counts(actuator_counts, scenario)
         self.beam = parse_plan(plan, "plan")
@@ -311,6 +313,8 @@ class SelectionRun:
             options = {**dict(scenario.optimizer.options), **(optimizer_options or {})}
             choice = resolve_optimizer(optimizer or scenario.optimizer.name, options)
         run_seed = scenario.seed if seed is None else int(seed)
+        #: The near-miss rescue (:mod:`catsim.planning.rescue`): by default on with slsqp.
+        self.rescue = rescue_plan(rescue, choice.name)
         #: Worker processes the run is sized for (default the number of cores).
         self.n_workers = max(1, int(workers if workers is not None else (os.cpu_count() or 1)))
         self.designs = designs
@@ -375,6 +379,8 @@ class SelectionRun:
         _keep_better(self.ctx, self.result, [d], self.sources, self._replays)
         self._replays.pop(d, None)
         self._final.add(d)
+        if self.rescue is not None:
+            rescue_design(self.ctx, self.result, d, self.rescue, self.passable)
         if self.beam is not None:
             _look_ahead(self.ctx, self.result, [d], self.beam, self.passable)
 
@@ -467,6 +473,7 @@ def select(
     patterns: Sequence[str] | None = None,
     scheduler: Any = None,
     plan: str | BeamPlan | None = None,
+    rescue: bool | RescuePlan | None = None,
 ) -> SelectionResult:
     """Track every branch of ``scenario.vessel`` for each design (count and pattern).
 
@@ -505,6 +512,10 @@ def select(
     plan : str, optional
         ``"greedy"`` (default) or ``"beam:K"`` / ``"beam:K:B"``: plan every branch
         that the greedy walk fails again with look-ahead (:mod:`catsim.planning.beam`).
+    rescue : bool or RescuePlan, optional
+        Re-plan the last steps of every branch that a design fails near its end
+        (:mod:`catsim.planning.rescue`; the plan's ``plan_source`` names the attempt).
+        Default: on with the ``slsqp`` optimiser, off with the others.
 
     Returns
     -------
@@ -536,6 +547,7 @@ def select(
         finished,
         patterns,
         plan,
+        rescue,
     )
     n_workers = run.n_workers
 
