@@ -51,9 +51,9 @@ __all__ = [
     "RESCUE_SOLVER",
     "Attempt",
     "RescuePlan",
+    "Rescuer",
     "near_miss",
     "rescue_branch",
-    "rescue_design",
     "rescue_plan",
 ]
 
@@ -247,25 +247,63 @@ def rescue_plan(rescue: bool | RescuePlan | None, optimizer: str) -> RescuePlan 
     return DEFAULT_RESCUE if flag(rescue, "rescue") else None
 
 
-def rescue_design(
-    ctx: WalkContext,
-    result: SelectionResult,
-    design: Design,
-    plan: RescuePlan,
-    passable: Sequence[int],
-) -> None:
-    """Re-plan every passable branch that ``design`` fails near its end (in branch
-    order); keep a plan that tracks it. Its time is added to the branch's time share."""
-    ids = result.branch_ids
-    mine = result.tracks.get(design, {})
-    shares = result.time_share_s.setdefault(design, {})
-    replayed: Replayed = {}  # shared by the design's branches: shared prefixes replay once
-    for b in passable:
-        track = mine.get(ids[b])
-        if track is None or track.success:
-            continue
+class Rescuer:
+    """The rescue of one selection: each design's failing branches, re-planned when the
+    design is final (:meth:`finish`), or earlier (:meth:`early`) as the pool's
+    background work while the workers run, so that the rescue of a design that others
+    wait on is mostly done when its last unit arrives. A branch's rescue depends only
+    on its track and its tracker, so when it runs changes no number; :meth:`finish`
+    uses an early result only for the very track that is final.
+    """
+
+    def __init__(
+        self, ctx: WalkContext, result: SelectionResult, plan: RescuePlan, passable: Sequence[int]
+    ) -> None:
+        self.ctx, self.result, self.plan = ctx, result, plan
+        self.passable = frozenset(int(b) for b in passable)
+        self._replayed: dict[Design, Replayed] = {}  # per design: shared prefixes once
+        #: (design, branch index) -> (the track rescued, its rescue or None, seconds)
+        self._early: dict[tuple[Design, int], tuple[TrackResult, TrackResult | None, float]] = {}
+        self._final: set[Design] = set()
+
+    def _run(self, design: Design, b: int, track: TrackResult) -> tuple[TrackResult | None, float]:
         started = time.perf_counter()
-        found = rescue_branch(ctx.tracker(design, b), track, plan, replayed)
-        shares[ids[b]] = shares.get(ids[b], 0.0) + time.perf_counter() - started
-        if found is not None:
-            mine[ids[b]] = found
+        found = rescue_branch(
+            self.ctx.tracker(design, b), track, self.plan, self._replayed.setdefault(design, {})
+        )
+        return found, time.perf_counter() - started
+
+    def early(self, design: Design, group: Sequence[int]) -> None:
+        """Rescue the branches of ``group`` as their tracks of ``design`` stand now."""
+        if design in self._final:
+            return
+        tracks = self.result.tracks.get(design, {})
+        for b in group:
+            track = tracks.get(self.result.branch_ids[b])
+            if b in self.passable and track is not None and not track.success:
+                if (design, b) not in self._early:
+                    self._early[(design, b)] = (track, *self._run(design, b, track))
+
+    def finish(self, design: Design) -> None:
+        """Re-plan every passable branch that ``design`` fails (in branch order) and keep
+        a plan that tracks it; its time is added to the branch's time share."""
+        self._final.add(design)
+        ids = self.result.branch_ids
+        mine = self.result.tracks.get(design, {})
+        shares = self.result.time_share_s.setdefault(design, {})
+        for b in sorted(self.passable):
+            track = mine.get(ids[b])
+            if track is None or track.success:
+                continue
+            known = self._early.pop((design, b), None)
+            found, seconds = (
+                known[1:]
+                if known is not None and known[0] is track
+                else (self._run(design, b, track))
+            )
+            shares[ids[b]] = shares.get(ids[b], 0.0) + seconds
+            if found is not None:
+                mine[ids[b]] = found
+        self._replayed.pop(design, None)
+        for key in [k for k in self._early if k[0] == design]:
+            del self._early[key]

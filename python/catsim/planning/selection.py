@@ -36,6 +36,7 @@ the assembler are one concept, shared by ``select`` and the sweep.)
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -71,7 +72,7 @@ from catsim.planning.records import (
     StepRecord,
     TrackResult,
 )
-from catsim.planning.rescue import RescuePlan, rescue_design, rescue_plan
+from catsim.planning.rescue import RescuePlan, Rescuer, rescue_plan
 from catsim.planning.runners import WorkerLostError, run_dask, run_pool, run_serial
 from catsim.planning.walk import GroupOutcome, Task, WalkContext, unit_key
 
@@ -124,6 +125,9 @@ class Assembler:
         #: runner calls them while it waits; whatever is left runs when needed).
         #: None of it changes a number, only when it is computed.
         self.background: list[Callable[[], Any]] = []
+        #: Called with a design and a group when the group's branches failed (their
+        #: tracks recorded): e.g. to queue their rescue as background work.
+        self.on_failure: Callable[[Design, tuple[int, ...]], Any] | None = None
 
     def replay(self, n: int, group: tuple[int, ...]) -> GroupOutcome | None:
         """The outcome of an earlier run for this unit, if it finished there."""
@@ -170,6 +174,8 @@ class Assembler:
                     clearance=self.clearance,
                 )
                 shares[ids[b]] = float(sum(share))
+            if out.failure is not None and self.on_failure is not None:
+                self.on_failure(design, out.group)
             if self.on_progress is not None:
                 self.on_progress(out.n, len(out.group))
             return
@@ -355,6 +361,13 @@ class SelectionRun:
         #: once the source is final: computed while the design's search runs.
         self._replays: dict[Design, tuple[dict[int, TrackResult], dict[int, float]]] = {}
         self._final: set[Design] = set()  # designs finished (their replay is used up)
+        self.rescuer = (
+            None
+            if self.rescue is None
+            else Rescuer(self.ctx, self.result, self.rescue, self.passable)
+        )
+        if self.rescuer is not None:
+            self.assembler.on_failure = self._rescue_early
 
     def roots(self, k: int) -> list[Task]:
         """The root tasks of stage ``k``, its hints handed over first (in ``ctx``)."""
@@ -379,10 +392,21 @@ class SelectionRun:
         _keep_better(self.ctx, self.result, [d], self.sources, self._replays)
         self._replays.pop(d, None)
         self._final.add(d)
-        if self.rescue is not None:
-            rescue_design(self.ctx, self.result, d, self.rescue, self.passable)
+        if self.rescuer is not None:
+            self.rescuer.finish(d)
         if self.beam is not None:
             _look_ahead(self.ctx, self.result, [d], self.beam, self.passable)
+
+    def _rescue_early(self, d: Design, group: tuple[int, ...]) -> None:
+        """Queue the rescue of a failed group as background work, unless the mapped plan
+        of the source, a success there, will be the branch's plan anyway."""
+        rescuer = self.rescuer
+        assert rescuer is not None
+        source = self.result.tracks.get(self.sources[d], {}) if d in self.sources else {}
+        ids = self.result.branch_ids
+        for b in group:  # one branch per item: this process answers the pool between them
+            if not (ids[b] in source and source[ids[b]].success):
+                self.assembler.background.append(functools.partial(rescuer.early, d, (b,)))
 
     def _design_roots(self, d: Design) -> list[Task]:
         """The root tasks of design ``d`` (its hints handed over first); if it has
