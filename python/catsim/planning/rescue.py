@@ -50,6 +50,7 @@ __all__ = [
     "DEFAULT_RESCUE",
     "RESCUE_SOLVER",
     "Attempt",
+    "Replayed",
     "RescuePlan",
     "Rescuer",
     "near_miss",
