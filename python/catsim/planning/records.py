@@ -179,7 +179,8 @@ class TrackResult:
     #: Where the plan comes from: ``"search"`` (this design's own step search) or
     #: ``"mapped from N"`` (the plan of design N with half the sections, each
     #: moment given to both halves of its section; :mod:`catsim.planning.monotone`)
-    #: or ``"beam:K"`` (the look-ahead, :mod:`catsim.planning.beam`).
+    #: or ``"beam:K"`` (the look-ahead, :mod:`catsim.planning.beam`) or ``"rescue: ..."``
+    #: (the near-miss rescue, naming its attempt, :mod:`catsim.planning.rescue`).
     plan_source: str = "search"
     #: The body constraint: "fixed" (d_body <= body_threshold_cm) or "lumen"
     #: (method.md section 8; the records then carry the wall excess).
