@@ -16,6 +16,8 @@ and its best point breaks each limit by at most ``near_excess`` of the limit (wi
 lumen clearance, a wall excess of at most ``near_excess`` tip thresholds). Other
 failures are not attempted: a branch failing far from its end or by far is rarely
 rescued by a few re-solved steps and costs the whole remaining walk per attempt.
+(With the lumen clearance the body threshold is no constraint, so the attempt with a
+tighter one differs from a plain re-solve only by its solver.)
 
 A plan is a certificate: every re-solved action is applied with the branch's own
 tracker (:meth:`~catsim.planning.tracking.Tracker.apply_action`, the run's bounds and

@@ -19,9 +19,11 @@ one pool for the whole run), or, driven stage by stage (a sweep), after the stag
 its source; either way every number of a design depends only on its source's final
 plans, so shared prefixes, workers, completion order and resumed runs give the same
 results. On a pool, the replay of a source's plans runs in this process while the
-design's search runs (:attr:`Assembler.background`). With ``plan="beam:K"`` each
-branch a design fails is planned again with look-ahead (:mod:`catsim.planning.beam`)
-before it is final.
+design's search runs (:attr:`Assembler.background`). With slsqp (by default) each
+branch a design fails near its end is re-planned over its last steps
+(:mod:`catsim.planning.rescue`; on a pool mostly as background work while the workers
+run), and with ``plan="beam:K"`` each branch a design still fails is planned again with
+look-ahead (:mod:`catsim.planning.beam`), before the design is final.
 
 Durability. Each finished unit of work (a :class:`~catsim.planning.walk.GroupOutcome`)
 is handed to ``on_unit`` before anything is reported, so that a caller can store
