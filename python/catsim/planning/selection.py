@@ -19,9 +19,11 @@ one pool for the whole run), or, driven stage by stage (a sweep), after the stag
 its source; either way every number of a design depends only on its source's final
 plans, so shared prefixes, workers, completion order and resumed runs give the same
 results. On a pool, the replay of a source's plans runs in this process while the
-design's search runs (:attr:`Assembler.background`). With ``plan="beam:K"`` each
-branch a design fails is planned again with look-ahead (:mod:`catsim.planning.beam`)
-before it is final.
+design's search runs (:attr:`Assembler.background`). With slsqp (by default) each
+branch a design fails near its end is re-planned over its last steps
+(:mod:`catsim.planning.rescue`; on a pool mostly as background work while the workers
+run), and with ``plan="beam:K"`` each branch a design still fails is planned again with
+look-ahead (:mod:`catsim.planning.beam`), before the design is final.
 
 Durability. Each finished unit of work (a :class:`~catsim.planning.walk.GroupOutcome`)
 is handed to ``on_unit`` before anything is reported, so that a caller can store
@@ -36,6 +38,7 @@ the assembler are one concept, shared by ``select`` and the sweep.)
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -71,6 +74,7 @@ from catsim.planning.records import (
     StepRecord,
     TrackResult,
 )
+from catsim.planning.rescue import RescuePlan, Rescuer, rescue_plan
 from catsim.planning.runners import WorkerLostError, run_dask, run_pool, run_serial
 from catsim.planning.walk import GroupOutcome, Task, WalkContext, unit_key
 
@@ -123,6 +127,9 @@ class Assembler:
         #: runner calls them while it waits; whatever is left runs when needed).
         #: None of it changes a number, only when it is computed.
         self.background: list[Callable[[], Any]] = []
+        #: Called with a design and a group when the group's branches failed (their
+        #: tracks recorded): e.g. to queue their rescue as background work.
+        self.on_failure: Callable[[Design, tuple[int, ...]], Any] | None = None
 
     def replay(self, n: int, group: tuple[int, ...]) -> GroupOutcome | None:
         """The outcome of an earlier run for this unit, if it finished there."""
@@ -169,6 +176,8 @@ class Assembler:
                     clearance=self.clearance,
                 )
                 shares[ids[b]] = float(sum(share))
+            if out.failure is not None and self.on_failure is not None:
+                self.on_failure(design, out.group)
             if self.on_progress is not None:
                 self.on_progress(out.n, len(out.group))
             return
@@ -292,6 +301,7 @@ class SelectionRun:
         finished: Mapping[str, GroupOutcome] | None = None,
         patterns: Sequence[str] | None = None,
         plan: str | BeamPlan | None = None,
+        rescue: bool | RescuePlan | None = None,
     ) -> None:
         counts = _check_counts(actuator_counts, scenario)
         self.beam = parse_plan(plan, "plan")
@@ -311,6 +321,8 @@ class SelectionRun:
             options = {**dict(scenario.optimizer.options), **(optimizer_options or {})}
             choice = resolve_optimizer(optimizer or scenario.optimizer.name, options)
         run_seed = scenario.seed if seed is None else int(seed)
+        #: The near-miss rescue (:mod:`catsim.planning.rescue`): by default on with slsqp.
+        self.rescue = rescue_plan(rescue, choice.name)
         #: Worker processes the run is sized for (default the number of cores).
         self.n_workers = max(1, int(workers if workers is not None else (os.cpu_count() or 1)))
         self.designs = designs
@@ -351,6 +363,13 @@ class SelectionRun:
         #: once the source is final: computed while the design's search runs.
         self._replays: dict[Design, tuple[dict[int, TrackResult], dict[int, float]]] = {}
         self._final: set[Design] = set()  # designs finished (their replay is used up)
+        self.rescuer = (
+            None
+            if self.rescue is None
+            else Rescuer(self.ctx, self.result, self.rescue, self.passable)
+        )
+        if self.rescuer is not None:
+            self.assembler.on_failure = self._rescue_early
 
     def roots(self, k: int) -> list[Task]:
         """The root tasks of stage ``k``, its hints handed over first (in ``ctx``)."""
@@ -375,8 +394,21 @@ class SelectionRun:
         _keep_better(self.ctx, self.result, [d], self.sources, self._replays)
         self._replays.pop(d, None)
         self._final.add(d)
+        if self.rescuer is not None:
+            self.rescuer.finish(d)
         if self.beam is not None:
             _look_ahead(self.ctx, self.result, [d], self.beam, self.passable)
+
+    def _rescue_early(self, d: Design, group: tuple[int, ...]) -> None:
+        """Queue the rescue of a failed group as background work, unless the mapped plan
+        of the source, a success there, will be the branch's plan anyway."""
+        rescuer = self.rescuer
+        assert rescuer is not None
+        source = self.result.tracks.get(self.sources[d], {}) if d in self.sources else {}
+        ids = self.result.branch_ids
+        for b in group:  # one branch per item: this process answers the pool between them
+            if not (ids[b] in source and source[ids[b]].success):
+                self.assembler.background.append(functools.partial(rescuer.early, d, (b,)))
 
     def _design_roots(self, d: Design) -> list[Task]:
         """The root tasks of design ``d`` (its hints handed over first); if it has
@@ -467,6 +499,7 @@ def select(
     patterns: Sequence[str] | None = None,
     scheduler: Any = None,
     plan: str | BeamPlan | None = None,
+    rescue: bool | RescuePlan | None = None,
 ) -> SelectionResult:
     """Track every branch of ``scenario.vessel`` for each design (count and pattern).
 
@@ -505,6 +538,10 @@ def select(
     plan : str, optional
         ``"greedy"`` (default) or ``"beam:K"`` / ``"beam:K:B"``: plan every branch
         that the greedy walk fails again with look-ahead (:mod:`catsim.planning.beam`).
+    rescue : bool or RescuePlan, optional
+        Re-plan the last steps of every branch that a design fails near its end
+        (:mod:`catsim.planning.rescue`; the plan's ``plan_source`` names the attempt).
+        Default: on with the ``slsqp`` optimiser, off with the others.
 
     Returns
     -------
@@ -536,6 +573,7 @@ def select(
         finished,
         patterns,
         plan,
+        rescue,
     )
     n_workers = run.n_workers
 
