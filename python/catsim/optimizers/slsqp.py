@@ -18,9 +18,11 @@ Algorithm (in the unit box ``[0, 1]^nvars``, mapped to the bounds for evaluation
   ``body_metric = "max"``, one ``b_j - thr`` per body sample) plus
   ``constraint_margin``.
 
-  - With ``problem.local`` (catsim's tracker, no lumen clearance) NLopt calls the
-    core's compiled callbacks directly: one core call per point gives the values
-    and the unit-box derivatives, and no Python runs between NLopt and the core.
+  - With ``problem.local`` (catsim's tracker, no lumen clearance) the whole run is
+    one core call (``StepLocalProblem.slsqp``: NLopt's C API, loaded from the
+    ``nlopt`` wheel, on the core's values and unit-box derivatives, no Python per
+    point; where that library cannot be loaded, NLopt's Python wrapper calls the
+    same compiled callbacks, with the same points).
     SLSQP then sees only the *active* body samples: those within
     ``active_band`` thresholds of the threshold at the start, and the
     ``active_min`` largest. The others are at least half a threshold inside the
