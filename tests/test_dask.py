@@ -327,7 +327,10 @@ def _stored_units(folder: Path) -> int:
     import sqlite3
 
     try:
-        with sqlite3.connect(folder / "results.sqlite", timeout=5) as db:
+        # Read-only: a plain connect would create an empty results.sqlite before the
+        # sweep makes its store, which would then refuse the folder (exit 2).
+        uri = f"file:{folder / 'results.sqlite'}?mode=ro"
+        with sqlite3.connect(uri, uri=True, timeout=5) as db:
             return int(db.execute("SELECT count(*) FROM units WHERE kind = 'unit'").fetchone()[0])
     except sqlite3.Error:
         return 0

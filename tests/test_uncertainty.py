@@ -391,7 +391,12 @@ def test_a_robustness_sweep_sigkilled_mid_sample_resumes_to_the_same_summary(
 
     def replanned_units() -> int:
         try:
-            with sqlite3.connect(out / "results.sqlite", timeout=0.1) as db:
+            # Read-only: a plain connect would create an empty results.sqlite in the
+            # window between the sweep making its folder and its store, and the sweep
+            # would then refuse the folder as an earlier run's (exit 2).
+            with sqlite3.connect(
+                f"file:{out / 'results.sqlite'}?mode=ro", uri=True, timeout=0.1
+            ) as db:
                 return db.execute(
                     "SELECT count(*) FROM units WHERE kind = 'replanned_unit'"
                 ).fetchone()[0]
