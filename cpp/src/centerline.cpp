@@ -9,6 +9,7 @@
 #include <string>
 
 #include "clearance_index.hpp"
+#include "segment_search.hpp"
 
 namespace catsim {
 
@@ -216,11 +217,7 @@ Eigen::Index Polyline::segment_of(double s) const {
         // Dense polylines: start in the arc-length bucket, then step to the same
         // answer as the binary search below.
         const double fb = std::clamp(s * bucket_scale_, 0.0, static_cast<double>(bucket_segment_.size() - 1));
-        Eigen::Index k = bucket_segment_[static_cast<std::size_t>(fb)];
-        const Eigen::Index last = n_segments() - 1;
-        while (k < last && arc_lengths_[k + 1] < s) ++k;
-        while (k > 0 && arc_lengths_[k] >= s) --k;
-        return k;
+        return detail::step_to_segment(arc_lengths_, n_segments() - 1, s, bucket_segment_[static_cast<std::size_t>(fb)]);
     }
     const double* begin = arc_lengths_.data() + 1;
     const double* end = arc_lengths_.data() + arc_lengths_.size();
@@ -228,22 +225,9 @@ Eigen::Index Polyline::segment_of(double s) const {
     return std::min(k, n_segments() - 1);
 }
 
-namespace {
-
-// segment_of(s) searched from `near`: the largest k with arc_lengths[k] < s (else
-// 0), capped at last, which is what the binary search finds.
-Eigen::Index step_to_segment(const Eigen::VectorXd& arc_lengths, Eigen::Index last, double s, Eigen::Index k) {
-    k = std::clamp<Eigen::Index>(k, 0, last);
-    while (k < last && arc_lengths[k + 1] < s) ++k;
-    while (k > 0 && arc_lengths[k] >= s) --k;
-    return k;
-}
-
-}  // namespace
-
 Vec2 Polyline::point(double s, Eigen::Index near) const {
     if (!std::isfinite(s)) return point(s);
-    const Eigen::Index k = step_to_segment(arc_lengths_, n_segments() - 1, s, near);
+    const Eigen::Index k = detail::step_to_segment(arc_lengths_, n_segments() - 1, s, near);
     const double along = s - arc_lengths_[k];
     return vertices_.row(k).transpose() + along * directions_.row(k).transpose();
 }

@@ -15,6 +15,7 @@
 #include <string>
 
 #include "segment_hierarchy.hpp"
+#include "segment_search.hpp"
 
 namespace catsim {
 
@@ -349,11 +350,7 @@ Eigen::Index Polyline3::segment_of(double s) const {
         // Dense polylines: start in the arc-length bucket, then step to the
         // binary search's answer (as the planar Polyline does).
         const double fb = std::clamp(s * bucket_scale_, 0.0, static_cast<double>(bucket_segment_.size() - 1));
-        Eigen::Index k = bucket_segment_[static_cast<std::size_t>(fb)];
-        const Eigen::Index last = n_segments() - 1;
-        while (k < last && arc_lengths_[k + 1] < s) ++k;
-        while (k > 0 && arc_lengths_[k] >= s) --k;
-        return k;
+        return detail::step_to_segment(arc_lengths_, n_segments() - 1, s, bucket_segment_[static_cast<std::size_t>(fb)]);
     }
     const double* begin = arc_lengths_.data() + 1;
     const double* end = arc_lengths_.data() + arc_lengths_.size();
@@ -363,11 +360,7 @@ Eigen::Index Polyline3::segment_of(double s) const {
 
 Vec3 Polyline3::point(double s, Eigen::Index near) const {
     if (!std::isfinite(s)) return point(s);
-    // As segment_of(s): the largest k with arc_lengths_[k] < s (else 0), capped.
-    const Eigen::Index last = n_segments() - 1;
-    Eigen::Index k = std::clamp<Eigen::Index>(near, 0, last);
-    while (k < last && arc_lengths_[k + 1] < s) ++k;
-    while (k > 0 && arc_lengths_[k] >= s) --k;
+    const Eigen::Index k = detail::step_to_segment(arc_lengths_, n_segments() - 1, s, near);
     return vertices_.row(k).transpose() + (s - arc_lengths_[k]) * directions_.row(k).transpose();
 }
 
