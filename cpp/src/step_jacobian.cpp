@@ -238,7 +238,7 @@ void step_jacobian(const StepEvaluator& evaluator, const StepState& state, doubl
     const BodyJacobian body(chain, buffers.zero_psi, moments, bd, buffers);
     const Vec2 q = path.point(target_arc);
     assemble(body, Vec3(q.x(), q.y(), 0.0), evaluator.gamma(), body_samples, buffers.jac, out,
-                    [&, hint = Eigen::Index{-1}, pre = path.prefix_of(target_arc)](const Vec3& p, Vec3& c) mutable {
+                    [&, hint = Eigen::Index{-1}, pre = path.prefix(target_arc)](const Vec3& p, Vec3& c) mutable {
                         // The previous sample's segment: coherent queries (exact either way).
                         const NearestPoint np = path.nearest(Vec2(p.x(), p.y()), pre, hint);
                         hint = np.segment;

@@ -111,10 +111,10 @@ public:
         double end_clearance = 0.0;  // 0: points past the end take the hierarchy
     };
     Prefix prepare(double s_max) const;
-    // As nearest(p, s_max, hint) with prefix = prefix_of(s_max), computed once for
+    Prefix prefix(double s_max) const;  // as prepare(s_max), without the end clearance
+    // As nearest(p, s_max, hint) with prefix = prefix(s_max), computed once for
     // many queries on the same prefix.
     NearestPoint nearest(const Vec2& p, const Prefix& prefix, Eigen::Index hint) const;
-    Prefix prefix_of(double s_max) const { return prefix(s_max); }  // without the end clearance
     // For the lumen clearance of runs of points: the nearest point of p on the
     // prefix when a segment among hint - 1, hint, hint + 1 (the first in that
     // order) is at exactly `distance` from p, as distances() computed it, so is
@@ -191,7 +191,6 @@ private:
         std::int32_t parent;       // -1 for the root
     };
 
-    Prefix prefix(double s_max) const;  // without the end clearance
     std::int32_t build(std::int32_t first, std::int32_t last);
     void build_buckets();
     // The clearance index, built on the first call (thread-safe).

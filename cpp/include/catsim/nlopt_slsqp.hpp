@@ -39,11 +39,8 @@ struct NloptApi {
 
 // NLopt's algorithm and result codes used here (nlopt.h).
 constexpr int kNloptLdSlsqp = 40;
-constexpr int kNloptFailure = -1;
 constexpr int kNloptInvalidArgs = -2;
 constexpr int kNloptOutOfMemory = -3;
-constexpr int kNloptRoundoffLimited = -4;
-constexpr int kNloptForcedStop = -5;
 
 // The NLopt C library in a shared object already built (the `nlopt` wheel's
 // extension module, or a libnlopt.so). Throws std::runtime_error naming the file
