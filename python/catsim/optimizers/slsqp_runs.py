@@ -139,7 +139,7 @@ def compiled_nlopt() -> Any:
 
     The ``nlopt`` wheel exports NLopt's C API from its extension module, so the core
     loads that very build (cpp/include/catsim/nlopt_slsqp.hpp says why); a run then
-    costs no Python per point, about half of a step's CPU before.
+    costs no Python per point (7-13 % less tracking CPU, benchmarks/bench_slsqp_loop.py).
     """
     try:
         from nlopt import _nlopt

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from catsim.planning.designs import Design, design_directions
-from catsim.planning.records import StepFailure, TrackResult
+from catsim.planning.records import StepFailure, StepRecord, TrackResult
 
 if TYPE_CHECKING:
     from catsim.planning.tracking import Tracker
@@ -123,12 +123,15 @@ def map_action(action: Sequence[float], n: int) -> NDArray[np.float64]:
     return np.concatenate([np.repeat(x[:n], 2), x[n:]])
 
 
+def step_action(record: StepRecord) -> list[float]:
+    """The action of one step: (dM_1..dM_n, dd, droll in rad); droll is 0 in a run
+    without roll (trim it to the tracker's width)."""
+    return [*record.moment_change, record.insertion_step, math.radians(record.roll_change_deg)]
+
+
 def plan_actions(track: TrackResult) -> NDArray[np.float64]:
-    """The actions of a plan, one row per completed step: (dM_1..dM_n, dd, droll in
-    rad); droll is 0 in a run without roll (trim it to the tracker's width)."""
-    rows = [
-        [*s.moment_change, s.insertion_step, math.radians(s.roll_change_deg)] for s in track.steps
-    ]
+    """The actions of a plan, one row per completed step (:func:`step_action`)."""
+    rows = [step_action(s) for s in track.steps]
     return np.array(rows, dtype=np.float64).reshape(len(rows), int(track.n_actuators) + 2)
 
 

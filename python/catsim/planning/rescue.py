@@ -32,14 +32,13 @@ number of workers. The rescued trajectory's ``plan_source`` names the attempt.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from catsim._checks import flag
-from catsim.planning.monotone import plan_actions
+from catsim.planning.monotone import plan_actions, step_action
 from catsim.planning.records import StepFailure, StepRecord, TrackResult, TrackState
 from catsim.planning.tracking import Tracker
 
@@ -157,12 +156,6 @@ def _variant(tracker: Tracker, solver: Any, attempt: Attempt | None) -> Tracker:
     return out
 
 
-def _action(record: StepRecord, width: int) -> list[float]:
-    """The action of a step record, ``width`` values (the roll change last, in rad)."""
-    x = [*record.moment_change, record.insertion_step, math.radians(record.roll_change_deg)]
-    return x[:width]
-
-
 Replayed = dict[int, tuple[StepRecord, TrackState]]
 """States after replayed records, by record id (the record kept alive with its state)."""
 
@@ -225,7 +218,7 @@ def rescue_branch(
                 found, _ = other.step(state)
                 if isinstance(found, StepFailure):
                     break
-                outcome, state = tracker.apply_action(state, _action(found, width))
+                outcome, state = tracker.apply_action(state, step_action(found)[:width])
             else:
                 outcome, state = onward.step(state)
             ok = not isinstance(outcome, StepFailure)
